@@ -1,0 +1,55 @@
+cmake_minimum_required(VERSION 3.25)
+project(campos VERSION 0.1.0 DESCRIPTION "Camera positioning service" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(CAMPOS_BUILD_TESTS "Build the tests" ON)
+option(CAMPOS_BUILD_BENCH "Build the benchmarks" OFF)
+option(CAMPOS_SANITIZE "Sanitizers to build with: address,undefined or thread (empty: none)" "")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Warnings as errors on every target of ours. Third-party headers come from /usr/include and are
+# system headers, so their warnings do not count.
+add_library(campos_warnings INTERFACE)
+target_compile_options(campos_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
+  -Woverloaded-virtual -Wimplicit-fallthrough -Werror)
+
+if(CAMPOS_SANITIZE)
+  string(REPLACE "," ";" campos_sanitizers "${CAMPOS_SANITIZE}")
+  foreach(s IN LISTS campos_sanitizers)
+    if(NOT s MATCHES "^(address|undefined|thread|leak)$")
+      message(FATAL_ERROR "CAMPOS_SANITIZE: unknown sanitizer '${s}'")
+    endif()
+  endforeach()
+  add_compile_options(-fsanitize=${CAMPOS_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${CAMPOS_SANITIZE})
+endif()
+
+# The version, generated once so that the engine, the API and the CLI agree.
+configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/engine/version.hpp @ONLY)
+
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc video videoio imgcodecs calib3d)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.10 REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(Threads REQUIRED)
+
+add_subdirectory(engine)
+add_subdirectory(api)
+add_subdirectory(server)
+
+if(CAMPOS_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(CAMPOS_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,16 @@
+# campos::api: REST resources, validation, JSON mapping, the error model and OpenAPI.
+# May depend on engine/ and nlohmann-json; never on sockets, threads, SQLite or Beast.
+add_library(campos_api
+  api.cpp
+  camera.cpp
+  cameras_resource.cpp
+  health_resource.cpp
+  http.cpp
+  openapi.cpp
+  problem.cpp
+  router.cpp
+)
+add_library(campos::api ALIAS campos_api)
+target_link_libraries(campos_api
+  PUBLIC campos::engine nlohmann_json::nlohmann_json
+  PRIVATE campos_warnings)

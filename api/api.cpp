@@ -1,0 +1,144 @@
+#include "api/api.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include "api/problem.hpp"
+
+namespace campos::api {
+namespace {
+
+bool IsMutating(std::string_view method) {
+  return method == "POST" || method == "PUT" || method == "PATCH" || method == "DELETE";
+}
+
+bool HasBody(std::string_view method) {
+  return method == "POST" || method == "PUT" || method == "PATCH";
+}
+
+// Equal lengths are not secret; the bytes are compared without an early exit.
+bool ConstantTimeEquals(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  unsigned char diff = 0;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    diff |= static_cast<unsigned char>(a[i] ^ b[i]);
+  }
+  return diff == 0;
+}
+
+// "application/json; charset=utf-8" -> true. PATCH also takes JSON merge patch (RFC 7396).
+bool IsJsonMediaType(std::string_view content_type) {
+  std::string_view type = content_type.substr(0, content_type.find(';'));
+  while (!type.empty() && type.back() == ' ') type.remove_suffix(1);
+  while (!type.empty() && type.front() == ' ') type.remove_prefix(1);
+  return EqualsIgnoreCase(type, "application/json") ||
+         EqualsIgnoreCase(type, "application/merge-patch+json");
+}
+
+// Deepest nesting of arrays and objects, outside strings. Stops counting past `limit`.
+int NestingDepth(std::string_view text, int limit) {
+  int depth = 0;
+  int deepest = 0;
+  bool in_string = false;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    char c = text[i];
+    if (in_string) {
+      if (c == '\\') {
+        ++i;
+      } else if (c == '"') {
+        in_string = false;
+      }
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      deepest = std::max(deepest, ++depth);
+      if (deepest > limit) return deepest;
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return deepest;
+}
+
+}  // namespace
+
+bool ApiOptions::IsValid(std::string* error) const {
+  for (char c : api_token) {
+    auto u = static_cast<unsigned char>(c);
+    if (u <= 0x20 || u >= 0x7f) {
+      *error = "the API token must be printable ASCII without spaces";
+      return false;
+    }
+  }
+  return true;
+}
+
+Api::Api(CameraRepository* cameras, ReadinessCheck readiness, ApiOptions options)
+    : options_(std::move(options)) {
+  AddHealthRoutes(&router_, std::move(readiness));
+  AddOpenApiRoute(&router_);
+  AddCameraRoutes(&router_, cameras);
+}
+
+bool Api::Authorized(const Request& request) const {
+  if (options_.api_token.empty()) return true;
+  std::string_view header = request.Header("Authorization");
+  constexpr std::string_view kBearer = "Bearer ";
+  if (header.size() < kBearer.size() ||
+      !EqualsIgnoreCase(header.substr(0, kBearer.size()), kBearer)) {
+    return false;
+  }
+  return ConstantTimeEquals(header.substr(kBearer.size()), options_.api_token);
+}
+
+Response Api::Handle(const Request& request) const {
+  Router::Match match = router_.Find(request.method, PathOf(request.target));
+  if (match.handler == nullptr) return std::move(match.error);
+  if (IsMutating(request.method) && !Authorized(request)) {
+    Response r = Problem(ProblemKind::kUnauthorized,
+                         request.Header("Authorization").empty()
+                             ? "this request needs the API token: Authorization: Bearer <token>"
+                             : "the API token is wrong");
+    r.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"campos\"");
+    return r;
+  }
+  if (HasBody(request.method) && !IsJsonMediaType(request.Header("Content-Type"))) {
+    std::string_view got = request.Header("Content-Type");
+    return Problem(ProblemKind::kUnsupportedMedia,
+                   "the body must be application/json, not " +
+                       (got.empty() ? std::string("(no Content-Type)") : std::string(got)));
+  }
+  return (*match.handler)(request, match.params);
+}
+
+std::optional<nlohmann::json> ParseJsonBody(const Request& request, Response* error) {
+  if (request.body.empty()) {
+    *error = Problem(ProblemKind::kMalformedJson, "the body is empty; send a JSON object");
+    return std::nullopt;
+  }
+  if (NestingDepth(request.body, kMaxJsonDepth) > kMaxJsonDepth) {
+    *error = Problem(ProblemKind::kMalformedJson,
+                     "the JSON nests deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+    return std::nullopt;
+  }
+  try {
+    return nlohmann::json::parse(request.body);
+  } catch (const nlohmann::json::exception& e) {
+    // e.what() reads "[json.exception.parse_error.101] parse error at line 1, column 9: ...".
+    std::string what = e.what();
+    std::size_t start = what.find("] ");
+    *error = Problem(ProblemKind::kMalformedJson,
+                     "the body is not valid JSON: " +
+                         (start == std::string::npos ? what : what.substr(start + 2)));
+    return std::nullopt;
+  }
+}
+
+Response JsonResponse(int status, const nlohmann::ordered_json& body) {
+  Response response;
+  response.status = status;
+  response.content_type = std::string(kJson);
+  response.body = body.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+  return response;
+}
+
+}  // namespace campos::api

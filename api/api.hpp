@@ -1,0 +1,68 @@
+// The REST API's façade: one object that answers every request of /api/v1 plus /healthz and
+// /readyz. It owns the routing, the token check, the content-type check and the JSON error model;
+// it reaches storage only through CameraRepository. No sockets here: the server's transport
+// turns Beast messages into Request and Response. Handle is thread-safe when the repository is.
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "api/camera_repository.hpp"
+#include "api/http.hpp"
+#include "api/router.hpp"
+#include "engine/status.hpp"
+
+namespace campos::api {
+
+inline constexpr std::string_view kApiPrefix = "/api/v1";
+
+struct ApiOptions {
+  // When not empty, mutating requests (POST, PUT, PATCH, DELETE) need
+  // "Authorization: Bearer <api_token>"; compared in constant time.
+  std::string api_token;
+
+  bool IsValid(std::string* error) const;
+};
+
+// Says whether the service can serve: the database is open and migrated. Called by /readyz.
+using ReadinessCheck = std::function<engine::Status()>;
+
+class Api {
+ public:
+  // `cameras` must outlive the Api.
+  Api(CameraRepository* cameras, ReadinessCheck readiness, ApiOptions options);
+
+  Response Handle(const Request& request) const;
+
+  // Every path template and its methods: what the OpenAPI document must describe.
+  std::vector<RouteInfo> Routes() const { return router_.Routes(); }
+
+ private:
+  bool Authorized(const Request& request) const;
+
+  Router router_;
+  ApiOptions options_;
+};
+
+// Route registration, one file per resource.
+void AddCameraRoutes(Router* router, CameraRepository* cameras);
+void AddHealthRoutes(Router* router, ReadinessCheck readiness);
+void AddOpenApiRoute(Router* router);
+
+// The OpenAPI 3.1 document of every endpoint above.
+const nlohmann::ordered_json& OpenApiDocument();
+
+// Parses a request body as JSON. On failure fills `error` with a 400 problem and returns nothing.
+// Nesting deeper than kMaxJsonDepth is refused before parsing (a cheap guard against stack use).
+inline constexpr int kMaxJsonDepth = 64;
+std::optional<nlohmann::json> ParseJsonBody(const Request& request, Response* error);
+
+// A 200 (or other) application/json answer.
+// Members keep the order they were written in.
+Response JsonResponse(int status, const nlohmann::ordered_json& body);
+
+}  // namespace campos::api

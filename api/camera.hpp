@@ -1,0 +1,73 @@
+// The camera resource: what an operator registers, how it is validated, and its JSON form.
+//   {"id": 3, "name": "lobby", "url": "rtsp://10.0.0.7/stream1", "enabled": true,
+//    "description": "", "created_at": "2026-12-12T05:20:33.120Z", "updated_at": "..."}
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "api/problem.hpp"
+#include "engine/status.hpp"
+
+namespace campos::api {
+
+inline constexpr std::size_t kMaxCameraNameBytes = 128;
+inline constexpr std::size_t kMaxCameraUrlBytes = 2048;
+inline constexpr std::size_t kMaxCameraDescriptionBytes = 2048;
+
+struct Camera {
+  std::int64_t id = 0;  // assigned by the store, never reused
+  std::string name;     // unique, compared without regard to ASCII case
+  std::string url;      // see ValidateCameraUrl
+  bool enabled = true;
+  std::string description;
+  std::int64_t created_at_ms = 0;  // Unix time, milliseconds, UTC
+  std::int64_t updated_at_ms = 0;
+};
+
+// The body of POST /cameras, validated.
+struct CameraCreate {
+  std::string name;
+  std::string url;
+  bool enabled = true;
+  std::string description;
+};
+
+// The body of PATCH /cameras/{id}, validated: only the fields present change.
+struct CameraPatch {
+  std::optional<std::string> name;
+  std::optional<std::string> url;
+  std::optional<bool> enabled;
+  std::optional<std::string> description;
+
+  bool empty() const { return !name && !url && !enabled && !description; }
+};
+
+// Checks a camera URL and says what is wrong with it. Accepted:
+//   rtsp://, rtsps://, http://, https://   with a host (and optional user info and port 1-65535)
+//   file:///absolute/path, file:relative/path
+//   v4l2:///dev/videoN, /dev/videoN         (a V4L2 device; a query string carries options)
+//   an image sequence: a path with one printf integer field and an image extension
+//                      ("frames/%06d.jpg")
+//   sim://SCENE                             (the simulator)
+// No white space or control characters anywhere, at most kMaxCameraUrlBytes bytes.
+engine::Status ValidateCameraUrl(std::string_view url);
+
+// Parses and validates request bodies. On failure the result is empty and `errors` names every
+// field at fault (unknown fields, wrong types, out-of-range values, missing required fields).
+std::optional<CameraCreate> ParseCameraCreate(const nlohmann::json& body,
+                                              std::vector<FieldError>* errors);
+std::optional<CameraPatch> ParseCameraPatch(const nlohmann::json& body,
+                                            std::vector<FieldError>* errors);
+
+nlohmann::ordered_json CameraToJson(const Camera& camera);
+
+// RFC 3339 in UTC with milliseconds: "2026-12-12T05:20:33.120Z".
+std::string FormatTimestamp(std::int64_t unix_ms);
+
+}  // namespace campos::api

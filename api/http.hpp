@@ -1,0 +1,32 @@
+// Transport-neutral HTTP request and response: what the server's Beast layer hands to the API and
+// gets back. Keeping Beast out of api/ lets the API be tested without sockets (OSRM's split).
+#pragma once
+
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace campos::api {
+
+struct Request {
+  std::string method;  // upper case: "GET", "POST", ...
+  std::string target;  // origin form, with the query: "/api/v1/cameras?limit=10"
+  std::vector<std::pair<std::string, std::string>> headers;  // as received
+  std::string body;
+
+  // The first header of that name (case-insensitive), or "" when absent.
+  std::string_view Header(std::string_view name) const;
+};
+
+struct Response {
+  int status = 200;
+  std::string content_type;  // empty: no body
+  std::string body;
+  std::vector<std::pair<std::string, std::string>> headers;  // extra headers (Location, Allow, ...)
+};
+
+// ASCII case-insensitive comparison, for header names and media types.
+bool EqualsIgnoreCase(std::string_view a, std::string_view b);
+
+}  // namespace campos::api

@@ -1,0 +1,1 @@
+# Benchmarks arrive with the engine; see bench/README.md.

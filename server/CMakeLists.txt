@@ -1,0 +1,31 @@
+# campos::server: main, config, the HTTP transport (Beast), the SQLite store and migrations,
+# logging. May depend on everything below it.
+include(${PROJECT_SOURCE_DIR}/cmake/embed_migrations.cmake)
+campos_embed_migrations(
+  OUTPUT ${CMAKE_BINARY_DIR}/generated/server/migrations_embedded.cpp
+  DIRECTORY ${PROJECT_SOURCE_DIR}/migrations
+  FILES
+    0001_cameras.sql
+)
+
+add_library(campos_server
+  camera_store.cpp
+  cli.cpp
+  config.cpp
+  http_server.cpp
+  log.cpp
+  migrations.cpp
+  serve.cpp
+  sqlite.cpp
+  ${CMAKE_BINARY_DIR}/generated/server/migrations_embedded.cpp
+)
+add_library(campos::server ALIAS campos_server)
+target_link_libraries(campos_server
+  PUBLIC campos::api Boost::headers SQLite::SQLite3 Threads::Threads
+  PRIVATE campos_warnings)
+# Beast/Asio: no deprecated interfaces, and a header-only build.
+target_compile_definitions(campos_server PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
+
+add_executable(campos main.cpp)
+target_link_libraries(campos PRIVATE campos::server campos_warnings)
+set_target_properties(campos PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -1,0 +1,64 @@
+#include "server/cli.hpp"
+
+#include <cstdio>
+#include <functional>
+
+#include "engine/version.hpp"
+#include "server/serve.hpp"
+
+namespace campos::server {
+namespace {
+
+struct Command {
+  const char* name;
+  const char* summary;
+  std::function<int(const std::vector<std::string>&)> run;
+};
+
+const std::vector<Command>& Commands() {
+  static const std::vector<Command> commands = {
+      {"serve", "serve the REST API, keeping cameras in a SQLite database", RunServe},
+  };
+  return commands;
+}
+
+std::string Usage() {
+  std::string out =
+      "Usage: campos COMMAND [OPTIONS]\n"
+      "       campos --version\n\n"
+      "campos turns the video of static cameras into the positions of moving targets.\n\n"
+      "Commands:\n";
+  for (const Command& c : Commands()) {
+    std::string name = c.name;
+    out +=
+        "  " + name + std::string(name.size() < 12 ? 12 - name.size() : 1, ' ') + c.summary + "\n";
+  }
+  out += "\nRun 'campos COMMAND --help' for a command's options.\n";
+  return out;
+}
+
+}  // namespace
+
+int RunCli(const std::vector<std::string>& args) {
+  if (args.empty()) {
+    std::fputs(Usage().c_str(), stderr);
+    return 2;
+  }
+  const std::string& first = args.front();
+  if (first == "--version" || first == "version") {
+    std::printf("campos %s\n", engine::kVersion);
+    return 0;
+  }
+  if (first == "-h" || first == "--help" || first == "help") {
+    if (args.size() > 1 && first == "help") return RunCli({args[1], "--help"});
+    std::fputs(Usage().c_str(), stdout);
+    return 0;
+  }
+  for (const Command& c : Commands()) {
+    if (first == c.name) return c.run(std::vector<std::string>(args.begin() + 1, args.end()));
+  }
+  std::fprintf(stderr, "campos: unknown command '%s'\n\n%s", first.c_str(), Usage().c_str());
+  return 2;
+}
+
+}  // namespace campos::server

@@ -1,0 +1,62 @@
+// Configuration of `campos serve`: from command-line flags, then CAMPOS_* environment variables,
+// then a config file, then defaults (the first that sets a value wins). One table of options
+// (kServeOptions) drives the parsing, the environment names, the file keys and --help.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "engine/status.hpp"
+#include "server/log.hpp"
+
+namespace campos::server {
+
+struct ServeConfig {
+  std::string listen_host = "0.0.0.0";
+  std::uint16_t listen_port = 8080;  // 0: any free port (the log line "listening" names it)
+  std::string db_path = "campos.db";
+  int threads = 0;        // HTTP threads; 0: one per core
+  std::string api_token;  // empty: no token required
+  LogLevel log_level = LogLevel::kInfo;
+
+  // True when listen_host can only be reached from this machine.
+  bool ListensOnLoopbackOnly() const;
+};
+
+struct OptionSpec {
+  const char* flag;     // "listen": --listen VALUE or --listen=VALUE; the config file's key
+  const char* env;      // "CAMPOS_LISTEN"
+  const char* metavar;  // "HOST:PORT"
+  const char* help;
+  const char* fallback;  // the default, in words
+};
+extern const std::vector<OptionSpec> kServeOptions;
+
+struct ConfigInputs {
+  std::vector<std::string> args;           // after "serve"
+  std::map<std::string, std::string> env;  // the process environment
+  // Reads the config file; a test passes a fake.
+  std::function<engine::Result<std::string>(const std::string& path)> read_file;
+};
+
+struct ServeCommandLine {
+  bool help = false;
+  ServeConfig config;
+};
+
+// kInvalidArgument with a message naming the flag, variable or file line at fault.
+engine::Result<ServeCommandLine> ResolveServeConfig(const ConfigInputs& inputs);
+
+// "host:port", "[v6]:port" or ":port".
+engine::Status ParseListen(std::string_view text, std::string* host, std::uint16_t* port);
+
+std::string ServeUsage();
+
+// The process environment as a map.
+std::map<std::string, std::string> ProcessEnvironment();
+engine::Result<std::string> ReadTextFile(const std::string& path);
+
+}  // namespace campos::server

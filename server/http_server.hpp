@@ -1,0 +1,65 @@
+// The HTTP/1.1 transport: Beast sessions with keep-alive, body and header limits, read timeouts
+// and a graceful stop. Each request becomes an api::Request, handed to the RequestHandler; the
+// handler's api::Response is written back. Beast stays inside http_server.cpp (it is costly to
+// compile), so this header is plain C++.
+#pragma once
+
+#include <chrono>
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "api/http.hpp"
+#include "engine/status.hpp"
+#include "server/log.hpp"
+
+namespace campos::server {
+
+struct HttpServerOptions {
+  std::string host = "0.0.0.0";
+  std::uint16_t port = 8080;                // 0: any free port; port() says which
+  int threads = 1;                          // io threads running the sessions and the handler
+  std::size_t max_body_bytes = 1 << 20;     // larger bodies get 413
+  std::size_t max_header_bytes = 16 << 10;  // larger headers get 431
+  // A connection that sends nothing for this long is closed (also bounds a slow request).
+  std::chrono::milliseconds read_timeout{30000};
+  // After a stop, requests in flight get this long to finish before the server exits anyway.
+  std::chrono::milliseconds shutdown_grace{10000};
+  bool handle_signals = true;  // SIGINT and SIGTERM stop the server
+  std::string server_header = "campos";
+
+  bool IsValid(std::string* error) const;
+};
+
+// Called on an io thread; must be thread-safe. Exceptions become a 500 answer.
+using RequestHandler = std::function<api::Response(const api::Request&)>;
+
+class HttpServer {
+ public:
+  // Binds and listens; kUnavailable with the reason ("address already in use") when it cannot.
+  static engine::Result<std::unique_ptr<HttpServer>> Create(const HttpServerOptions& options,
+                                                            RequestHandler handler,
+                                                            const Logger* logger);
+  ~HttpServer();
+  HttpServer(const HttpServer&) = delete;
+  HttpServer& operator=(const HttpServer&) = delete;
+
+  // The port it listens on (the chosen one when options.port was 0).
+  std::uint16_t port() const;
+
+  // Serves on options.threads threads (this one among them) until Stop() or a signal, then lets
+  // the requests in flight finish (at most shutdown_grace) and returns.
+  void Run();
+
+  // Thread-safe; may be called before, during or after Run.
+  void Stop();
+
+ private:
+  struct Impl;
+  explicit HttpServer(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace campos::server

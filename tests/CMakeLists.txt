@@ -1,0 +1,43 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Unit tests: one binary per layer, sources listed by name.
+add_executable(engine_tests
+  engine/status_test.cpp
+)
+target_link_libraries(engine_tests PRIVATE campos::engine GTest::gmock_main campos_warnings)
+gtest_discover_tests(engine_tests DISCOVERY_TIMEOUT 60)
+
+add_executable(api_tests
+  api/api_test.cpp
+  api/camera_test.cpp
+)
+target_link_libraries(api_tests PRIVATE campos::api GTest::gmock_main campos_warnings)
+gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
+
+add_executable(server_tests
+  server/camera_store_test.cpp
+  server/config_test.cpp
+  server/migrations_test.cpp
+)
+target_link_libraries(server_tests PRIVATE campos::server GTest::gmock_main campos_warnings)
+gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS threaded)
+
+# Integration tests: the real binary, real sockets, a real SQLite file.
+add_executable(integration_tests
+  integration/serve_test.cpp
+  support/campos_process.cpp
+  support/http_client.cpp
+)
+target_link_libraries(integration_tests PRIVATE
+  nlohmann_json::nlohmann_json SQLite::SQLite3 Threads::Threads GTest::gmock_main campos_warnings)
+target_include_directories(integration_tests PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(integration_tests PRIVATE CAMPOS_BINARY="$<TARGET_FILE:campos>")
+add_dependencies(integration_tests campos)
+gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "integration;threaded" TIMEOUT 300)
+
+# Checks on the tree itself.
+add_test(NAME check.format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format)
+add_test(NAME check.layers COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layers ${PROJECT_SOURCE_DIR})
+add_test(NAME check.layers_catches_violations
+         COMMAND ${PROJECT_SOURCE_DIR}/tests/scripts/check_layers_test.sh ${PROJECT_SOURCE_DIR}/scripts/check-layers)

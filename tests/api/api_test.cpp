@@ -1,0 +1,247 @@
+// The API's behaviour without sockets: routing, token, content type, the error model, and the
+// OpenAPI document's agreement with the router.
+#include "api/api.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "tests/support/memory_camera_repository.hpp"
+
+namespace campos::api {
+namespace {
+
+using ::testing::HasSubstr;
+
+class ApiTest : public ::testing::Test {
+ protected:
+  Response Call(std::string method, std::string target, std::string body = "",
+                std::string content_type = "application/json", std::string auth = "") {
+    Request r;
+    r.method = std::move(method);
+    r.target = std::move(target);
+    r.body = std::move(body);
+    if (!content_type.empty()) r.headers.emplace_back("content-type", content_type);
+    if (!auth.empty()) r.headers.emplace_back("Authorization", auth);
+    return api_->Handle(r);
+  }
+
+  static nlohmann::json Json(const Response& r) { return nlohmann::json::parse(r.body); }
+
+  // Checks the RFC 9457 shape and returns the body.
+  static nlohmann::json ExpectProblem(const Response& r, int status, std::string_view slug) {
+    EXPECT_EQ(r.status, status) << r.body;
+    EXPECT_EQ(r.content_type, "application/problem+json");
+    nlohmann::json j = Json(r);
+    EXPECT_EQ(j["type"], "urn:campos:problem:" + std::string(slug)) << r.body;
+    EXPECT_EQ(j["status"], status);
+    EXPECT_TRUE(j["title"].is_string());
+    EXPECT_TRUE(j["detail"].is_string());
+    return j;
+  }
+
+  void UseToken(std::string token) {
+    api_ = std::make_unique<Api>(&repo_, nullptr, ApiOptions{std::move(token)});
+  }
+
+  testing::MemoryCameraRepository repo_;
+  engine::Status readiness_ = engine::Status::Ok();
+  std::unique_ptr<Api> api_ = std::make_unique<Api>(
+      &repo_, [this] { return readiness_; }, ApiOptions{});
+};
+
+TEST_F(ApiTest, CreateGetListPatchDelete) {
+  Response created = Call("POST", "/api/v1/cameras", R"({"name":"lobby","url":"sim://demo"})");
+  ASSERT_EQ(created.status, 201) << created.body;
+  nlohmann::json camera = Json(created);
+  EXPECT_EQ(camera["name"], "lobby");
+  EXPECT_EQ(camera["enabled"], true);
+  std::string id = std::to_string(camera["id"].get<int>());
+  EXPECT_THAT(created.headers, ::testing::Contains(std::pair<std::string, std::string>(
+                                   "Location", "/api/v1/cameras/" + id)));
+
+  Response got = Call("GET", "/api/v1/cameras/" + id);
+  EXPECT_EQ(got.status, 200);
+  EXPECT_EQ(Json(got), camera);
+
+  Response list = Call("GET", "/api/v1/cameras/");  // trailing slash is the same path
+  ASSERT_EQ(list.status, 200);
+  EXPECT_EQ(Json(list)["cameras"].size(), 1u);
+
+  Response patched = Call("PATCH", "/api/v1/cameras/" + id, R"({"enabled":false})",
+                          "application/merge-patch+json");
+  ASSERT_EQ(patched.status, 200) << patched.body;
+  EXPECT_EQ(Json(patched)["enabled"], false);
+  EXPECT_EQ(Json(patched)["name"], "lobby");
+
+  EXPECT_EQ(Call("DELETE", "/api/v1/cameras/" + id).status, 204);
+  ExpectProblem(Call("GET", "/api/v1/cameras/" + id), 404, "not-found");
+  ExpectProblem(Call("DELETE", "/api/v1/cameras/" + id), 404, "not-found");
+}
+
+TEST_F(ApiTest, MalformedJsonIs400AndChangesNothing) {
+  for (const char* body : {"", "{", "{\"name\":", "not json", "{\"name\":\"a\",}", "\xff\xfe"}) {
+    nlohmann::json p = ExpectProblem(Call("POST", "/api/v1/cameras", body), 400, "malformed-json");
+    EXPECT_THAT(p["detail"].get<std::string>(),
+                ::testing::AnyOf(HasSubstr("not valid JSON"), HasSubstr("empty")));
+  }
+  EXPECT_TRUE(repo_.List()->empty());
+}
+
+TEST_F(ApiTest, DeepNestingIsRefusedBeforeParsing) {
+  std::string deep(100000, '[');
+  nlohmann::json p = ExpectProblem(Call("POST", "/api/v1/cameras", deep), 400, "malformed-json");
+  EXPECT_THAT(p["detail"].get<std::string>(), HasSubstr("deeper than 64"));
+  // Brackets inside strings do not count.
+  Response ok =
+      Call("POST", "/api/v1/cameras",
+           R"({"name":"[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[[",)"
+           R"("url":"sim://demo"})");
+  EXPECT_EQ(ok.status, 201) << ok.body;
+}
+
+TEST_F(ApiTest, InvalidFieldsNameTheField) {
+  nlohmann::json p = ExpectProblem(
+      Call("POST", "/api/v1/cameras", R"({"name":"a","url":"ftp://x"})"), 400, "invalid-field");
+  EXPECT_EQ(p["field"], "/url");
+  ASSERT_EQ(p["errors"].size(), 1u);
+  EXPECT_EQ(p["errors"][0]["field"], "/url");
+
+  p = ExpectProblem(Call("POST", "/api/v1/cameras", R"({"name":"a","url":"sim://d","x":1})"), 400,
+                    "invalid-field");
+  EXPECT_EQ(p["field"], "/x");
+  EXPECT_TRUE(repo_.List()->empty());
+}
+
+TEST_F(ApiTest, DuplicateNameIs409CaseInsensitive) {
+  ASSERT_EQ(Call("POST", "/api/v1/cameras", R"({"name":"Lobby","url":"sim://a"})").status, 201);
+  ExpectProblem(Call("POST", "/api/v1/cameras", R"({"name":"lobby","url":"sim://b"})"), 409,
+                "conflict");
+  ASSERT_EQ(Call("POST", "/api/v1/cameras", R"({"name":"Gate","url":"sim://c"})").status, 201);
+  ExpectProblem(Call("PATCH", "/api/v1/cameras/2", R"({"name":"LOBBY","url":"sim://z"})"), 409,
+                "conflict");
+  // The failed patch changed nothing, not even the url it also carried.
+  EXPECT_EQ(repo_.Get(2)->url, "sim://c");
+  EXPECT_EQ(repo_.Get(2)->name, "Gate");
+}
+
+TEST_F(ApiTest, UnknownPathsAndIdsAre404) {
+  ExpectProblem(Call("GET", "/api/v1/nothing"), 404, "not-found");
+  ExpectProblem(Call("GET", "/"), 404, "not-found");
+  for (const char* id : {"0", "-1", "abc", "1.5", "99999999999999999999999", "7"}) {
+    ExpectProblem(Call("GET", std::string("/api/v1/cameras/") + id), 404, "not-found");
+    ExpectProblem(Call("PATCH", std::string("/api/v1/cameras/") + id, R"({"enabled":true})"), 404,
+                  "not-found");
+  }
+}
+
+TEST_F(ApiTest, WrongMethodIs405WithAllow) {
+  Response r = Call("PUT", "/api/v1/cameras", "{}");
+  ExpectProblem(r, 405, "method-not-allowed");
+  EXPECT_THAT(r.headers,
+              ::testing::Contains(std::pair<std::string, std::string>("Allow", "GET, POST")));
+  ExpectProblem(Call("POST", "/healthz", "{}"), 405, "method-not-allowed");
+}
+
+TEST_F(ApiTest, WrongContentTypeIs415) {
+  for (const char* type :
+       {"", "text/plain", "application/x-www-form-urlencoded", "application/jsonx"}) {
+    ExpectProblem(Call("POST", "/api/v1/cameras", R"({"name":"a","url":"sim://d"})", type), 415,
+                  "unsupported-media-type");
+  }
+  EXPECT_EQ(Call("POST", "/api/v1/cameras", R"({"name":"a","url":"sim://d"})",
+                 "Application/JSON; charset=utf-8")
+                .status,
+            201);
+}
+
+TEST_F(ApiTest, TokenGuardsMutatingRequestsOnly) {
+  UseToken("s3cret-token");
+  const std::string body = R"({"name":"a","url":"sim://d"})";
+  Response missing = Call("POST", "/api/v1/cameras", body);
+  ExpectProblem(missing, 401, "unauthorized");
+  EXPECT_THAT(missing.headers, ::testing::Contains(::testing::Key("WWW-Authenticate")));
+  ExpectProblem(Call("POST", "/api/v1/cameras", body, "application/json", "Bearer wrong"), 401,
+                "unauthorized");
+  ExpectProblem(Call("POST", "/api/v1/cameras", body, "application/json", "Bearer s3cret-toke"),
+                401, "unauthorized");
+  ExpectProblem(Call("POST", "/api/v1/cameras", body, "application/json", "s3cret-token"), 401,
+                "unauthorized");
+  EXPECT_TRUE(repo_.List()->empty());
+  EXPECT_EQ(Call("POST", "/api/v1/cameras", body, "application/json", "Bearer s3cret-token").status,
+            201);
+  EXPECT_EQ(Call("GET", "/api/v1/cameras").status, 200);
+  ExpectProblem(Call("DELETE", "/api/v1/cameras/1"), 401, "unauthorized");
+  ExpectProblem(Call("PATCH", "/api/v1/cameras/1", "{}"), 401, "unauthorized");
+  EXPECT_EQ(repo_.List()->size(), 1u);
+}
+
+TEST_F(ApiTest, HealthAndReadiness) {
+  Response health = Call("GET", "/healthz");
+  EXPECT_EQ(health.status, 200);
+  EXPECT_EQ(Json(health)["status"], "ok");
+  EXPECT_EQ(Call("GET", "/readyz").status, 200);
+  readiness_ = engine::Unavailable("database is locked");
+  nlohmann::json p = ExpectProblem(Call("GET", "/readyz"), 503, "unavailable");
+  EXPECT_THAT(p["detail"].get<std::string>(), HasSubstr("database is locked"));
+}
+
+// The OpenAPI document describes exactly the routes the router serves, and every reference in it
+// resolves.
+TEST_F(ApiTest, OpenApiMatchesRoutes) {
+  Response r = Call("GET", "/api/v1/openapi.json");
+  ASSERT_EQ(r.status, 200);
+  nlohmann::json doc = Json(r);
+  EXPECT_EQ(doc["openapi"], "3.1.0");
+
+  std::set<std::string> documented;
+  for (const auto& [path, item] : doc["paths"].items()) {
+    for (const auto& [method, op] : item.items()) {
+      if (method == "parameters") continue;
+      std::string upper = method;
+      for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+      documented.insert(upper + " " + path);
+      EXPECT_TRUE(op.contains("responses")) << method << " " << path;
+      EXPECT_TRUE(op.contains("operationId")) << method << " " << path;
+    }
+  }
+  std::set<std::string> served;
+  for (const RouteInfo& route : api_->Routes()) {
+    for (const std::string& method : route.methods) served.insert(method + " " + route.path);
+  }
+  EXPECT_EQ(documented, served);
+
+  // Every "$ref" points at something that exists.
+  std::function<void(const nlohmann::json&)> check = [&](const nlohmann::json& node) {
+    if (node.is_object()) {
+      if (node.contains("$ref")) {
+        std::string ref = node["$ref"];
+        ASSERT_EQ(ref.rfind("#/", 0), 0u) << ref;
+        EXPECT_NO_THROW((void)doc.at(nlohmann::json::json_pointer(ref.substr(1)))) << ref;
+      }
+      for (const auto& [k, v] : node.items()) check(v);
+    } else if (node.is_array()) {
+      for (const auto& v : node) check(v);
+    }
+  };
+  check(doc);
+}
+
+// A camera answer carries exactly the properties its schema lists.
+TEST_F(ApiTest, CameraAnswersMatchTheSchema) {
+  nlohmann::json schema = OpenApiDocument()["components"]["schemas"]["Camera"];
+  Response created = Call("POST", "/api/v1/cameras", R"({"name":"a","url":"sim://d"})");
+  nlohmann::json camera = Json(created);
+  std::set<std::string> got;
+  std::set<std::string> want;
+  for (const auto& [k, v] : camera.items()) got.insert(k);
+  for (const auto& [k, v] : schema["properties"].items()) want.insert(k);
+  EXPECT_EQ(got, want);
+  std::set<std::string> required(schema["required"].begin(), schema["required"].end());
+  EXPECT_EQ(required, want);
+}
+
+}  // namespace
+}  // namespace campos::api

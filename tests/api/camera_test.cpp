@@ -1,0 +1,160 @@
+#include "api/camera.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <nlohmann/json.hpp>
+
+namespace campos::api {
+namespace {
+
+using ::testing::ElementsAre;
+using ::testing::Field;
+using ::testing::HasSubstr;
+
+class AcceptedUrl : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(AcceptedUrl, IsValid) {
+  engine::Status s = ValidateCameraUrl(GetParam());
+  EXPECT_TRUE(s.ok()) << GetParam() << ": " << s.message();
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Sources, AcceptedUrl,
+    ::testing::Values("rtsp://10.0.0.7/stream1", "rtsp://user:pa%40ss@cam.local:554/h264?x=1",
+                      "RTSP://CAM/1", "rtsps://cam.example.org:322/live", "http://10.0.0.3/mjpg",
+                      "https://cam.example.org/video.mjpg", "rtsp://[fe80::1]:8554/s",
+                      "rtsp://[::1]/s", "file:///var/video/lobby.mp4", "file:clips/a.mp4",
+                      "file://localhost/var/a.mp4", "v4l2:///dev/video0",
+                      "v4l2:///dev/video12?width=1280&height=720&fps=30", "/dev/video2",
+                      "frames/%06d.jpg", "/data/seq/img%d.PNG", "shots/100%%/%04d.png",
+                      "sim://demo", "sim://scenes/yard.json?seed=3"));
+
+class RejectedUrl : public ::testing::TestWithParam<std::pair<const char*, const char*>> {};
+
+TEST_P(RejectedUrl, SaysWhy) {
+  engine::Status s = ValidateCameraUrl(GetParam().first);
+  ASSERT_FALSE(s.ok()) << GetParam().first;
+  EXPECT_EQ(s.code(), engine::StatusCode::kInvalidArgument);
+  EXPECT_THAT(s.message(), HasSubstr(GetParam().second)) << GetParam().first;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Sources, RejectedUrl,
+    ::testing::Values(
+        std::pair{"", "must not be empty"}, std::pair{"ftp://host/a", "not a supported source"},
+        std::pair{"rtsp://", "needs a host"}, std::pair{"rtsp:///path", "needs a host"},
+        std::pair{"rtsp://cam:0/s", "port must be"},
+        std::pair{"rtsp://cam:65536/s", "port must be"},
+        std::pair{"rtsp://cam:http/s", "port must be"}, std::pair{"rtsp://cam:/s", "empty port"},
+        std::pair{"rtsp://[fe80::1/s", "missing its ']'"},
+        std::pair{"http://ca$m/x", "invalid character"},
+        std::pair{"rtsp://cam/a b", "spaces or control"},
+        std::pair{"rtsp://cam/\x01", "spaces or control"},
+        std::pair{"file://", "file:///absolute/path"},
+        std::pair{"file://videos/a.mp4", "file:///absolute/path"},
+        std::pair{"v4l2://video0", "must name a device"},
+        std::pair{"v4l2:///dev/sda", "must name a device"},
+        std::pair{"/dev/sda", "not a supported source"},
+        std::pair{"/dev/video", "not a supported source"},
+        std::pair{"frames/%06d.txt", "not a supported source"},
+        std::pair{"frames/%s.jpg", "not a supported source"},
+        std::pair{"frames/%d/%d.jpg", "not a supported source"},
+        std::pair{"frames/plain.jpg", "not a supported source"},
+        std::pair{"sim://", "must name a scene"}, std::pair{"lobby", "not a supported source"}));
+
+TEST(CameraUrl, LengthIsBounded) {
+  std::string url = "rtsp://cam/" + std::string(kMaxCameraUrlBytes, 'a');
+  EXPECT_THAT(ValidateCameraUrl(url).message(), HasSubstr("at most 2048 bytes"));
+}
+
+TEST(ParseCameraCreate, FillsDefaults) {
+  std::vector<FieldError> errors;
+  auto create =
+      ParseCameraCreate(nlohmann::json::parse(R"({"name":"lobby","url":"sim://demo"})"), &errors);
+  ASSERT_TRUE(create.has_value());
+  EXPECT_TRUE(errors.empty());
+  EXPECT_EQ(create->name, "lobby");
+  EXPECT_EQ(create->url, "sim://demo");
+  EXPECT_TRUE(create->enabled);
+  EXPECT_EQ(create->description, "");
+}
+
+TEST(ParseCameraCreate, ReportsEveryFieldAtFault) {
+  std::vector<FieldError> errors;
+  auto create = ParseCameraCreate(
+      nlohmann::json::parse(R"({"name":3,"enabled":"yes","colour":"red","id":9})"), &errors);
+  EXPECT_FALSE(create.has_value());
+  std::vector<std::string> fields;
+  for (const FieldError& e : errors) fields.push_back(e.field);
+  std::sort(fields.begin(), fields.end());
+  EXPECT_THAT(fields, ElementsAre("/colour", "/enabled", "/id", "/name", "/url"));
+}
+
+TEST(ParseCameraCreate, RejectsNonObjects) {
+  for (const char* body : {"[]", "\"camera\"", "12", "null", "true"}) {
+    std::vector<FieldError> errors;
+    EXPECT_FALSE(ParseCameraCreate(nlohmann::json::parse(body), &errors).has_value()) << body;
+    EXPECT_THAT(errors, ElementsAre(Field(&FieldError::field, ""))) << body;
+  }
+}
+
+TEST(ParseCameraCreate, ChecksNameText) {
+  struct Case {
+    std::string name;
+    const char* why;
+  };
+  for (const Case& c :
+       {Case{"", "must not be empty"}, Case{"   ", "must not be empty"},
+        Case{" lobby", "start or end with a space"}, Case{"lobby\n", "control characters"},
+        Case{std::string(kMaxCameraNameBytes + 1, 'n'), "at most 128 bytes"}}) {
+    std::vector<FieldError> errors;
+    nlohmann::json body = {{"name", c.name}, {"url", "sim://demo"}};
+    EXPECT_FALSE(ParseCameraCreate(body, &errors).has_value()) << c.name;
+    ASSERT_EQ(errors.size(), 1u) << c.name;
+    EXPECT_EQ(errors[0].field, "/name");
+    EXPECT_THAT(errors[0].detail, HasSubstr(c.why));
+  }
+  std::vector<FieldError> errors;
+  nlohmann::json unicode = {{"name", "Eingang Süd – Kamera 2"}, {"url", "sim://demo"}};
+  EXPECT_TRUE(ParseCameraCreate(unicode, &errors).has_value());
+}
+
+TEST(ParseCameraPatch, OnlyPresentFields) {
+  std::vector<FieldError> errors;
+  auto patch = ParseCameraPatch(nlohmann::json::parse(R"({"enabled":false})"), &errors);
+  ASSERT_TRUE(patch.has_value());
+  EXPECT_EQ(patch->enabled, false);
+  EXPECT_FALSE(patch->name.has_value());
+  EXPECT_FALSE(patch->url.has_value());
+  EXPECT_FALSE(patch->empty());
+
+  auto empty = ParseCameraPatch(nlohmann::json::object(), &errors);
+  ASSERT_TRUE(empty.has_value());
+  EXPECT_TRUE(empty->empty());
+}
+
+TEST(ParseCameraPatch, RejectsNullAndReadOnly) {
+  std::vector<FieldError> errors;
+  auto patch = ParseCameraPatch(nlohmann::json::parse(R"({"url":null,"created_at":"x"})"), &errors);
+  EXPECT_FALSE(patch.has_value());
+  ASSERT_EQ(errors.size(), 2u);
+}
+
+TEST(CameraToJson, HasEveryField) {
+  Camera c{5, "gate", "rtsp://cam/1", false, "north gate", 1765516833120, 1765516834000};
+  nlohmann::ordered_json j = CameraToJson(c);
+  EXPECT_EQ(
+      j.dump(),
+      R"({"id":5,"name":"gate","url":"rtsp://cam/1","enabled":false,"description":"north gate",)"
+      R"("created_at":"2025-12-12T05:20:33.120Z","updated_at":"2025-12-12T05:20:34.000Z"})");
+}
+
+TEST(FormatTimestamp, Rfc3339Utc) {
+  EXPECT_EQ(FormatTimestamp(0), "1970-01-01T00:00:00.000Z");
+  EXPECT_EQ(FormatTimestamp(951782400007), "2000-02-29T00:00:00.007Z");
+  EXPECT_EQ(FormatTimestamp(-1), "1969-12-31T23:59:59.999Z");
+}
+
+}  // namespace
+}  // namespace campos::api

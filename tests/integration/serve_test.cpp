@@ -1,0 +1,437 @@
+// The real `campos serve` binary on a free loopback port with a temporary SQLite file: every
+// endpoint, every error of the error model, restarts, bad bytes on the wire, start-up refusals.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include "tests/support/campos_process.hpp"
+#include "tests/support/http_client.hpp"
+#include "tests/support/temp_dir.hpp"
+
+namespace campos::testing {
+namespace {
+
+using ::testing::HasSubstr;
+
+constexpr const char* kCameras = "/api/v1/cameras";
+
+void ExpectProblem(const HttpReply& r, int status, const std::string& slug) {
+  EXPECT_EQ(r.status, status) << r.body;
+  EXPECT_EQ(r.Header("content-type"), "application/problem+json") << r.body;
+  if (r.body.empty()) return;
+  nlohmann::json j = r.Json();
+  EXPECT_EQ(j["type"], "urn:campos:problem:" + slug) << r.body;
+  EXPECT_EQ(j["status"], status);
+  EXPECT_TRUE(j["title"].is_string());
+  EXPECT_TRUE(j["detail"].is_string());
+}
+
+class ServeTest : public ::testing::Test {
+ protected:
+  void StartServer(const std::vector<std::string>& extra = {},
+                   const std::map<std::string, std::string>& env = {}) {
+    std::string failure;
+    server_ = CamposServer::Start(db_, extra, env, &failure);
+    ASSERT_NE(server_, nullptr) << failure;
+  }
+  int port() const { return server_->port(); }
+
+  nlohmann::json CamerasNow() {
+    HttpReply r = Http(port(), "GET", kCameras);
+    EXPECT_EQ(r.status, 200);
+    return r.Json()["cameras"];
+  }
+
+  TempDir dir_;
+  std::string db_ = dir_.File("campos.db");
+  std::unique_ptr<CamposServer> server_;
+};
+
+TEST_F(ServeTest, HealthReadinessAndOpenApi) {
+  StartServer();
+  HttpReply health = Http(port(), "GET", "/healthz");
+  EXPECT_EQ(health.status, 200);
+  EXPECT_EQ(health.Json()["status"], "ok");
+  EXPECT_THAT(health.Header("server"), HasSubstr("campos/"));
+  HttpReply ready = Http(port(), "GET", "/readyz");
+  EXPECT_EQ(ready.status, 200);
+  EXPECT_EQ(ready.Json()["database"], "ok");
+  HttpReply doc = Http(port(), "GET", "/api/v1/openapi.json");
+  ASSERT_EQ(doc.status, 200);
+  nlohmann::json paths = doc.Json()["paths"];
+  std::set<std::string> names;
+  for (const auto& [path, item] : paths.items()) names.insert(path);
+  // Every documented path answers (a template with a camera that exists).
+  ASSERT_EQ(Http(port(), "POST", kCameras, R"({"name":"x","url":"sim://demo"})").status, 201);
+  for (const std::string& path : names) {
+    std::string concrete = path;
+    if (auto p = concrete.find("{id}"); p != std::string::npos) concrete.replace(p, 4, "1");
+    EXPECT_EQ(Http(port(), "GET", concrete).status, 200) << path;
+  }
+  EXPECT_EQ(names, (std::set<std::string>{"/healthz", "/readyz", "/api/v1/openapi.json",
+                                          "/api/v1/cameras", "/api/v1/cameras/{id}"}));
+}
+
+TEST_F(ServeTest, CameraLifecycle) {
+  StartServer();
+  HttpReply created =
+      Http(port(), "POST", kCameras,
+           R"({"name":"Lobby","url":"rtsp://127.0.0.1:8554/lobby","description":"main hall"})");
+  ASSERT_EQ(created.status, 201) << created.body;
+  nlohmann::json camera = created.Json();
+  int id = camera["id"];
+  EXPECT_EQ(created.Header("location"), std::string(kCameras) + "/" + std::to_string(id));
+  EXPECT_EQ(camera["enabled"], true);
+  EXPECT_EQ(camera["description"], "main hall");
+  EXPECT_THAT(
+      camera["created_at"].get<std::string>(),
+      ::testing::MatchesRegex("[0-9]{4}-[0-9]{2}-[0-9]{2}T[0-9]{2}:[0-9]{2}:[0-9]{2}[.][0-9]{3}Z"));
+
+  std::string item = std::string(kCameras) + "/" + std::to_string(id);
+  EXPECT_EQ(Http(port(), "GET", item).Json(), camera);
+  EXPECT_EQ(CamerasNow().size(), 1u);
+
+  HttpReply patched = Http(port(), "PATCH", item, R"({"enabled":false,"url":"/dev/video0"})");
+  ASSERT_EQ(patched.status, 200) << patched.body;
+  EXPECT_EQ(patched.Json()["enabled"], false);
+  EXPECT_EQ(patched.Json()["url"], "/dev/video0");
+  EXPECT_EQ(patched.Json()["name"], "Lobby");
+
+  HttpReply deleted = Http(port(), "DELETE", item);
+  EXPECT_EQ(deleted.status, 204);
+  EXPECT_EQ(deleted.body, "");
+  EXPECT_EQ(deleted.Header("content-length"), "");
+  ExpectProblem(Http(port(), "GET", item), 404, "not-found");
+  ExpectProblem(Http(port(), "DELETE", item), 404, "not-found");
+  ExpectProblem(Http(port(), "PATCH", item, R"({"enabled":true})"), 404, "not-found");
+  EXPECT_TRUE(CamerasNow().empty());
+}
+
+TEST_F(ServeTest, EveryErrorOfTheModelAndNothingChanges) {
+  StartServer();
+  ASSERT_EQ(Http(port(), "POST", kCameras, R"({"name":"gate","url":"sim://demo"})").status, 201);
+  nlohmann::json before = CamerasNow();
+
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"gate",)"), 400, "malformed-json");
+  ExpectProblem(Http(port(), "POST", kCameras, R"([1,2,3])"), 400, "invalid-field");
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":7,"url":"sim://d"})"), 400,
+                "invalid-field");
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"n","url":"gopher://x"})"), 400,
+                "invalid-field");
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"n","url":"sim://d","extra":true})"), 400,
+                "invalid-field");
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"url":"sim://d"})"), 400, "invalid-field");
+  ExpectProblem(Http(port(), "PATCH", std::string(kCameras) + "/1", R"({"enabled":"no"})"), 400,
+                "invalid-field");
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"GATE","url":"sim://d"})"), 409,
+                "conflict");
+  ExpectProblem(Http(port(), "GET", "/api/v1/elsewhere"), 404, "not-found");
+  HttpReply put = Http(port(), "PUT", kCameras, "{}");
+  ExpectProblem(put, 405, "method-not-allowed");
+  EXPECT_EQ(put.Header("allow"), "GET, POST");
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"n","url":"sim://d"})",
+                     {{"Content-Type", "text/plain"}}),
+                415, "unsupported-media-type");
+  std::string big =
+      R"({"name":"n","url":"sim://d","description":")" + std::string(2 << 20, 'a') + "\"}";
+  ExpectProblem(Http(port(), "POST", kCameras, big), 413, "payload-too-large");
+  ExpectProblem(Http(port(), "POST", kCameras, std::string(100000, '[')), 400, "malformed-json");
+
+  EXPECT_EQ(CamerasNow(), before);
+  EXPECT_EQ(Http(port(), "GET", "/healthz").status, 200);
+}
+
+TEST_F(ServeTest, TokenFromEnvironmentGuardsMutations) {
+  StartServer({}, {{"CAMPOS_API_TOKEN", "t0ken"}});
+  const std::string body = R"({"name":"a","url":"sim://demo"})";
+  HttpReply missing = Http(port(), "POST", kCameras, body);
+  ExpectProblem(missing, 401, "unauthorized");
+  EXPECT_THAT(missing.Header("www-authenticate"), HasSubstr("Bearer"));
+  ExpectProblem(Http(port(), "POST", kCameras, body, {{"Authorization", "Bearer nope"}}), 401,
+                "unauthorized");
+  EXPECT_TRUE(CamerasNow().empty());
+  ASSERT_EQ(Http(port(), "POST", kCameras, body, {{"Authorization", "Bearer t0ken"}}).status, 201);
+  ExpectProblem(Http(port(), "DELETE", std::string(kCameras) + "/1"), 401, "unauthorized");
+  EXPECT_EQ(Http(port(), "GET", std::string(kCameras) + "/1").status, 200);  // reads stay open
+  EXPECT_EQ(
+      Http(port(), "DELETE", std::string(kCameras) + "/1", "", {{"Authorization", "Bearer t0ken"}})
+          .status,
+      204);
+}
+
+TEST_F(ServeTest, CamerasSurviveARestart) {
+  StartServer();
+  for (const char* name : {"north", "south", "east"}) {
+    std::string body = std::string(R"({"name":")") + name + R"(","url":"sim://demo"})";
+    ASSERT_EQ(Http(port(), "POST", kCameras, body).status, 201);
+  }
+  ASSERT_EQ(Http(port(), "DELETE", std::string(kCameras) + "/2").status, 204);
+  nlohmann::json before = CamerasNow();
+  EXPECT_EQ(server_->Stop(SIGTERM), 0) << server_->Log();
+  EXPECT_THAT(server_->Log(), HasSubstr("\"event\":\"stopped\""));
+
+  StartServer();
+  EXPECT_EQ(CamerasNow(), before);
+  // The schema was found migrated, not applied again.
+  EXPECT_THAT(server_->Log(), HasSubstr("\"applied\":[]"));
+  HttpReply next = Http(port(), "POST", kCameras, R"({"name":"west","url":"sim://demo"})");
+  EXPECT_EQ(next.Json()["id"], 4);  // ids are not reused
+}
+
+TEST_F(ServeTest, KeepAliveServesManyRequestsOnOneConnection) {
+  StartServer();
+  HttpConnection c(port());
+  ASSERT_TRUE(c.connected());
+  for (int i = 0; i < 20; ++i) {
+    auto r = c.Request("GET", "/healthz");
+    ASSERT_TRUE(r.has_value()) << i;
+    EXPECT_EQ(r->status, 200);
+  }
+  auto created = c.Request("POST", kCameras, R"({"name":"k","url":"sim://demo"})");
+  ASSERT_TRUE(created.has_value());
+  EXPECT_EQ(created->status, 201);
+  // An error answer keeps the connection too.
+  auto bad = c.Request("POST", kCameras, "{");
+  ASSERT_TRUE(bad.has_value());
+  EXPECT_EQ(bad->status, 400);
+  auto after = c.Request("GET", kCameras);
+  ASSERT_TRUE(after.has_value());
+  EXPECT_EQ(after->Json()["cameras"].size(), 1u);
+}
+
+TEST_F(ServeTest, BadBytesOnTheWireDoNotHarmTheServer) {
+  StartServer();
+  ASSERT_EQ(Http(port(), "POST", kCameras, R"({"name":"keep","url":"sim://demo"})").status, 201);
+  nlohmann::json before = CamerasNow();
+
+  {  // Not HTTP at all.
+    HttpConnection c(port());
+    ASSERT_TRUE(c.SendRaw("HELLO THERE\r\n\r\n"));
+    auto r = c.ReadReply();
+    ASSERT_TRUE(r.has_value());
+    ExpectProblem(*r, 400, "bad-request");
+    EXPECT_TRUE(c.WaitClosed());
+  }
+  {  // A bad header line.
+    HttpConnection c(port());
+    ASSERT_TRUE(c.SendRaw("GET /healthz HTTP/1.1\r\nHost 127.0.0.1\r\n\r\n"));
+    auto r = c.ReadReply();
+    ASSERT_TRUE(r.has_value());
+    EXPECT_EQ(r->status, 400);
+  }
+  {  // A bad Content-Length.
+    HttpConnection c(port());
+    ASSERT_TRUE(
+        c.SendRaw("POST /api/v1/cameras HTTP/1.1\r\nHost: x\r\nContent-Length: abc\r\n\r\n"));
+    auto r = c.ReadReply();
+    ASSERT_TRUE(r.has_value());
+    EXPECT_EQ(r->status, 400);
+  }
+  {  // Truncated: the body stops half-way and the client goes.
+    HttpConnection c(port());
+    ASSERT_TRUE(
+        c.SendRaw("POST /api/v1/cameras HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                  "Content-Length: 100\r\n\r\n{\"name\":\"half\","));
+  }
+  {  // Truncated in the header.
+    HttpConnection c(port());
+    ASSERT_TRUE(c.SendRaw("PATCH /api/v1/cameras/1 HTTP/1.1\r\nHost: x\r\nContent-Ty"));
+  }
+  {  // Announced as too large: answered 413 at once, before any body is sent.
+    HttpConnection c(port());
+    ASSERT_TRUE(
+        c.SendRaw("POST /api/v1/cameras HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                  "Content-Length: 5000000\r\n\r\n"));
+    auto r = c.ReadReply();
+    ASSERT_TRUE(r.has_value());
+    ExpectProblem(*r, 413, "payload-too-large");
+  }
+  {  // Chunked and too large.
+    HttpConnection c(port());
+    std::string chunk(512 * 1024, 'x');
+    std::string request =
+        "POST /api/v1/cameras HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+        "Transfer-Encoding: chunked\r\n\r\n";
+    char size[32];
+    std::snprintf(size, sizeof size, "%zx\r\n", chunk.size());
+    for (int i = 0; i < 3; ++i) request += size + chunk + "\r\n";
+    request += "0\r\n\r\n";
+    c.SendRaw(request);  // the server may close before it has read everything
+    auto r = c.ReadReply();
+    ASSERT_TRUE(r.has_value());
+    EXPECT_EQ(r->status, 413);
+  }
+  {  // Headers over the limit.
+    HttpConnection c(port());
+    ASSERT_TRUE(c.SendRaw("GET /healthz HTTP/1.1\r\nHost: x\r\nX-Big: " + std::string(40000, 'h') +
+                          "\r\n\r\n"));
+    auto r = c.ReadReply();
+    ASSERT_TRUE(r.has_value());
+    ExpectProblem(*r, 431, "header-too-large");
+  }
+  {  // Expect: 100-continue is honoured.
+    HttpConnection c(port());
+    std::string body = R"({"name":"continued","url":"sim://demo"})";
+    ASSERT_TRUE(
+        c.SendRaw("POST /api/v1/cameras HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+                  "Expect: 100-continue\r\nContent-Length: " +
+                  std::to_string(body.size()) + "\r\n\r\n"));
+    auto interim = c.ReadReply(/*skip_continue=*/false);  // sent before the body
+    ASSERT_TRUE(interim.has_value());
+    EXPECT_EQ(interim->status, 100);
+    ASSERT_TRUE(c.SendRaw(body));
+    auto created = c.ReadReply();
+    ASSERT_TRUE(created.has_value());
+    EXPECT_EQ(created->status, 201) << created->body;
+    std::string item =
+        std::string(kCameras) + "/" + std::to_string(created->Json()["id"].get<int>());
+    ASSERT_EQ(Http(port(), "DELETE", item).status, 204);
+  }
+  EXPECT_EQ(Http(port(), "GET", "/healthz").status, 200);
+  EXPECT_EQ(CamerasNow(), before);
+}
+
+TEST_F(ServeTest, ParallelClients) {
+  StartServer({"--threads", "4"});
+  std::vector<std::thread> clients;
+  std::atomic<int> created{0};
+  for (int t = 0; t < 4; ++t) {
+    clients.emplace_back([&, t] {
+      HttpConnection c(port());
+      for (int i = 0; i < 10; ++i) {
+        std::string body = R"({"name":"c)" + std::to_string(t) + "-" + std::to_string(i) +
+                           R"(","url":"sim://demo"})";
+        auto r = c.Request("POST", kCameras, body);
+        if (r && r->status == 201) ++created;
+      }
+    });
+  }
+  for (auto& c : clients) c.join();
+  EXPECT_EQ(created.load(), 40);
+  EXPECT_EQ(CamerasNow().size(), 40u);
+}
+
+TEST_F(ServeTest, StopsCleanlyWithAnIdleConnectionOpen) {
+  StartServer();
+  HttpConnection idle(port());
+  ASSERT_TRUE(idle.Request("GET", "/healthz").has_value());
+  EXPECT_EQ(server_->Stop(SIGINT), 0);
+  EXPECT_THAT(server_->Log(), HasSubstr("\"signal\":\"SIGINT\""));
+  EXPECT_THAT(server_->Log(), ::testing::Not(HasSubstr("http_stop_forced")));
+  EXPECT_TRUE(idle.WaitClosed());
+}
+
+TEST_F(ServeTest, ConfigFileIsRead) {
+  std::string conf = dir_.File("campos.conf");
+  std::ofstream(conf) << "# test\napi-token = from-file\nlog-level = debug\n";
+  StartServer({"--config", conf});
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"a","url":"sim://d"})"), 401,
+                "unauthorized");
+  EXPECT_EQ(Http(port(), "POST", kCameras, R"({"name":"a","url":"sim://d"})",
+                 {{"Authorization", "Bearer from-file"}})
+                .status,
+            201);
+}
+
+// --- start-up refusals: clear message, non-zero exit ---
+
+TEST(ServeStartup, RefusesADatabaseFromANewerCampos) {
+  TempDir dir;
+  std::string db = dir.File("newer.db");
+  sqlite3* handle = nullptr;
+  ASSERT_EQ(sqlite3_open(db.c_str(), &handle), SQLITE_OK);
+  ASSERT_EQ(
+      sqlite3_exec(handle,
+                   "CREATE TABLE schema_migrations (version INTEGER PRIMARY KEY, name TEXT NOT "
+                   "NULL, applied_at_ms INTEGER NOT NULL);"
+                   "INSERT INTO schema_migrations VALUES (9999, '9999_future', 0);",
+                   nullptr, nullptr, nullptr),
+      SQLITE_OK);
+  sqlite3_close(handle);
+  RunResult r = RunCampos({"serve", "--listen", "127.0.0.1:0", "--db", db});
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("schema version 9999, newer than this campos"));
+}
+
+TEST(ServeStartup, RefusesAFileThatIsNotADatabase) {
+  TempDir dir;
+  std::string db = dir.File("junk.db");
+  std::ofstream(db) << std::string(8192, 'z');
+  RunResult r = RunCampos({"serve", "--listen", "127.0.0.1:0", "--db", db});
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("file is not a database"));
+  // The file is left as it was.
+  std::ifstream in(db);
+  std::string content((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  EXPECT_EQ(content, std::string(8192, 'z'));
+}
+
+TEST(ServeStartup, RefusesAnUnopenableDatabase) {
+  TempDir dir;
+  RunResult r =
+      RunCampos({"serve", "--listen", "127.0.0.1:0", "--db", dir.File("missing/dir/x.db")});
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("cannot open database"));
+}
+
+TEST(ServeStartup, RefusesAPortInUse) {
+  TempDir dir;
+  std::string failure;
+  auto first = CamposServer::Start(dir.File("a.db"), {}, {}, &failure);
+  ASSERT_NE(first, nullptr) << failure;
+  RunResult r = RunCampos({"serve", "--listen", "127.0.0.1:" + std::to_string(first->port()),
+                           "--db", dir.File("b.db")});
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_THAT(r.output, HasSubstr("cannot listen on 127.0.0.1:" + std::to_string(first->port())));
+  EXPECT_THAT(r.output, HasSubstr("in use"));
+}
+
+TEST(ServeStartup, RefusesBadOptions) {
+  RunResult r = RunCampos({"serve", "--threads", "lots"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, HasSubstr("threads must be a number"));
+  r = RunCampos({"serve", "--colour", "red"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, HasSubstr("unknown option '--colour'"));
+  r = RunCampos({"serve"}, {{"CAMPOS_LISTEN", "no-port"}});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.output, HasSubstr("CAMPOS_LISTEN"));
+}
+
+TEST(Cli, VersionHelpAndUnknownCommands) {
+  RunResult version = RunCampos({"--version"});
+  EXPECT_EQ(version.exit_code, 0);
+  EXPECT_THAT(version.output, ::testing::MatchesRegex("campos [0-9]+[.][0-9]+[.][0-9]+\n"));
+  RunResult help = RunCampos({"--help"});
+  EXPECT_EQ(help.exit_code, 0);
+  EXPECT_THAT(help.output, HasSubstr("serve"));
+  RunResult serve_help = RunCampos({"serve", "--help"});
+  EXPECT_EQ(serve_help.exit_code, 0);
+  EXPECT_THAT(serve_help.output, HasSubstr("--listen HOST:PORT"));
+  EXPECT_THAT(serve_help.output, HasSubstr("CAMPOS_DB"));
+  RunResult help_serve = RunCampos({"help", "serve"});
+  EXPECT_EQ(help_serve.output, serve_help.output);
+  RunResult unknown = RunCampos({"frobnicate"});
+  EXPECT_EQ(unknown.exit_code, 2);
+  EXPECT_THAT(unknown.output, HasSubstr("unknown command 'frobnicate'"));
+  EXPECT_EQ(RunCampos({}).exit_code, 2);
+}
+
+TEST(ServeStartup, WarnsWithoutTokenBeyondLoopback) {
+  TempDir dir;
+  std::string failure;
+  auto server = CamposServer::Start(dir.File("w.db"), {"--listen", "0.0.0.0:0"}, {}, &failure);
+  ASSERT_NE(server, nullptr) << failure;
+  EXPECT_TRUE(server->WaitForLog("no_api_token"));
+  auto loopback = CamposServer::Start(dir.File("l.db"), {}, {}, &failure);
+  ASSERT_NE(loopback, nullptr) << failure;
+  EXPECT_EQ(Http(loopback->port(), "GET", "/healthz").status, 200);
+  EXPECT_THAT(loopback->Log(), ::testing::Not(HasSubstr("no_api_token")));
+}
+
+}  // namespace
+}  // namespace campos::testing
