@@ -30,6 +30,11 @@ if(CAMPOS_SANITIZE)
   endforeach()
   add_compile_options(-fsanitize=${CAMPOS_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${CAMPOS_SANITIZE})
+  if("thread" IN_LIST campos_sanitizers)
+    # g++ 12 warns that TSan does not model std::atomic_thread_fence, which Asio uses around
+    # handler memory; Asio's mutexes, which order the shared state, are modelled.
+    add_compile_options(-Wno-tsan)
+  endif()
 endif()
 
 # The version, generated once so that the engine, the API and the CLI agree.

@@ -1,104 +1,57 @@
 #include "api/problem.hpp"
 
+#include <iterator>
+
 #include <nlohmann/json.hpp>
 
 namespace campos::api {
 
-int ProblemStatus(ProblemKind kind) {
-  switch (kind) {
-    case ProblemKind::kMalformedJson:
-    case ProblemKind::kInvalidField:
-    case ProblemKind::kBadRequest:
-      return 400;
-    case ProblemKind::kUnauthorized:
-      return 401;
-    case ProblemKind::kNotFound:
-      return 404;
-    case ProblemKind::kMethodNotAllowed:
-      return 405;
-    case ProblemKind::kConflict:
-      return 409;
-    case ProblemKind::kPayloadTooLarge:
-      return 413;
-    case ProblemKind::kUnsupportedMedia:
-      return 415;
-    case ProblemKind::kHeaderTooLarge:
-      return 431;
-    case ProblemKind::kInternal:
-      return 500;
-    case ProblemKind::kUnavailable:
-      return 503;
-  }
-  return 500;
-}
-
 namespace {
 
-std::string_view Slug(ProblemKind kind) {
-  switch (kind) {
-    case ProblemKind::kMalformedJson:
-      return "malformed-json";
-    case ProblemKind::kInvalidField:
-      return "invalid-field";
-    case ProblemKind::kBadRequest:
-      return "bad-request";
-    case ProblemKind::kUnauthorized:
-      return "unauthorized";
-    case ProblemKind::kNotFound:
-      return "not-found";
-    case ProblemKind::kMethodNotAllowed:
-      return "method-not-allowed";
-    case ProblemKind::kConflict:
-      return "conflict";
-    case ProblemKind::kPayloadTooLarge:
-      return "payload-too-large";
-    case ProblemKind::kUnsupportedMedia:
-      return "unsupported-media-type";
-    case ProblemKind::kHeaderTooLarge:
-      return "header-too-large";
-    case ProblemKind::kInternal:
-      return "internal";
-    case ProblemKind::kUnavailable:
-      return "unavailable";
+struct ProblemInfo {
+  ProblemKind kind;
+  int status;
+  std::string_view slug;  // the end of the `type` URI
+  std::string_view title;
+};
+
+// One row per kind, in the order of the enum.
+constexpr ProblemInfo kProblems[] = {
+    {ProblemKind::kMalformedJson, 400, "malformed-json", "Malformed JSON"},
+    {ProblemKind::kInvalidField, 400, "invalid-field", "Invalid field"},
+    {ProblemKind::kBadRequest, 400, "bad-request", "Bad request"},
+    {ProblemKind::kUnauthorized, 401, "unauthorized", "Unauthorized"},
+    {ProblemKind::kNotFound, 404, "not-found", "Not found"},
+    {ProblemKind::kMethodNotAllowed, 405, "method-not-allowed", "Method not allowed"},
+    {ProblemKind::kConflict, 409, "conflict", "Conflict"},
+    {ProblemKind::kPayloadTooLarge, 413, "payload-too-large", "Payload too large"},
+    {ProblemKind::kUnsupportedMedia, 415, "unsupported-media-type", "Unsupported media type"},
+    {ProblemKind::kHeaderTooLarge, 431, "header-too-large", "Request header fields too large"},
+    {ProblemKind::kInternal, 500, "internal", "Internal error"},
+    {ProblemKind::kUnavailable, 503, "unavailable", "Service unavailable"},
+};
+
+constexpr bool TableMatchesEnum() {
+  for (std::size_t i = 0; i < std::size(kProblems); ++i) {
+    if (static_cast<std::size_t>(kProblems[i].kind) != i) return false;
   }
-  return "internal";
+  return true;
 }
+static_assert(TableMatchesEnum() &&
+                  std::size(kProblems) == static_cast<std::size_t>(ProblemKind::kUnavailable) + 1,
+              "kProblems must list every ProblemKind in enum order");
+
+const ProblemInfo& Info(ProblemKind kind) { return kProblems[static_cast<std::size_t>(kind)]; }
 
 }  // namespace
 
+int ProblemStatus(ProblemKind kind) { return Info(kind).status; }
+
 std::string ProblemType(ProblemKind kind) {
-  return "urn:campos:problem:" + std::string(Slug(kind));
+  return "urn:campos:problem:" + std::string(Info(kind).slug);
 }
 
-std::string_view ProblemTitle(ProblemKind kind) {
-  switch (kind) {
-    case ProblemKind::kMalformedJson:
-      return "Malformed JSON";
-    case ProblemKind::kInvalidField:
-      return "Invalid field";
-    case ProblemKind::kBadRequest:
-      return "Bad request";
-    case ProblemKind::kUnauthorized:
-      return "Unauthorized";
-    case ProblemKind::kNotFound:
-      return "Not found";
-    case ProblemKind::kMethodNotAllowed:
-      return "Method not allowed";
-    case ProblemKind::kConflict:
-      return "Conflict";
-    case ProblemKind::kPayloadTooLarge:
-      return "Payload too large";
-    case ProblemKind::kUnsupportedMedia:
-      return "Unsupported media type";
-    case ProblemKind::kHeaderTooLarge:
-      return "Request header fields too large";
-    case ProblemKind::kInternal:
-      return "Internal error";
-    case ProblemKind::kUnavailable:
-      return "Service unavailable";
-  }
-  return "Internal error";
-}
+std::string_view ProblemTitle(ProblemKind kind) { return Info(kind).title; }
 
 Response Problem(ProblemKind kind, std::string detail, std::vector<FieldError> errors) {
   nlohmann::ordered_json body = {
