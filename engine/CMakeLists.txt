@@ -2,7 +2,17 @@
 # May depend on the C++ standard library, OpenCV and Eigen only (scripts/check-layers enforces it).
 add_library(campos_engine
   status.cpp
+  detect/blobs.cpp
+  detect/detector.cpp
+  detect/mog2.cpp
+  detect/shadow.cpp
+  detect/vibe.cpp
 )
+# The per-pixel loops of the sample-based model are written for the vectoriser, which GCC runs
+# fully only at -O3.
+if(CMAKE_BUILD_TYPE MATCHES "Rel")
+  set_source_files_properties(detect/vibe.cpp PROPERTIES COMPILE_OPTIONS "-O3")
+endif()
 add_library(campos::engine ALIAS campos_engine)
 target_include_directories(campos_engine PUBLIC
   ${PROJECT_SOURCE_DIR}

@@ -12,9 +12,11 @@ add_library(campos_server
   camera_store.cpp
   cli.cpp
   config.cpp
+  detect_command.cpp
   http_server.cpp
   log.cpp
   migrations.cpp
+  progress.cpp
   serve.cpp
   sqlite.cpp
   ${CMAKE_BINARY_DIR}/generated/server/migrations_embedded.cpp

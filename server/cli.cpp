@@ -4,6 +4,7 @@
 #include <functional>
 
 #include "engine/version.hpp"
+#include "server/detect_command.hpp"
 #include "server/serve.hpp"
 
 namespace campos::server {
@@ -18,6 +19,7 @@ struct Command {
 const std::vector<Command>& Commands() {
   static const std::vector<Command> commands = {
       {"serve", "serve the REST API, keeping cameras in a SQLite database", RunServe},
+      {"detect", "detect moving targets in a video; write MOT detection rows", RunDetect},
   };
   return commands;
 }

@@ -3,9 +3,12 @@ include(GoogleTest)
 
 # Unit tests: one binary per layer, sources listed by name.
 add_executable(engine_tests
+  engine/detect/detector_test.cpp
+  engine/detect/vibe_test.cpp
   engine/status_test.cpp
 )
 target_link_libraries(engine_tests PRIVATE campos::engine GTest::gmock_main campos_warnings)
+target_include_directories(engine_tests PRIVATE ${PROJECT_SOURCE_DIR})
 gtest_discover_tests(engine_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(api_tests

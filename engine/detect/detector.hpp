@@ -1,0 +1,84 @@
+// The detection stage of one camera: frames in, Detections out.
+//   background model -> foreground mask -> median filter, ignore regions -> blobs
+//   -> size filter by row -> shadow test (band, colour, both or none) -> fragment merging
+//   -> Detection {box, centroid, foot, head, area, score}
+// Owns its background model. Not thread-safe: one Detector per camera, fed in frame order.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/detect/background_model.hpp"
+#include "engine/detect/blobs.hpp"
+#include "engine/detect/detection.hpp"
+#include "engine/detect/mog2.hpp"
+#include "engine/detect/shadow.hpp"
+#include "engine/detect/vibe.hpp"
+#include "engine/status.hpp"
+
+namespace campos::engine::detect {
+
+enum class ShadowTest { kNone, kBand, kColour, kBoth };
+
+// "none", "band", "colour" (or "color"), "both".
+Result<ShadowTest> ParseShadowTest(const std::string& name);
+const char* ShadowTestName(ShadowTest test);
+
+// A background model by name, as the command line and the camera options give it:
+// "ours" (or "vibe"): the sample-based model with `vibe`; "mog2": OpenCV's with `mog2`.
+Result<std::unique_ptr<BackgroundModel>> CreateBackgroundModel(const std::string& name,
+                                                               const VibeOptions& vibe,
+                                                               const Mog2Options& mog2);
+
+struct DetectorOptions {
+  ShadowTest shadow = ShadowTest::kBand;
+  BandShadowOptions band;
+  ColourShadowOptions colour;
+  BlobOptions blobs;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct DetectorStats {
+  long frames = 0;
+  long blobs_found = 0;     // before any filter
+  long removed_small = 0;   // under the row's minimum area
+  long removed_shadow = 0;  // whole blobs the band test called shadow
+  long shadow_pixels = 0;   // pixels the colour test cleared
+  long detections = 0;
+};
+
+class Detector {
+ public:
+  static Result<std::unique_ptr<Detector>> Create(std::unique_ptr<BackgroundModel> model,
+                                                  const DetectorOptions& options);
+
+  // `frame`: BGR or grey, the same size every time. The first frame yields no detections.
+  Result<std::vector<Detection>> Process(const cv::Mat& frame);
+
+  // The mask of the last frame after filtering (255: kept foreground), for display and tests.
+  const cv::Mat& foreground() const { return kept_; }
+  const DetectorStats& stats() const { return stats_; }
+  const BackgroundModel& model() const { return *model_; }
+  void Reset();
+
+ private:
+  Detector(std::unique_ptr<BackgroundModel> model, const DetectorOptions& options)
+      : model_(std::move(model)), options_(options) {}
+
+  std::unique_ptr<BackgroundModel> model_;
+  DetectorOptions options_;
+  DetectorStats stats_;
+  cv::Mat grey_;
+  cv::Mat previous_grey_;
+  cv::Mat raw_;
+  cv::Mat mask_;
+  cv::Mat kept_;
+  cv::Mat ignore_;  // 255 where detection is allowed; empty when there are no ignore regions
+  cv::Mat background_;
+};
+
+}  // namespace campos::engine::detect

@@ -1,0 +1,52 @@
+// The sample-based random background model (the ViBe family: Barnich and Van Droogenbroeck,
+// IEEE TIP 2011), the paper's choice of background model, written for speed.
+//
+// Every pixel keeps N past values (samples). A new value v is background when at least
+// `min_matches` samples s satisfy |v - s| < R (grey) or |dB| + |dG| + |dR| < R_colour (colour,
+// L1). A background pixel replaces one of its own samples, chosen at random, with probability
+// 1/phi (conservative update: foreground never enters the model), and, with probability 1/phi,
+// one random sample of a random 8-neighbour (spatial propagation: ghosts and stopped objects are
+// eaten from their borders). A rare update of foreground pixels (absorb_subsampling) lets a target
+// that stops for long join the background.
+//
+// Memory layout: sample k of channel c is the plane k*C + c, W*H bytes, row-major. Segmentation
+// walks a row of the frame against one plane at a time, so the inner loop is a byte-wise abs-diff
+// and compare over contiguous memory that the compiler vectorises; a row stops reading planes
+// once every pixel in it has `min_matches` matches (most rows of a background image need two).
+// Randomness comes from tables filled once from the seed (update gaps with mean phi, sample
+// indices, neighbour offsets), read from a per-frame random start: no random-number call per pixel.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "engine/detect/background_model.hpp"
+
+namespace campos::engine::detect {
+
+struct VibeOptions {
+  int samples = 20;      // N, samples per pixel, 2..64
+  int radius = 20;       // R, grey levels, 1..255
+  int min_matches = 2;   // #min, 1..samples
+  int subsampling = 16;  // phi: a background pixel updates with probability 1/phi, 1..256
+  bool colour = false;   // false: the model works on grey (BGR frames are converted)
+  // Colour distance threshold as a multiple of R: L1 over three channels < colour_radius_scale*R.
+  double colour_radius_scale = 3.0;
+  bool propagate = true;  // spatial propagation into a random neighbour
+  // A foreground pixel also updates its own model, with probability 1/absorb_subsampling (0:
+  // never, ViBe's strict conservative update). Without it a uniform target that stops is never
+  // absorbed (propagation only eats ghosts, whose pixels already look like the background); with
+  // the default, the first pixels of a target that stands still join the background after about
+  // 2 x 512 frames (40 s at 25 fps) and propagation finishes the rest.
+  int absorb_subsampling = 512;
+  std::uint32_t seed = 1;
+  int threads = 1;  // rows of the segmentation in parallel (cv::parallel_for_); 1: this thread
+
+  bool IsValid(std::string* error) const;
+};
+
+// kInvalidArgument with the reason when the options are not valid.
+Result<std::unique_ptr<BackgroundModel>> CreateVibe(const VibeOptions& options);
+
+}  // namespace campos::engine::detect
