@@ -1,1 +1,8 @@
-# Benchmarks arrive with the engine; see bench/README.md.
+# Benchmarks (see bench/README.md): built with -DCAMPOS_BUILD_BENCH=ON, run by scripts/bench-detect.
+find_package(benchmark REQUIRED)
+
+add_executable(detect_accuracy detect_accuracy.cpp)
+target_link_libraries(detect_accuracy PRIVATE campos::engine campos_warnings)
+
+add_executable(detect_speed detect_speed.cpp)
+target_link_libraries(detect_speed PRIVATE campos::engine benchmark::benchmark campos_warnings)

@@ -1,12 +1,14 @@
 # campos::engine: everything that can be computed without a socket, a thread or a file.
 # May depend on the C++ standard library, OpenCV and Eigen only (scripts/check-layers enforces it).
 add_library(campos_engine
+  assignment.cpp
   status.cpp
   detect/blobs.cpp
   detect/detector.cpp
   detect/mog2.cpp
   detect/shadow.cpp
   detect/vibe.cpp
+  eval/detection_metrics.cpp
 )
 # The per-pixel loops of the sample-based model are written for the vectoriser, which GCC runs
 # fully only at -O3.

@@ -131,9 +131,11 @@ int RunDetect(const std::vector<std::string>& args) {
   cv::Mat frame;
   long frames = 0;
   long rows = 0;
+  cv::Size size;
   char line[160];
   while ((max_frames < 0 || frames < max_frames) && capture.read(frame) && !frame.empty()) {
     ++frames;
+    size = frame.size();
     auto t0 = std::chrono::steady_clock::now();
     auto detections = (*detector)->Process(frame);
     ms.push_back(
@@ -169,7 +171,7 @@ int RunDetect(const std::vector<std::string>& args) {
       "campos detect: %ld frames (%dx%d), %ld detections, %.2f ms per frame (median), %.2f "
       "(mean); model %s, shadow test %s; blobs %ld, too small %ld, shadows removed %ld "
       "blobs and %ld pixels\n",
-      frames, frame.cols, frame.rows, rows, median, mean, (*detector)->model().Name().c_str(),
+      frames, size.width, size.height, rows, median, mean, (*detector)->model().Name().c_str(),
       engine::detect::ShadowTestName(*shadow), st.blobs_found, st.removed_small, st.removed_shadow,
       st.shadow_pixels);
   return 0;

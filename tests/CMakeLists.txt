@@ -5,6 +5,7 @@ include(GoogleTest)
 add_executable(engine_tests
   engine/detect/detector_test.cpp
   engine/detect/vibe_test.cpp
+  engine/eval/detection_metrics_test.cpp
   engine/status_test.cpp
 )
 target_link_libraries(engine_tests PRIVATE campos::engine GTest::gmock_main campos_warnings)
@@ -28,12 +29,13 @@ gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS threade
 
 # Integration tests: the real binary, real sockets, a real SQLite file.
 add_executable(integration_tests
+  integration/detect_command_test.cpp
   integration/serve_test.cpp
   support/campos_process.cpp
   support/http_client.cpp
 )
 target_link_libraries(integration_tests PRIVATE
-  nlohmann_json::nlohmann_json SQLite::SQLite3 Threads::Threads GTest::gmock_main campos_warnings)
+  ${OpenCV_LIBS} nlohmann_json::nlohmann_json SQLite::SQLite3 Threads::Threads GTest::gmock_main campos_warnings)
 target_include_directories(integration_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(integration_tests PRIVATE CAMPOS_BINARY="$<TARGET_FILE:campos>")
 add_dependencies(integration_tests campos)

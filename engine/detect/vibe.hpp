@@ -26,8 +26,11 @@
 namespace campos::engine::detect {
 
 struct VibeOptions {
-  int samples = 20;      // N, samples per pixel, 2..64
-  int radius = 20;       // R, grey levels, 1..255
+  int samples = 20;  // N, samples per pixel, 2..64
+  // R, grey levels, 1..255. ViBe's published default is 20; on PETS S2L1 (MPEG-4 compressed,
+  // 768x576) 35 lifts detection F1 at IoU 0.5 from 0.60 to 0.69 with the band test, by ending the
+  // fragmentation of targets in codec noise; 28-42 all score within 0.03 (README, benchmarks).
+  int radius = 35;
   int min_matches = 2;   // #min, 1..samples
   int subsampling = 16;  // phi: a background pixel updates with probability 1/phi, 1..256
   bool colour = false;   // false: the model works on grey (BGR frames are converted)

@@ -151,7 +151,9 @@ TEST(Vibe, GhostOfAnInitialTargetFades) {
 
 // Leaves moving back and forth are learnt as background (the paper's reason to prefer this model).
 TEST(Vibe, SwayingTextureIsLearnt) {
-  auto model = Vibe();
+  VibeOptions o;
+  o.radius = 20;  // ViBe's published radius, under which this texture's sway shows at first
+  auto model = Vibe(o);
   SyntheticScene scene;
   cv::Rect tree(110, 10, 60, 50);
   cv::Mat fg;

@@ -1,0 +1,52 @@
+// Shared by the detection benchmarks: reading MOT files and the video's frames.
+#pragma once
+
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
+
+namespace campos::bench {
+
+// MOT rows "frame,id,left,top,width,height,...": boxes by frame, frames in [first, last].
+inline std::map<long, std::vector<cv::Rect2f>> ReadMotBoxes(const std::string& path, long first,
+                                                            long last) {
+  std::map<long, std::vector<cv::Rect2f>> boxes;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) {
+    std::stringstream row(line);
+    std::string cell;
+    std::vector<double> v;
+    while (std::getline(row, cell, ',')) v.push_back(std::stod(cell));
+    if (v.size() < 6) continue;
+    long frame = static_cast<long>(v[0]);
+    if (frame < first || frame > last) continue;
+    boxes[frame].emplace_back(static_cast<float>(v[2]), static_cast<float>(v[3]),
+                              static_cast<float>(v[4]), static_cast<float>(v[5]));
+  }
+  return boxes;
+}
+
+// Up to `count` frames of a video, resized to `size` when it is not empty.
+inline std::vector<cv::Mat> ReadFrames(const std::string& path, int count, cv::Size size = {}) {
+  std::vector<cv::Mat> frames;
+  cv::VideoCapture capture(path);
+  cv::Mat frame;
+  while (static_cast<int>(frames.size()) < count && capture.read(frame)) {
+    if (size.area() > 0 && frame.size() != size) {
+      cv::Mat resized;
+      cv::resize(frame, resized, size, 0, 0, cv::INTER_AREA);
+      frames.push_back(resized);
+    } else {
+      frames.push_back(frame.clone());
+    }
+  }
+  return frames;
+}
+
+}  // namespace campos::bench
