@@ -108,7 +108,10 @@ int RunDetect(const std::vector<std::string>& args) {
 
   std::string path = video.rfind("file://", 0) == 0 ? video.substr(7) : video;
   cv::VideoCapture capture;
-  if (!capture.open(path) || !capture.isOpened()) {
+  // Name the backend: without one OpenCV probes GStreamer first, which is slower to fail and
+  // leaks inside its plugins when the file is missing.
+  const int backend = path.find('%') != std::string::npos ? cv::CAP_IMAGES : cv::CAP_FFMPEG;
+  if (!capture.open(path, backend) || !capture.isOpened()) {
     std::fprintf(stderr, "campos detect: cannot open '%s' as a video or image sequence\n",
                  video.c_str());
     return 1;
