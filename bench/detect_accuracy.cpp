@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
     if (k == "min") vibe.min_matches = std::stoi(v);
     if (k == "phi") vibe.subsampling = std::stoi(v);
     if (k == "colour") vibe.colour = v == "1";
+    if (k == "warmup") vibe.warmup_frames = std::stoi(v);
     if (k == "median") base.blobs.median_px = std::stoi(v);
     if (k == "area_top") base.blobs.min_area_top = std::stod(v);
     if (k == "area_bottom") base.blobs.min_area_bottom = std::stod(v);
@@ -44,6 +45,7 @@ int main(int argc, char** argv) {
     if (k == "diff") base.band.diff_threshold = std::stoi(v);
     if (k == "band") base.band.band_px = std::stoi(v);
     if (k == "gap") base.blobs.merge_gap_px = std::stoi(v);
+    if (k == "close") base.blobs.close_px = std::stoi(v);
     if (k == "models") models = {v};
     if (k == "shadows") shadows = {std::move(*engine::detect::ParseShadowTest(v))};
     std::printf("override %s\n", kv.c_str());

@@ -21,6 +21,9 @@ struct BlobOptions {
   // Median filter aperture on the mask before extraction (odd, 3 or 5; 0: none). It removes
   // isolated pixels and fills pinholes at a fraction of the cost of opening and closing.
   int median_px = 3;
+  // Height of a vertical closing after the median filter (0: none): joins the parts of one body
+  // that a low-contrast band of clothing separates.
+  int close_px = 0;
   // Smallest blob area, as a fraction of the image's area, for a blob whose foot is on the top
   // row and on the bottom row; linear in between (far targets are small). Fractions, so that the
   // same settings serve any image size.

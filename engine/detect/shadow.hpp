@@ -25,8 +25,8 @@ namespace campos::engine::detect {
 struct BandShadowOptions {
   int band_px = 2;          // Dilate and Erode by a (2 band_px + 1) square
   int diff_threshold = 10;  // grey levels of |I_t - I_{t-1}| that count as change
-  // N2 / N1 at or above this: a target. Chosen on PETS S2L1 (0.10-0.25 score within 0.01).
-  double min_moving_share = 0.15;
+  // N2 / N1 at or above this: a target. Chosen on PETS S2L1 (0.10-0.20 score within 0.006).
+  double min_moving_share = 0.10;
 
   bool IsValid(std::string* error) const;
 };

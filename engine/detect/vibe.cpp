@@ -151,6 +151,7 @@ class Vibe final : public BackgroundModel {
       }
     }
     initialised_ = true;
+    frames_ = 0;
   }
 
   void SegmentRows(int y0, int y1, cv::Mat* foreground) const {
@@ -227,11 +228,23 @@ class Vibe final : public BackgroundModel {
     }
   }
 
+  // The gap to the next updated pixel. During the warm-up the gaps shrink towards 1 (every
+  // background pixel updates, and propagates, at each frame), growing linearly to the table's
+  // mean phi: a model started from a frame with targets in it loses their ghosts within the
+  // warm-up instead of over hundreds of frames (MOG2's 1/n start-up learning rate does the same).
+  std::size_t Gap(std::size_t t) const {
+    std::size_t g = gaps_[t];
+    if (frames_ >= options_.warmup_frames) return g;
+    return 1 + (g - 1) * static_cast<std::size_t>(frames_) /
+                   static_cast<std::size_t>(options_.warmup_frames);
+  }
+
   // Conservative random update of background pixels, and propagation into a neighbour.
   void Update(const cv::Mat& foreground) {
+    ++frames_;
     const std::uint8_t* fg = foreground.ptr<std::uint8_t>(0);
     std::size_t t = NextRandom(&rng_) & (kTableSize - 1);
-    for (std::size_t i = gaps_[t] - 1u; i < pixels_; i += gaps_[t]) {
+    for (std::size_t i = Gap(t) - 1u; i < pixels_; i += Gap(t)) {
       t = (t + 1) & (kTableSize - 1);
       if (fg[i] != 0) continue;
       int k = update_sample_[t];
@@ -252,7 +265,7 @@ class Vibe final : public BackgroundModel {
     }
     if (!options_.propagate) return;
     t = NextRandom(&rng_) & (kTableSize - 1);
-    for (std::size_t i = gaps_[t] - 1u; i < pixels_; i += gaps_[t]) {
+    for (std::size_t i = Gap(t) - 1u; i < pixels_; i += Gap(t)) {
       t = (t + 1) & (kTableSize - 1);
       if (fg[i] != 0) continue;
       int x = static_cast<int>(i % static_cast<std::size_t>(width_));
@@ -282,6 +295,7 @@ class Vibe final : public BackgroundModel {
   int frame_type_ = -1;  // the type of the first frame; later ones must match
   std::size_t pixels_ = 0;
   bool initialised_ = false;
+  int frames_ = 0;  // frames segmented since the initialisation
 };
 
 }  // namespace
@@ -300,6 +314,8 @@ bool VibeOptions::IsValid(std::string* error) const {
     return fail("colour_radius_scale must be at least 1 and keep the colour radius under 765");
   }
   if (threads < 1 || threads > 64) return fail("threads must be from 1 to 64");
+  if (warmup_frames < 0 || warmup_frames > 100000)
+    return fail("warmup_frames must be from 0 to 100000");
   if (absorb_subsampling != 0 &&
       (absorb_subsampling < subsampling || absorb_subsampling > 1 << 20)) {
     return fail("absorb_subsampling must be 0 or from subsampling to 2^20");

@@ -37,6 +37,10 @@ struct VibeOptions {
   // Colour distance threshold as a multiple of R: L1 over three channels < colour_radius_scale*R.
   double colour_radius_scale = 3.0;
   bool propagate = true;  // spatial propagation into a random neighbour
+  // Frames after the initialisation over which the update probability rises from 1 to 1/phi
+  // (0: 1/phi from the start, as published). See Gap() in vibe.cpp. On PETS S2L1, which starts
+  // with eight people in view, 150 lifts F1 at IoU 0.5 from 0.69 to 0.71 (100-200: 0.70-0.71).
+  int warmup_frames = 150;
   // A foreground pixel also updates its own model, with probability 1/absorb_subsampling (0:
   // never, ViBe's strict conservative update). Without it a uniform target that stops is never
   // absorbed (propagation only eats ghosts, whose pixels already look like the background); with

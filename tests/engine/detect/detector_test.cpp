@@ -27,7 +27,8 @@ std::unique_ptr<Detector> MakeDetector(DetectorOptions options = {}, VibeOptions
 template <typename Paint>
 std::vector<Detection> RunScene(Detector* detector, SyntheticScene* scene, int frames,
                                 Paint paint) {
-  for (int i = 0; i < 30; ++i) EXPECT_TRUE(detector->Process(scene->Frame()).ok());
+  // Past the model's warm-up, so that the tests see its steady state.
+  for (int i = 0; i < 200; ++i) EXPECT_TRUE(detector->Process(scene->Frame()).ok());
   std::vector<Detection> last;
   for (int i = 0; i < frames; ++i) {
     auto r = detector->Process(scene->Frame([&](cv::Mat& f) { paint(f, i); }));
@@ -55,7 +56,7 @@ TEST(Detector, FindsAMovingSquareWithItsFoot) {
   EXPECT_NEAR(d.area_px, box.area(), box.area() * 0.1);
   EXPECT_GT(d.score, 0.9f);
   EXPECT_LE(d.score, 1.0f);
-  EXPECT_EQ(detector->stats().frames, 45);
+  EXPECT_EQ(detector->stats().frames, 215);
 }
 
 TEST(Detector, BandTestDropsADetachedSoftShadow) {

@@ -136,7 +136,9 @@ TEST(Vibe, RowParallelSegmentationMatchesOneThread) {
 
 // A target present in the first frame leaves a ghost where it was; propagation eats it.
 TEST(Vibe, GhostOfAnInitialTargetFades) {
-  auto model = Vibe();
+  VibeOptions o;
+  o.warmup_frames = 0;  // ViBe as published: propagation alone
+  auto model = Vibe(o);
   SyntheticScene scene;
   cv::Rect start(60, 40, 30, 50);
   cv::Mat fg;
@@ -147,6 +149,27 @@ TEST(Vibe, GhostOfAnInitialTargetFades) {
   EXPECT_GT(ghost_at_start, start.area() * 8 / 10);
   for (int i = 0; i < 1000; ++i) ASSERT_TRUE(model->Apply(scene.Frame(), &fg).ok());
   EXPECT_LT(cv::countNonZero(fg(start)), start.area() / 20);
+}
+
+// The warm-up makes that much faster.
+TEST(Vibe, WarmUpClearsGhostsFaster) {
+  auto ghost_after = [](int warmup, int frames) {
+    VibeOptions o;
+    o.warmup_frames = warmup;
+    auto model = Vibe(o);
+    SyntheticScene scene;
+    cv::Rect start(60, 40, 30, 50);
+    cv::Mat fg;
+    EXPECT_TRUE(
+        model->Apply(scene.Frame([&](cv::Mat& f) { SyntheticScene::Square(f, start); }), &fg).ok());
+    for (int i = 0; i < frames; ++i) EXPECT_TRUE(model->Apply(scene.Frame(), &fg).ok());
+    return cv::countNonZero(fg(start)) / static_cast<double>(start.area());
+  };
+  // Measured: 0.18 of the ghost is left after 300 frames with the warm-up, 0.45 without.
+  double warm = ghost_after(150, 300);
+  double cold = ghost_after(0, 300);
+  EXPECT_LT(warm, 0.5 * cold);
+  EXPECT_GT(cold, 0.3);
 }
 
 // Leaves moving back and forth are learnt as background (the paper's reason to prefer this model).
@@ -219,6 +242,7 @@ TEST(Vibe, InvalidOptionsAreRefusedWithAReason) {
       {[](VibeOptions* o) { o->threads = 0; }, "threads"},
       {[](VibeOptions* o) { o->colour_radius_scale = 0.5; }, "colour_radius_scale"},
       {[](VibeOptions* o) { o->absorb_subsampling = 4; }, "absorb_subsampling"},
+      {[](VibeOptions* o) { o->warmup_frames = -1; }, "warmup_frames"},
   };
   for (const Case& c : cases) {
     VibeOptions o;
