@@ -1,6 +1,9 @@
 // Detection accuracy on real video: PETS 2009 S2L1 View_001 (vtest.avi) against the ground-truth
 // boxes of frames 1-450, for our model and MOG2 with every shadow test. Prints one table.
 //   detect_accuracy VIDEO GT.txt [LAST_FRAME] [key=value ...]
+// With first=F, frames F..LAST_FRAME are scored (the detector still runs from frame 1), and
+// min_score=S keeps truth rows scoring at least S: with the Faster R-CNN detections as "truth"
+// this checks the held-out frames 451-795, which have no ground truth.
 // Keys override the defaults, for exploring: radius, samples, min, phi, colour (0/1), median,
 // area_top, area_bottom, share, diff, band, gap, models (ours,mog2), shadows (none,band,...).
 #include <cstdio>
@@ -20,6 +23,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   const long last = argc > 3 ? std::stol(argv[3]) : 450;
+  long first = 1;
+  double min_score = 0;
   engine::detect::VibeOptions vibe;
   engine::detect::DetectorOptions base;
   std::vector<std::string> models = {"ours", "mog2"};
@@ -47,18 +52,20 @@ int main(int argc, char** argv) {
     if (k == "gap") base.blobs.merge_gap_px = std::stoi(v);
     if (k == "close") base.blobs.close_px = std::stoi(v);
     if (k == "models") models = {v};
+    if (k == "first") first = std::stol(v);
+    if (k == "min_score") min_score = std::stod(v);
     if (k == "shadows") shadows = {std::move(*engine::detect::ParseShadowTest(v))};
     std::printf("override %s\n", kv.c_str());
   }
-  auto truth = bench::ReadMotBoxes(argv[2], 1, last);
-  for (long f = 1; f <= last; ++f) truth[f];  // every frame is annotated, even an empty one
+  auto truth = bench::ReadMotBoxes(argv[2], first, last, min_score);
+  for (long f = first; f <= last; ++f) truth[f];  // every frame is annotated, even an empty one
   std::vector<cv::Mat> frames = bench::ReadFrames(argv[1], static_cast<int>(last));
   if (frames.empty()) {
     std::fprintf(stderr, "cannot read %s\n", argv[1]);
     return 1;
   }
   std::printf(
-      "PETS 2009 S2L1 View_001, frames 1-%ld (%zu truth boxes), %dx%d\n", last,
+      "PETS 2009 S2L1 View_001, frames %ld-%ld (%zu truth boxes), %dx%d\n", first, last,
       [&] {
         std::size_t n = 0;
         for (auto& [f, b] : truth) n += b.size();

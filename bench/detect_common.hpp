@@ -13,9 +13,10 @@
 
 namespace campos::bench {
 
-// MOT rows "frame,id,left,top,width,height,...": boxes by frame, frames in [first, last].
+// MOT rows "frame,id,left,top,width,height,score,...": boxes by frame, frames in [first, last],
+// rows whose score (the 7th column, when there is one) is at least `min_score`.
 inline std::map<long, std::vector<cv::Rect2f>> ReadMotBoxes(const std::string& path, long first,
-                                                            long last) {
+                                                            long last, double min_score = 0) {
   std::map<long, std::vector<cv::Rect2f>> boxes;
   std::ifstream in(path);
   std::string line;
@@ -27,6 +28,7 @@ inline std::map<long, std::vector<cv::Rect2f>> ReadMotBoxes(const std::string& p
     if (v.size() < 6) continue;
     long frame = static_cast<long>(v[0]);
     if (frame < first || frame > last) continue;
+    if (v.size() > 6 && v[6] < min_score) continue;
     boxes[frame].emplace_back(static_cast<float>(v[2]), static_cast<float>(v[3]),
                               static_cast<float>(v[4]), static_cast<float>(v[5]));
   }

@@ -27,10 +27,11 @@ namespace campos::engine::detect {
 
 struct VibeOptions {
   int samples = 20;  // N, samples per pixel, 2..64
-  // R, grey levels, 1..255. ViBe's published default is 20; on PETS S2L1 (MPEG-4 compressed,
-  // 768x576) 35 lifts detection F1 at IoU 0.5 from 0.60 to 0.69 with the band test, by ending the
-  // fragmentation of targets in codec noise; 28-42 all score within 0.03 (README, benchmarks).
-  int radius = 35;
+  // R, grey levels, 1..255. ViBe's published default is 20. On PETS S2L1 (MPEG-4, 768x576) a
+  // larger R scores better on the annotated frames 1-450 and worse on the held-out frames
+  // 451-795 (F1 at IoU 0.5, with the band test and the warm-up: R 20: 0.648 / 0.812, 24: 0.680 /
+  // 0.810, 28: 0.699 / 0.796, 35: 0.710 / 0.766); 28 has the best mean of the two (README).
+  int radius = 28;
   int min_matches = 2;   // #min, 1..samples
   int subsampling = 16;  // phi: a background pixel updates with probability 1/phi, 1..256
   bool colour = false;   // false: the model works on grey (BGR frames are converted)
@@ -38,8 +39,8 @@ struct VibeOptions {
   double colour_radius_scale = 3.0;
   bool propagate = true;  // spatial propagation into a random neighbour
   // Frames after the initialisation over which the update probability rises from 1 to 1/phi
-  // (0: 1/phi from the start, as published). See Gap() in vibe.cpp. On PETS S2L1, which starts
-  // with eight people in view, 150 lifts F1 at IoU 0.5 from 0.69 to 0.71 (100-200: 0.70-0.71).
+  // (0: 1/phi from the start, as published). See Gap() in vibe.cpp. PETS S2L1 starts with eight
+  // people in view; without the warm-up their ghosts stay for hundreds of frames.
   int warmup_frames = 150;
   // A foreground pixel also updates its own model, with probability 1/absorb_subsampling (0:
   // never, ViBe's strict conservative update). Without it a uniform target that stops is never
