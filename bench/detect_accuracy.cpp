@@ -4,8 +4,9 @@
 // With first=F, frames F..LAST_FRAME are scored (the detector still runs from frame 1), and
 // min_score=S keeps truth rows scoring at least S: with the Faster R-CNN detections as "truth"
 // this checks the held-out frames 451-795, which have no ground truth.
-// Keys override the defaults, for exploring: radius, samples, min, phi, colour (0/1), median,
-// area_top, area_bottom, share, diff, band, gap, models (ours,mog2), shadows (none,band,...).
+// Keys override the defaults, for exploring: radius, samples, min, phi, colour (0/1), cscale,
+// warmup, median, close, area_top, area_bottom, share, diff, band, gap, models (ours or mog2),
+// shadows (none, band, colour or both).
 #include <cstdio>
 #include <string>
 
@@ -42,6 +43,7 @@ int main(int argc, char** argv) {
     if (k == "min") vibe.min_matches = std::stoi(v);
     if (k == "phi") vibe.subsampling = std::stoi(v);
     if (k == "colour") vibe.colour = v == "1";
+    if (k == "cscale") vibe.colour_radius_scale = std::stod(v);
     if (k == "warmup") vibe.warmup_frames = std::stoi(v);
     if (k == "median") base.blobs.median_px = std::stoi(v);
     if (k == "area_top") base.blobs.min_area_top = std::stod(v);

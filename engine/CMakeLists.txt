@@ -9,6 +9,7 @@ add_library(campos_engine
   detect/shadow.cpp
   detect/vibe.cpp
   eval/detection_metrics.cpp
+  eval/mot_metrics.cpp
 )
 # The per-pixel loops of the sample-based model are written for the vectoriser, which GCC runs
 # fully only at -O3.

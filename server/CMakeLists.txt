@@ -13,6 +13,7 @@ add_library(campos_server
   cli.cpp
   config.cpp
   detect_command.cpp
+  eval_command.cpp
   http_server.cpp
   log.cpp
   migrations.cpp

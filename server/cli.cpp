@@ -5,6 +5,7 @@
 
 #include "engine/version.hpp"
 #include "server/detect_command.hpp"
+#include "server/eval_command.hpp"
 #include "server/serve.hpp"
 
 namespace campos::server {
@@ -20,6 +21,7 @@ const std::vector<Command>& Commands() {
   static const std::vector<Command> commands = {
       {"serve", "serve the REST API, keeping cameras in a SQLite database", RunServe},
       {"detect", "detect moving targets in a video; write MOT detection rows", RunDetect},
+      {"eval", "score tracks against ground truth (eval mot)", RunEval},
   };
   return commands;
 }

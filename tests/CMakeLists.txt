@@ -6,10 +6,12 @@ add_executable(engine_tests
   engine/detect/detector_test.cpp
   engine/detect/vibe_test.cpp
   engine/eval/detection_metrics_test.cpp
+  engine/eval/mot_metrics_test.cpp
   engine/status_test.cpp
 )
 target_link_libraries(engine_tests PRIVATE campos::engine GTest::gmock_main campos_warnings)
 target_include_directories(engine_tests PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(engine_tests PRIVATE CAMPOS_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 gtest_discover_tests(engine_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(api_tests
@@ -30,6 +32,7 @@ gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS threade
 # Integration tests: the real binary, real sockets, a real SQLite file.
 add_executable(integration_tests
   integration/detect_command_test.cpp
+  integration/eval_command_test.cpp
   integration/serve_test.cpp
   support/campos_process.cpp
   support/http_client.cpp
@@ -37,7 +40,8 @@ add_executable(integration_tests
 target_link_libraries(integration_tests PRIVATE
   ${OpenCV_LIBS} nlohmann_json::nlohmann_json SQLite::SQLite3 Threads::Threads GTest::gmock_main campos_warnings)
 target_include_directories(integration_tests PRIVATE ${PROJECT_SOURCE_DIR})
-target_compile_definitions(integration_tests PRIVATE CAMPOS_BINARY="$<TARGET_FILE:campos>")
+target_compile_definitions(integration_tests PRIVATE CAMPOS_BINARY="$<TARGET_FILE:campos>"
+                                                     CAMPOS_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
 add_dependencies(integration_tests campos)
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "integration;threaded" TIMEOUT 300)
 

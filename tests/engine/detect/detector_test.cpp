@@ -5,13 +5,14 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "engine/eval/detection_metrics.hpp"
 #include "tests/engine/detect/synthetic_scene.hpp"
 
 namespace campos::engine::detect {
 namespace {
 
+using eval::IoU;
 using ::testing::HasSubstr;
-using testing::IoU;
 using testing::SyntheticScene;
 
 std::unique_ptr<Detector> MakeDetector(DetectorOptions options = {}, VibeOptions vibe = {}) {

@@ -80,10 +80,4 @@ class SyntheticScene {
   cv::Mat background_;
 };
 
-inline double IoU(const cv::Rect2f& a, const cv::Rect2f& b) {
-  float inter = (a & b).area();
-  float uni = a.area() + b.area() - inter;
-  return uni > 0 ? inter / uni : 0.0;
-}
-
 }  // namespace campos::testing

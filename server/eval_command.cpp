@@ -1,0 +1,132 @@
+#include "server/eval_command.hpp"
+
+#include <charconv>
+#include <cstdio>
+
+#include <nlohmann/json.hpp>
+
+#include "engine/eval/mot_metrics.hpp"
+#include "server/config.hpp"  // ReadTextFile
+
+namespace campos::server {
+namespace {
+
+constexpr const char* kUsage =
+    "Usage: campos eval mot --gt FILE --pred FILE [--frames A-B] [--iou T]\n\n"
+    "Scores tracks (MOT rows frame,id,left,top,width,height,...) against ground truth and prints\n"
+    "one JSON object: mota motp idf1 idp idr recall precision num_false_positives num_misses\n"
+    "num_switches num_fragmentations mostly_tracked partially_tracked mostly_lost hota deta assa\n"
+    "loca. CLEAR MOT and the identity metrics match at IoU >= T (default 0.5) as py-motmetrics\n"
+    "does; motp is the mean 1 - IoU of the matches (py-motmetrics' convention: lower is better).\n"
+    "HOTA, DetA, AssA and LocA are TrackEval's, averaged over alpha 0.05..0.95.\n\n"
+    "Options:\n"
+    "  --gt FILE        ground truth\n"
+    "  --pred FILE      the tracker's output\n"
+    "  --frames A-B     score frames A to B only (both included)\n"
+    "  --iou T          matching threshold, 0 < T <= 1 (default 0.5)\n"
+    "  -h, --help       show this help\n";
+
+int UsageError(const std::string& message) {
+  std::fprintf(stderr, "campos eval: %s\nTry 'campos eval mot --help'.\n", message.c_str());
+  return 2;
+}
+
+}  // namespace
+
+int RunEval(const std::vector<std::string>& args) {
+  if (args.empty() || args[0] == "-h" || args[0] == "--help") {
+    std::fputs(kUsage, args.empty() ? stderr : stdout);
+    return args.empty() ? 2 : 0;
+  }
+  if (args[0] != "mot") return UsageError("unknown evaluation '" + args[0] + "'; try 'mot'");
+  std::string gt_path;
+  std::string pred_path;
+  long first = 0;
+  long last = -1;
+  double iou = 0.5;
+  for (std::size_t i = 1; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    if (i + 1 >= args.size()) return UsageError("option '" + a + "' needs a value");
+    const std::string& v = args[++i];
+    if (a == "--gt") {
+      gt_path = v;
+    } else if (a == "--pred") {
+      pred_path = v;
+    } else if (a == "--frames") {
+      std::size_t dash = v.find('-');
+      auto parse = [](std::string_view s, long* out) {
+        auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), *out);
+        return ec == std::errc() && end == s.data() + s.size();
+      };
+      if (dash == std::string::npos || !parse(std::string_view(v).substr(0, dash), &first) ||
+          !parse(std::string_view(v).substr(dash + 1), &last) || first > last) {
+        return UsageError("--frames must be A-B with A <= B, not '" + v + "'");
+      }
+    } else if (a == "--iou") {
+      char* end = nullptr;
+      iou = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(iou > 0 && iou <= 1)) {
+        return UsageError("--iou must be a number above 0 and at most 1");
+      }
+    } else {
+      return UsageError("unknown option '" + a + "'");
+    }
+  }
+  if (gt_path.empty() || pred_path.empty()) return UsageError("both --gt and --pred are needed");
+
+  auto load = [&](const std::string& path) -> engine::Result<std::vector<engine::eval::MotBox>> {
+    auto text = ReadTextFile(path);
+    if (!text.ok()) return text.status();
+    auto boxes = engine::eval::ParseMot(*text);
+    if (!boxes.ok()) return engine::InvalidArgument(path + ": " + boxes.status().message());
+    if (last >= first && last >= 0) {
+      std::vector<engine::eval::MotBox> kept;
+      for (const auto& b : *boxes) {
+        if (b.frame >= first && b.frame <= last) kept.push_back(b);
+      }
+      return kept;
+    }
+    return boxes;
+  };
+  auto gt = load(gt_path);
+  if (!gt.ok()) {
+    std::fprintf(stderr, "campos eval: %s\n", gt.status().message().c_str());
+    return 1;
+  }
+  auto pred = load(pred_path);
+  if (!pred.ok()) {
+    std::fprintf(stderr, "campos eval: %s\n", pred.status().message().c_str());
+    return 1;
+  }
+  engine::eval::MotMetrics m = engine::eval::EvaluateMot(*gt, *pred, iou);
+  nlohmann::ordered_json out = {
+      {"mota", m.mota},
+      {"motp", m.motp},
+      {"idf1", m.idf1},
+      {"idp", m.idp},
+      {"idr", m.idr},
+      {"recall", m.recall},
+      {"precision", m.precision},
+      {"num_false_positives", m.num_false_positives},
+      {"num_misses", m.num_misses},
+      {"num_switches", m.num_switches},
+      {"num_fragmentations", m.num_fragmentations},
+      {"mostly_tracked", m.mostly_tracked},
+      {"partially_tracked", m.partially_tracked},
+      {"mostly_lost", m.mostly_lost},
+      {"hota", m.hota},
+      {"deta", m.deta},
+      {"assa", m.assa},
+      {"loca", m.loca},
+      {"num_objects", m.num_objects},
+      {"num_unique_objects", m.num_unique_objects},
+  };
+  std::printf("%s\n", out.dump().c_str());
+  return 0;
+}
+
+}  // namespace campos::server
