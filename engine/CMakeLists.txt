@@ -10,6 +10,8 @@ add_library(campos_engine
   detect/vibe.cpp
   eval/detection_metrics.cpp
   eval/mot_metrics.cpp
+  track/kalman_box.cpp
+  track/tracker.cpp
 )
 # The per-pixel loops of the sample-based model are written for the vectoriser, which GCC runs
 # fully only at -O3.

@@ -20,6 +20,7 @@ add_library(campos_server
   progress.cpp
   serve.cpp
   sqlite.cpp
+  track_command.cpp
   ${CMAKE_BINARY_DIR}/generated/server/migrations_embedded.cpp
 )
 add_library(campos::server ALIAS campos_server)

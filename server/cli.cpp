@@ -7,6 +7,7 @@
 #include "server/detect_command.hpp"
 #include "server/eval_command.hpp"
 #include "server/serve.hpp"
+#include "server/track_command.hpp"
 
 namespace campos::server {
 namespace {
@@ -21,6 +22,7 @@ const std::vector<Command>& Commands() {
   static const std::vector<Command> commands = {
       {"serve", "serve the REST API, keeping cameras in a SQLite database", RunServe},
       {"detect", "detect moving targets in a video; write MOT detection rows", RunDetect},
+      {"track", "detect and track targets in a video; write MOT rows", RunTrack},
       {"eval", "score tracks against ground truth (eval mot)", RunEval},
   };
   return commands;

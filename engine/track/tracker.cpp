@@ -1,0 +1,195 @@
+#include "engine/track/tracker.hpp"
+
+#include <algorithm>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "engine/assignment.hpp"
+
+namespace campos::engine::track {
+namespace {
+
+double IoU(const cv::Rect2f& a, const cv::Rect2f& b) {
+  double inter = (a & b).area();
+  double uni = static_cast<double>(a.area()) + b.area() - inter;
+  return uni > 0 ? inter / uni : 0.0;
+}
+
+cv::Point2f Centre(const cv::Rect2f& r) { return {r.x + r.width / 2, r.y + r.height / 2}; }
+
+}  // namespace
+
+bool TrackerOptions::IsValid(std::string* error) const {
+  auto fail = [error](const char* why) {
+    *error = why;
+    return false;
+  };
+  if (min_hits < 1 || min_hits > 100) return fail("min_hits must be from 1 to 100");
+  if (max_coast_frames < 0 || max_coast_frames > 10000)
+    return fail("max_coast_frames must be from 0 to 10000");
+  if (max_flow_frames < 0 || max_flow_frames > 100000)
+    return fail("max_flow_frames must be from 0 to 100000");
+  if (!(min_iou > 0 && min_iou <= 1)) return fail("min_iou must be above 0 and at most 1");
+  if (!(max_mahalanobis2 >= 0)) return fail("max_mahalanobis2 must not be negative");
+  if (!(split_overlap > 0 && split_overlap <= 1))
+    return fail("split_overlap must be above 0 and at most 1");
+  if (flow_points < 4 || min_flow_points < 3 || min_flow_points > flow_points) {
+    return fail("need 3 <= min_flow_points <= flow_points, flow_points >= 4");
+  }
+  return true;
+}
+
+bool Tracker::FlowStep(Track* track, const cv::Mat& grey) {
+  if (!options_.optical_flow || grey.empty() || previous_grey_.empty() ||
+      grey.size() != previous_grey_.size()) {
+    return false;
+  }
+  // Seed inside the box's inner part only (the edges hold background).
+  cv::Rect2f b = track->last_box;
+  cv::Rect inner(
+      cv::Point(static_cast<int>(b.x + 0.2f * b.width), static_cast<int>(b.y + 0.1f * b.height)),
+      cv::Point(static_cast<int>(b.x + 0.8f * b.width), static_cast<int>(b.y + 0.9f * b.height)));
+  inner &= cv::Rect(0, 0, grey.cols, grey.rows);
+  if (inner.width < 4 || inner.height < 4) return false;
+  std::vector<cv::Point2f> points;
+  cv::goodFeaturesToTrack(previous_grey_(inner), points, options_.flow_points, 0.01, 3);
+  if (static_cast<int>(points.size()) < options_.min_flow_points) return false;
+  for (auto& p : points) p += cv::Point2f(static_cast<float>(inner.x), static_cast<float>(inner.y));
+  std::vector<cv::Point2f> moved;
+  std::vector<cv::Point2f> back;
+  std::vector<unsigned char> ok;
+  std::vector<unsigned char> ok_back;
+  std::vector<float> err;
+  cv::calcOpticalFlowPyrLK(previous_grey_, grey, points, moved, ok, err, cv::Size(15, 15), 2);
+  cv::calcOpticalFlowPyrLK(grey, previous_grey_, moved, back, ok_back, err, cv::Size(15, 15), 2);
+  std::vector<float> dx;
+  std::vector<float> dy;
+  for (std::size_t k = 0; k < points.size(); ++k) {
+    // Forward-backward check: a point that does not come back to where it started is lost.
+    if (!ok[k] || !ok_back[k] || cv::norm(back[k] - points[k]) > 1.0) continue;
+    dx.push_back(moved[k].x - points[k].x);
+    dy.push_back(moved[k].y - points[k].y);
+  }
+  if (static_cast<int>(dx.size()) < options_.min_flow_points) return false;
+  auto median = [](std::vector<float>& v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  cv::Point2f shift(median(dx), median(dy));
+  track->filter.UpdateCentre(Centre(track->last_box) + shift);
+  ++stats_.flow_updates;
+  return true;
+}
+
+std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detections,
+                                         const cv::Mat& grey) {
+  ++stats_.frames;
+  for (Track& t : tracks_) t.filter.Predict();
+
+  // Assignment on 1 - IoU among gated pairs; confirmed tracks first, then tentative ones.
+  const int nd = static_cast<int>(detections.size());
+  std::vector<int> track_detection(tracks_.size(), -1);
+  std::vector<char> used(static_cast<std::size_t>(nd), 0);
+  for (bool confirmed : {true, false}) {
+    std::vector<int> rows;
+    for (int i = 0; i < static_cast<int>(tracks_.size()); ++i) {
+      if ((tracks_[i].id != 0) == confirmed) rows.push_back(i);
+    }
+    std::vector<int> cols;
+    for (int j = 0; j < nd; ++j) {
+      if (!used[j]) cols.push_back(j);
+    }
+    if (rows.empty() || cols.empty()) continue;
+    const int r = static_cast<int>(rows.size());
+    const int c = static_cast<int>(cols.size());
+    const double forbidden = 2.0 * (r + c + 1);
+    std::vector<double> cost(static_cast<std::size_t>(r) * c);
+    for (int a = 0; a < r; ++a) {
+      const Track& t = tracks_[rows[a]];
+      cv::Rect2f predicted = t.filter.Box();
+      for (int b = 0; b < c; ++b) {
+        const cv::Rect2f& d = detections[cols[b]];
+        double iou = IoU(predicted, d);
+        bool gate =
+            iou >= options_.min_iou || t.filter.Mahalanobis2(d) <= options_.max_mahalanobis2;
+        cost[static_cast<std::size_t>(a) * c + b] = gate ? 1.0 - iou : forbidden;
+      }
+    }
+    std::vector<int> match = SolveAssignment(cost, r, c);
+    for (int a = 0; a < r; ++a) {
+      if (match[a] < 0 || cost[static_cast<std::size_t>(a) * c + match[a]] >= forbidden) continue;
+      track_detection[rows[a]] = cols[match[a]];
+      used[cols[match[a]]] = 1;
+    }
+  }
+
+  std::vector<TrackOutput> out;
+  std::vector<Track> kept;
+  kept.reserve(tracks_.size());
+  for (std::size_t i = 0; i < tracks_.size(); ++i) {
+    Track& t = tracks_[i];
+    int d = track_detection[i];
+    bool updated = false;
+    if (d >= 0) {
+      t.filter.Update(detections[d]);
+      ++t.hits;
+      t.misses = 0;
+      t.flow_run = 0;
+      updated = true;
+    } else if (t.id == 0) {
+      continue;  // a tentative track ends at its first miss
+    } else if (FlowStep(&t, grey)) {
+      ++t.flow_run;
+      t.misses = 0;
+      updated = true;
+    } else {
+      ++t.misses;
+    }
+    cv::Point2f c = Centre(t.filter.Box());
+    bool outside =
+        grey.empty() ? false : (c.x < 0 || c.y < 0 || c.x >= grey.cols || c.y >= grey.rows);
+    if (t.id != 0 && (t.misses > options_.max_coast_frames ||
+                      t.flow_run > options_.max_flow_frames || outside)) {
+      ++stats_.tracks_ended;
+      continue;
+    }
+    if (t.id == 0 && t.hits >= options_.min_hits) {
+      t.id = next_id_++;
+      ++stats_.tracks_started;
+    }
+    if (updated) t.last_box = t.filter.Box();
+    if (updated && t.id != 0) out.push_back({t.id, t.last_box, t.filter.Velocity(), d});
+    kept.push_back(std::move(t));
+  }
+  tracks_ = std::move(kept);
+
+  // Unmatched detections start tentative tracks, unless they are a fragment of a tracked body.
+  for (int j = 0; j < nd; ++j) {
+    if (used[j]) continue;
+    const cv::Rect2f& det = detections[j];
+    bool fragment = false;
+    for (const TrackOutput& o : out) {
+      if (o.detection >= 0 && (det & o.box_px).area() >= options_.split_overlap * det.area()) {
+        fragment = true;
+        break;
+      }
+    }
+    if (fragment) {
+      ++stats_.split_fragments;
+      continue;
+    }
+    Track t{KalmanBox(det, options_.kalman), det};
+    t.hits = 1;
+    if (options_.min_hits <= 1) {
+      t.id = next_id_++;
+      ++stats_.tracks_started;
+      out.push_back({t.id, det, {0, 0}, j});
+    }
+    tracks_.push_back(std::move(t));
+  }
+  if (!grey.empty()) grey.copyTo(previous_grey_);
+  return out;
+}
+
+}  // namespace campos::engine::track

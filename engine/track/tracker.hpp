@@ -1,0 +1,83 @@
+// Multi-target tracking in one camera (the paper's section 3.2): a Kalman filter per target
+// (kalman_box.hpp), optimal assignment of detections to predicted tracks, pyramidal Lucas-Kanade
+// flow on points inside a track's box to carry it through missed or merged detections, and the
+// paper's life cycle:
+//   tentative --(min_hits consecutive hits)--> confirmed --(no detection and no usable flow for
+//   max_coast_frames, flow alone for max_flow_frames, or its centre leaves the image)--> ended.
+// A tentative track ends at its first miss. A detection lying mostly inside a confirmed track's
+// box that another detection already explains (one body split in two blobs) starts no track.
+// Ids are given at confirmation, from 1, so that output ids are dense. Not thread-safe: one
+// Tracker per camera, fed in frame order.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "engine/track/kalman_box.hpp"
+
+namespace campos::engine::track {
+
+struct TrackerOptions {
+  int min_hits = 3;          // consecutive hits that confirm a track
+  int max_coast_frames = 8;  // frames a confirmed track survives with neither detection nor flow
+  int max_flow_frames = 40;  // frames in a row a track may live on optical flow alone
+  double min_iou = 0.2;      // a detection may match a track when IoU >= this ...
+  double max_mahalanobis2 = 9.4877;  // ... or its squared Mahalanobis distance is under this
+                                     // (chi-square, 4 degrees of freedom, 95%)
+  double split_overlap = 0.7;        // share of a spare detection inside a matched confirmed track
+  bool optical_flow = true;          // needs the grey frames
+  int flow_points = 40;              // features seeded inside the box (never the whole frame)
+  int min_flow_points = 6;
+  KalmanBoxOptions kalman;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct TrackOutput {
+  long id = 0;
+  cv::Rect2f box_px;
+  cv::Point2f velocity_px;  // pixels per frame
+  int detection = -1;       // index of the detection that updated it, -1: optical flow
+};
+
+struct TrackerStats {
+  long frames = 0;
+  long tracks_started = 0;  // confirmed
+  long tracks_ended = 0;    // confirmed ones
+  long flow_updates = 0;
+  long split_fragments = 0;  // detections taken as parts of a tracked body
+};
+
+class Tracker {
+ public:
+  explicit Tracker(const TrackerOptions& options) : options_(options) {}
+
+  // One frame: its detections and, for optical flow, its grey image (may be empty). Returns the
+  // confirmed tracks this frame updated.
+  std::vector<TrackOutput> Update(const std::vector<cv::Rect2f>& detections,
+                                  const cv::Mat& grey = cv::Mat());
+
+  const TrackerStats& stats() const { return stats_; }
+
+ private:
+  struct Track {
+    KalmanBox filter;
+    cv::Rect2f last_box;  // the estimate after the last update
+    long id = 0;          // 0 while tentative
+    int hits = 0;
+    int misses = 0;    // frames in a row with neither detection nor flow
+    int flow_run = 0;  // frames in a row updated by flow alone
+  };
+
+  bool FlowStep(Track* track, const cv::Mat& grey);
+
+  TrackerOptions options_;
+  TrackerStats stats_;
+  std::vector<Track> tracks_;
+  cv::Mat previous_grey_;
+  long next_id_ = 1;
+};
+
+}  // namespace campos::engine::track
