@@ -6,3 +6,6 @@ target_link_libraries(detect_accuracy PRIVATE campos::engine campos_warnings)
 
 add_executable(detect_speed detect_speed.cpp)
 target_link_libraries(detect_speed PRIVATE campos::engine benchmark::benchmark campos_warnings)
+
+add_executable(track_speed track_speed.cpp)
+target_link_libraries(track_speed PRIVATE campos::engine benchmark::benchmark campos_warnings)

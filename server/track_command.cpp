@@ -30,7 +30,7 @@ constexpr const char* kUsage =
     "  --shadow band|colour|both|none   shadow test (default band)\n"
     "  --detections FILE        use these detections instead of the detector\n"
     "  --min-score S            ignore given detections scoring under S (default 0)\n"
-    "  --no-flow                no optical flow (Kalman and assignment only)\n"
+    "  --flow                   carry tracks through missed detections with optical flow\n"
     "  --min-hits N             consecutive hits that confirm a track (default 3)\n"
     "  --max-coast N            frames a track lives without detection or flow (default 8)\n"
     "  --max-flow N             frames in a row a track may live on flow alone (default 40)\n"
@@ -78,16 +78,16 @@ int RunTrack(const std::vector<std::string>& args) {
       if (!value(&v) || (min_score = std::strtod(v.c_str(), &end), *end != '\0')) {
         return UsageError("--min-score needs a number");
       }
-    } else if (a == "--no-flow") {
-      tracker_options.optical_flow = false;
+    } else if (a == "--flow") {
+      tracker_options.optical_flow = true;
     } else if (a == "--min-hits" || a == "--max-coast" || a == "--max-flow") {
       int n = 0;
       if (!value(&v) || std::from_chars(v.data(), v.data() + v.size(), n).ec != std::errc()) {
         return UsageError(a + " needs a number");
       }
-      (a == "--min-hits" ? tracker_options.min_hits
-                         : a == "--max-coast" ? tracker_options.max_coast_frames
-                                              : tracker_options.max_flow_frames) = n;
+      (a == "--min-hits"    ? tracker_options.min_hits
+       : a == "--max-coast" ? tracker_options.max_coast_frames
+                            : tracker_options.max_flow_frames) = n;
     } else if (a == "--max-frames") {
       if (!value(&v)) return UsageError("--max-frames needs a number");
       auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), max_frames);
@@ -176,7 +176,6 @@ int RunTrack(const std::vector<std::string>& args) {
   if (max_frames > 0 && (total <= 0 || total > max_frames)) total = max_frames;
   Progress progress("track", total);
   cv::Mat frame;
-  cv::Mat grey;
   long frames = 0;
   long rows = 0;
   double ms = 0;
@@ -203,8 +202,7 @@ int RunTrack(const std::vector<std::string>& args) {
         scores.push_back(score);
       }
     }
-    if (tracker_options.optical_flow) cv::cvtColor(frame, grey, cv::COLOR_BGR2GRAY);
-    auto tracks = tracker.Update(boxes, tracker_options.optical_flow ? grey : cv::Mat());
+    auto tracks = tracker.Update(boxes, frame);
     ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     for (const auto& t : tracks) {
       double conf = t.detection >= 0 ? scores[static_cast<std::size_t>(t.detection)] : 0.5;

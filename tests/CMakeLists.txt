@@ -8,6 +8,7 @@ add_executable(engine_tests
   engine/eval/detection_metrics_test.cpp
   engine/eval/mot_metrics_test.cpp
   engine/status_test.cpp
+  engine/track/tracker_test.cpp
 )
 target_link_libraries(engine_tests PRIVATE campos::engine GTest::gmock_main campos_warnings)
 target_include_directories(engine_tests PRIVATE ${PROJECT_SOURCE_DIR})
@@ -34,6 +35,7 @@ add_executable(integration_tests
   integration/detect_command_test.cpp
   integration/eval_command_test.cpp
   integration/serve_test.cpp
+  integration/track_command_test.cpp
   support/campos_process.cpp
   support/http_client.cpp
 )

@@ -1,6 +1,7 @@
 #include "engine/track/tracker.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -18,6 +19,33 @@ double IoU(const cv::Rect2f& a, const cv::Rect2f& b) {
 
 cv::Point2f Centre(const cv::Rect2f& r) { return {r.x + r.width / 2, r.y + r.height / 2}; }
 
+// Hue (16 bins) x saturation (4 bins) of the box's inner part (its edges hold background),
+// normalised to sum 1; empty when the box leaves no pixels.
+cv::Mat Histogram(const cv::Mat& bgr, const cv::Rect2f& box) {
+  cv::Rect inner(cv::Point(static_cast<int>(box.x + 0.2f * box.width),
+                           static_cast<int>(box.y + 0.1f * box.height)),
+                 cv::Point(static_cast<int>(box.x + 0.8f * box.width),
+                           static_cast<int>(box.y + 0.9f * box.height)));
+  inner &= cv::Rect(0, 0, bgr.cols, bgr.rows);
+  if (inner.area() < 4) return {};
+  cv::Mat roi;
+  cv::cvtColor(bgr(inner), roi, cv::COLOR_BGR2HSV);  // only the box: the frame is not converted
+  int channels[] = {0, 1};
+  int bins[] = {16, 4};
+  float hue[] = {0, 180};
+  float sat[] = {0, 256};
+  const float* ranges[] = {hue, sat};
+  cv::Mat hist;
+  cv::calcHist(&roi, 1, channels, cv::Mat(), hist, 2, bins, ranges);
+  hist /= std::max(1.0, cv::sum(hist)[0]);
+  return hist;
+}
+
+double AppearanceDistance(const cv::Mat& a, const cv::Mat& b) {
+  if (a.empty() || b.empty()) return 0;  // unknown: no evidence either way
+  return cv::compareHist(a, b, cv::HISTCMP_BHATTACHARYYA);
+}
+
 }  // namespace
 
 bool TrackerOptions::IsValid(std::string* error) const {
@@ -32,8 +60,18 @@ bool TrackerOptions::IsValid(std::string* error) const {
     return fail("max_flow_frames must be from 0 to 100000");
   if (!(min_iou > 0 && min_iou <= 1)) return fail("min_iou must be above 0 and at most 1");
   if (!(max_mahalanobis2 >= 0)) return fail("max_mahalanobis2 must not be negative");
-  if (!(split_overlap > 0 && split_overlap <= 1))
+  if (!(split_overlap > 0 && split_overlap <= 1)) {
     return fail("split_overlap must be above 0 and at most 1");
+  }
+  if (!(appearance_weight >= 0 && appearance_weight <= 1)) {
+    return fail("appearance_weight must be from 0 to 1");
+  }
+  if (!(max_appearance_distance > 0 && max_appearance_distance <= 1)) {
+    return fail("max_appearance_distance must be above 0 and at most 1");
+  }
+  if (!(appearance_learning > 0 && appearance_learning <= 1)) {
+    return fail("appearance_learning must be above 0 and at most 1");
+  }
   if (flow_points < 4 || min_flow_points < 3 || min_flow_points > flow_points) {
     return fail("need 3 <= min_flow_points <= flow_points, flow_points >= 4");
   }
@@ -77,14 +115,33 @@ bool Tracker::FlowStep(Track* track, const cv::Mat& grey) {
     return v[v.size() / 2];
   };
   cv::Point2f shift(median(dx), median(dy));
+  // The flow must agree with the track's own motion: points that stand still under a walking
+  // target's box are the background (or an occluder) showing through, not the target.
+  cv::Point2f v = track->filter.Velocity();
+  double speed = std::hypot(v.x, v.y);
+  if (cv::norm(shift - v) > std::max(2.0, 0.5 * speed)) return false;
   track->filter.UpdateCentre(Centre(track->last_box) + shift);
   ++stats_.flow_updates;
   return true;
 }
 
 std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detections,
-                                         const cv::Mat& grey) {
+                                         const cv::Mat& frame) {
   ++stats_.frames;
+  const bool colour = !frame.empty() && frame.channels() == 3;
+  if (!options_.optical_flow || frame.empty()) {
+    grey_.release();
+  } else if (colour) {
+    cv::cvtColor(frame, grey_, cv::COLOR_BGR2GRAY);
+  } else {
+    frame.copyTo(grey_);
+  }
+  const cv::Mat& grey = grey_;
+  std::vector<cv::Mat> det_hist(detections.size());
+  if (colour && options_.appearance_weight > 0) {
+    for (std::size_t j = 0; j < detections.size(); ++j)
+      det_hist[j] = Histogram(frame, detections[j]);
+  }
   for (Track& t : tracks_) t.filter.Predict();
 
   // Assignment on 1 - IoU among gated pairs; confirmed tracks first, then tentative ones.
@@ -111,9 +168,13 @@ std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detectio
       for (int b = 0; b < c; ++b) {
         const cv::Rect2f& d = detections[cols[b]];
         double iou = IoU(predicted, d);
+        double look = AppearanceDistance(t.histogram, det_hist[cols[b]]);
         bool gate =
-            iou >= options_.min_iou || t.filter.Mahalanobis2(d) <= options_.max_mahalanobis2;
-        cost[static_cast<std::size_t>(a) * c + b] = gate ? 1.0 - iou : forbidden;
+            (iou >= options_.min_iou || t.filter.Mahalanobis2(d) <= options_.max_mahalanobis2) &&
+            look <= options_.max_appearance_distance;
+        double w = t.histogram.empty() ? 0 : options_.appearance_weight;
+        cost[static_cast<std::size_t>(a) * c + b] =
+            gate ? (1 - w) * (1.0 - iou) + w * look : forbidden;
       }
     }
     std::vector<int> match = SolveAssignment(cost, r, c);
@@ -133,6 +194,15 @@ std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detectio
     bool updated = false;
     if (d >= 0) {
       t.filter.Update(detections[d]);
+      const cv::Mat& h = det_hist[static_cast<std::size_t>(d)];
+      if (!h.empty()) {
+        if (t.histogram.empty()) {
+          t.histogram = h.clone();
+        } else {
+          cv::addWeighted(t.histogram, 1 - options_.appearance_learning, h,
+                          options_.appearance_learning, 0, t.histogram);
+        }
+      }
       ++t.hits;
       t.misses = 0;
       t.flow_run = 0;
@@ -179,7 +249,9 @@ std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detectio
       ++stats_.split_fragments;
       continue;
     }
-    Track t{KalmanBox(det, options_.kalman), det};
+    Track t{KalmanBox(det, options_.kalman), det, 0, 0, 0, 0, cv::Mat()};
+    if (!det_hist[static_cast<std::size_t>(j)].empty())
+      t.histogram = det_hist[static_cast<std::size_t>(j)].clone();
     t.hits = 1;
     if (options_.min_hits <= 1) {
       t.id = next_id_++;

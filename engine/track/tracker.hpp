@@ -27,7 +27,16 @@ struct TrackerOptions {
   double max_mahalanobis2 = 9.4877;  // ... or its squared Mahalanobis distance is under this
                                      // (chi-square, 4 degrees of freedom, 95%)
   double split_overlap = 0.7;        // share of a spare detection inside a matched confirmed track
-  bool optical_flow = true;          // needs the grey frames
+  // Off by default: on PETS it has cost more false positives than it saved misses (README).
+  bool optical_flow = false;  // needs the frames
+  // Appearance: a hue-saturation histogram of each track's box, compared by Bhattacharyya
+  // distance (0 alike .. 1 unlike). The assignment cost is
+  //   (1 - appearance_weight) (1 - IoU) + appearance_weight d_B
+  // and a pair with d_B > max_appearance_distance is not matched. It keeps identities apart where
+  // targets cross, which position and overlap alone cannot. Needs colour frames.
+  double appearance_weight = 0.5;
+  double max_appearance_distance = 0.6;
+  double appearance_learning = 0.2;  // how fast a track's histogram follows its detections
   int flow_points = 40;              // features seeded inside the box (never the whole frame)
   int min_flow_points = 6;
   KalmanBoxOptions kalman;
@@ -54,10 +63,10 @@ class Tracker {
  public:
   explicit Tracker(const TrackerOptions& options) : options_(options) {}
 
-  // One frame: its detections and, for optical flow, its grey image (may be empty). Returns the
-  // confirmed tracks this frame updated.
+  // One frame: its detections and the frame itself (BGR for appearance and flow, grey for flow
+  // only, or empty for neither). Returns the confirmed tracks this frame updated.
   std::vector<TrackOutput> Update(const std::vector<cv::Rect2f>& detections,
-                                  const cv::Mat& grey = cv::Mat());
+                                  const cv::Mat& frame = cv::Mat());
 
   const TrackerStats& stats() const { return stats_; }
 
@@ -67,8 +76,9 @@ class Tracker {
     cv::Rect2f last_box;  // the estimate after the last update
     long id = 0;          // 0 while tentative
     int hits = 0;
-    int misses = 0;    // frames in a row with neither detection nor flow
-    int flow_run = 0;  // frames in a row updated by flow alone
+    int misses = 0;     // frames in a row with neither detection nor flow
+    int flow_run = 0;   // frames in a row updated by flow alone
+    cv::Mat histogram;  // appearance; empty without colour frames
   };
 
   bool FlowStep(Track* track, const cv::Mat& grey);
@@ -77,6 +87,7 @@ class Tracker {
   TrackerStats stats_;
   std::vector<Track> tracks_;
   cv::Mat previous_grey_;
+  cv::Mat grey_;
   long next_id_ = 1;
 };
 
