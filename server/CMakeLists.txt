@@ -17,6 +17,7 @@ add_library(campos_server
   http_server.cpp
   log.cpp
   migrations.cpp
+  offline_io.cpp
   progress.cpp
   serve.cpp
   sqlite.cpp

@@ -4,13 +4,12 @@
 #include <charconv>
 #include <chrono>
 #include <cstdio>
-#include <fstream>
-#include <iostream>
 #include <map>
 
 #include <opencv2/videoio.hpp>
 
 #include "engine/detect/detector.hpp"
+#include "server/offline_io.hpp"
 #include "server/progress.hpp"
 
 namespace campos::server {
@@ -97,38 +96,21 @@ int RunDetect(const std::vector<std::string>& args) {
   }
   if (video.empty()) return UsageError("no video given");
 
-  auto shadow = engine::detect::ParseShadowTest(shadow_name);
-  if (!shadow.ok()) return UsageError(shadow.status().message());
-  auto model = engine::detect::CreateBackgroundModel(model_name, vibe, mog2);
-  if (!model.ok()) return UsageError(model.status().message());
-  engine::detect::DetectorOptions options;
-  options.shadow = *shadow;
-  auto detector = engine::detect::Detector::Create(std::move(*model), options);
+  auto detector = engine::detect::CreateDetector(model_name, shadow_name, vibe, mog2);
   if (!detector.ok()) return UsageError(detector.status().message());
 
-  std::string path = video.rfind("file://", 0) == 0 ? video.substr(7) : video;
   cv::VideoCapture capture;
-  // Name the backend: without one OpenCV probes GStreamer first, which is slower to fail and
-  // leaks inside its plugins when the file is missing.
-  const int backend = path.find('%') != std::string::npos ? cv::CAP_IMAGES : cv::CAP_FFMPEG;
-  if (!capture.open(path, backend) || !capture.isOpened()) {
-    std::fprintf(stderr, "campos detect: cannot open '%s' as a video or image sequence\n",
-                 video.c_str());
+  if (engine::Status s = OpenVideo(video, &capture); !s.ok()) {
+    std::fprintf(stderr, "campos detect: %s\n", s.message().c_str());
     return 1;
   }
-  std::ofstream file;
-  std::ostream* out = &std::cout;
-  if (!out_path.empty()) {
-    file.open(out_path);
-    if (!file) {
-      std::fprintf(stderr, "campos detect: cannot write '%s'\n", out_path.c_str());
-      return 1;
-    }
-    out = &file;
+  RowOutput output;
+  if (engine::Status s = output.Open(out_path); !s.ok()) {
+    std::fprintf(stderr, "campos detect: %s\n", s.message().c_str());
+    return 1;
   }
-
-  long total = static_cast<long>(capture.get(cv::CAP_PROP_FRAME_COUNT));
-  if (max_frames > 0 && (total <= 0 || total > max_frames)) total = max_frames;
+  std::ostream* out = &output.stream();
+  const long total = ExpectedFrames(capture, max_frames);
   Progress progress("detect", total);
   std::vector<double> ms;
   cv::Mat frame;
@@ -175,8 +157,7 @@ int RunDetect(const std::vector<std::string>& args) {
       "(mean); model %s, shadow test %s; blobs %ld, too small %ld, shadows removed %ld "
       "blobs and %ld pixels\n",
       frames, size.width, size.height, rows, median, mean, (*detector)->model().Name().c_str(),
-      engine::detect::ShadowTestName(*shadow), st.blobs_found, st.removed_small, st.removed_shadow,
-      st.shadow_pixels);
+      shadow_name.c_str(), st.blobs_found, st.removed_small, st.removed_shadow, st.shadow_pixels);
   return 0;
 }
 

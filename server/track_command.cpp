@@ -3,8 +3,6 @@
 #include <charconv>
 #include <chrono>
 #include <cstdio>
-#include <fstream>
-#include <iostream>
 #include <map>
 
 #include <opencv2/imgproc.hpp>
@@ -14,6 +12,7 @@
 #include "engine/eval/mot_metrics.hpp"
 #include "engine/track/tracker.hpp"
 #include "server/config.hpp"  // ReadTextFile
+#include "server/offline_io.hpp"
 #include "server/progress.hpp"
 
 namespace campos::server {
@@ -140,13 +139,7 @@ int RunTrack(const std::vector<std::string>& args) {
 
   std::unique_ptr<engine::detect::Detector> detector;
   if (detections_path.empty()) {
-    auto shadow = engine::detect::ParseShadowTest(shadow_name);
-    if (!shadow.ok()) return UsageError(shadow.status().message());
-    auto model = engine::detect::CreateBackgroundModel(model_name, {}, {});
-    if (!model.ok()) return UsageError(model.status().message());
-    engine::detect::DetectorOptions options;
-    options.shadow = *shadow;
-    auto made = engine::detect::Detector::Create(std::move(*model), options);
+    auto made = engine::detect::CreateDetector(model_name, shadow_name, {}, {});
     if (!made.ok()) return UsageError(made.status().message());
     detector = std::move(*made);
   }
@@ -154,26 +147,18 @@ int RunTrack(const std::vector<std::string>& args) {
   if (!tracker_options.IsValid(&error)) return UsageError(error);
   engine::track::Tracker tracker(tracker_options);
 
-  std::string path = video.rfind("file://", 0) == 0 ? video.substr(7) : video;
   cv::VideoCapture capture;
-  const int backend = path.find('%') != std::string::npos ? cv::CAP_IMAGES : cv::CAP_FFMPEG;
-  if (!capture.open(path, backend) || !capture.isOpened()) {
-    std::fprintf(stderr, "campos track: cannot open '%s' as a video or image sequence\n",
-                 video.c_str());
+  if (engine::Status s = OpenVideo(video, &capture); !s.ok()) {
+    std::fprintf(stderr, "campos track: %s\n", s.message().c_str());
     return 1;
   }
-  std::ofstream file;
-  std::ostream* out = &std::cout;
-  if (!out_path.empty()) {
-    file.open(out_path);
-    if (!file) {
-      std::fprintf(stderr, "campos track: cannot write '%s'\n", out_path.c_str());
-      return 1;
-    }
-    out = &file;
+  RowOutput output;
+  if (engine::Status s = output.Open(out_path); !s.ok()) {
+    std::fprintf(stderr, "campos track: %s\n", s.message().c_str());
+    return 1;
   }
-  long total = static_cast<long>(capture.get(cv::CAP_PROP_FRAME_COUNT));
-  if (max_frames > 0 && (total <= 0 || total > max_frames)) total = max_frames;
+  std::ostream* out = &output.stream();
+  const long total = ExpectedFrames(capture, max_frames);
   Progress progress("track", total);
   cv::Mat frame;
   long frames = 0;

@@ -34,6 +34,18 @@ Result<std::unique_ptr<BackgroundModel>> CreateBackgroundModel(const std::string
   return InvalidArgument("model must be ours or mog2, not '" + name + "'");
 }
 
+Result<std::unique_ptr<Detector>> CreateDetector(const std::string& model_name,
+                                                 const std::string& shadow_name,
+                                                 const VibeOptions& vibe, const Mog2Options& mog2) {
+  auto shadow = ParseShadowTest(shadow_name);
+  if (!shadow.ok()) return shadow.status();
+  auto model = CreateBackgroundModel(model_name, vibe, mog2);
+  if (!model.ok()) return model.status();
+  DetectorOptions options;
+  options.shadow = *shadow;
+  return Detector::Create(std::move(*model), options);
+}
+
 bool DetectorOptions::IsValid(std::string* error) const {
   return band.IsValid(error) && colour.IsValid(error) && blobs.IsValid(error);
 }

@@ -42,6 +42,14 @@ struct DetectorOptions {
   bool IsValid(std::string* error) const;
 };
 
+class Detector;
+
+// A detector from the names the command line and camera options use: model "ours" or "mog2",
+// shadow test "none", "band", "colour" or "both"; other options at their defaults.
+Result<std::unique_ptr<Detector>> CreateDetector(const std::string& model,
+                                                 const std::string& shadow, const VibeOptions& vibe,
+                                                 const Mog2Options& mog2);
+
 struct DetectorStats {
   long frames = 0;
   long blobs_found = 0;     // before any filter
