@@ -18,7 +18,9 @@ bool ShouldMerge(const Blob& a, const Blob& b, const BlobOptions& o) {
   cv::Rect u = r | s;
   double aspect = static_cast<double>(u.height) / u.width;
   // Side by side (a vertical occluder): a small horizontal gap, half of the shorter height shared.
-  if (ox >= -o.merge_gap_px && oy >= 0.5 * std::min(r.height, s.height) &&
+  // Each part must be slimmer than a whole person (h/w >= 3): halves of one body, not two people.
+  const bool slim = r.height >= 3 * r.width && s.height >= 3 * s.width;
+  if (slim && ox >= -o.merge_gap_px && oy >= 0.5 * std::min(r.height, s.height) &&
       ox < 0.5 * std::min(r.width, s.width) && aspect >= o.min_merged_aspect) {
     return true;
   }

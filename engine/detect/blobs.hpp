@@ -31,9 +31,9 @@ struct BlobOptions {
   double min_area_bottom = 0.0015;
   // Fragments of one body split by a thin occluder (a pole, a railing) are merged when their boxes
   // are at most merge_gap_px apart and overlap by half along the other axis, and the merged box
-  // stays person-like: side by side parts only when the merged height/width >= min_merged_aspect
-  // (two people walking abreast make a wide box and stay apart), stacked parts only when it is
-  // <= max_merged_aspect.
+  // stays person-like: side by side parts only when each is slimmer than a whole person
+  // (height >= 3 x width: two halves of one body, not two people walking abreast) and the merged
+  // height/width >= min_merged_aspect; stacked parts only when it is <= max_merged_aspect.
   int merge_gap_px = 6;
   double min_merged_aspect = 1.5;
   double max_merged_aspect = 5.0;

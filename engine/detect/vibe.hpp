@@ -29,8 +29,8 @@ struct VibeOptions {
   int samples = 20;  // N, samples per pixel, 2..64
   // R, grey levels, 1..255. ViBe's published default is 20. On PETS S2L1 (MPEG-4, 768x576) a
   // larger R scores better on the annotated frames 1-450 and worse on the held-out frames
-  // 451-795 (F1 at IoU 0.5, with the band test and the warm-up: R 20: 0.648 / 0.812, 24: 0.680 /
-  // 0.810, 28: 0.699 / 0.796, 35: 0.710 / 0.766); 28 has the best mean of the two (README).
+  // 451-795 (F1 at IoU 0.5, band test, warm-up: R 20: 0.648 / 0.812, 28: 0.699 / 0.796,
+  // 35: 0.710 / 0.766, before the slimness rule for merges); 28 has the best mean (README).
   int radius = 28;
   int min_matches = 2;   // #min, 1..samples
   int subsampling = 16;  // phi: a background pixel updates with probability 1/phi, 1..256
