@@ -217,8 +217,9 @@ std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detectio
       ++t.misses;
     }
     cv::Point2f c = Centre(t.filter.Box());
+    // The frame's size, when there is a frame, tells when a target has left the image.
     bool outside =
-        grey.empty() ? false : (c.x < 0 || c.y < 0 || c.x >= grey.cols || c.y >= grey.rows);
+        frame.empty() ? false : (c.x < 0 || c.y < 0 || c.x >= frame.cols || c.y >= frame.rows);
     if (t.id != 0 && (t.misses > options_.max_coast_frames ||
                       t.flow_run > options_.max_flow_frames || outside)) {
       ++stats_.tracks_ended;

@@ -117,6 +117,16 @@ TEST(Tracker, AppearanceRefusesADifferentLookingTarget) {
   EXPECT_TRUE(inherited_blind);
 }
 
+TEST(Tracker, ATargetThatLeavesTheImageEnds) {
+  TrackerOptions o;
+  o.max_coast_frames = 100;  // it would coast for long inside the image
+  Tracker t(o);
+  cv::Mat frame(100, 200, CV_8UC3, cv::Scalar(50, 50, 50));
+  for (int i = 0; i < 10; ++i) t.Update({cv::Rect2f(150.0f + 4 * i, 30, 20, 40)}, frame);
+  for (int i = 0; i < 10; ++i) t.Update({}, frame);  // walking on, out of the right edge
+  EXPECT_EQ(t.stats().tracks_ended, 1);
+}
+
 TEST(Tracker, SplitFragmentsStartNoTrack) {
   Tracker t({});
   for (int i = 0; i < 6; ++i) Step(&t, {{10.0f + 3 * i, 10, 30, 80}});
