@@ -99,19 +99,14 @@ int RunDetect(const std::vector<std::string>& args) {
   auto detector = engine::detect::CreateDetector(model_name, shadow_name, vibe, mog2);
   if (!detector.ok()) return UsageError(detector.status().message());
 
-  cv::VideoCapture capture;
-  if (engine::Status s = OpenVideo(video, &capture); !s.ok()) {
+  OfflineRun io;
+  if (engine::Status s = OpenOfflineRun(video, out_path, max_frames, &io); !s.ok()) {
     std::fprintf(stderr, "campos detect: %s\n", s.message().c_str());
     return 1;
   }
-  RowOutput output;
-  if (engine::Status s = output.Open(out_path); !s.ok()) {
-    std::fprintf(stderr, "campos detect: %s\n", s.message().c_str());
-    return 1;
-  }
-  std::ostream* out = &output.stream();
-  const long total = ExpectedFrames(capture, max_frames);
-  Progress progress("detect", total);
+  cv::VideoCapture& capture = io.capture;
+  std::ostream* out = &io.output.stream();
+  Progress progress("detect", io.expected_frames);
   std::vector<double> ms;
   cv::Mat frame;
   long frames = 0;

@@ -24,4 +24,12 @@ engine::Status RowOutput::Open(const std::string& path) {
   return engine::Status::Ok();
 }
 
+engine::Status OpenOfflineRun(const std::string& video, const std::string& out_path,
+                              long max_frames, OfflineRun* run) {
+  if (engine::Status s = OpenVideo(video, &run->capture); !s.ok()) return s;
+  if (engine::Status s = run->output.Open(out_path); !s.ok()) return s;
+  run->expected_frames = ExpectedFrames(run->capture, max_frames);
+  return engine::Status::Ok();
+}
+
 }  // namespace campos::server

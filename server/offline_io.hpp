@@ -30,4 +30,13 @@ class RowOutput {
   std::ofstream file_;
 };
 
+// The video in, the rows out and the frames to expect: what every offline command opens first.
+struct OfflineRun {
+  cv::VideoCapture capture;
+  RowOutput output;
+  long expected_frames = 0;
+};
+engine::Status OpenOfflineRun(const std::string& video, const std::string& out_path,
+                              long max_frames, OfflineRun* run);
+
 }  // namespace campos::server

@@ -147,19 +147,14 @@ int RunTrack(const std::vector<std::string>& args) {
   if (!tracker_options.IsValid(&error)) return UsageError(error);
   engine::track::Tracker tracker(tracker_options);
 
-  cv::VideoCapture capture;
-  if (engine::Status s = OpenVideo(video, &capture); !s.ok()) {
+  OfflineRun io;
+  if (engine::Status s = OpenOfflineRun(video, out_path, max_frames, &io); !s.ok()) {
     std::fprintf(stderr, "campos track: %s\n", s.message().c_str());
     return 1;
   }
-  RowOutput output;
-  if (engine::Status s = output.Open(out_path); !s.ok()) {
-    std::fprintf(stderr, "campos track: %s\n", s.message().c_str());
-    return 1;
-  }
-  std::ostream* out = &output.stream();
-  const long total = ExpectedFrames(capture, max_frames);
-  Progress progress("track", total);
+  cv::VideoCapture& capture = io.capture;
+  std::ostream* out = &io.output.stream();
+  Progress progress("track", io.expected_frames);
   cv::Mat frame;
   long frames = 0;
   long rows = 0;
