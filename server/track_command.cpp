@@ -33,6 +33,9 @@ constexpr const char* kUsage =
     "  --min-hits N             consecutive hits that confirm a track (default 3)\n"
     "  --max-coast N            frames a track lives without detection or flow (default 8)\n"
     "  --max-flow N             frames in a row a track may live on flow alone (default 40)\n"
+    "  --max-standing N         frames a stopped, undetected target keeps its track (default\n"
+    "                           600; 0: off)\n"
+    "  --report-coasting N      report a missed track's predicted box for N frames (default 0)\n"
     "  --max-frames N           stop after N frames\n"
     "  --out FILE               write the rows to FILE (default: standard output)\n"
     "  -h, --help               show this help\n";
@@ -79,14 +82,17 @@ int RunTrack(const std::vector<std::string>& args) {
       }
     } else if (a == "--flow") {
       tracker_options.optical_flow = true;
-    } else if (a == "--min-hits" || a == "--max-coast" || a == "--max-flow") {
+    } else if (a == "--min-hits" || a == "--max-coast" || a == "--max-flow" ||
+               a == "--max-standing" || a == "--report-coasting") {
       int n = 0;
       if (!value(&v) || std::from_chars(v.data(), v.data() + v.size(), n).ec != std::errc()) {
         return UsageError(a + " needs a number");
       }
-      (a == "--min-hits"    ? tracker_options.min_hits
-       : a == "--max-coast" ? tracker_options.max_coast_frames
-                            : tracker_options.max_flow_frames) = n;
+      (a == "--min-hits"       ? tracker_options.min_hits
+       : a == "--max-coast"    ? tracker_options.max_coast_frames
+       : a == "--max-flow"     ? tracker_options.max_flow_frames
+       : a == "--max-standing" ? tracker_options.max_standing_frames
+                               : tracker_options.report_coasting_frames) = n;
     } else if (a == "--max-frames") {
       if (!value(&v)) return UsageError("--max-frames needs a number");
       auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), max_frames);

@@ -56,6 +56,9 @@ bool TrackerOptions::IsValid(std::string* error) const {
   if (min_hits < 1 || min_hits > 100) return fail("min_hits must be from 1 to 100");
   if (max_coast_frames < 0 || max_coast_frames > 10000)
     return fail("max_coast_frames must be from 0 to 10000");
+  if (report_coasting_frames < 0 || report_coasting_frames > max_coast_frames) {
+    return fail("report_coasting_frames must be from 0 to max_coast_frames");
+  }
   if (max_flow_frames < 0 || max_flow_frames > 100000)
     return fail("max_flow_frames must be from 0 to 100000");
   if (!(min_iou > 0 && min_iou <= 1)) return fail("min_iou must be above 0 and at most 1");
@@ -72,10 +75,29 @@ bool TrackerOptions::IsValid(std::string* error) const {
   if (!(appearance_learning > 0 && appearance_learning <= 1)) {
     return fail("appearance_learning must be above 0 and at most 1");
   }
+  if (!(standing_speed >= 0 && standing_speed < 1)) {
+    return fail("standing_speed must be from 0 to below 1 (box heights per frame)");
+  }
+  if (standing_window < 2 || standing_window > 1000) {
+    return fail("standing_window must be from 2 to 1000");
+  }
+  if (!(standing_min_travel >= 0)) return fail("standing_min_travel must not be negative");
+  if (max_standing_frames < 0 || max_standing_frames > 1000000) {
+    return fail("max_standing_frames must be from 0 to 1000000");
+  }
   if (flow_points < 4 || min_flow_points < 3 || min_flow_points > flow_points) {
     return fail("need 3 <= min_flow_points <= flow_points, flow_points >= 4");
   }
   return true;
+}
+
+bool Tracker::IsStill(const Track& track) const {
+  const auto n = static_cast<int>(track.recent.size());
+  if (options_.max_standing_frames == 0 || n < options_.standing_window) return false;
+  const double h = std::max(1.0f, track.last_box.height);
+  if (cv::norm(track.recent.back() - track.origin) < options_.standing_min_travel * h) return false;
+  double moved = cv::norm(track.recent.back() - track.recent.front());
+  return moved / (n - 1) < options_.standing_speed * h;
 }
 
 bool Tracker::FlowStep(Track* track, const cv::Mat& grey) {
@@ -142,7 +164,9 @@ std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detectio
     for (std::size_t j = 0; j < detections.size(); ++j)
       det_hist[j] = Histogram(frame, detections[j]);
   }
-  for (Track& t : tracks_) t.filter.Predict();
+  for (Track& t : tracks_) {
+    if (!t.standing) t.filter.Predict();  // a standing target is held, not extrapolated
+  }
 
   // Assignment on 1 - IoU among gated pairs; confirmed tracks first, then tentative ones.
   const int nd = static_cast<int>(detections.size());
@@ -206,9 +230,34 @@ std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detectio
       ++t.hits;
       t.misses = 0;
       t.flow_run = 0;
+      if (t.standing) ++stats_.standing_resumed;
+      t.standing = false;
+      t.standing_frames = 0;
+      t.recent.push_back(Centre(detections[d]));
+      if (static_cast<int>(t.recent.size()) > options_.standing_window)
+        t.recent.erase(t.recent.begin());
       updated = true;
     } else if (t.id == 0) {
       continue;  // a tentative track ends at its first miss
+    } else if (t.standing) {
+      if (++t.standing_frames > options_.max_standing_frames) {
+        ++stats_.tracks_ended;
+        continue;
+      }
+      out.push_back({t.id, t.last_box, {0, 0}, -1, true});
+      kept.push_back(std::move(t));
+      continue;
+    } else if (t.misses == 0 && IsStill(t)) {
+      // Still, and now undetected: absorbed into the background, not gone. Hold it where it
+      // stood, with a fresh filter (zero velocity, the birth covariance) to take it up again.
+      t.standing = true;
+      t.standing_frames = 1;
+      t.filter = KalmanBox(t.last_box, options_.kalman);
+      t.recent.clear();
+      ++stats_.standing_started;
+      out.push_back({t.id, t.last_box, {0, 0}, -1, true});
+      kept.push_back(std::move(t));
+      continue;
     } else if (FlowStep(&t, grey)) {
       ++t.flow_run;
       t.misses = 0;
@@ -230,7 +279,11 @@ std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detectio
       ++stats_.tracks_started;
     }
     if (updated) t.last_box = t.filter.Box();
-    if (updated && t.id != 0) out.push_back({t.id, t.last_box, t.filter.Velocity(), d});
+    if (updated && t.id != 0) {
+      out.push_back({t.id, t.last_box, t.filter.Velocity(), d});
+    } else if (t.id != 0 && t.misses <= options_.report_coasting_frames) {
+      out.push_back({t.id, t.filter.Box(), t.filter.Velocity(), -1, false, true});
+    }
     kept.push_back(std::move(t));
   }
   tracks_ = std::move(kept);
@@ -250,7 +303,17 @@ std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detectio
       ++stats_.split_fragments;
       continue;
     }
-    Track t{KalmanBox(det, options_.kalman), det, 0, 0, 0, 0, cv::Mat()};
+    Track t{KalmanBox(det, options_.kalman),
+            det,
+            0,
+            0,
+            0,
+            0,
+            cv::Mat(),
+            {Centre(det)},
+            false,
+            0,
+            Centre(det)};
     if (!det_hist[static_cast<std::size_t>(j)].empty())
       t.histogram = det_hist[static_cast<std::size_t>(j)].clone();
     t.hits = 1;

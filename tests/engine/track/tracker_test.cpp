@@ -127,6 +127,59 @@ TEST(Tracker, ATargetThatLeavesTheImageEnds) {
   EXPECT_EQ(t.stats().tracks_ended, 1);
 }
 
+// A target walks, stops and is absorbed into the background (its detections stop), then walks
+// on: it keeps its identity, and while it stands it is reported where it stands.
+TEST(Tracker, AStoppedTargetKeepsItsIdentityWhileItStandsAndWhenItWalksOn) {
+  TrackerOptions o;
+  o.max_coast_frames = 4;
+  Tracker t(o);
+  long id = 0;
+  for (int i = 0; i < 12; ++i) {
+    auto out = Step(&t, {{20.0f + 4 * i, 50, 20, 40}});
+    if (!out.empty()) id = out[0].id;
+  }
+  ASSERT_EQ(id, 1);
+  for (int i = 0; i < 12; ++i) Step(&t, {{64, 50, 20, 40}});  // stands, still detected
+  for (int i = 0; i < 50; ++i) {  // absorbed: no detection, far longer than max_coast_frames
+    auto out = Step(&t, {});
+    ASSERT_EQ(out.size(), 1u) << "frame " << i;
+    EXPECT_EQ(out[0].id, id);
+    EXPECT_TRUE(out[0].standing);
+    EXPECT_NEAR(out[0].box_px.x, 64, 1.0);
+  }
+  for (int i = 1; i <= 10; ++i) {
+    auto out = Step(&t, {{64.0f + 4 * i, 50, 20, 40}});
+    ASSERT_EQ(out.size(), 1u);
+    EXPECT_EQ(out[0].id, id);
+    EXPECT_FALSE(out[0].standing);
+  }
+  EXPECT_EQ(t.stats().tracks_started, 1);
+  EXPECT_EQ(t.stats().standing_started, 1);
+  EXPECT_EQ(t.stats().standing_resumed, 1);
+}
+
+TEST(Tracker, AStandingTrackEndsAfterMaxStandingFrames) {
+  TrackerOptions o;
+  o.max_standing_frames = 20;
+  Tracker t(o);
+  for (int i = 0; i < 15; ++i) Step(&t, {{40.0f + 4 * i, 50, 20, 40}});  // walks in
+  for (int i = 0; i < 12; ++i) Step(&t, {{100, 50, 20, 40}});            // stops
+  for (int i = 0; i < 20; ++i) EXPECT_EQ(Step(&t, {}).size(), 1u);
+  EXPECT_TRUE(Step(&t, {}).empty());
+  EXPECT_EQ(t.stats().tracks_ended, 1);
+}
+
+// Something that never moved (clutter, a ghost) is not held when its detections stop.
+TEST(Tracker, ATrackThatNeverTravelledDoesNotStand) {
+  TrackerOptions o;
+  o.max_coast_frames = 3;
+  Tracker t(o);
+  for (int i = 0; i < 20; ++i) Step(&t, {{100, 50, 20, 40}});
+  for (int i = 0; i < 5; ++i) EXPECT_TRUE(Step(&t, {}).empty());
+  EXPECT_EQ(t.stats().standing_started, 0);
+  EXPECT_EQ(t.stats().tracks_ended, 1);
+}
+
 TEST(Tracker, SplitFragmentsStartNoTrack) {
   Tracker t({});
   for (int i = 0; i < 6; ++i) Step(&t, {{10.0f + 3 * i, 10, 30, 80}});
@@ -168,6 +221,8 @@ TEST(Tracker, InvalidOptionsSayWhy) {
       {[](TrackerOptions* o) { o->max_coast_frames = -1; }, "max_coast_frames"},
       {[](TrackerOptions* o) { o->appearance_weight = 2; }, "appearance_weight"},
       {[](TrackerOptions* o) { o->min_flow_points = 100; }, "min_flow_points"},
+      {[](TrackerOptions* o) { o->standing_window = 1; }, "standing_window"},
+      {[](TrackerOptions* o) { o->max_standing_frames = -5; }, "max_standing_frames"},
   };
   for (const auto& [change, why] : cases) {
     TrackerOptions o;
