@@ -2,6 +2,7 @@
 # May depend on engine/ and nlohmann-json; never on sockets, threads, SQLite or Beast.
 add_library(campos_api
   api.cpp
+  calibration_json.cpp
   camera.cpp
   cameras_resource.cpp
   health_resource.cpp
@@ -9,6 +10,7 @@ add_library(campos_api
   openapi.cpp
   problem.cpp
   router.cpp
+  vanishing_json.cpp
 )
 add_library(campos::api ALIAS campos_api)
 target_link_libraries(campos_api

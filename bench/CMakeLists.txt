@@ -9,3 +9,9 @@ target_link_libraries(detect_speed PRIVATE campos::engine benchmark::benchmark c
 
 add_executable(track_speed track_speed.cpp)
 target_link_libraries(track_speed PRIVATE campos::engine benchmark::benchmark campos_warnings)
+
+add_executable(calib_wildtrack calib_wildtrack.cpp)
+target_link_libraries(calib_wildtrack PRIVATE campos::engine nlohmann_json::nlohmann_json campos_warnings)
+
+add_executable(calib_vanishing calib_vanishing.cpp)
+target_link_libraries(calib_vanishing PRIVATE campos::engine campos_warnings)

@@ -3,6 +3,13 @@
 add_library(campos_engine
   assignment.cpp
   status.cpp
+  calib/calibration.cpp
+  calib/camera_model.cpp
+  calib/chessboard.cpp
+  calib/import.cpp
+  calib/points_solver.cpp
+  calib/quality.cpp
+  calib/vanishing.cpp
   detect/blobs.cpp
   detect/detector.cpp
   detect/mog2.cpp
@@ -10,6 +17,7 @@ add_library(campos_engine
   detect/vibe.cpp
   eval/detection_metrics.cpp
   eval/mot_metrics.cpp
+  position/ground_positioner.cpp
   track/kalman_box.cpp
   track/tracker.cpp
 )

@@ -9,6 +9,7 @@ campos_embed_migrations(
 )
 
 add_library(campos_server
+  calibrate_command.cpp
   camera_store.cpp
   cli.cpp
   config.cpp

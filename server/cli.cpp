@@ -4,6 +4,7 @@
 #include <functional>
 
 #include "engine/version.hpp"
+#include "server/calibrate_command.hpp"
 #include "server/detect_command.hpp"
 #include "server/eval_command.hpp"
 #include "server/serve.hpp"
@@ -24,6 +25,10 @@ const std::vector<Command>& Commands() {
       {"detect", "detect moving targets in a video; write MOT detection rows", RunDetect},
       {"track", "detect and track targets in a video; write MOT rows", RunTrack},
       {"eval", "score tracks against ground truth (eval mot)", RunEval},
+      {"calibrate", "solve a camera: points, vanishing lines or a chessboard", RunCalibrate},
+      {"calibration", "import a calibration made elsewhere (calibration import)",
+       RunCalibrationImport},
+      {"project", "map pixels to ground metres through a calibration, or back", RunProject},
   };
   return commands;
 }

@@ -3,10 +3,17 @@ include(GoogleTest)
 
 # Unit tests: one binary per layer, sources listed by name.
 add_executable(engine_tests
+  engine/calib/camera_model_test.cpp
+  engine/calib/chessboard_test.cpp
+  engine/calib/import_test.cpp
+  engine/calib/points_solver_test.cpp
+  engine/calib/quality_test.cpp
+  engine/calib/vanishing_test.cpp
   engine/detect/detector_test.cpp
   engine/detect/vibe_test.cpp
   engine/eval/detection_metrics_test.cpp
   engine/eval/mot_metrics_test.cpp
+  engine/position/ground_positioner_test.cpp
   engine/status_test.cpp
   engine/track/tracker_test.cpp
 )
@@ -17,6 +24,7 @@ gtest_discover_tests(engine_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(api_tests
   api/api_test.cpp
+  api/calibration_json_test.cpp
   api/camera_test.cpp
 )
 target_link_libraries(api_tests PRIVATE campos::api GTest::gmock_main campos_warnings)
@@ -32,6 +40,7 @@ gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS threade
 
 # Integration tests: the real binary, real sockets, a real SQLite file.
 add_executable(integration_tests
+  integration/calibrate_command_test.cpp
   integration/detect_command_test.cpp
   integration/eval_command_test.cpp
   integration/serve_test.cpp

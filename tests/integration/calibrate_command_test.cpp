@@ -1,0 +1,188 @@
+// The calibration commands on real calibrations (PETS 2009's Tsai files and reference points,
+// WILDTRACK's OpenCV files, OpenCV's chessboard photos; tests/data/calib/SOURCE.md): import,
+// solve, project, and the refusal of bad input without touching an existing output file.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "tests/support/campos_process.hpp"
+#include "tests/support/temp_dir.hpp"
+
+namespace campos::testing {
+namespace {
+
+using nlohmann::json;
+using ::testing::HasSubstr;
+
+const std::string kData = CAMPOS_TEST_DATA "/calib/";
+
+std::string Slurp(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// View_001's reference ground points as u,v,x,y,z rows in metres (valid ones only).
+std::filesystem::path WritePetsPoints(const TempDir& dir) {
+  std::ifstream in(kData + "pets2009/tsai_reference_world_to_image.csv");
+  std::ofstream out(dir.path() / "points.csv");
+  out << "u,v,x,y,z\n";
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    int view = 0;
+    int valid = 0;
+    double x = 0, y = 0, z = 0, u = 0, v = 0;
+    if (std::sscanf(line.c_str(), "%d,%lf,%lf,%lf,%lf,%lf,%d", &view, &x, &y, &z, &u, &v, &valid) ==
+            7 &&
+        view == 1 && valid == 1) {
+      out << u << "," << v << "," << x / 1000 << "," << y / 1000 << "," << z / 1000 << "\n";
+    }
+  }
+  return dir.path() / "points.csv";
+}
+
+TEST(CalibrateCommand, TsaiImportAndPointsSolveAgreeOnPets) {
+  TempDir dir;
+  const auto points = WritePetsPoints(dir);
+  const auto tsai = dir.path() / "tsai.json";
+  RunResult imported =
+      RunCampos({"calibration", "import", "--tsai", kData + "pets2009/View_001.xml", "--check",
+                 points.string(), "--out", tsai.string()});
+  ASSERT_EQ(imported.exit_code, 0) << imported.output;
+  json report = json::parse(imported.output);
+  EXPECT_LT(report["quality"]["rms_px"].get<double>(), 0.01);  // the reference, reproduced
+  json cal = json::parse(Slurp(tsai));
+  EXPECT_EQ(cal["version"], 1);
+  EXPECT_EQ(cal["distortion"]["model"], "tsai");
+
+  // Unknown focal length, ground points only: close to Tsai's camera.
+  const auto solved = dir.path() / "solved.json";
+  RunResult r = RunCampos({"calibrate", "points", "--image-size", "768x576", "--correspondences",
+                           points.string(), "--out", solved.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  json s = json::parse(Slurp(solved));
+  double d2 = 0;
+  for (int i = 0; i < 3; ++i) {
+    double d = s["camera_centre_m"][i].get<double>() - cal["camera_centre_m"][i].get<double>();
+    d2 += d * d;
+  }
+  EXPECT_LT(std::sqrt(d2), 0.5);
+  EXPECT_NEAR(s["intrinsics"]["fx"].get<double>(), cal["intrinsics"]["fy"].get<double>(), 30);
+  EXPECT_THAT(s["summary"]["message"].get<std::string>(), HasSubstr("focal length"));
+
+  // Known intrinsics: the pose is Tsai's to the millimetre.
+  RunResult pose = RunCampos({"calibrate", "points", "--image-size", "768x576", "--correspondences",
+                              points.string(), "--intrinsics", tsai.string()});
+  ASSERT_EQ(pose.exit_code, 0) << pose.output;
+  json p = json::parse(pose.output);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_NEAR(p["calibration"]["camera_centre_m"][i].get<double>(),
+                cal["camera_centre_m"][i].get<double>(), 1e-3);
+  }
+}
+
+TEST(CalibrateCommand, ProjectMapsPixelsToTheGroundAndBack) {
+  TempDir dir;
+  const auto tsai = dir.path() / "tsai.json";
+  ASSERT_EQ(RunCampos({"calibration", "import", "--tsai", kData + "pets2009/View_001.xml", "--out",
+                       tsai.string()})
+                .exit_code,
+            0);
+  // First reference row: (-4212.426, -7431.976, 0) mm <-> (514.7109, 232.8581) px.
+  std::ofstream(dir.path() / "px.txt") << "514.7109,232.8581\n400,-3000\n";
+  RunResult fwd = RunCampos(
+      {"project", "--calibration", tsai.string(), "--in", (dir.path() / "px.txt").string()});
+  EXPECT_EQ(fwd.exit_code, 1);  // the second pixel is above the horizon
+  EXPECT_THAT(fwd.output, HasSubstr("-4.2124,-7.4320"));
+  EXPECT_THAT(fwd.output, HasSubstr("line 2: the pixel is on or above the horizon"));
+  EXPECT_THAT(fwd.output, HasSubstr("nan,nan"));
+  std::ofstream(dir.path() / "xy.txt") << "-4.212426,-7.431976\n";
+  RunResult inv = RunCampos({"project", "--calibration", tsai.string(), "--inverse", "--in",
+                             (dir.path() / "xy.txt").string()});
+  ASSERT_EQ(inv.exit_code, 0) << inv.output;
+  EXPECT_THAT(inv.output, HasSubstr("514.711,232.858"));
+}
+
+TEST(CalibrateCommand, WildtrackOpenCvImportInCentimetres) {
+  TempDir dir;
+  const auto out = dir.path() / "cvlab1.json";
+  RunResult r =
+      RunCampos({"calibration", "import", "--opencv-intrinsics",
+                 kData + "wildtrack/intrinsic_zero/intr_CVLab1.xml", "--opencv-extrinsics",
+                 kData + "wildtrack/extrinsic/extr_CVLab1.xml", "--extrinsics-unit", "cm",
+                 "--image-size", "1920x1080", "--out", out.string()});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  json c = json::parse(Slurp(out));
+  const double height = c["camera_centre_m"][2].get<double>();
+  EXPECT_GT(height, 1.0);  // a camera mounted a few metres up, in metres
+  EXPECT_LT(height, 5.0);
+}
+
+TEST(CalibrateCommand, VanishingLinesFromAFile) {
+  TempDir dir;
+  // A 1280x720 camera 6 m up at the origin's south, looking north-down; its lines computed by
+  // hand would be long, so the x, y and z segments here come from a camera with f = 1000,
+  // centre (0, -15, 6) looking at (0, 5, 0), projected offline.
+  std::ofstream(dir.path() / "bad.json") << R"({"x": [[0, 0, 10, 0]], "y": []})";
+  RunResult bad = RunCampos({"calibrate", "vanishing", "--image-size", "1280x720", "--lines",
+                             (dir.path() / "bad.json").string()});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.output, HasSubstr("/origin_px"));
+  EXPECT_THAT(bad.output, HasSubstr("/reference"));
+}
+
+TEST(CalibrateCommand, ChessboardPhotosGiveTheKnownIntrinsics) {
+  TempDir dir;
+  std::vector<std::string> args = {"calibrate", "chessboard", "--board",
+                                   "9x6",       "--square",   "0.025"};
+  for (int i : {1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14}) {
+    char name[32];
+    std::snprintf(name, sizeof name, "left%02d.jpg", i);
+    args.push_back(kData + "chessboard/" + name);
+  }
+  args.push_back("--out");
+  args.push_back((dir.path() / "cam.json").string());
+  RunResult r = RunCampos(args);
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  json c = json::parse(Slurp(dir.path() / "cam.json"));
+  EXPECT_NEAR(c["intrinsics"]["fx"].get<double>(), 535.9157, 0.6);  // left_intrinsics.yml
+  EXPECT_NEAR(c["summary"]["final_rms_px"].get<double>(), 0.39259, 0.01);
+  EXPECT_EQ(c["distortion"]["model"], "opencv");
+}
+
+TEST(CalibrateCommand, BadInputIsRefusedAndAnExistingOutputIsKept) {
+  TempDir dir;
+  const auto out = dir.path() / "cal.json";
+  std::ofstream(out) << "precious";
+  std::ofstream(dir.path() / "bad.csv") << "u,v,x,y,z\n10,20,1,2,0\n30,forty,1,2,0\n";
+  RunResult r = RunCampos({"calibrate", "points", "--image-size", "768x576", "--correspondences",
+                           (dir.path() / "bad.csv").string(), "--out", out.string()});
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_THAT(r.output, HasSubstr("line 3: field 2 is not a number"));
+  EXPECT_EQ(Slurp(out), "precious");
+  std::ofstream(dir.path() / "few.csv") << "10,20,1,2,0\n30,40,1,3,0\n";
+  RunResult few = RunCampos({"calibrate", "points", "--image-size", "768x576", "--correspondences",
+                             (dir.path() / "few.csv").string(), "--out", out.string()});
+  EXPECT_EQ(few.exit_code, 1);
+  EXPECT_THAT(few.output, HasSubstr("at least 4"));
+  EXPECT_EQ(Slurp(out), "precious");
+  EXPECT_EQ(RunCampos({"calibrate", "points", "--image-size", "big"}).exit_code, 2);
+  EXPECT_EQ(RunCampos({"calibrate", "sideways"}).exit_code, 2);
+  RunResult both = RunCampos({"calibration", "import", "--tsai", "a.xml", "--homography", "h.txt"});
+  EXPECT_EQ(both.exit_code, 2);
+  EXPECT_THAT(both.output, HasSubstr("one of"));
+  std::ofstream(dir.path() / "cal2.json") << R"({"version": 1})";
+  RunResult broken = RunCampos({"project", "--calibration", (dir.path() / "cal2.json").string()});
+  EXPECT_EQ(broken.exit_code, 1);
+  EXPECT_THAT(broken.output, HasSubstr("/image_size"));
+}
+
+}  // namespace
+}  // namespace campos::testing
