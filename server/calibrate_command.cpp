@@ -196,7 +196,7 @@ int Emit(const std::string& command, const Calibration& calibration,
   report["quality"] = api::QualityToJson(quality);
   for (auto it = extra.begin(); it != extra.end(); ++it) report[it.key()] = it.value();
   if (out_path.empty()) report["calibration"] = api::CalibrationToJson(calibration);
-  std::cout << report.dump(2) << "\n";
+  std::cout << report.dump(2) << std::endl;  // before the warnings on stderr
   if (summary != nullptr) {
     for (const auto& w : summary->warnings) {
       std::fprintf(stderr, "%s: warning: %s\n", command.c_str(), w.c_str());

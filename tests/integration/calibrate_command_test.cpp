@@ -125,11 +125,73 @@ TEST(CalibrateCommand, WildtrackOpenCvImportInCentimetres) {
   EXPECT_LT(height, 5.0);
 }
 
-TEST(CalibrateCommand, VanishingLinesFromAFile) {
+// PETS View_001's camera without its lens distortion: world lines along X, Y and Z projected
+// through it (by `campos project --inverse`) are drawn as vanishing lines, and the fast
+// calibration must find that camera again.
+TEST(CalibrateCommand, VanishingLinesRecoverTheCameraTheyWereDrawnWith) {
   TempDir dir;
-  // A 1280x720 camera 6 m up at the origin's south, looking north-down; its lines computed by
-  // hand would be long, so the x, y and z segments here come from a camera with f = 1000,
-  // centre (0, -15, 6) looking at (0, 5, 0), projected offline.
+  const auto tsai = dir.path() / "tsai.json";
+  ASSERT_EQ(RunCampos({"calibration", "import", "--tsai", kData + "pets2009/View_001.xml", "--out",
+                       tsai.string()})
+                .exit_code,
+            0);
+  json cam = json::parse(Slurp(tsai));
+  cam["distortion"] = {{"model", "none"}};
+  cam["intrinsics"]["fx"] = cam["intrinsics"]["fy"];  // square pixels, as the method assumes
+  cam["intrinsics"]["cx"] = 383.5;
+  cam["intrinsics"]["cy"] = 287.5;
+  const auto pinhole = dir.path() / "pinhole.json";
+  std::ofstream(pinhole) << cam.dump();
+  // The world origin of the lines: a point the camera sees, here the PETS reference point 1.
+  const double ox = -4.212426;
+  const double oy = -7.431976;
+  std::ostringstream world;
+  world << ox << "," << oy << ",0\n";  // the origin
+  for (int k = 0; k < 3; ++k) {        // x lines, y lines at three offsets; 4 m long
+    world << ox << "," << oy + 2 * k << ",0\n" << ox + 4 << "," << oy + 2 * k << ",0\n";
+    world << ox + 2 * k << "," << oy << ",0\n" << ox + 2 * k << "," << oy + 4 << ",0\n";
+  }
+  world << ox + 4 << "," << oy << ",0\n";  // the reference: 4 m along X
+  std::ofstream(dir.path() / "world.txt") << world.str();
+  RunResult px = RunCampos({"project", "--calibration", pinhole.string(), "--inverse", "--in",
+                            (dir.path() / "world.txt").string()});
+  ASSERT_EQ(px.exit_code, 0) << px.output;
+  std::vector<std::pair<double, double>> p;
+  std::istringstream rows(px.output);
+  double u = 0;
+  double v = 0;
+  char comma = 0;
+  while (rows >> u >> comma >> v) p.emplace_back(u, v);
+  ASSERT_EQ(p.size(), 14u);
+  json lines;
+  lines["origin_px"] = {p[0].first, p[0].second};
+  for (int k = 0; k < 3; ++k) {
+    const auto& a = p[1 + 4 * k];
+    const auto& b = p[2 + 4 * k];
+    const auto& c = p[3 + 4 * k];
+    const auto& d = p[4 + 4 * k];
+    lines["x"].push_back({a.first, a.second, b.first, b.second});
+    lines["y"].push_back({c.first, c.second, d.first, d.second});
+  }
+  lines["reference"] = {{"axis", "x"},
+                        {"segment_px", {{p[0].first, p[0].second}, {p[13].first, p[13].second}}},
+                        {"length_m", 4.0}};
+  std::ofstream(dir.path() / "lines.json") << lines.dump();
+  RunResult r = RunCampos({"calibrate", "vanishing", "--image-size", "768x576", "--lines",
+                           (dir.path() / "lines.json").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  json out = json::parse(r.output.substr(0, r.output.rfind('}') + 1));
+  EXPECT_EQ(out["vanishing"]["vanishing_points"].size(), 2u);
+  EXPECT_NEAR(out["calibration"]["intrinsics"]["fx"].get<double>(),
+              cam["intrinsics"]["fx"].get<double>(), 0.5);
+  // The world frame of the lines is the PETS frame shifted to the origin point.
+  EXPECT_NEAR(out["calibration"]["camera_centre_m"][0].get<double>(),
+              cam["camera_centre_m"][0].get<double>() - ox, 0.01);
+  EXPECT_NEAR(out["calibration"]["camera_centre_m"][1].get<double>(),
+              cam["camera_centre_m"][1].get<double>() - oy, 0.01);
+  EXPECT_NEAR(out["calibration"]["camera_centre_m"][2].get<double>(),
+              cam["camera_centre_m"][2].get<double>(), 0.01);
+
   std::ofstream(dir.path() / "bad.json") << R"({"x": [[0, 0, 10, 0]], "y": []})";
   RunResult bad = RunCampos({"calibrate", "vanishing", "--image-size", "1280x720", "--lines",
                              (dir.path() / "bad.json").string()});
