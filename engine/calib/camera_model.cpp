@@ -251,8 +251,11 @@ Eigen::Vector3d RodriguesFromRotation(const Eigen::Matrix3d& rotation) {
 }
 
 double RotationAngleDegrees(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
-  const double c = std::clamp(((b * a.transpose()).trace() - 1) / 2, -1.0, 1.0);
-  return std::acos(c) * 180.0 / M_PI;
+  // D = B A^T; its angle from atan2(|vee(D - D^T)| / 2, (tr D - 1) / 2), which keeps full
+  // precision near 0 (acos of the trace alone loses it below about 1e-6 degrees).
+  const Eigen::Matrix3d d = b * a.transpose();
+  const Eigen::Vector3d vee(d(2, 1) - d(1, 2), d(0, 2) - d(2, 0), d(1, 0) - d(0, 1));
+  return std::atan2(vee.norm() / 2, (d.trace() - 1) / 2) * 180.0 / M_PI;
 }
 
 Eigen::Matrix3d LookAtRotation(const Eigen::Vector3d& centre, const Eigen::Vector3d& target) {

@@ -110,7 +110,8 @@ struct VanishingOptions {
   // Refine each vanishing point by minimising the end points' perpendicular distances (the
   // geometric error) after the algebraic (eigenvector) estimate. Default true.
   bool refine = true;
-  // Levenberg-Marquardt iterations per vanishing point, >= 1. Default 50.
+  // Levenberg-Marquardt iterations per refinement (each vanishing point; the joint fit of f and
+  // R), >= 1. Default 50.
   int max_iterations = 50;
   // Stop when an iteration lowers the cost by less than this fraction of it, > 0. Default 1e-12.
   double function_tolerance = 1e-12;
@@ -122,8 +123,9 @@ struct VanishingOptions {
   // Fewer segments than this in a set get a warning (with 2 the point fits them exactly and
   // its residual says nothing), >= 2. Default 3.
   int recommended_segments = 3;
-  // The standard deviation of the end points' pixel noise assumed for the confidences and the
-  // focal length's uncertainty, pixels, > 0. Default 1.
+  // The standard deviation of the end points' pixel noise assumed for the confidences, the
+  // uncertainties and the principal point test (a floor: larger residuals raise it), pixels,
+  // > 0. Default 1.
   double pixel_noise_px = 1.0;
   // A vanishing point's RMS residual above this gets a warning (a segment that is not parallel
   // to the others, or mislabelled), pixels, > 0. Default 2.
@@ -132,15 +134,15 @@ struct VanishingOptions {
   // near_infinity (with a warning); a vertical one that far is not used for the principal point.
   // > 0. Default 10.
   double far_vanishing_point_diagonals = 10.0;
-  // An x or y vanishing point farther than this, in image diagonals, is an error: its lines are
-  // parallel in the image and the focal length cannot be found. >= far_vanishing_point_diagonals.
-  // Default 50.
+  // An x or y vanishing point farther than this, in image diagonals, cannot give the focal
+  // length (its lines are parallel in the image): with two points an error; with three, f comes
+  // from the other two. >= far_vanishing_point_diagonals. Default 50.
   double max_vanishing_point_diagonals = 50.0;
   // With three vanishing points, where the principal point comes from (see PrincipalPointMode).
   // Default kOrthocentreIfSignificant: on the synthetic benchmark (bench/calib_vanishing.cpp,
-  // principal point at the centre, 1 px noise) it halves the p95 focal error of kOrthocentre and
-  // divides the rotation error by 5, and it still finds an off-centre principal point that the
-  // segments show clearly.
+  // 1 px noise) its p95 focal error is 2.4 % against 4.3 % for kOrthocentre and its rotation
+  // error 4 times smaller (principal point at the centre; 2.6 % against 3.5 % with it up to
+  // 20 px off), and it still finds an off-centre principal point that the segments show clearly.
   PrincipalPointMode principal_point = PrincipalPointMode::kOrthocentreIfSignificant;
   // kOrthocentreIfSignificant: the orthocentre is taken when fixing the principal point at the
   // image centre raises the end-point cost by more than this, in units of the noise variance
@@ -202,8 +204,10 @@ struct VanishingSolution {
   // True when the principal point is the orthocentre of three vanishing points, false when it
   // is the image centre.
   bool principal_point_estimated = false;
-  // 1-sigma uncertainties from pixel_noise_px (first order, through the vanishing points'
-  // covariances): of the focal length, and of the principal point (0 when it is the centre).
+  // 1-sigma uncertainties, first order: noise^2 (J^T J)^-1 of the camera parameters (f, R and,
+  // when estimated, the principal point) fitted to the end points, noise = max(pixel_noise_px,
+  // the noise the residuals show). Of the focal length, and of the principal point (0 when it is
+  // the centre).
   double focal_sigma_px = 0;
   Eigen::Vector2d principal_point_sigma_px = Eigen::Vector2d::Zero();
   // Assess() of the calibration with the world origin as a correspondence ("origin") and the

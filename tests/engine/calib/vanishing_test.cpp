@@ -3,6 +3,7 @@
 #include "engine/calib/vanishing.hpp"
 
 #include <cmath>
+#include <ostream>
 #include <random>
 #include <string>
 #include <utility>
@@ -383,6 +384,8 @@ struct ScaleCase {
   bool vertical;
 };
 
+void PrintTo(const ScaleCase& c, std::ostream* os) { *os << c.name; }
+
 class VanishingScale : public ::testing::TestWithParam<ScaleCase> {};
 
 TEST_P(VanishingScale, RecoversTheCameraCentre) {
@@ -501,7 +504,7 @@ TEST(VanishingThreePoints, FarOrthocentreFallsBackToTheImageCentre) {
   EXPECT_EQ(Eigen::Vector2d(k.cx, k.cy), kImageCentre);
 }
 
-TEST(VanishingThreePoints, PrincipalPointFromVerticalCanBeTurnedOff) {
+TEST(VanishingThreePoints, TheImageCentreModeKeepsTheCentre) {
   const CameraModel truth = DefaultCamera();
   VanishingOptions options;
   options.principal_point = PrincipalPointMode::kImageCentre;
