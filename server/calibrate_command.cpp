@@ -178,6 +178,69 @@ Result<std::vector<Correspondence>> ReadCorrespondences(const std::string& path)
   return out;
 }
 
+// Rows "u1,v1,u2,v2,length_m[,ground|vertical[,name]]": known lengths for the quality report
+// (both ends on the ground, or a vertical one from its foot (u1, v1) up to (u2, v2)).
+Result<std::vector<engine::calib::KnownSegment>> ReadSegments(const std::string& path) {
+  auto text = ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  std::vector<engine::calib::KnownSegment> out;
+  std::istringstream in(text.value());
+  std::string line;
+  int number = 0;
+  while (std::getline(in, line)) {
+    ++number;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.find_first_not_of(" \t") == std::string::npos || line[0] == '#') continue;
+    std::vector<std::string> f;
+    std::stringstream row(line);
+    std::string field;
+    while (std::getline(row, field, ',')) {
+      field.erase(0, field.find_first_not_of(" \t"));
+      field.erase(field.find_last_not_of(" \t") + 1);
+      f.push_back(field);
+    }
+    if (number == 1 && !f.empty() && !ParseNumber(f[0], "").ok()) continue;  // a header
+    const std::string where = path + " line " + std::to_string(number);
+    if (f.size() < 5 || f.size() > 7) {
+      return engine::InvalidArgument(where +
+                                     ": expected u1,v1,u2,v2,length_m[,ground|vertical"
+                                     "[,name]]");
+    }
+    double v[5];
+    for (int k = 0; k < 5; ++k) {
+      auto n = ParseNumber(f[static_cast<std::size_t>(k)], "");
+      if (!n.ok()) {
+        return engine::InvalidArgument(where + ": field " + std::to_string(k + 1) +
+                                       " is not a number");
+      }
+      v[k] = n.value();
+    }
+    if (!(v[4] > 0)) return engine::InvalidArgument(where + ": the length must be positive");
+    engine::calib::KnownSegment s;
+    s.a_px = {v[0], v[1]};
+    s.b_px = {v[2], v[3]};
+    s.length_m = v[4];
+    if (f.size() >= 6 && f[5] != "ground" && f[5] != "vertical") {
+      return engine::InvalidArgument(where + ": the 6th field is 'ground' or 'vertical'");
+    }
+    s.vertical = f.size() >= 6 && f[5] == "vertical";
+    s.name = f.size() == 7 ? f[6] : "line " + std::to_string(number);
+    out.push_back(s);
+  }
+  return out;
+}
+
+// Known segments (--segments FILE), measured through the calibration and added to the report.
+Status AddSegments(const Args& args, const Calibration& calibration,
+                   engine::calib::QualityReport* quality) {
+  if (!args.Has("--segments")) return Status::Ok();
+  auto segments = ReadSegments(args.Get("--segments"));
+  if (!segments.ok()) return segments.status();
+  auto measured = engine::calib::Assess(calibration, {}, segments.value());
+  for (const auto& s : measured.segments) quality->segments.push_back(s);
+  return Status::Ok();
+}
+
 // The file written: the calibration, plus how it was solved and its quality.
 int Emit(const std::string& command, const Calibration& calibration,
          const engine::calib::SolverSummary* summary, const engine::calib::QualityReport& quality,
@@ -237,6 +300,8 @@ constexpr const char* kPointsUsage =
     "  --ransac                 reject outlying points (named in the summary) before the fit\n"
     "  --threshold PX           RANSAC's reprojection threshold (default 4)\n"
     "  --ground-z M             height of the ground targets stand on (default 0)\n"
+    "  --segments FILE          known lengths to check, rows u1,v1,u2,v2,length_m[,ground|\n"
+    "                           vertical[,name]] (the paper's check)\n"
     "  --out CAL.json           write the calibration (else it is printed with the report)\n";
 
 int CalibratePoints(const std::vector<std::string>& argv) {
@@ -279,6 +344,9 @@ int CalibratePoints(const std::vector<std::string>& argv) {
   auto solved = engine::calib::SolvePoints(size.value(), points.value(),
                                            intrinsics ? &intrinsics->camera : nullptr, options);
   if (!solved.ok()) return Fail(cmd, solved.status().message());
+  if (Status st = AddSegments(args.value(), solved->calibration, &solved->quality); !st.ok()) {
+    return Fail(cmd, st.message());
+  }
   return Emit(cmd, solved->calibration, &solved->summary, solved->quality, args->Get("--out"));
 }
 
@@ -304,6 +372,7 @@ constexpr const char* kImportUsage =
     "  --image-size WxH     the image's size\n"
     "  --ground-z M         height of the ground (default 0)\n"
     "  --check FILE.csv     reference points for the quality report\n"
+    "  --segments FILE      known lengths to check (u1,v1,u2,v2,length_m[,ground|vertical])\n"
     "  --out CAL.json       write the calibration (else it is printed with the report)\n";
 
 Result<Eigen::Matrix3d> ReadHomography(const std::string& path) {
@@ -339,7 +408,7 @@ int CalibrationImport(const std::vector<std::string>& argv) {
   auto args =
       ParseArgs(argv, 1,
                 {"--tsai", "--opencv-intrinsics", "--opencv-extrinsics", "--extrinsics-unit",
-                 "--homography", "--image-size", "--ground-z", "--check", "--out"},
+                 "--homography", "--image-size", "--ground-z", "--check", "--segments", "--out"},
                 {}, false);
   if (!args.ok()) return Usage(cmd, args.status().message(), kImportUsage);
   if (args->help) {
@@ -377,6 +446,9 @@ int CalibrationImport(const std::vector<std::string>& argv) {
     if (!solved.ok()) return Fail(cmd, solved.status().message());
     auto quality =
         check.empty() ? solved->quality : engine::calib::Assess(solved->calibration, check, {});
+    if (Status st = AddSegments(args.value(), solved->calibration, &quality); !st.ok()) {
+      return Fail(cmd, st.message());
+    }
     return Emit(cmd, solved->calibration, &solved->summary, quality, args->Get("--out"));
   }
   Result<Calibration> imported = engine::InvalidArgument("nothing imported");
@@ -416,8 +488,11 @@ int CalibrationImport(const std::vector<std::string>& argv) {
   }
   if (!imported.ok()) return Fail(cmd, imported.status().message());
   imported->ground_z_m = options.ground_z_m;
-  return Emit(cmd, imported.value(), nullptr, engine::calib::Assess(imported.value(), check, {}),
-              args->Get("--out"));
+  auto quality = engine::calib::Assess(imported.value(), check, {});
+  if (Status st = AddSegments(args.value(), imported.value(), &quality); !st.ok()) {
+    return Fail(cmd, st.message());
+  }
+  return Emit(cmd, imported.value(), nullptr, quality, args->Get("--out"));
 }
 
 // --- campos project ------------------------------------------------------------------------
@@ -490,7 +565,8 @@ int Project(const std::vector<std::string>& argv) {
 }
 
 constexpr const char* kVanishingUsage =
-    "Usage: campos calibrate vanishing --image-size WxH --lines FILE.json [--out CAL.json]\n\n"
+    "Usage: campos calibrate vanishing --image-size WxH --lines FILE.json [--segments FILE]\n"
+    "                                  [--out CAL.json]\n\n"
     "The paper's fast calibration: image segments along the world's X and Y on the ground (and\n"
     "optionally vertical Z) meet in vanishing points, which give the focal length (and, with Z,\n"
     "the principal point) and the rotation; the world origin's pixel and one known length (or\n"
@@ -504,7 +580,7 @@ constexpr const char* kVanishingUsage =
 
 int CalibrateVanishing(const std::vector<std::string>& argv) {
   const std::string cmd = "campos calibrate vanishing";
-  auto args = ParseArgs(argv, 1, {"--image-size", "--lines", "--out"}, {}, false);
+  auto args = ParseArgs(argv, 1, {"--image-size", "--lines", "--segments", "--out"}, {}, false);
   if (!args.ok()) return Usage(cmd, args.status().message(), kVanishingUsage);
   if (args->help) {
     std::fputs(kVanishingUsage, stdout);
@@ -528,6 +604,9 @@ int CalibrateVanishing(const std::vector<std::string>& argv) {
   }
   auto solved = engine::calib::SolveFromVanishingPoints(*input);
   if (!solved.ok()) return Fail(cmd, solved.status().message());
+  if (Status st = AddSegments(args.value(), solved->calibration, &solved->quality); !st.ok()) {
+    return Fail(cmd, st.message());
+  }
   ordered_json extra;
   extra["vanishing"] = api::VanishingReportToJson(solved.value());
   return Emit(cmd, solved->calibration, &solved->summary, solved->quality, args->Get("--out"),

@@ -110,6 +110,26 @@ TEST(CalibrateCommand, ProjectMapsPixelsToTheGroundAndBack) {
   EXPECT_THAT(inv.output, HasSubstr("514.711,232.858"));
 }
 
+// The paper's check: a known length measured through the calibration.
+TEST(CalibrateCommand, KnownSegmentsAreMeasured) {
+  TempDir dir;
+  // Two PETS reference ground points 5.7280 m apart, and a row that is not a segment.
+  std::ofstream(dir.path() / "seg.csv") << "u1,v1,u2,v2,length_m,kind,name\n"
+                                           "514.7109,232.8581,426.6289,303.9113,5.7280,ground,ab\n";
+  RunResult r = RunCampos({"calibration", "import", "--tsai", kData + "pets2009/View_001.xml",
+                           "--segments", (dir.path() / "seg.csv").string()});
+  ASSERT_EQ(r.exit_code, 0) << r.output;
+  json j = json::parse(r.output);
+  ASSERT_EQ(j["quality"]["segments"].size(), 1u);
+  EXPECT_EQ(j["quality"]["segments"][0]["name"], "ab");
+  EXPECT_NEAR(j["quality"]["segments"][0]["measured_m"].get<double>(), 5.7280, 1e-3);
+  std::ofstream(dir.path() / "bad.csv") << "1,2,3,4,-1\n";
+  RunResult bad = RunCampos({"calibration", "import", "--tsai", kData + "pets2009/View_001.xml",
+                             "--segments", (dir.path() / "bad.csv").string()});
+  EXPECT_EQ(bad.exit_code, 1);
+  EXPECT_THAT(bad.output, HasSubstr("line 1: the length must be positive"));
+}
+
 TEST(CalibrateCommand, WildtrackOpenCvImportInCentimetres) {
   TempDir dir;
   const auto out = dir.path() / "cvlab1.json";

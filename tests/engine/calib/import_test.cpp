@@ -3,6 +3,7 @@
 // the dataset says they stand, and OpenCV's sample YAML reads as written. Plus the error cases,
 // each with a message naming what is wrong. Fixtures: tests/data/calib (see SOURCE.md there).
 #include "engine/calib/import.hpp"
+#include "engine/calib/points_solver.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -394,6 +395,42 @@ TEST(OpenCvImport, WildtrackAnnotatedPeopleLandWhereTheyStand) {
         kWildtrackCameras[view], ground_errors.size(), ground_median, pixel_median);
     EXPECT_LT(ground_median, 0.25) << kWildtrackCameras[view];
     EXPECT_LT(pixel_median, 40) << kWildtrackCameras[view];
+  }
+}
+
+// PnP from WILDTRACK's frame 0 alone: the feet of the annotated people and their true ground
+// positions recover each camera's given pose. Frame 0 has 5-30 feet per view and the annotations
+// disagree with the given extrinsics by 5-21 cm in camera height even over all 200 files
+// (scripts/bench-calib), so the bounds here are those of this data, not of the solver (which
+// recovers synthetic poses to 1e-6, points_solver_test.cpp).
+TEST(OpenCvImport, WildtrackPnPFromFootPointsRecoversTheGivenPose) {
+  const auto people = ReadAnnotations(Read(kData + "wildtrack/00000000.json"));
+  for (int view = 0; view < 7; ++view) {
+    auto c = ImportWildtrack(view, "intrinsic_zero");
+    ASSERT_TRUE(c.ok()) << c.status().message();
+    std::vector<Correspondence> points;
+    for (const Person& person : people) {
+      const Eigen::Vector3d truth(-3.0 + 0.025 * (person.position_id % 480),
+                                  -9.0 + 0.025 * (person.position_id / 480), 0);
+      for (const Box& b : person.boxes) {
+        if (b.view != view || b.xmin < 0 || b.ymax >= 1079) continue;
+        points.push_back({{(b.xmin + b.xmax) / 2, b.ymax}, truth, ""});
+      }
+    }
+    ASSERT_GE(points.size(), 5u) << kWildtrackCameras[view];
+    PointsOptions o;
+    o.ransac = true;
+    o.ransac_threshold_px = 10;
+    auto solved = SolvePose(c->camera, points, o);
+    ASSERT_TRUE(solved.ok()) << solved.status().message();
+    const double centre_m = (solved->calibration.camera.Centre() - c->camera.Centre()).norm();
+    const double degrees =
+        RotationAngleDegrees(solved->calibration.camera.rotation, c->camera.rotation);
+    std::printf(
+        "[ measure  ] WILDTRACK %s frame 0 PnP: %zu feet, centre %.3f m, rotation %.3f deg\n",
+        kWildtrackCameras[view], points.size(), centre_m, degrees);
+    EXPECT_LT(centre_m, 0.5) << kWildtrackCameras[view];
+    EXPECT_LT(degrees, 1.0) << kWildtrackCameras[view];
   }
 }
 
