@@ -14,11 +14,9 @@ using engine::calib::DistortionModel;
 using nlohmann::json;
 using nlohmann::ordered_json;
 
-ordered_json Number(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(); }
-
 ordered_json Vec(const Eigen::VectorXd& v) {
   ordered_json a = ordered_json::array();
-  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(Number(v(i)));
+  for (Eigen::Index i = 0; i < v.size(); ++i) a.push_back(JsonNumber(v(i)));
   return a;
 }
 
@@ -81,6 +79,8 @@ struct Reader {
 };
 
 }  // namespace
+
+ordered_json JsonNumber(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(); }
 
 ordered_json CalibrationToJson(const Calibration& c) {
   const auto& cam = c.camera;
@@ -214,8 +214,8 @@ ordered_json SummaryToJson(const engine::calib::SolverSummary& s) {
   out["termination"] = engine::calib::TerminationName(s.termination);
   out["message"] = s.message;
   out["iterations"] = s.iterations;
-  out["initial_rms_px"] = Number(s.initial_rms_px);
-  out["final_rms_px"] = Number(s.final_rms_px);
+  out["initial_rms_px"] = JsonNumber(s.initial_rms_px);
+  out["final_rms_px"] = JsonNumber(s.final_rms_px);
   out["rejected"] = s.rejected;
   out["warnings"] = s.warnings;
   return out;
@@ -228,23 +228,23 @@ ordered_json QualityToJson(const engine::calib::QualityReport& q) {
                       {"pixel", Vec(p.pixel)},
                       {"world_m", Vec(p.world)},
                       {"projected_px", Vec(p.projected_px)},
-                      {"reprojection_px", Number(p.reprojection_px)},
-                      {"ground_error_m", Number(p.ground_error_m)},
+                      {"reprojection_px", JsonNumber(p.reprojection_px)},
+                      {"ground_error_m", JsonNumber(p.ground_error_m)},
                       {"inlier", p.inlier}});
   }
   ordered_json segments = ordered_json::array();
   for (const auto& s : q.segments) {
     segments.push_back({{"name", s.name},
-                        {"length_m", Number(s.length_m)},
-                        {"measured_m", Number(s.measured_m)},
-                        {"error_m", Number(s.error_m)}});
+                        {"length_m", JsonNumber(s.length_m)},
+                        {"measured_m", JsonNumber(s.measured_m)},
+                        {"error_m", JsonNumber(s.error_m)}});
   }
   ordered_json grid_values = ordered_json::array();
-  for (double v : q.grid.metres) grid_values.push_back(Number(v));
+  for (double v : q.grid.metres) grid_values.push_back(JsonNumber(v));
   ordered_json out;
-  out["rms_px"] = Number(q.rms_px);
-  out["max_px"] = Number(q.max_px);
-  out["rms_ground_m"] = Number(q.rms_ground_m);
+  out["rms_px"] = JsonNumber(q.rms_px);
+  out["max_px"] = JsonNumber(q.max_px);
+  out["rms_ground_m"] = JsonNumber(q.rms_ground_m);
   out["points"] = points;
   out["segments"] = segments;
   out["error_grid"] = {{"columns", q.grid.columns},

@@ -33,6 +33,9 @@ nlohmann::ordered_json CalibrationToJson(const engine::calib::Calibration& calib
 std::optional<engine::calib::Calibration> ParseCalibration(const nlohmann::json& body,
                                                            std::vector<FieldError>* errors);
 
+// A number, or null when it is not finite (JSON has no NaN).
+nlohmann::ordered_json JsonNumber(double value);
+
 nlohmann::ordered_json SummaryToJson(const engine::calib::SolverSummary& summary);
 // NaN values (a point behind the camera, a grid cell above the horizon) are written as null.
 nlohmann::ordered_json QualityToJson(const engine::calib::QualityReport& quality);

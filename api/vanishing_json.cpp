@@ -1,5 +1,7 @@
 #include "api/vanishing_json.hpp"
 
+#include "api/calibration_json.hpp"
+
 #include <cmath>
 #include <set>
 #include <string>
@@ -54,8 +56,6 @@ void ReadSet(const json& body, const char* key, bool required, std::vector<LineS
     }
   }
 }
-
-ordered_json Number(double v) { return std::isfinite(v) ? ordered_json(v) : ordered_json(); }
 
 }  // namespace
 
@@ -148,21 +148,21 @@ ordered_json VanishingReportToJson(const engine::calib::VanishingSolution& s) {
     p["axis"] = engine::calib::WorldAxisName(v.axis);
     p["segments"] = v.segments;
     p["finite"] = v.finite;
-    p["pixel"] =
-        v.finite ? ordered_json::array({Number(v.pixel.x()), Number(v.pixel.y())}) : ordered_json();
-    p["distance_diagonals"] = Number(v.distance_diagonals);
+    p["pixel"] = v.finite ? ordered_json::array({JsonNumber(v.pixel.x()), JsonNumber(v.pixel.y())})
+                          : ordered_json();
+    p["distance_diagonals"] = JsonNumber(v.distance_diagonals);
     p["near_infinity"] = v.near_infinity;
-    p["rms_residual_px"] = Number(v.rms_residual_px);
-    p["direction_sigma_deg"] = Number(v.direction_sigma_deg);
-    p["confidence"] = Number(v.confidence);
+    p["rms_residual_px"] = JsonNumber(v.rms_residual_px);
+    p["direction_sigma_deg"] = JsonNumber(v.direction_sigma_deg);
+    p["confidence"] = JsonNumber(v.confidence);
     points.push_back(p);
   }
   ordered_json out;
   out["vanishing_points"] = points;
   out["principal_point_estimated"] = s.principal_point_estimated;
-  out["focal_sigma_px"] = Number(s.focal_sigma_px);
-  out["principal_point_sigma_px"] = {Number(s.principal_point_sigma_px.x()),
-                                     Number(s.principal_point_sigma_px.y())};
+  out["focal_sigma_px"] = JsonNumber(s.focal_sigma_px);
+  out["principal_point_sigma_px"] = {JsonNumber(s.principal_point_sigma_px.x()),
+                                     JsonNumber(s.principal_point_sigma_px.y())};
   return out;
 }
 

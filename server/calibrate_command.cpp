@@ -134,12 +134,23 @@ Result<Calibration> ReadCalibration(const std::string& path) {
   return *c;
 }
 
-// Rows "u,v,x,y,z[,name]" (pixels, metres); blank lines, '#' comments and a header row whose
-// first field is not a number are skipped.
-Result<std::vector<Correspondence>> ReadCorrespondences(const std::string& path) {
+// A CSV row: its fields (trimmed), its numbers (the first `numbers` fields), its line number.
+struct CsvRow {
+  std::vector<std::string> fields;
+  double numbers[5] = {0, 0, 0, 0, 0};
+  std::string where;  // "FILE line N", for messages
+  int line = 0;
+};
+
+// Reads rows of `min_fields` to `max_fields` comma-separated fields whose first `numbers` (<= 5)
+// are numbers. Blank lines, '#' comments and a first row whose first field is not a number (a
+// header) are skipped; any other malformed row fails, naming the line and what it expects.
+Result<std::vector<CsvRow>> ReadCsv(const std::string& path, std::size_t min_fields,
+                                    std::size_t max_fields, int numbers,
+                                    const std::string& expected) {
   auto text = ReadTextFile(path);
   if (!text.ok()) return text.status();
-  std::vector<Correspondence> out;
+  std::vector<CsvRow> rows;
   std::istringstream in(text.value());
   std::string line;
   int number = 0;
@@ -147,33 +158,43 @@ Result<std::vector<Correspondence>> ReadCorrespondences(const std::string& path)
     ++number;
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.find_first_not_of(" \t") == std::string::npos || line[0] == '#') continue;
-    std::vector<std::string> fields;
-    std::stringstream row(line);
-    std::string f;
-    while (std::getline(row, f, ',')) fields.push_back(f);
-    auto strip = [](std::string s) {
-      s.erase(0, s.find_first_not_of(" \t"));
-      s.erase(s.find_last_not_of(" \t") + 1);
-      return s;
-    };
-    for (auto& field : fields) field = strip(field);
-    if (number == 1 && !fields.empty() && !ParseNumber(fields[0], "").ok()) continue;  // header
-    if (fields.size() < 5 || fields.size() > 6) {
-      return engine::InvalidArgument(path + " line " + std::to_string(number) +
-                                     ": expected u,v,x,y,z[,name] (pixels, metres)");
+    CsvRow row;
+    row.line = number;
+    row.where = path + " line " + std::to_string(number);
+    std::stringstream fields(line);
+    std::string field;
+    while (std::getline(fields, field, ',')) {
+      field.erase(0, field.find_first_not_of(" \t"));
+      field.erase(field.find_last_not_of(" \t") + 1);
+      row.fields.push_back(field);
     }
-    double v[5];
-    for (int k = 0; k < 5; ++k) {
-      auto n = ParseNumber(fields[static_cast<std::size_t>(k)], "");
+    if (number == 1 && !row.fields.empty() && !ParseNumber(row.fields[0], "").ok()) continue;
+    if (row.fields.size() < min_fields || row.fields.size() > max_fields) {
+      return engine::InvalidArgument(row.where + ": expected " + expected);
+    }
+    for (int k = 0; k < numbers; ++k) {
+      auto n = ParseNumber(row.fields[static_cast<std::size_t>(k)], "");
       if (!n.ok()) {
-        return engine::InvalidArgument(path + " line " + std::to_string(number) + ": field " +
-                                       std::to_string(k + 1) + " is not a number");
+        return engine::InvalidArgument(row.where + ": field " + std::to_string(k + 1) +
+                                       " is not a number");
       }
-      v[k] = n.value();
+      row.numbers[k] = n.value();
     }
+    rows.push_back(std::move(row));
+  }
+  return rows;
+}
+
+// Rows "u,v,x,y,z[,name]" (pixels, metres).
+Result<std::vector<Correspondence>> ReadCorrespondences(const std::string& path) {
+  auto rows = ReadCsv(path, 5, 6, 5, "u,v,x,y,z[,name] (pixels, metres)");
+  if (!rows.ok()) return rows.status();
+  std::vector<Correspondence> out;
+  for (const CsvRow& r : rows.value()) {
+    const double* v = r.numbers;
     out.push_back({{v[0], v[1]},
                    {v[2], v[3], v[4]},
-                   fields.size() == 6 ? fields[5] : "line " + std::to_string(number)});
+                   r.fields.size() == 6 ? r.fields[5] : "line " + std::to_string(r.line)});
   }
   return out;
 }
@@ -181,50 +202,22 @@ Result<std::vector<Correspondence>> ReadCorrespondences(const std::string& path)
 // Rows "u1,v1,u2,v2,length_m[,ground|vertical[,name]]": known lengths for the quality report
 // (both ends on the ground, or a vertical one from its foot (u1, v1) up to (u2, v2)).
 Result<std::vector<engine::calib::KnownSegment>> ReadSegments(const std::string& path) {
-  auto text = ReadTextFile(path);
-  if (!text.ok()) return text.status();
+  auto rows = ReadCsv(path, 5, 7, 5, "u1,v1,u2,v2,length_m[,ground|vertical[,name]]");
+  if (!rows.ok()) return rows.status();
   std::vector<engine::calib::KnownSegment> out;
-  std::istringstream in(text.value());
-  std::string line;
-  int number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.find_first_not_of(" \t") == std::string::npos || line[0] == '#') continue;
-    std::vector<std::string> f;
-    std::stringstream row(line);
-    std::string field;
-    while (std::getline(row, field, ',')) {
-      field.erase(0, field.find_first_not_of(" \t"));
-      field.erase(field.find_last_not_of(" \t") + 1);
-      f.push_back(field);
+  for (const CsvRow& r : rows.value()) {
+    const double* v = r.numbers;
+    if (!(v[4] > 0)) return engine::InvalidArgument(r.where + ": the length must be positive");
+    const std::string kind = r.fields.size() >= 6 ? r.fields[5] : "ground";
+    if (kind != "ground" && kind != "vertical") {
+      return engine::InvalidArgument(r.where + ": the 6th field is 'ground' or 'vertical'");
     }
-    if (number == 1 && !f.empty() && !ParseNumber(f[0], "").ok()) continue;  // a header
-    const std::string where = path + " line " + std::to_string(number);
-    if (f.size() < 5 || f.size() > 7) {
-      return engine::InvalidArgument(where +
-                                     ": expected u1,v1,u2,v2,length_m[,ground|vertical"
-                                     "[,name]]");
-    }
-    double v[5];
-    for (int k = 0; k < 5; ++k) {
-      auto n = ParseNumber(f[static_cast<std::size_t>(k)], "");
-      if (!n.ok()) {
-        return engine::InvalidArgument(where + ": field " + std::to_string(k + 1) +
-                                       " is not a number");
-      }
-      v[k] = n.value();
-    }
-    if (!(v[4] > 0)) return engine::InvalidArgument(where + ": the length must be positive");
     engine::calib::KnownSegment s;
     s.a_px = {v[0], v[1]};
     s.b_px = {v[2], v[3]};
     s.length_m = v[4];
-    if (f.size() >= 6 && f[5] != "ground" && f[5] != "vertical") {
-      return engine::InvalidArgument(where + ": the 6th field is 'ground' or 'vertical'");
-    }
-    s.vertical = f.size() >= 6 && f[5] == "vertical";
-    s.name = f.size() == 7 ? f[6] : "line " + std::to_string(number);
+    s.vertical = kind == "vertical";
+    s.name = r.fields.size() == 7 ? r.fields[6] : "line " + std::to_string(r.line);
     out.push_back(s);
   }
   return out;
