@@ -15,3 +15,6 @@ target_link_libraries(calib_wildtrack PRIVATE campos::engine nlohmann_json::nloh
 
 add_executable(calib_vanishing calib_vanishing.cpp)
 target_link_libraries(calib_vanishing PRIVATE campos::engine campos_warnings)
+
+add_executable(wildtrack_export wildtrack_export.cpp)
+target_link_libraries(wildtrack_export PRIVATE campos::api nlohmann_json::nlohmann_json campos_warnings)

@@ -16,8 +16,17 @@ add_library(campos_engine
   detect/shadow.cpp
   detect/vibe.cpp
   eval/detection_metrics.cpp
+  eval/ground_metrics.cpp
   eval/mot_metrics.cpp
+  fuse/similarity.cpp
+  fuse/world_tracker.cpp
   position/ground_positioner.cpp
+  sim/ground.cpp
+  sim/live_scene.cpp
+  sim/renderer.cpp
+  sim/scene.cpp
+  sim/shapes.cpp
+  sim/world.cpp
   track/kalman_box.cpp
   track/tracker.cpp
 )

@@ -15,6 +15,7 @@ add_library(campos_server
   config.cpp
   detect_command.cpp
   eval_command.cpp
+  fuse_command.cpp
   http_server.cpp
   log.cpp
   migrations.cpp

@@ -7,6 +7,7 @@
 #include "server/calibrate_command.hpp"
 #include "server/detect_command.hpp"
 #include "server/eval_command.hpp"
+#include "server/fuse_command.hpp"
 #include "server/serve.hpp"
 #include "server/track_command.hpp"
 
@@ -24,7 +25,8 @@ const std::vector<Command>& Commands() {
       {"serve", "serve the REST API, keeping cameras in a SQLite database", RunServe},
       {"detect", "detect moving targets in a video; write MOT detection rows", RunDetect},
       {"track", "detect and track targets in a video; write MOT rows", RunTrack},
-      {"eval", "score tracks against ground truth (eval mot)", RunEval},
+      {"eval", "score tracks against ground truth (eval mot, eval ground)", RunEval},
+      {"fuse", "fuse the cameras of a site into world tracks on the ground", RunFuse},
       {"calibrate", "solve a camera: points, vanishing lines or a chessboard", RunCalibrate},
       {"calibration", "import a calibration made elsewhere (calibration import)",
        RunCalibrationImport},

@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "engine/eval/ground_metrics.hpp"
 #include "engine/eval/mot_metrics.hpp"
 #include "server/config.hpp"  // ReadTextFile
 
@@ -26,9 +27,80 @@ constexpr const char* kUsage =
     "  --iou T          matching threshold, 0 < T <= 1 (default 0.5)\n"
     "  -h, --help       show this help\n";
 
+constexpr const char* kGroundUsage =
+    "Usage: campos eval ground --gt GT.csv --pred WORLD.csv [--radius R]\n\n"
+    "Scores positions on the ground (rows frame,id,x,y[,...] in metres; a header row is skipped)\n"
+    "as the WILDTRACK/MVDet evaluation does: per frame, predictions are matched one-to-one to\n"
+    "the truth within R metres (default 0.5). Prints one JSON object: moda modp precision recall\n"
+    "median_error_m p90_error_m rmse_m idf1 num_switches (and the counts). MODP is the mean of\n"
+    "1 - d / R over the matches.\n";
+
 int UsageError(const std::string& message) {
   std::fprintf(stderr, "campos eval: %s\nTry 'campos eval mot --help'.\n", message.c_str());
   return 2;
+}
+
+int RunEvalGround(const std::vector<std::string>& args) {
+  std::string gt_path;
+  std::string pred_path;
+  double radius = 0.5;
+  for (std::size_t i = 1; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "-h" || a == "--help") {
+      std::fputs(kGroundUsage, stdout);
+      return 0;
+    }
+    if (i + 1 >= args.size()) return UsageError("option '" + a + "' needs a value");
+    const std::string& v = args[++i];
+    if (a == "--gt") {
+      gt_path = v;
+    } else if (a == "--pred") {
+      pred_path = v;
+    } else if (a == "--radius") {
+      char* end = nullptr;
+      radius = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(radius > 0 && radius < 1000)) {
+        return UsageError("--radius must be a positive number of metres");
+      }
+    } else {
+      return UsageError("unknown option '" + a + "'");
+    }
+  }
+  if (gt_path.empty() || pred_path.empty()) return UsageError("both --gt and --pred are needed");
+  auto load =
+      [](const std::string& path) -> engine::Result<std::vector<engine::eval::GroundPoint>> {
+    auto text = ReadTextFile(path);
+    if (!text.ok()) return text.status();
+    auto points = engine::eval::ParseGroundCsv(*text);
+    if (!points.ok()) return engine::InvalidArgument(path + ": " + points.status().message());
+    return points;
+  };
+  auto gt = load(gt_path);
+  auto pred = gt.ok() ? load(pred_path) : gt;
+  if (!gt.ok() || !pred.ok()) {
+    std::fprintf(stderr, "campos eval: %s\n",
+                 (!gt.ok() ? gt.status() : pred.status()).message().c_str());
+    return 1;
+  }
+  engine::eval::GroundMetrics m = engine::eval::EvaluateGround(*gt, *pred, radius);
+  nlohmann::ordered_json out = {
+      {"moda", m.moda},
+      {"modp", m.modp},
+      {"precision", m.precision},
+      {"recall", m.recall},
+      {"median_error_m", m.median_error_m},
+      {"p90_error_m", m.p90_error_m},
+      {"rmse_m", m.rmse_m},
+      {"idf1", m.idf1},
+      {"num_switches", m.num_switches},
+      {"num_truth", m.num_truth},
+      {"num_predicted", m.num_predicted},
+      {"num_matches", m.num_matches},
+      {"num_false_positives", m.num_false_positives},
+      {"num_misses", m.num_misses},
+  };
+  std::printf("%s\n", out.dump().c_str());
+  return 0;
 }
 
 }  // namespace
@@ -38,7 +110,10 @@ int RunEval(const std::vector<std::string>& args) {
     std::fputs(kUsage, args.empty() ? stderr : stdout);
     return args.empty() ? 2 : 0;
   }
-  if (args[0] != "mot") return UsageError("unknown evaluation '" + args[0] + "'; try 'mot'");
+  if (args[0] == "ground") return RunEvalGround(args);
+  if (args[0] != "mot") {
+    return UsageError("unknown evaluation '" + args[0] + "'; try 'mot' or 'ground'");
+  }
   std::string gt_path;
   std::string pred_path;
   long first = 0;

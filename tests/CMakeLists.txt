@@ -12,8 +12,14 @@ add_executable(engine_tests
   engine/detect/detector_test.cpp
   engine/detect/vibe_test.cpp
   engine/eval/detection_metrics_test.cpp
+  engine/eval/ground_metrics_test.cpp
   engine/eval/mot_metrics_test.cpp
+  engine/fuse/world_tracker_test.cpp
   engine/position/ground_positioner_test.cpp
+  engine/sim/live_scene_test.cpp
+  engine/sim/renderer_test.cpp
+  engine/sim/scene_test.cpp
+  engine/sim/world_test.cpp
   engine/status_test.cpp
   engine/track/tracker_test.cpp
 )

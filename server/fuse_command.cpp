@@ -1,0 +1,259 @@
+#include "server/fuse_command.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+
+#include <nlohmann/json.hpp>
+
+#include "api/calibration_json.hpp"
+#include "engine/eval/mot_metrics.hpp"
+#include "engine/fuse/world_tracker.hpp"
+#include "engine/position/ground_positioner.hpp"
+#include "engine/track/tracker.hpp"
+#include "server/config.hpp"  // ReadTextFile
+#include "server/offline_io.hpp"
+
+namespace campos::server {
+namespace {
+
+constexpr const char* kUsage =
+    "Usage: campos fuse --site SITE.json --detections DIR [--fps F] [--min-hits N]\n"
+    "                   [--foot-sigma PX] [--out WORLD.csv]\n\n"
+    "Each camera's detections (DIR/<camera>.txt, MOT detection rows frame,-1,left,top,width,\n"
+    "height,score,...; frames synchronised across cameras) pass the camera's tracker and\n"
+    "positioning (the bottom centre of a box is its foot, the top its head), then fusion across\n"
+    "cameras (the paper's similarity with Mahalanobis gating, a Kalman filter on the ground).\n"
+    "Writes rows frame,id,x,y,cov_xx,cov_xy,cov_yy,cameras (metres; cameras joined by ';') for\n"
+    "the world tracks seen at each frame.\n\n"
+    "SITE.json: {\"cameras\": [{\"name\": \"cam1\", \"calibration\": {...}} or\n"
+    "                         {\"name\": \"cam1\", \"calibration_file\": \"cam1.json\"}, ...]}\n"
+    "(calibration files relative to SITE.json; `campos simulate` writes one).\n\n"
+    "Options:\n"
+    "  --site SITE.json     the cameras and their calibrations\n"
+    "  --detections DIR     one detection file per camera\n"
+    "  --fps F              frames a second (default 10; WILDTRACK's annotations: 2)\n"
+    "  --min-hits N         hits that confirm a camera's local track (default 1: the given\n"
+    "                       detections are trusted; fusion confirms across cameras)\n"
+    "  --foot-sigma PX      the foot pixel's standard deviation, which sizes each ground\n"
+    "                       point's covariance (default 1)\n"
+    "  --out WORLD.csv      write the rows there (default: standard output)\n";
+
+int UsageError(const std::string& message) {
+  std::fprintf(stderr, "campos fuse: %s\nTry 'campos fuse --help'.\n", message.c_str());
+  return 2;
+}
+
+int Fail(const std::string& message) {
+  std::fprintf(stderr, "campos fuse: %s\n", message.c_str());
+  return 1;
+}
+
+struct Camera {
+  std::string name;
+  engine::calib::Calibration calibration;
+  std::map<long, std::vector<cv::Rect2f>> boxes;  // frame -> detections
+};
+
+engine::Result<std::vector<Camera>> LoadSite(const std::string& site_path,
+                                             const std::string& detections_dir) {
+  auto text = ReadTextFile(site_path);
+  if (!text.ok()) return text.status();
+  nlohmann::json site = nlohmann::json::parse(text.value(), nullptr, false);
+  if (site.is_discarded() || !site.is_object() || !site.contains("cameras") ||
+      !site["cameras"].is_array() || site["cameras"].empty()) {
+    return engine::InvalidArgument(site_path + ": expected {\"cameras\": [...]} (see --help)");
+  }
+  const std::filesystem::path base = std::filesystem::path(site_path).parent_path();
+  std::vector<Camera> cameras;
+  for (std::size_t i = 0; i < site["cameras"].size(); ++i) {
+    const auto& c = site["cameras"][i];
+    const std::string where = site_path + ": /cameras/" + std::to_string(i);
+    if (!c.is_object() || !c.contains("name") || !c["name"].is_string() ||
+        c["name"].get<std::string>().empty()) {
+      return engine::InvalidArgument(where + ": each camera needs a name");
+    }
+    Camera cam;
+    cam.name = c["name"].get<std::string>();
+    nlohmann::json cal;
+    if (c.contains("calibration")) {
+      cal = c["calibration"];
+    } else if (c.contains("calibration_file") && c["calibration_file"].is_string()) {
+      auto file = ReadTextFile((base / c["calibration_file"].get<std::string>()).string());
+      if (!file.ok()) return file.status();
+      cal = nlohmann::json::parse(file.value(), nullptr, false);
+    } else {
+      return engine::InvalidArgument(where + ": needs calibration or calibration_file");
+    }
+    std::vector<api::FieldError> errors;
+    auto parsed = api::ParseCalibration(cal, &errors);
+    if (!parsed) {
+      std::string what = where + " (" + cam.name + "): not a campos calibration:";
+      for (const auto& e : errors) what += " " + e.field + ": " + e.detail + ";";
+      return engine::InvalidArgument(what);
+    }
+    cam.calibration = *parsed;
+    const std::string det_path = (std::filesystem::path(detections_dir) / (cam.name + ".txt"));
+    auto det_text = ReadTextFile(det_path);
+    if (!det_text.ok()) return det_text.status();
+    auto rows = engine::eval::ParseMot(det_text.value());
+    if (!rows.ok()) return engine::InvalidArgument(det_path + ": " + rows.status().message());
+    for (const auto& r : rows.value()) cam.boxes[r.frame].push_back(r.box);
+    cameras.push_back(std::move(cam));
+  }
+  return cameras;
+}
+
+}  // namespace
+
+int RunFuse(const std::vector<std::string>& args) {
+  std::string site_path;
+  std::string detections_dir;
+  std::string out_path;
+  double fps = 10;
+  int min_hits = 1;
+  double foot_sigma_px = 1;
+  engine::fuse::FusionOptions fusion;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    }
+    if (i + 1 >= args.size()) return UsageError("option '" + a + "' needs a value");
+    const std::string& v = args[++i];
+    char* end = nullptr;
+    if (a == "--site") {
+      site_path = v;
+    } else if (a == "--detections") {
+      detections_dir = v;
+    } else if (a == "--out") {
+      out_path = v;
+    } else if (a == "--fps") {
+      fps = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(fps > 0 && fps <= 1000)) {
+        return UsageError("--fps must be above 0 and at most 1000");
+      }
+    } else if (a == "--foot-sigma") {
+      foot_sigma_px = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(foot_sigma_px > 0 && foot_sigma_px < 1000)) {
+        return UsageError("--foot-sigma must be a positive number of pixels");
+      }
+    } else if (a == "--body-sigma" || a == "--acceleration" || a == "--merge-chi2" ||
+               a == "--gate-chi2" || a == "--distance-weight" || a == "--sticky-chi2") {
+      const double x = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0') return UsageError(a + " needs a number");
+      (a == "--body-sigma"     ? fusion.body_sigma_m
+       : a == "--acceleration" ? fusion.acceleration_sigma
+       : a == "--merge-chi2"   ? fusion.merge_chi2
+       : a == "--gate-chi2"    ? fusion.gate_chi2
+       : a == "--sticky-chi2"  ? fusion.sticky_gate_chi2
+                               : fusion.distance_weight) = x;
+    } else if (a == "--min-hits") {
+      min_hits = static_cast<int>(std::strtol(v.c_str(), &end, 10));
+      if (end == v.c_str() || *end != '\0' || min_hits < 1 || min_hits > 100) {
+        return UsageError("--min-hits must be from 1 to 100");
+      }
+    } else {
+      return UsageError("unknown option '" + a + "'");
+    }
+  }
+  if (site_path.empty() || detections_dir.empty()) {
+    return UsageError("--site and --detections are required");
+  }
+  auto cameras = LoadSite(site_path, detections_dir);
+  if (!cameras.ok()) return Fail(cameras.status().message());
+
+  std::vector<engine::track::Tracker> trackers;
+  std::vector<engine::position::GroundPositioner> positioners;
+  engine::track::TrackerOptions track_options;
+  track_options.min_hits = min_hits;
+  long first = 0;
+  long last = -1;
+  for (const Camera& c : cameras.value()) {
+    trackers.emplace_back(track_options);
+    engine::position::PositionOptions position_options;
+    position_options.pixel_sigma_px = foot_sigma_px;
+    auto p = engine::position::GroundPositioner::Create(c.calibration, position_options);
+    if (!p.ok()) return Fail(c.name + ": " + p.status().message());
+    positioners.push_back(p.value());
+    if (!c.boxes.empty()) {
+      first = last < first ? c.boxes.begin()->first : std::min(first, c.boxes.begin()->first);
+      last = std::max(last, c.boxes.rbegin()->first);
+    }
+  }
+  RowOutput output;
+  if (engine::Status s = output.Open(out_path); !s.ok()) return Fail(s.message());
+  std::ostream& out = output.stream();
+  std::string why;
+  if (!fusion.IsValid(&why)) return UsageError(why);
+  engine::fuse::WorldTracker world(fusion);
+  long refused = 0;
+  long clipped = 0;
+  const bool clip_sides = std::getenv("CLIP_SIDES") != nullptr;
+  constexpr float kEdgePx = 2;
+  for (long frame = first; frame <= last; ++frame) {
+    const double t = static_cast<double>(frame - 1) / fps;
+    for (std::size_t k = 0; k < cameras->size(); ++k) {
+      const Camera& cam = (*cameras)[k];
+      auto it = cam.boxes.find(frame);
+      const std::vector<cv::Rect2f> none;
+      const std::vector<cv::Rect2f>& boxes = it == cam.boxes.end() ? none : it->second;
+      auto tracks = trackers[k].Update(boxes);
+      std::vector<engine::fuse::WorldObservation> scan;
+      for (const auto& tr : tracks) {
+        // The measured box, not the camera filter's estimate: the filtering is fusion's, on the
+        // ground, where all cameras' evidence meets. Tracks not updated by a detection now
+        // (coasting, standing) give no observation.
+        if (tr.detection < 0) continue;
+        const cv::Rect2f& b = boxes[static_cast<std::size_t>(tr.detection)];
+        // A box cut by the image's edge has no foot in view (bottom) or a shifted centre
+        // (sides): its ground point would be wrong, so it gives no observation.
+        const cv::Size size = cam.calibration.camera.image_size;
+        if (b.y + b.height >= static_cast<float>(size.height) - kEdgePx ||
+            (clip_sides && (b.x <= kEdgePx || b.x + b.width >= size.width - kEdgePx))) {
+          ++clipped;
+          continue;
+        }
+        const Eigen::Vector2d foot(b.x + b.width / 2.0, b.y + b.height);
+        const Eigen::Vector2d head(b.x + b.width / 2.0, b.y);
+        auto m = positioners[k].Measure(foot, head, b.width);
+        if (!m.ok()) {
+          ++refused;
+          continue;
+        }
+        engine::fuse::WorldObservation o;
+        o.time_s = t;
+        o.camera = cam.name;
+        o.local_track_id = tr.id;
+        o.xy_m = m->ground.xy_m;
+        o.covariance_m2 = m->ground.covariance_m2;
+        o.height_m = m->height_m;
+        o.width_m = m->width_m;
+        scan.push_back(o);
+      }
+      world.AddScan(scan);
+    }
+    for (const auto& w : world.Tracks(t)) {
+      if (w.cameras.empty()) continue;
+      std::string names;
+      for (const auto& n : w.cameras) names += (names.empty() ? "" : ";") + n;
+      char line[256];
+      std::snprintf(line, sizeof line, "%ld,%ld,%.4f,%.4f,%.6g,%.6g,%.6g,", frame, w.id, w.xy_m.x(),
+                    w.xy_m.y(), w.covariance_m2(0, 0), w.covariance_m2(0, 1),
+                    w.covariance_m2(1, 1));
+      out << line << names << "\n";
+    }
+  }
+  out.flush();
+  std::fprintf(stderr,
+               "campos fuse: %zu cameras, frames %ld-%ld, %ld world tracks, %ld observations, "
+               "%ld foot points refused (above the horizon or too far)\n",
+               cameras->size(), first, last, world.stats().tracks_confirmed,
+               world.stats().observations, refused);
+  return out ? 0 : 1;
+}
+
+}  // namespace campos::server

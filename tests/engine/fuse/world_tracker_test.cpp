@@ -1,0 +1,182 @@
+// Fusion across cameras on hand-built scenes with exact truth: overlap, hand-off without overlap,
+// two targets crossing, a camera that goes dark, two people close together seen by two cameras.
+#include "engine/fuse/world_tracker.hpp"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace campos::engine::fuse {
+namespace {
+
+WorldObservation Obs(double t, const std::string& cam, long local, Eigen::Vector2d xy,
+                     double sigma = 0.05, double height = 1.75, double width = 0.5) {
+  WorldObservation o;
+  o.time_s = t;
+  o.camera = cam;
+  o.local_track_id = local;
+  o.xy_m = xy;
+  o.covariance_m2 = Eigen::Matrix2d::Identity() * sigma * sigma;
+  o.height_m = height;
+  o.width_m = width;
+  return o;
+}
+
+// Scans grouped by camera at each time; each camera sees the targets listed for it.
+struct Scene {
+  double fps = 10;
+  std::mt19937 rng{5};
+  std::normal_distribution<double> noise{0, 0.08};
+  Eigen::Vector2d Noisy(Eigen::Vector2d p) { return p + Eigen::Vector2d(noise(rng), noise(rng)); }
+};
+
+TEST(WorldTracker, TwoCamerasSeeingOnePersonMakeOneTrack) {
+  WorldTracker w({});
+  Scene s;
+  for (int k = 0; k < 50; ++k) {
+    const double t = k / s.fps;
+    const Eigen::Vector2d truth(1.2 * t, 2.0);
+    w.AddScan({Obs(t, "a", 7, s.Noisy(truth))});
+    w.AddScan({Obs(t, "b", 3, s.Noisy(truth))});
+    auto tracks = w.Tracks(t);
+    if (k >= 2) {
+      ASSERT_EQ(tracks.size(), 1u) << "frame " << k;
+      EXPECT_EQ(tracks[0].id, 1);
+      EXPECT_LT((tracks[0].xy_m - truth).norm(), 0.25);
+      EXPECT_THAT(tracks[0].cameras, ::testing::ElementsAre("a", "b"));
+    }
+  }
+  auto last = w.Tracks(49 / s.fps);
+  EXPECT_NEAR(last[0].velocity_mps.x(), 1.2, 0.2);
+  // Fusing two views narrows the covariance below one view's.
+  EXPECT_LT(last[0].covariance_m2.trace(), 2 * (0.05 * 0.05 + 0.15 * 0.15));
+  EXPECT_EQ(w.stats().tracks_confirmed, 1);
+}
+
+TEST(WorldTracker, HandOffWithoutOverlapKeepsTheId) {
+  WorldTracker w({});
+  Scene s;
+  long id = 0;
+  // Camera a sees x < 5, camera b x > 5.6: a gap of 0.6 m where nobody sees the target.
+  for (int k = 0; k < 80; ++k) {
+    const double t = k / s.fps;
+    const Eigen::Vector2d truth(0.1 + 1.0 * t, 0);
+    if (truth.x() < 5) w.AddScan({Obs(t, "a", 1, s.Noisy(truth))});
+    if (truth.x() > 5.6) w.AddScan({Obs(t, "b", 9, s.Noisy(truth))});
+    auto tracks = w.Tracks(t);
+    if (k == 10) id = tracks.at(0).id;
+    if (k > 10) {
+      ASSERT_EQ(tracks.size(), 1u) << "frame " << k;
+      EXPECT_EQ(tracks[0].id, id) << "frame " << k;
+    }
+  }
+  EXPECT_EQ(w.stats().tracks_confirmed, 1);
+}
+
+TEST(WorldTracker, TwoTargetsCrossingKeepTheirIds) {
+  WorldTracker w({});
+  Scene s;
+  std::map<long, double> start_y;  // id -> which side it came from
+  for (int k = 0; k < 60; ++k) {
+    const double t = k / s.fps;
+    const Eigen::Vector2d p(-3 + 1.0 * t, -1.5 + 0.5 * t);  // crosses q at t = 3
+    const Eigen::Vector2d q(-3 + 1.0 * t, 1.5 - 0.5 * t);
+    w.AddScan({Obs(t, "a", 1, s.Noisy(p)), Obs(t, "a", 2, s.Noisy(q), 0.05, 1.62)});
+    w.AddScan({Obs(t, "b", 5, s.Noisy(p)), Obs(t, "b", 6, s.Noisy(q), 0.05, 1.62)});
+    for (const auto& tr : w.Tracks(t)) {
+      if (k == 5) start_y[tr.id] = tr.xy_m.y();
+      if (k == 59) {
+        // After crossing, the one that started low is high.
+        ASSERT_TRUE(start_y.count(tr.id));
+        EXPECT_EQ(start_y[tr.id]<0, tr.xy_m.y()> 0) << tr.id;
+      }
+    }
+  }
+  EXPECT_EQ(w.stats().tracks_confirmed, 2);
+}
+
+TEST(WorldTracker, ACameraThatGoesDarkLeavesTheOtherTrackingAndTracksEndWhenNoneSees) {
+  WorldTracker w({});
+  Scene s;
+  for (int k = 0; k < 40; ++k) {
+    const double t = k / s.fps;
+    const Eigen::Vector2d truth(0.5 * t, 1);
+    if (k < 20) w.AddScan({Obs(t, "a", 1, s.Noisy(truth))});  // a goes dark at k = 20
+    w.AddScan({Obs(t, "b", 4, s.Noisy(truth))});
+    auto tracks = w.Tracks(t);
+    if (k > 2) {
+      ASSERT_EQ(tracks.size(), 1u);
+      EXPECT_EQ(tracks[0].id, 1);
+      if (k > 25) {
+        EXPECT_THAT(tracks[0].cameras, ::testing::ElementsAre("b"));
+      }
+    }
+  }
+  EXPECT_EQ(w.Tracks(3.9 + 1.9).size(), 1u);  // within max_gap_s: kept (predicted)
+  EXPECT_TRUE(w.Tracks(3.9 + 2.5).empty());
+  EXPECT_EQ(w.stats().tracks_ended, 1);
+}
+
+TEST(WorldTracker, TwoPeopleCloseTogetherSeenByTwoCamerasStayTwo) {
+  WorldTracker w({});
+  Scene s;
+  s.noise = std::normal_distribution<double>(0, 0.04);
+  for (int k = 0; k < 40; ++k) {
+    const double t = k / s.fps;
+    const Eigen::Vector2d p(0.8 * t, 0);
+    const Eigen::Vector2d q(0.8 * t, 0.6);  // walking side by side, 0.6 m apart
+    w.AddScan({Obs(t, "a", 1, s.Noisy(p), 0.04, 1.80), Obs(t, "a", 2, s.Noisy(q), 0.04, 1.60)});
+    w.AddScan({Obs(t, "b", 1, s.Noisy(q), 0.04, 1.60), Obs(t, "b", 2, s.Noisy(p), 0.04, 1.80)});
+    if (k > 3) {
+      auto tracks = w.Tracks(t);
+      ASSERT_EQ(tracks.size(), 2u) << "frame " << k;
+      EXPECT_GT((tracks[0].xy_m - tracks[1].xy_m).norm(), 0.4);
+    }
+  }
+  EXPECT_EQ(w.stats().tracks_confirmed, 2);
+}
+
+TEST(WorldTracker, OneCamerasObservationsNeverMerge) {
+  WorldTracker w({});
+  // Two observations of one camera 0.2 m apart: two targets, not one.
+  for (int k = 0; k < 5; ++k) {
+    w.AddScan({Obs(k * 0.1, "a", 1, {0, 0}), Obs(k * 0.1, "a", 2, {0.2, 0})});
+  }
+  EXPECT_EQ(w.Tracks(0.4).size(), 2u);
+}
+
+TEST(WorldTracker, OutOfOrderScansAreDroppedAndCounted) {
+  WorldTracker w({});
+  w.AddScan({Obs(1.0, "a", 1, {0, 0})});
+  w.AddScan({Obs(0.5, "b", 1, {0, 0})});
+  EXPECT_EQ(w.stats().out_of_order, 1);
+}
+
+TEST(WorldTracker, InvalidOptionsSayWhy) {
+  FusionOptions o;
+  o.weights.alpha = 0.9;
+  std::string why;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_THAT(why, ::testing::HasSubstr("sum to 1"));
+  o = {};
+  o.tentative_gap_s = 5;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_THAT(why, ::testing::HasSubstr("tentative_gap_s"));
+  EXPECT_TRUE(FusionOptions{}.IsValid(&why));
+}
+
+TEST(Similarity, ThePapersTermsBehave) {
+  TargetShape a{{0, 0}, 0.5, 1.8};
+  EXPECT_DOUBLE_EQ(Similarity(a, a, {}), 1.0);
+  TargetShape far{{3, 4}, 0.5, 1.8};
+  EXPECT_LT(PositionSimilarity(a, far), 0.05);
+  TargetShape child{{0, 0}, 0.35, 1.1};
+  EXPECT_LT(HeightSimilarity(a, child), 0.9);
+  EXPECT_LT(SizeSimilarity(a, child), HeightSimilarity(a, child));
+  TargetShape unknown{{0, 0}, std::nan(""), std::nan("")};
+  EXPECT_DOUBLE_EQ(HeightSimilarity(a, unknown), 0.5);
+}
+
+}  // namespace
+}  // namespace campos::engine::fuse
