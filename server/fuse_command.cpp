@@ -1,5 +1,6 @@
 #include "server/fuse_command.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -39,6 +40,7 @@ constexpr const char* kUsage =
     "                       detections are trusted; fusion confirms across cameras)\n"
     "  --foot-sigma PX      the foot pixel's standard deviation, which sizes each ground\n"
     "                       point's covariance (default 1)\n"
+    "  --foot-sigma-rel R   or R times the box's height, when larger (default 0)\n"
     "  --out WORLD.csv      write the rows there (default: standard output)\n";
 
 int UsageError(const std::string& message) {
@@ -115,6 +117,7 @@ int RunFuse(const std::vector<std::string>& args) {
   double fps = 10;
   int min_hits = 1;
   double foot_sigma_px = 1;
+  double foot_sigma_rel = 0.0;
   engine::fuse::FusionOptions fusion;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -142,7 +145,8 @@ int RunFuse(const std::vector<std::string>& args) {
         return UsageError("--foot-sigma must be a positive number of pixels");
       }
     } else if (a == "--body-sigma" || a == "--acceleration" || a == "--merge-chi2" ||
-               a == "--gate-chi2" || a == "--distance-weight" || a == "--sticky-chi2") {
+               a == "--gate-chi2" || a == "--distance-weight" || a == "--sticky-chi2" ||
+               a == "--recover-chi2") {
       const double x = std::strtod(v.c_str(), &end);
       if (end == v.c_str() || *end != '\0') return UsageError(a + " needs a number");
       (a == "--body-sigma"     ? fusion.body_sigma_m
@@ -150,7 +154,13 @@ int RunFuse(const std::vector<std::string>& args) {
        : a == "--merge-chi2"   ? fusion.merge_chi2
        : a == "--gate-chi2"    ? fusion.gate_chi2
        : a == "--sticky-chi2"  ? fusion.sticky_gate_chi2
+       : a == "--recover-chi2" ? fusion.recover_chi2
                                : fusion.distance_weight) = x;
+    } else if (a == "--foot-sigma-rel") {
+      foot_sigma_rel = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(foot_sigma_rel >= 0 && foot_sigma_rel < 1)) {
+        return UsageError("--foot-sigma-rel must be from 0 to below 1 (of the box height)");
+      }
     } else if (a == "--min-hits") {
       min_hits = static_cast<int>(std::strtol(v.c_str(), &end, 10));
       if (end == v.c_str() || *end != '\0' || min_hits < 1 || min_hits > 100) {
@@ -175,7 +185,7 @@ int RunFuse(const std::vector<std::string>& args) {
   for (const Camera& c : cameras.value()) {
     trackers.emplace_back(track_options);
     engine::position::PositionOptions position_options;
-    position_options.pixel_sigma_px = foot_sigma_px;
+    position_options.pixel_sigma_px = 1;  // scaled per observation below
     auto p = engine::position::GroundPositioner::Create(c.calibration, position_options);
     if (!p.ok()) return Fail(c.name + ": " + p.status().message());
     positioners.push_back(p.value());
@@ -229,7 +239,10 @@ int RunFuse(const std::vector<std::string>& args) {
         o.camera = cam.name;
         o.local_track_id = tr.id;
         o.xy_m = m->ground.xy_m;
-        o.covariance_m2 = m->ground.covariance_m2;
+        // The foot pixel's noise: a floor, or a share of the box's height (a detector's box edges
+        // err in proportion to the box); the covariance scales with its square.
+        const double sigma = std::max(foot_sigma_px, foot_sigma_rel * b.height);
+        o.covariance_m2 = m->ground.covariance_m2 * sigma * sigma;
         o.height_m = m->height_m;
         o.width_m = m->width_m;
         scan.push_back(o);

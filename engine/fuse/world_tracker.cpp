@@ -33,6 +33,7 @@ bool FusionOptions::IsValid(std::string* error) const {
   }
   if (!(seen_window_s >= 0)) return fail("seen_window_s must not be negative");
   if (!(merge_chi2 >= 0)) return fail("merge_chi2 must not be negative");
+  if (!(recover_chi2 >= gate_chi2)) return fail("recover_chi2 must be >= gate_chi2");
   if (!(size_learning > 0 && size_learning <= 1)) {
     return fail("size_learning must be above 0 and at most 1");
   }
@@ -239,6 +240,45 @@ void WorldTracker::AddScan(const std::vector<WorldObservation>& scan) {
       if (match[a] < 0 || cost[static_cast<std::size_t>(a) * c + match[a]] >= forbidden) continue;
       track_of[static_cast<std::size_t>(cols[match[a]])] = rows[a];
       track_used[static_cast<std::size_t>(rows[a])] = 1;
+    }
+  }
+
+  // 2b. A second chance, before anything new starts: confirmed tracks that no camera has updated
+  // lately (their prediction drifted when the target turned or stopped) take the remaining
+  // observations within the looser recover gate, nearest first. Without it such a target would
+  // be re-born under a new id.
+  {
+    std::vector<int> rows;
+    for (int i = 0; i < static_cast<int>(tracks_.size()); ++i) {
+      const Track& t = tracks_[static_cast<std::size_t>(i)];
+      if (track_used[static_cast<std::size_t>(i)] || t.id == 0) continue;
+      double last = -1e300;
+      for (const auto& [camera, when] : t.seen) last = std::max(last, when);
+      if (last < time - options_.seen_window_s) rows.push_back(i);
+    }
+    std::vector<int> cols;
+    for (int j = 0; j < n; ++j) {
+      if (track_of[static_cast<std::size_t>(j)] < 0) cols.push_back(j);
+    }
+    if (!rows.empty() && !cols.empty()) {
+      const int r = static_cast<int>(rows.size());
+      const int c = static_cast<int>(cols.size());
+      const double forbidden = 1e9;
+      std::vector<double> cost(static_cast<std::size_t>(r) * c, forbidden);
+      for (int a = 0; a < r; ++a) {
+        for (int b = 0; b < c; ++b) {
+          const double d2 = Mahalanobis2(tracks_[static_cast<std::size_t>(rows[a])],
+                                         scan[static_cast<std::size_t>(cols[b])]);
+          if (d2 <= options_.recover_chi2) cost[static_cast<std::size_t>(a) * c + b] = d2;
+        }
+      }
+      std::vector<int> match = SolveAssignment(cost, r, c);
+      for (int a = 0; a < r; ++a) {
+        if (match[a] < 0 || cost[static_cast<std::size_t>(a) * c + match[a]] >= forbidden) continue;
+        track_of[static_cast<std::size_t>(cols[match[a]])] = rows[a];
+        track_used[static_cast<std::size_t>(rows[a])] = 1;
+        ++stats_.recovered;
+      }
     }
   }
 

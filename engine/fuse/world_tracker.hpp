@@ -57,6 +57,9 @@ struct FusionOptions {
   // target that association split: merged into the one with more hits, keeping its id. 0 turns it
   // off.
   double merge_chi2 = 6.0;
+  // A confirmed track no camera has updated within seen_window_s may take an observation left
+  // over by the assignment within this looser gate (see the .cpp: step 2b).
+  double recover_chi2 = 25.0;
 
   bool IsValid(std::string* error) const;
 };
@@ -82,6 +85,7 @@ struct FusionStats {
   long rebound = 0;       // local tracks moved to another world track
   long out_of_order = 0;  // scans older than the last one, dropped
   long merged = 0;        // tracks merged into another (see merge_chi2)
+  long recovered = 0;     // observations given to a drifted track (see recover_chi2)
 };
 
 class WorldTracker {
