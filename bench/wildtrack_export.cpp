@@ -80,6 +80,8 @@ int main(int argc, char** argv) {
   site["source"] =
       "WILDTRACK, files " + std::to_string(first_file) + "-" + std::to_string(last_file);
   site["fps"] = 2;
+  // The annotated ground: positionID's grid of 480 x 1440 cells of 2.5 cm.
+  site["bounds"] = {{"x", {-3.0, 9.0}}, {"y", {-9.0, 27.0}}};
   site["cameras"] = nlohmann::ordered_json::array();
   for (const char* v : kViews) {
     campos::engine::calib::OpenCvImportOptions o;

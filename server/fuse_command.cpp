@@ -41,6 +41,9 @@ constexpr const char* kUsage =
     "  --foot-sigma PX      the foot pixel's standard deviation, which sizes each ground\n"
     "                       point's covariance (default 1)\n"
     "  --foot-sigma-rel R   or R times the box's height, when larger (default 0)\n"
+    "  --upright H          also position each target from its head (the box's top) on the\n"
+    "                       plane H metres up, known to 0.1 m, combined with the foot by\n"
+    "                       their covariances (default 1.7, a person; 0: the foot alone)\n"
     "  --out WORLD.csv      write the rows there (default: standard output)\n";
 
 int UsageError(const std::string& message) {
@@ -53,6 +56,16 @@ int Fail(const std::string& message) {
   return 1;
 }
 
+// The site's ground area ({"bounds": {"x": [min, max], "y": [min, max]}}, metres): observations
+// outside it are nobody the site tracks (a false detection, a point far beyond the ground).
+struct Bounds {
+  bool set = false;
+  double x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+  bool Contains(const Eigen::Vector2d& p) const {
+    return !set || (p.x() >= x0 && p.x() <= x1 && p.y() >= y0 && p.y() <= y1);
+  }
+};
+
 struct Camera {
   std::string name;
   engine::calib::Calibration calibration;
@@ -60,13 +73,30 @@ struct Camera {
 };
 
 engine::Result<std::vector<Camera>> LoadSite(const std::string& site_path,
-                                             const std::string& detections_dir) {
+                                             const std::string& detections_dir, Bounds* bounds) {
   auto text = ReadTextFile(site_path);
   if (!text.ok()) return text.status();
   nlohmann::json site = nlohmann::json::parse(text.value(), nullptr, false);
   if (site.is_discarded() || !site.is_object() || !site.contains("cameras") ||
       !site["cameras"].is_array() || site["cameras"].empty()) {
     return engine::InvalidArgument(site_path + ": expected {\"cameras\": [...]} (see --help)");
+  }
+  if (site.contains("bounds")) {
+    const auto& b = site["bounds"];
+    auto range = [&](const char* axis, double* lo, double* hi) {
+      if (!b.is_object() || !b.contains(axis) || !b[axis].is_array() || b[axis].size() != 2 ||
+          !b[axis][0].is_number() || !b[axis][1].is_number()) {
+        return false;
+      }
+      *lo = b[axis][0].get<double>();
+      *hi = b[axis][1].get<double>();
+      return *lo < *hi;
+    };
+    if (!range("x", &bounds->x0, &bounds->x1) || !range("y", &bounds->y0, &bounds->y1)) {
+      return engine::InvalidArgument(site_path +
+                                     ": bounds must be {\"x\": [min, max], \"y\": [min, max]}");
+    }
+    bounds->set = true;
   }
   const std::filesystem::path base = std::filesystem::path(site_path).parent_path();
   std::vector<Camera> cameras;
@@ -118,6 +148,7 @@ int RunFuse(const std::vector<std::string>& args) {
   int min_hits = 1;
   double foot_sigma_px = 1;
   double foot_sigma_rel = 0.0;
+  double upright_height = 1.7;
   engine::fuse::FusionOptions fusion;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -146,9 +177,13 @@ int RunFuse(const std::vector<std::string>& args) {
       }
     } else if (a == "--body-sigma" || a == "--acceleration" || a == "--merge-chi2" ||
                a == "--gate-chi2" || a == "--distance-weight" || a == "--sticky-chi2" ||
-               a == "--recover-chi2") {
+               a == "--recover-chi2" || a == "--world-min-hits") {
       const double x = std::strtod(v.c_str(), &end);
       if (end == v.c_str() || *end != '\0') return UsageError(a + " needs a number");
+      if (a == "--world-min-hits") {
+        fusion.min_hits = static_cast<int>(x);
+        continue;
+      }
       (a == "--body-sigma"     ? fusion.body_sigma_m
        : a == "--acceleration" ? fusion.acceleration_sigma
        : a == "--merge-chi2"   ? fusion.merge_chi2
@@ -160,6 +195,11 @@ int RunFuse(const std::vector<std::string>& args) {
       foot_sigma_rel = std::strtod(v.c_str(), &end);
       if (end == v.c_str() || *end != '\0' || !(foot_sigma_rel >= 0 && foot_sigma_rel < 1)) {
         return UsageError("--foot-sigma-rel must be from 0 to below 1 (of the box height)");
+      }
+    } else if (a == "--upright") {
+      upright_height = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(upright_height >= 0 && upright_height < 10)) {
+        return UsageError("--upright needs a height in metres (0: off)");
       }
     } else if (a == "--min-hits") {
       min_hits = static_cast<int>(std::strtol(v.c_str(), &end, 10));
@@ -173,7 +213,8 @@ int RunFuse(const std::vector<std::string>& args) {
   if (site_path.empty() || detections_dir.empty()) {
     return UsageError("--site and --detections are required");
   }
-  auto cameras = LoadSite(site_path, detections_dir);
+  Bounds bounds;
+  auto cameras = LoadSite(site_path, detections_dir, &bounds);
   if (!cameras.ok()) return Fail(cameras.status().message());
 
   std::vector<engine::track::Tracker> trackers;
@@ -202,6 +243,7 @@ int RunFuse(const std::vector<std::string>& args) {
   engine::fuse::WorldTracker world(fusion);
   long refused = 0;
   long clipped = 0;
+  long outside = 0;
   const bool clip_sides = std::getenv("CLIP_SIDES") != nullptr;
   constexpr float kEdgePx = 2;
   for (long frame = first; frame <= last; ++frame) {
@@ -234,15 +276,26 @@ int RunFuse(const std::vector<std::string>& args) {
           ++refused;
           continue;
         }
+        if (!bounds.Contains(m->ground.xy_m)) {
+          ++outside;
+          continue;
+        }
         engine::fuse::WorldObservation o;
         o.time_s = t;
         o.camera = cam.name;
         o.local_track_id = tr.id;
-        o.xy_m = m->ground.xy_m;
         // The foot pixel's noise: a floor, or a share of the box's height (a detector's box edges
         // err in proportion to the box); the covariance scales with its square.
         const double sigma = std::max(foot_sigma_px, foot_sigma_rel * b.height);
+        o.xy_m = m->ground.xy_m;
         o.covariance_m2 = m->ground.covariance_m2 * sigma * sigma;
+        if (upright_height > 0) {
+          auto u = positioners[k].LocateUpright(foot, head, upright_height, 0.1, sigma);
+          if (u.ok()) {
+            o.xy_m = u->xy_m;
+            o.covariance_m2 = u->covariance_m2;
+          }
+        }
         o.height_m = m->height_m;
         o.width_m = m->width_m;
         scan.push_back(o);
@@ -263,9 +316,12 @@ int RunFuse(const std::vector<std::string>& args) {
   out.flush();
   std::fprintf(stderr,
                "campos fuse: %zu cameras, frames %ld-%ld, %ld world tracks, %ld observations, "
-               "%ld foot points refused (above the horizon or too far)\n",
+               "%ld foot points refused (above the horizon or too far), %ld boxes cut by the "
+               "image edge, %ld points outside the site's bounds; %ld tracks merged, %ld "
+               "observations recovered a drifted track\n",
                cameras->size(), first, last, world.stats().tracks_confirmed,
-               world.stats().observations, refused);
+               world.stats().observations, refused, clipped, outside, world.stats().merged,
+               world.stats().recovered);
   return out ? 0 : 1;
 }
 

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <limits>
 
+#include <Eigen/LU>
+
 namespace campos::engine::position {
 
 bool PositionOptions::IsValid(std::string* error) const {
@@ -41,6 +43,36 @@ Result<GroundPoint> GroundPositioner::Locate(const Eigen::Vector2d& foot_px) con
   if (!j.ok()) return j.status();
   const double s2 = options_.pixel_sigma_px * options_.pixel_sigma_px;
   out.covariance_m2 = s2 * j.value() * j->transpose();
+  return out;
+}
+
+Result<GroundPoint> GroundPositioner::LocateUpright(const Eigen::Vector2d& foot_px,
+                                                    const Eigen::Vector2d& head_px,
+                                                    double assumed_height_m, double height_sigma_m,
+                                                    double pixel_sigma_px) const {
+  auto foot = Locate(foot_px);
+  if (!foot.ok()) return foot;
+  const double sigma = pixel_sigma_px > 0 ? pixel_sigma_px : options_.pixel_sigma_px;
+  const double s2 = sigma * sigma;
+  foot->covariance_m2 *= s2 / (options_.pixel_sigma_px * options_.pixel_sigma_px);
+  const calib::CameraModel& cam = calibration_.camera;
+  const double plane = calibration_.ground_z_m + assumed_height_m;
+  auto head = cam.BackProjectToPlane(head_px, plane);
+  auto j = cam.PlaneJacobian(head_px, plane);
+  auto up = cam.BackProjectToPlane(head_px, plane + 0.05);
+  auto down = cam.BackProjectToPlane(head_px, plane - 0.05);
+  if (!head.ok() || !j.ok() || !up.ok() || !down.ok()) return foot;
+  const Eigen::Vector2d dh = (up->head<2>() - down->head<2>()) / 0.1;  // d(X, Y)/d(height)
+  const Eigen::Matrix2d head_cov =
+      s2 * j.value() * j->transpose() + height_sigma_m * height_sigma_m * dh * dh.transpose();
+  const Eigen::Matrix2d fi = foot->covariance_m2.inverse();
+  const Eigen::Matrix2d hi = head_cov.inverse();
+  if (!fi.allFinite() || !hi.allFinite()) return foot;
+  GroundPoint out = foot.value();
+  out.covariance_m2 = (fi + hi).inverse();
+  out.xy_m = out.covariance_m2 * (fi * foot->xy_m + hi * head->head<2>());
+  out.range_m =
+      (Eigen::Vector3d(out.xy_m.x(), out.xy_m.y(), calibration_.ground_z_m) - cam.Centre()).norm();
   return out;
 }
 

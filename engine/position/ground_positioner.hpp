@@ -56,6 +56,18 @@ class GroundPositioner {
   Result<TargetMeasure> Measure(const Eigen::Vector2d& foot_px, const Eigen::Vector2d& head_px,
                                 double width_px) const;
 
+  // The ground point from both ends of an upright target: the foot pixel on the ground, and the
+  // head pixel on the plane `assumed_height_m` above it (a person's height is known to about
+  // height_sigma_m), each with its covariance (the head's includes the height's uncertainty,
+  // through d(X, Y)/d(plane height)), combined by their information. A box's bottom edge and its
+  // top err independently, so the two together are steadier than the foot alone, most of all far
+  // away. Falls back to the foot alone when the head's ray misses that plane.
+  // pixel_sigma_px > 0 overrides the options' pixel noise for this target (a detector's box edges
+  // err in proportion to the box).
+  Result<GroundPoint> LocateUpright(const Eigen::Vector2d& foot_px, const Eigen::Vector2d& head_px,
+                                    double assumed_height_m, double height_sigma_m,
+                                    double pixel_sigma_px = 0) const;
+
   const calib::Calibration& calibration() const { return calibration_; }
 
  private:
