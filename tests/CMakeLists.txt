@@ -49,7 +49,9 @@ add_executable(integration_tests
   integration/calibrate_command_test.cpp
   integration/detect_command_test.cpp
   integration/eval_command_test.cpp
+  integration/fuse_command_test.cpp
   integration/serve_test.cpp
+  integration/simulate_command_test.cpp
   integration/track_command_test.cpp
   support/campos_process.cpp
   support/http_client.cpp

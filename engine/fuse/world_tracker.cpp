@@ -128,7 +128,7 @@ void WorldTracker::MergeDuplicates(double time_s) {
       Track& tb = tracks_[b];
       bool together = false;
       for (const auto& [camera, when] : ta.seen) {
-        if (when >= time_s - options_.seen_window_s && seen_with(tb, camera, when)) {
+        if (when >= time_s - options_.max_gap_s && seen_with(tb, camera, when)) {
           together = true;
         }
       }

@@ -111,3 +111,34 @@ TEST(GroundPositioner, InvalidCalibrationOrOptionsAreRefused) {
 
 }  // namespace
 }  // namespace campos::engine::position
+
+namespace campos::engine::position {
+namespace {
+
+// Foot and head of an upright person of the assumed height: the combined point is the truth, and
+// steadier than the foot alone.
+TEST(GroundPositioner, UprightTargetsUseTheHeadToo) {
+  auto p = GroundPositioner::Create(Camera(), {});
+  ASSERT_TRUE(p.ok());
+  const calib::CameraModel& cam = p->calibration().camera;
+  const Eigen::Vector3d foot(-1, 15, 0);
+  const Eigen::Vector2d foot_px = cam.Project(foot).value();
+  const Eigen::Vector2d head_px = cam.Project(foot + Eigen::Vector3d(0, 0, 1.7)).value();
+  auto alone = p->Locate(foot_px);
+  auto both = p->LocateUpright(foot_px, head_px, 1.7, 0.1);
+  ASSERT_TRUE(alone.ok());
+  ASSERT_TRUE(both.ok());
+  EXPECT_LT((both->xy_m - foot.head<2>()).norm(), 1e-6);
+  EXPECT_LT(both->covariance_m2.trace(), alone->covariance_m2.trace());
+  // A wrong height prior moves the point a little, not by the head plane's whole offset.
+  auto tall = p->LocateUpright(foot_px, head_px, 1.9, 0.1);
+  ASSERT_TRUE(tall.ok());
+  EXPECT_LT((tall->xy_m - foot.head<2>()).norm(), 0.5);
+  // A larger pixel noise widens the covariance by its square.
+  auto noisy = p->LocateUpright(foot_px, head_px, 1.7, 0.1, 3.0);
+  ASSERT_TRUE(noisy.ok());
+  EXPECT_GT(noisy->covariance_m2.trace(), 2 * both->covariance_m2.trace());
+}
+
+}  // namespace
+}  // namespace campos::engine::position
