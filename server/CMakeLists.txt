@@ -22,6 +22,7 @@ add_library(campos_server
   offline_io.cpp
   progress.cpp
   serve.cpp
+  simulate_command.cpp
   sqlite.cpp
   track_command.cpp
   ${CMAKE_BINARY_DIR}/generated/server/migrations_embedded.cpp

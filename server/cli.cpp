@@ -9,6 +9,7 @@
 #include "server/eval_command.hpp"
 #include "server/fuse_command.hpp"
 #include "server/serve.hpp"
+#include "server/simulate_command.hpp"
 #include "server/track_command.hpp"
 
 namespace campos::server {
@@ -31,6 +32,7 @@ const std::vector<Command>& Commands() {
       {"calibration", "import a calibration made elsewhere (calibration import)",
        RunCalibrationImport},
       {"project", "map pixels to ground metres through a calibration, or back", RunProject},
+      {"simulate", "render a simulated camera network with exact ground truth", RunSimulate},
   };
   return commands;
 }

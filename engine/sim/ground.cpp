@@ -26,17 +26,35 @@ double Lattice(int ix, int iy, std::uint32_t seed) {
   return (h & 0xffffff) / 16777216.0;
 }
 
-// Gaussian noise of standard deviation `sigma` at the scale of `cell` texels: drawn on a coarse
-// grid and enlarged (bilinear), so that it varies smoothly over about `cell` texels.
-cv::Mat Noise(cv::RNG& rng, cv::Size size, int cell, double sigma) {
-  const cv::Size small(std::max(2, size.width / cell + 2), std::max(2, size.height / cell + 2));
-  cv::Mat n(small, CV_32F);
-  rng.fill(n, cv::RNG::NORMAL, 0, sigma);
-  if (cell <= 1) return n(cv::Rect(0, 0, size.width, size.height)).clone();
-  cv::Mat big;
-  cv::resize(n, big, cv::Size(small.width * cell, small.height * cell), 0, 0, cv::INTER_LINEAR);
-  return big(cv::Rect(cell / 2, cell / 2, size.width, size.height)).clone();
-}
+// Gaussian values (unit variance) on a grid of `cell` texels, read bilinearly: noise that varies
+// smoothly over about `cell` texels. Read a row at a time: Row(r), then At(c) along it.
+class NoiseGrid {
+ public:
+  NoiseGrid(cv::RNG& rng, cv::Size size, int cell) : cell_(cell) {
+    grid_.create(size.height / cell + 2, size.width / cell + 2, CV_32F);
+    rng.fill(grid_, cv::RNG::NORMAL, 0, 1.0);
+  }
+  void Row(int r) {
+    const int i = r / cell_;
+    wy_ = static_cast<double>(r - i * cell_) / cell_;
+    upper_ = grid_.ptr<float>(i);
+    lower_ = grid_.ptr<float>(i + 1);
+  }
+  double At(int c) const {
+    const int i = c / cell_;
+    const double wx = static_cast<double>(c - i * cell_) / cell_;
+    const double top = upper_[i] + (upper_[i + 1] - upper_[i]) * wx;
+    const double bottom = lower_[i] + (lower_[i + 1] - lower_[i]) * wx;
+    return top + (bottom - top) * wy_;
+  }
+
+ private:
+  int cell_;
+  cv::Mat grid_;
+  double wy_ = 0;
+  const float* upper_ = nullptr;
+  const float* lower_ = nullptr;
+};
 
 }  // namespace
 
@@ -75,14 +93,14 @@ GroundTexture MakeGroundTexture(const Scene& scene) {
   const cv::Size size(static_cast<int>(std::ceil((scene.site.size_x_m + 2 * margin) * tpm)),
                       static_cast<int>(std::ceil((scene.site.size_y_m + 2 * margin) * tpm)));
   cv::RNG rng(static_cast<std::uint64_t>(scene.seed) * 0x9E3779B97F4A7C15ULL + 0x1234567ULL);
-  const int cell_fine = 1;
   const int cell_mid = std::max(2, static_cast<int>(0.15 * tpm));
   const int cell_coarse = std::max(4, static_cast<int>(1.5 * tpm));
-  const cv::Mat fine = Noise(rng, size, cell_fine, 1.0);
-  const cv::Mat mid = Noise(rng, size, cell_mid, 1.0);
-  const cv::Mat coarse = Noise(rng, size, cell_coarse, 1.0);
-  // Per-tile brightness, and a second coarse field for the grass's hue.
-  const cv::Mat hue = Noise(rng, size, cell_coarse, 1.0);
+  // Texel-scale noise from a hash (uniform, unit variance): much cheaper than Gaussian draws.
+  const std::uint32_t fine_seed = Hash(scene.seed * 0x27d4eb2dU + 0x165667b1U);
+  NoiseGrid mid(rng, size, cell_mid);
+  NoiseGrid coarse(rng, size, cell_coarse);
+  NoiseGrid hue(rng, size, cell_coarse);  // the grass's hue
+  // Each paving stone's own brightness.
   const double tile = scene.ground.tile_size_m;
   const int tiles_x = static_cast<int>(std::ceil(scene.site.size_x_m / tile)) + 1;
   const int tiles_y = static_cast<int>(std::ceil(scene.site.size_y_m / tile)) + 1;
@@ -95,15 +113,21 @@ GroundTexture MakeGroundTexture(const Scene& scene) {
 
   g.image.create(size, CV_8UC3);
   const cv::Vec3d grass(70, 128, 92);
-  g.beyond_bgr = cv::Scalar(grass[0], grass[1], grass[2]);
+  // Sunlight on the horizontal ground.
+  const double lit = Brightness(scene.lighting, Eigen::Vector3d::UnitZ());
+  g.beyond_bgr = cv::Scalar(grass[0], grass[1], grass[2]) * lit;
   for (int r = 0; r < size.height; ++r) {
     const double y = g.origin_m.y() + r / tpm;
-    const float* pf = fine.ptr<float>(r);
-    const float* pm = mid.ptr<float>(r);
-    const float* pc = coarse.ptr<float>(r);
-    const float* ph = hue.ptr<float>(r);
+    const std::uint32_t row_hash = Hash(static_cast<std::uint32_t>(r) ^ fine_seed);
+    mid.Row(r);
+    coarse.Row(r);
+    hue.Row(r);
     cv::Vec3b* out = g.image.ptr<cv::Vec3b>(r);
     for (int c = 0; c < size.width; ++c) {
+      const double fine =
+          ((Hash(static_cast<std::uint32_t>(c) * 0x9e3779b1U + row_hash) & 0xffff) / 65535.0 -
+           0.5) *
+          3.4641016;  // sqrt(12): unit variance
       const double x = g.origin_m.x() + c / tpm;
       const bool on_site = x >= 0 && x <= sx && y >= 0 && y <= sy;
       const double edge = std::min(std::min(std::abs(x), std::abs(x - sx)),
@@ -112,14 +136,14 @@ GroundTexture MakeGroundTexture(const Scene& scene) {
       cv::Vec3d v;
       GroundStyle style = on_site ? scene.ground.style : GroundStyle::kGrass;
       if (on_line) {
-        v = cv::Vec3d(205, 210, 212) * (1 + 0.03 * pf[c]);
+        v = cv::Vec3d(205, 210, 212) * (1 + 0.03 * fine);
       } else if (style == GroundStyle::kGrass) {
-        const double shade = 1 + 0.10 * pc[c] + 0.07 * pm[c] + 0.09 * pf[c];
-        v = cv::Vec3d(grass[0] * (1 - 0.08 * ph[c]), grass[1] * (1 + 0.05 * ph[c]),
-                      grass[2] * (1 + 0.10 * ph[c])) *
+        const double shade = 1 + 0.10 * coarse.At(c) + 0.07 * mid.At(c) + 0.09 * fine;
+        v = cv::Vec3d(grass[0] * (1 - 0.08 * hue.At(c)), grass[1] * (1 + 0.05 * hue.At(c)),
+                      grass[2] * (1 + 0.10 * hue.At(c))) *
             shade;
       } else if (style == GroundStyle::kAsphalt) {
-        const double shade = 1 + 0.05 * pc[c] + 0.04 * pm[c] + 0.10 * pf[c];
+        const double shade = 1 + 0.05 * coarse.At(c) + 0.04 * mid.At(c) + 0.10 * fine;
         v = cv::Vec3d(108, 108, 112) * shade;
       } else {
         const int tx = std::clamp(static_cast<int>(x / tile), 0, tiles_x - 1);
@@ -127,24 +151,23 @@ GroundTexture MakeGroundTexture(const Scene& scene) {
         const double fx = x - tx * tile;
         const double fy = y - ty * tile;
         const bool joint = fx < grout || fx > tile - grout || fy < grout || fy > tile - grout;
-        const double shade =
-            1 + 0.05 * tile_shade.at<float>(ty, tx) + 0.03 * pc[c] + 0.03 * pm[c] + 0.05 * pf[c];
+        const double shade = 1 + 0.05 * tile_shade.at<float>(ty, tx) + 0.03 * coarse.At(c) +
+                             0.03 * mid.At(c) + 0.05 * fine;
         v = cv::Vec3d(160, 170, 178) * shade * (joint ? 0.72 : 1.0);
       }
-      for (int k = 0; k < 3; ++k) out[c][k] = cv::saturate_cast<uchar>(v[k]);
+      for (int k = 0; k < 3; ++k) out[c][k] = cv::saturate_cast<uchar>(v[k] * lit);
     }
   }
-  // Sunlight on the horizontal ground.
-  const double lit = Brightness(scene.lighting, Eigen::Vector3d::UnitZ());
-  g.image.convertTo(g.image, -1, lit, 0);
-  g.beyond_bgr *= lit;
 
   // The static shadows: each box's (and trunk's) corners cast along the sun, their convex hull.
   std::vector<StaticBox> casters = scene.boxes;
   for (const Tree& t : scene.trees) casters.push_back(TrunkBox(t));
   if (!casters.empty() && scene.lighting.shadow_strength > 0) {
     const Eigen::Vector3d sun = scene.lighting.SunDirection();
+    const double sigma = std::max(0.5, 0.03 * tpm);
+    const int margin_px = static_cast<int>(std::ceil(3 * sigma)) + 2;
     cv::Mat shadow = cv::Mat::zeros(size, CV_8U);
+    cv::Rect touched;  // the union of the shadows' bounds: only there is work to do
     for (const StaticBox& b : casters) {
       std::vector<cv::Point2f> ground;
       for (const Eigen::Vector3d& corner : BoxCorners(b)) {
@@ -156,21 +179,31 @@ GroundTexture MakeGroundTexture(const Scene& scene) {
       cv::convexHull(ground, hull);
       std::vector<cv::Point> fixed;
       for (const cv::Point2f& p : hull) {
-        fixed.emplace_back(static_cast<int>(std::lround(p.x * 16)),
-                           static_cast<int>(std::lround(p.y * 16)));
+        const float x = std::clamp(p.x, -1e6f, 1e6f);
+        const float y = std::clamp(p.y, -1e6f, 1e6f);
+        fixed.emplace_back(static_cast<int>(std::lround(x * 16)),
+                           static_cast<int>(std::lround(y * 16)));
       }
       cv::fillConvexPoly(shadow, fixed, cv::Scalar(255), cv::LINE_8, 4);
+      cv::Rect bounds = cv::boundingRect(fixed);
+      bounds =
+          cv::Rect(bounds.x / 16 - margin_px, bounds.y / 16 - margin_px,
+                   bounds.width / 16 + 2 * margin_px + 2, bounds.height / 16 + 2 * margin_px + 2);
+      touched = touched.empty() ? bounds : (touched | bounds);
     }
-    const double sigma = std::max(0.5, 0.03 * tpm);
-    cv::GaussianBlur(shadow, shadow, cv::Size(), sigma);
-    const double strength = scene.lighting.shadow_strength;
-    for (int r = 0; r < size.height; ++r) {
-      const uchar* s = shadow.ptr<uchar>(r);
-      cv::Vec3b* out = g.image.ptr<cv::Vec3b>(r);
-      for (int c = 0; c < size.width; ++c) {
-        if (s[c] == 0) continue;
-        const double f = 1 - strength * s[c] / 255.0;
-        for (int k = 0; k < 3; ++k) out[c][k] = cv::saturate_cast<uchar>(out[c][k] * f);
+    touched &= cv::Rect(0, 0, size.width, size.height);
+    if (!touched.empty()) {
+      cv::Mat area = shadow(touched);
+      cv::GaussianBlur(area, area, cv::Size(), sigma);
+      const double strength = scene.lighting.shadow_strength;
+      for (int r = touched.y; r < touched.y + touched.height; ++r) {
+        const uchar* s = shadow.ptr<uchar>(r);
+        cv::Vec3b* out = g.image.ptr<cv::Vec3b>(r);
+        for (int c = touched.x; c < touched.x + touched.width; ++c) {
+          if (s[c] == 0) continue;
+          const double f = 1 - strength * s[c] / 255.0;
+          for (int k = 0; k < 3; ++k) out[c][k] = cv::saturate_cast<uchar>(out[c][k] * f);
+        }
       }
     }
   }

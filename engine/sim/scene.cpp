@@ -91,19 +91,19 @@ calib::CameraModel CameraLookingAt(cv::Size image_size, double horizontal_fov_de
 }
 
 bool CameraPlacement::IsValid(std::string* error) const {
-  if (count < 1 || count > 64) return Fail(error, "cameras.count must be in [1, 64]");
+  if (count < 1 || count > 64) return Fail(error, "auto_cameras.count must be in [1, 64]");
   if (image_size.width < 16 || image_size.height < 16 || image_size.width > 8192 ||
       image_size.height > 8192) {
-    return Fail(error, "cameras.image_size must be 16 to 8192 pixels a side");
+    return Fail(error, "auto_cameras.image_size must be 16 to 8192 pixels a side");
   }
   if (!(Finite(horizontal_fov_deg) && horizontal_fov_deg > 10 && horizontal_fov_deg < 150)) {
-    return Fail(error, "cameras.horizontal_fov_deg must be in (10, 150)");
+    return Fail(error, "auto_cameras.horizontal_fov_deg must be in (10, 150)");
   }
-  if (!CheckRange(error, "cameras.min_height_m", min_height_m, 0.5, 100) ||
-      !CheckRange(error, "cameras.max_height_m", max_height_m, 0.5, 100) ||
-      !CheckOrder(error, "cameras.min_height_m", min_height_m, "cameras.max_height_m",
+  if (!CheckRange(error, "auto_cameras.min_height_m", min_height_m, 0.5, 100) ||
+      !CheckRange(error, "auto_cameras.max_height_m", max_height_m, 0.5, 100) ||
+      !CheckOrder(error, "auto_cameras.min_height_m", min_height_m, "auto_cameras.max_height_m",
                   max_height_m) ||
-      !CheckRange(error, "cameras.setback_m", setback_m, 0, 100)) {
+      !CheckRange(error, "auto_cameras.setback_m", setback_m, 0, 100)) {
     return false;
   }
   calib::CameraModel probe;
@@ -111,9 +111,9 @@ bool CameraPlacement::IsValid(std::string* error) const {
   probe.intrinsics = {100, 100, 0, 0, 0};
   probe.distortion = distortion;
   std::string why;
-  if (!probe.IsValid(&why)) return Fail(error, "cameras.distortion: " + why);
+  if (!probe.IsValid(&why)) return Fail(error, "auto_cameras.distortion: " + why);
   if (name_prefix.empty() || name_prefix.size() > 32) {
-    return Fail(error, "cameras.name_prefix must have 1 to 32 characters");
+    return Fail(error, "auto_cameras.name_prefix must have 1 to 32 characters");
   }
   return true;
 }

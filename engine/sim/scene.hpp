@@ -49,6 +49,7 @@ calib::CameraModel CameraLookingAt(cv::Size image_size, double horizontal_fov_de
 // the first at the middle of the south edge Y = 0, then anticlockwise), `setback_m` outside it,
 // at heights spread evenly over [min_height_m, max_height_m], each looking at the site's centre
 // on the ground: every camera sees most of the site, so the views overlap.
+// Its messages name fields as the scene JSON's "auto_cameras" object does.
 struct CameraPlacement {
   int count = 4;  // 1-64
   cv::Size image_size{640, 480};

@@ -146,19 +146,20 @@ TEST(Scene, InvalidPlacementIsRefusedNamingTheField) {
   EXPECT_TRUE(p.IsValid(&error)) << error;
   p.count = 0;
   EXPECT_FALSE(p.IsValid(&error));
-  EXPECT_THAT(error, HasSubstr("cameras.count"));
+  EXPECT_THAT(error, HasSubstr("auto_cameras.count"));
   p = {};
   p.max_height_m = 2;
   EXPECT_FALSE(p.IsValid(&error));
-  EXPECT_THAT(error, HasSubstr("cameras.max_height_m must be at least cameras.min_height_m"));
+  EXPECT_THAT(error,
+              HasSubstr("auto_cameras.max_height_m must be at least auto_cameras.min_height_m"));
   p = {};
   p.horizontal_fov_deg = 170;
   EXPECT_FALSE(p.IsValid(&error));
-  EXPECT_THAT(error, HasSubstr("cameras.horizontal_fov_deg"));
+  EXPECT_THAT(error, HasSubstr("auto_cameras.horizontal_fov_deg"));
   p = {};
   p.distortion = {calib::DistortionModel::kTsai, 0.1, 0.2, 0, 0, 0};
   EXPECT_FALSE(p.IsValid(&error));
-  EXPECT_THAT(error, HasSubstr("cameras.distortion"));
+  EXPECT_THAT(error, HasSubstr("auto_cameras.distortion"));
 }
 
 TEST(Scene, SunDirectionIsAUnitVectorTowardsTheSun) {
