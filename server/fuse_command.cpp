@@ -22,7 +22,8 @@ namespace {
 
 constexpr const char* kUsage =
     "Usage: campos fuse --site SITE.json --detections DIR [--fps F] [--min-hits N]\n"
-    "                   [--foot-sigma PX] [--out WORLD.csv]\n\n"
+    "                   [--foot-sigma PX] [--foot-sigma-rel R] [--upright H] [--min-views N]\n"
+    "                   [--out WORLD.csv]\n\n"
     "Each camera's detections (DIR/<camera>.txt, MOT detection rows frame,-1,left,top,width,\n"
     "height,score,...; frames synchronised across cameras) pass the camera's tracker and\n"
     "positioning (the bottom centre of a box is its foot, the top its head), then fusion across\n"
@@ -31,7 +32,8 @@ constexpr const char* kUsage =
     "the world tracks seen at each frame.\n\n"
     "SITE.json: {\"cameras\": [{\"name\": \"cam1\", \"calibration\": {...}} or\n"
     "                         {\"name\": \"cam1\", \"calibration_file\": \"cam1.json\"}, ...]}\n"
-    "(calibration files relative to SITE.json; `campos simulate` writes one).\n\n"
+    "(calibration files relative to SITE.json; `campos simulate` writes one). An optional\n"
+    "\"bounds\": {\"x\": [min, max], \"y\": [min, max]} drops points off the site.\n\n"
     "Options:\n"
     "  --site SITE.json     the cameras and their calibrations\n"
     "  --detections DIR     one detection file per camera\n"
@@ -44,7 +46,12 @@ constexpr const char* kUsage =
     "  --upright H          also position each target from its head (the box's top) on the\n"
     "                       plane H metres up, known to 0.1 m, combined with the foot by\n"
     "                       their covariances (default 1.7, a person; 0: the foot alone)\n"
-    "  --out WORLD.csv      write the rows there (default: standard output)\n";
+    "  --min-views N        report a track seen by fewer than N cameras only where fewer\n"
+    "                       than N cameras can see (default 2)\n"
+    "  --out WORLD.csv      write the rows there (default: standard output)\n"
+    "  --body-sigma M, --acceleration A, --gate-chi2 X, --sticky-chi2 X, --recover-chi2 X,\n"
+    "  --merge-chi2 X, --distance-weight W, --world-min-hits N\n"
+    "                       fusion's options, documented in engine/fuse/world_tracker.hpp\n";
 
 int UsageError(const std::string& message) {
   std::fprintf(stderr, "campos fuse: %s\nTry 'campos fuse --help'.\n", message.c_str());
@@ -149,6 +156,7 @@ int RunFuse(const std::vector<std::string>& args) {
   double foot_sigma_px = 1;
   double foot_sigma_rel = 0.0;
   double upright_height = 1.7;
+  int min_views = 2;
   engine::fuse::FusionOptions fusion;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -200,6 +208,11 @@ int RunFuse(const std::vector<std::string>& args) {
       upright_height = std::strtod(v.c_str(), &end);
       if (end == v.c_str() || *end != '\0' || !(upright_height >= 0 && upright_height < 10)) {
         return UsageError("--upright needs a height in metres (0: off)");
+      }
+    } else if (a == "--min-views") {
+      min_views = static_cast<int>(std::strtol(v.c_str(), &end, 10));
+      if (end == v.c_str() || *end != '\0' || min_views < 1 || min_views > 100) {
+        return UsageError("--min-views must be from 1 to 100");
       }
     } else if (a == "--min-hits") {
       min_hits = static_cast<int>(std::strtol(v.c_str(), &end, 10));
@@ -304,6 +317,21 @@ int RunFuse(const std::vector<std::string>& args) {
     }
     for (const auto& w : world.Tracks(t)) {
       if (w.cameras.empty()) continue;
+      if (min_views > 1 && static_cast<int>(w.cameras.size()) < min_views) {
+        // Seen by fewer cameras than see its place: report it only when fewer than min_views
+        // cameras can see there at all (the edge of coverage), else it is most likely a false
+        // or displaced detection of one camera.
+        int covering = 0;
+        for (const Camera& c : *cameras) {
+          auto px = c.calibration.camera.Project({w.xy_m.x(), w.xy_m.y(), 1.0});
+          const cv::Size size = c.calibration.camera.image_size;
+          if (px.ok() && px->x() >= 0 && px->y() >= 0 && px->x() < size.width &&
+              px->y() < size.height) {
+            ++covering;
+          }
+        }
+        if (static_cast<int>(w.cameras.size()) < std::min(min_views, covering)) continue;
+      }
       std::string names;
       for (const auto& n : w.cameras) names += (names.empty() ? "" : ";") + n;
       char line[256];
