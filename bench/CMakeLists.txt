@@ -18,3 +18,6 @@ target_link_libraries(calib_vanishing PRIVATE campos::engine campos_warnings)
 
 add_executable(wildtrack_export wildtrack_export.cpp)
 target_link_libraries(wildtrack_export PRIVATE campos::api nlohmann_json::nlohmann_json campos_warnings)
+
+add_executable(sim_render sim_render.cpp)
+target_link_libraries(sim_render PRIVATE campos::engine campos_warnings)

@@ -10,6 +10,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 #include <set>
 #include <sstream>
@@ -149,7 +150,9 @@ TEST(SimulateCommand, WritesVideosCalibrationsAndGroundTruth) {
             cv::Scalar(255), cv::FILLED);
       }
       EXPECT_EQ(cv::countNonZero(mask & ~inside), 0) << "mask pixels outside every box, " << file;
-      if (!by_frame[f].empty()) EXPECT_GT(cv::countNonZero(mask), 20) << file;
+      if (!by_frame[f].empty()) {
+        EXPECT_GT(cv::countNonZero(mask), 20) << file;
+      }
     }
   }
   EXPECT_EQ(names, (std::vector<std::string>{"cam1", "cam2"}));
