@@ -26,6 +26,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "bench/wildtrack_common.hpp"
 #include "engine/calib/import.hpp"
 #include "engine/calib/points_solver.hpp"
 
@@ -33,15 +34,6 @@ namespace {
 
 using campos::engine::calib::Calibration;
 using campos::engine::calib::Correspondence;
-
-const char* kViews[] = {"CVLab1", "CVLab2", "CVLab3", "CVLab4", "IDIAP1", "IDIAP2", "IDIAP3"};
-
-std::string Read(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 double Percentile(std::vector<double> v, double p) {
   if (v.empty()) return std::nan("");
@@ -63,15 +55,8 @@ struct Sample {
 int main(int argc, char** argv) {
   const std::string dir = argc > 1 ? argv[1] : "../shared/data/wildtrack";
   std::vector<Calibration> cams;
-  for (const char* v : kViews) {
-    campos::engine::calib::OpenCvImportOptions o;
-    o.translation_unit_m = 0.01;
-    o.image_size = {1920, 1080};
-    o.intrinsics_name = std::string("intr_") + v + ".xml";
-    o.extrinsics_name = std::string("extr_") + v + ".xml";
-    auto c = campos::engine::calib::ImportOpenCv(
-        Read(dir + "/calibrations/intrinsic_zero/intr_" + v + ".xml"),
-        Read(dir + "/calibrations/extrinsic/extr_" + v + ".xml"), o);
+  for (const char* v : campos::bench::kWildtrackViews) {
+    auto c = campos::bench::ImportWildtrackView(dir, v);
     if (!c.ok()) {
       std::fprintf(stderr, "calib_wildtrack: %s: %s\n(is %s the WILDTRACK folder?)\n", v,
                    c.status().message().c_str(), dir.c_str());
@@ -85,7 +70,7 @@ int main(int argc, char** argv) {
   for (int f = 0; f <= 995; f += 5) {
     char name[64];
     std::snprintf(name, sizeof name, "/annotations_positions/%08d.json", f);
-    const std::string text = Read(dir + name);
+    const std::string text = campos::bench::ReadFile(dir + name);
     if (text.empty()) continue;
     nlohmann::json people = nlohmann::json::parse(text, nullptr, false);
     if (!people.is_array()) continue;
@@ -163,8 +148,8 @@ int main(int argc, char** argv) {
     auto pose = campos::engine::calib::SolvePose(cal.camera, points, o);
     auto refit = campos::engine::calib::SolvePose(cal.camera, first_half, o);
     if (!pose.ok() || !refit.ok() || !synth.ok()) {
-      std::fprintf(stderr, "%s: PnP failed: %s %s\n", kViews[v], pose.status().message().c_str(),
-                   refit.status().message().c_str());
+      std::fprintf(stderr, "%s: PnP failed: %s %s\n", campos::bench::kWildtrackViews[v],
+                   pose.status().message().c_str(), refit.status().message().c_str());
       continue;
     }
     const auto& solved = pose->calibration.camera;
@@ -181,10 +166,10 @@ int main(int argc, char** argv) {
         synth->calibration.camera.rotation, cal.camera.rotation));
     std::printf(
         "| %s | %zu | %.1f | %.1f | %.1f | %.3f | %+.1f | %.1f | %.1f | %.1f | %.1f / %.3f |\n",
-        kViews[v], errors.size(), median, 100 * Percentile(errors, 0.9), centre_cm, rot_deg,
-        100 * (solved.Centre().z() - cal.camera.Centre().z()), median_error(solved, points),
-        median_error(cal.camera, second_half), refit_medians.back(), synth_centre.back(),
-        synth_rot.back());
+        campos::bench::kWildtrackViews[v], errors.size(), median, 100 * Percentile(errors, 0.9),
+        centre_cm, rot_deg, 100 * (solved.Centre().z() - cal.camera.Centre().z()),
+        median_error(solved, points), median_error(cal.camera, second_half), refit_medians.back(),
+        synth_centre.back(), synth_rot.back());
   }
   std::vector<double> fused_errors;
   for (const auto& [key, xy] : fused) {

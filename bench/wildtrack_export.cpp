@@ -23,18 +23,10 @@
 #include <nlohmann/json.hpp>
 
 #include "api/calibration_json.hpp"
+#include "bench/wildtrack_common.hpp"
 #include "engine/calib/import.hpp"
 
 namespace {
-
-const char* kViews[] = {"CVLab1", "CVLab2", "CVLab3", "CVLab4", "IDIAP1", "IDIAP2", "IDIAP3"};
-
-std::string Read(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 struct Box {
   double l, t, r, b;
@@ -83,15 +75,8 @@ int main(int argc, char** argv) {
   // The annotated ground: positionID's grid of 480 x 1440 cells of 2.5 cm.
   site["bounds"] = {{"x", {-3.0, 9.0}}, {"y", {-9.0, 27.0}}};
   site["cameras"] = nlohmann::ordered_json::array();
-  for (const char* v : kViews) {
-    campos::engine::calib::OpenCvImportOptions o;
-    o.translation_unit_m = 0.01;
-    o.image_size = {1920, 1080};
-    o.intrinsics_name = std::string("intr_") + v + ".xml";
-    o.extrinsics_name = std::string("extr_") + v + ".xml";
-    auto c = campos::engine::calib::ImportOpenCv(
-        Read(dir + "/calibrations/intrinsic_zero/intr_" + v + ".xml"),
-        Read(dir + "/calibrations/extrinsic/extr_" + v + ".xml"), o);
+  for (const char* v : campos::bench::kWildtrackViews) {
+    auto c = campos::bench::ImportWildtrackView(dir, v);
     if (!c.ok()) {
       std::fprintf(stderr, "wildtrack_export: %s: %s\n", v, c.status().message().c_str());
       return 1;
@@ -105,7 +90,8 @@ int main(int argc, char** argv) {
   std::uniform_real_distribution<double> uniform(0, 1);
   std::vector<std::vector<Box>> truth_sizes(7);
   std::vector<std::ofstream> det;
-  for (const char* v : kViews) det.emplace_back(out / "detections" / (std::string(v) + ".txt"));
+  for (const char* v : campos::bench::kWildtrackViews)
+    det.emplace_back(out / "detections" / (std::string(v) + ".txt"));
   std::ofstream gt(out / "gt.csv");
   gt << "frame,id,x,y\n";
   long boxes = 0;
@@ -114,7 +100,8 @@ int main(int argc, char** argv) {
   for (int f = first_file; f <= last_file; f += 5) {
     char name[64];
     std::snprintf(name, sizeof name, "/annotations_positions/%08d.json", f);
-    nlohmann::json people = nlohmann::json::parse(Read(dir + name), nullptr, false);
+    nlohmann::json people =
+        nlohmann::json::parse(campos::bench::ReadFile(dir + name), nullptr, false);
     if (!people.is_array()) continue;
     const long frame = f / 5 + 1;
     std::vector<int> per_view(7, 0);
