@@ -21,3 +21,6 @@ target_link_libraries(wildtrack_export PRIVATE campos::api nlohmann_json::nlohma
 
 add_executable(sim_render sim_render.cpp)
 target_link_libraries(sim_render PRIVATE campos::engine campos_warnings)
+
+add_executable(sim_accuracy sim_accuracy.cpp)
+target_link_libraries(sim_accuracy PRIVATE campos::engine campos_warnings)

@@ -624,6 +624,37 @@ std::string FramePath(const fs::path& dir, long frame) {
 
 }  // namespace
 
+Result<sim::Scene> ReadSceneFile(const std::string& path, int cameras, cv::Size image_size) {
+  auto text = ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  json j = json::parse(text.value(), nullptr, false);
+  if (j.is_discarded()) return engine::InvalidArgument("scene " + path + " is not valid JSON");
+  std::vector<api::FieldError> errors;
+  bool explicit_cameras = false;
+  sim::CameraPlacement placement;
+  auto scene = ReadScene(j, &errors, &explicit_cameras, &placement);
+  if (!scene) {
+    std::string what = "scene " + path + ":";
+    for (const auto& e : errors) {
+      what += " " + (e.field.empty() ? "" : e.field + ": ") + e.detail + ";";
+    }
+    return engine::InvalidArgument(what);
+  }
+  std::string why;
+  if (explicit_cameras && (cameras > 0 || image_size.area() > 0)) {
+    return engine::InvalidArgument("--cameras and --size place cameras; scene " + path +
+                                   " lists its own");
+  }
+  if (!explicit_cameras) {
+    if (cameras > 0) placement.count = cameras;
+    if (image_size.area() > 0) placement.image_size = image_size;
+    if (!placement.IsValid(&why)) return engine::InvalidArgument("scene " + path + ": " + why);
+    scene->cameras = sim::PlaceCameras(scene->site, placement);
+  }
+  if (!scene->IsValid(&why)) return engine::InvalidArgument("scene " + path + ": " + why);
+  return *scene;
+}
+
 int RunSimulate(const std::vector<std::string>& args) {
   std::string out_dir;
   std::string scene_path;
@@ -686,33 +717,14 @@ int RunSimulate(const std::vector<std::string>& args) {
         seconds > 0 ? seconds : 30, fps > 0 ? fps : 10, size.area() > 0 ? size : cv::Size(640, 480),
         seed >= 0 ? static_cast<std::uint32_t>(seed) : 1);
   } else {
-    auto text = ReadTextFile(scene_path);
-    if (!text.ok()) return Failure(text.status().message());
-    json j = json::parse(text.value(), nullptr, false);
-    if (j.is_discarded()) return UsageError("scene " + scene_path + " is not valid JSON");
-    std::vector<api::FieldError> errors;
-    bool explicit_cameras = false;
-    sim::CameraPlacement placement;
-    auto read = ReadScene(j, &errors, &explicit_cameras, &placement);
-    if (!read) {
-      std::string what = "scene " + scene_path + ":";
-      for (const auto& e : errors) {
-        what += " " + (e.field.empty() ? "" : e.field + ": ") + e.detail + ";";
+    auto read = ReadSceneFile(scene_path, static_cast<int>(std::max(0L, cameras)), size);
+    if (!read.ok()) {
+      if (read.status().code() == engine::StatusCode::kInvalidArgument) {
+        return UsageError(read.status().message());
       }
-      return UsageError(what);
+      return Failure(read.status().message());
     }
-    scene = *read;
-    if (explicit_cameras && (cameras > 0 || size.area() > 0)) {
-      return UsageError("--cameras and --size place cameras; scene " + scene_path +
-                        " lists its own");
-    }
-    if (!explicit_cameras) {
-      if (cameras > 0) placement.count = static_cast<int>(cameras);
-      if (size.area() > 0) placement.image_size = size;
-      std::string why;
-      if (!placement.IsValid(&why)) return UsageError("scene " + scene_path + ": " + why);
-      scene.cameras = sim::PlaceCameras(scene.site, placement);
-    }
+    scene = std::move(read).value();
     if (targets >= 0) scene.targets.count = static_cast<int>(targets);
     if (seconds > 0) scene.duration_s = seconds;
     if (fps > 0) scene.fps = fps;

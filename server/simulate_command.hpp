@@ -8,8 +8,19 @@
 #include <string>
 #include <vector>
 
+#include "engine/sim/scene.hpp"
+#include "engine/status.hpp"
+
 namespace campos::server {
 
 int RunSimulate(const std::vector<std::string>& args);
+
+// A scene file (the format in `campos simulate --help`), its cameras placed when it lists none
+// (`cameras` > 0 and a non-empty `image_size` override its auto_cameras' count and size; with
+// a file that lists its cameras they are refused), validated: what `campos simulate --scene`
+// and a future `sim://SCENE` camera source read. InvalidArgument naming every field at fault
+// (JSON pointers, or the scene's own field names), or the file's read error.
+engine::Result<engine::sim::Scene> ReadSceneFile(const std::string& path, int cameras = 0,
+                                                 cv::Size image_size = {});
 
 }  // namespace campos::server

@@ -308,6 +308,13 @@ bool Scene::IsValid(std::string* error) const {
     return Fail(error, "duration_s must be in (0, 86400]");
   }
   if (duration_s * fps > 1e7) return Fail(error, "duration_s: at most 10 million frames");
+  // The world is simulated up front, about 64 bytes a person a frame.
+  if (duration_s * fps * std::max(1, targets.count) > 1e7) {
+    return Fail(error,
+                "duration_s: at most 10 million person-frames (duration_s x fps x "
+                "targets.count) are simulated up front; shorten duration_s or lower "
+                "targets.count");
+  }
   return true;
 }
 

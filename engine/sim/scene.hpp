@@ -174,7 +174,8 @@ struct Scene {
   Ground ground;
   std::uint32_t seed = 1;
   double fps = 10;         // (0, 240]
-  double duration_s = 30;  // (0, 86400]; at most 10 million frames
+  double duration_s = 30;  // (0, 86400]; at most 10 million frames, and 10 million
+                           // person-frames (duration_s x fps x targets.count)
 
   // max(1, round(duration_s fps)).
   long FrameCount() const;

@@ -130,6 +130,11 @@ TEST(Scene, InvalidOptionsAreRefusedNamingTheField) {
        }},
       {"fps", [](Scene* s) { s->fps = 0; }},
       {"duration_s", [](Scene* s) { s->duration_s = -3; }},
+      {"duration_s: at most 10 million person-frames",
+       [](Scene* s) {
+         s->duration_s = 86400;
+         s->targets.count = 20;
+       }},
   };
   for (const Case& c : cases) {
     Scene s = DefaultScene(2, 3, 2, 10, {320, 240}, 1);
