@@ -41,8 +41,7 @@ bool ParseInt(const std::string& text, long lo, long hi, long* out) {
 }
 
 int UsageError(const std::string& message) {
-  std::fprintf(stderr, "campos detect: %s\nTry 'campos detect --help'.\n", message.c_str());
-  return 2;
+  return CommandUsageError("detect", "detect", message);
 }
 
 }  // namespace

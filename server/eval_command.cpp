@@ -8,6 +8,7 @@
 #include "engine/eval/ground_metrics.hpp"
 #include "engine/eval/mot_metrics.hpp"
 #include "server/config.hpp"  // ReadTextFile
+#include "server/offline_io.hpp"
 
 namespace campos::server {
 namespace {
@@ -36,8 +37,7 @@ constexpr const char* kGroundUsage =
     "1 - d / R over the matches.\n";
 
 int UsageError(const std::string& message) {
-  std::fprintf(stderr, "campos eval: %s\nTry 'campos eval mot --help'.\n", message.c_str());
-  return 2;
+  return CommandUsageError("eval", "eval mot", message);
 }
 
 int RunEvalGround(const std::vector<std::string>& args) {

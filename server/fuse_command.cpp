@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <map>
 
 #include <nlohmann/json.hpp>
@@ -53,10 +53,7 @@ constexpr const char* kUsage =
     "  --merge-chi2 X, --distance-weight W, --world-min-hits N\n"
     "                       fusion's options, documented in engine/fuse/world_tracker.hpp\n";
 
-int UsageError(const std::string& message) {
-  std::fprintf(stderr, "campos fuse: %s\nTry 'campos fuse --help'.\n", message.c_str());
-  return 2;
-}
+int UsageError(const std::string& message) { return CommandUsageError("fuse", "fuse", message); }
 
 int Fail(const std::string& message) {
   std::fprintf(stderr, "campos fuse: %s\n", message.c_str());
@@ -234,8 +231,8 @@ int RunFuse(const std::vector<std::string>& args) {
   std::vector<engine::position::GroundPositioner> positioners;
   engine::track::TrackerOptions track_options;
   track_options.min_hits = min_hits;
-  long first = 0;
-  long last = -1;
+  long first = std::numeric_limits<long>::max();  // the frames any camera has detections in
+  long last = std::numeric_limits<long>::min();
   for (const Camera& c : cameras.value()) {
     trackers.emplace_back(track_options);
     engine::position::PositionOptions position_options;
@@ -244,9 +241,13 @@ int RunFuse(const std::vector<std::string>& args) {
     if (!p.ok()) return Fail(c.name + ": " + p.status().message());
     positioners.push_back(p.value());
     if (!c.boxes.empty()) {
-      first = last < first ? c.boxes.begin()->first : std::min(first, c.boxes.begin()->first);
+      first = std::min(first, c.boxes.begin()->first);
       last = std::max(last, c.boxes.rbegin()->first);
     }
+  }
+  if (first > last) {  // no detections at all: nothing to fuse, an empty output
+    first = 1;
+    last = 0;
   }
   RowOutput output;
   if (engine::Status s = output.Open(out_path); !s.ok()) return Fail(s.message());
@@ -257,7 +258,6 @@ int RunFuse(const std::vector<std::string>& args) {
   long refused = 0;
   long clipped = 0;
   long outside = 0;
-  const bool clip_sides = std::getenv("CLIP_SIDES") != nullptr;
   constexpr float kEdgePx = 2;
   for (long frame = first; frame <= last; ++frame) {
     const double t = static_cast<double>(frame - 1) / fps;
@@ -274,11 +274,10 @@ int RunFuse(const std::vector<std::string>& args) {
         // (coasting, standing) give no observation.
         if (tr.detection < 0) continue;
         const cv::Rect2f& b = boxes[static_cast<std::size_t>(tr.detection)];
-        // A box cut by the image's edge has no foot in view (bottom) or a shifted centre
-        // (sides): its ground point would be wrong, so it gives no observation.
+        // A box cut by the image's bottom edge has no foot in view: its ground point would be
+        // wrong, so it gives no observation.
         const cv::Size size = cam.calibration.camera.image_size;
-        if (b.y + b.height >= static_cast<float>(size.height) - kEdgePx ||
-            (clip_sides && (b.x <= kEdgePx || b.x + b.width >= size.width - kEdgePx))) {
+        if (b.y + b.height >= static_cast<float>(size.height) - kEdgePx) {
           ++clipped;
           continue;
         }

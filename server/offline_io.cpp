@@ -1,6 +1,14 @@
 #include "server/offline_io.hpp"
 
+#include <cstdio>
+
 namespace campos::server {
+
+int CommandUsageError(const std::string& who, const std::string& help, const std::string& message) {
+  std::fprintf(stderr, "campos %s: %s\nTry 'campos %s --help'.\n", who.c_str(), message.c_str(),
+               help.c_str());
+  return 2;
+}
 
 engine::Status OpenVideo(const std::string& video, cv::VideoCapture* capture) {
   std::string path = video.rfind("file://", 0) == 0 ? video.substr(7) : video;

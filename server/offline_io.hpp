@@ -12,6 +12,10 @@
 
 namespace campos::server {
 
+// A usage error of an offline command: "campos WHO: MESSAGE" and "Try 'campos HELP --help'." on
+// stderr; returns 2, the exit code of a usage error.
+int CommandUsageError(const std::string& who, const std::string& help, const std::string& message);
+
 // Opens a file (optionally file://) with FFmpeg, or an image sequence ("frames/%06d.png") with
 // OpenCV's image reader. The backend is named: without one OpenCV probes GStreamer first, which is
 // slower to fail and leaks inside its plugins when the file is missing.

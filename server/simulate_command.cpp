@@ -21,6 +21,7 @@
 #include "engine/sim/live_scene.hpp"
 #include "engine/sim/scene.hpp"
 #include "server/config.hpp"  // ReadTextFile
+#include "server/offline_io.hpp"
 #include "server/progress.hpp"
 
 namespace campos::server {
@@ -109,8 +110,7 @@ constexpr const char* kUsage =
     "Exit codes: 0 done, 1 a file could not be read or written, 2 bad arguments or scene.\n";
 
 int UsageError(const std::string& message) {
-  std::fprintf(stderr, "campos simulate: %s\nTry 'campos simulate --help'.\n", message.c_str());
-  return 2;
+  return CommandUsageError("simulate", "simulate", message);
 }
 
 int Failure(const std::string& message) {

@@ -40,10 +40,7 @@ constexpr const char* kUsage =
     "  --out FILE               write the rows to FILE (default: standard output)\n"
     "  -h, --help               show this help\n";
 
-int UsageError(const std::string& message) {
-  std::fprintf(stderr, "campos track: %s\nTry 'campos track --help'.\n", message.c_str());
-  return 2;
-}
+int UsageError(const std::string& message) { return CommandUsageError("track", "track", message); }
 
 }  // namespace
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include <Eigen/LU>
 
@@ -38,6 +39,13 @@ bool FusionOptions::IsValid(std::string* error) const {
     return fail("size_learning must be above 0 and at most 1");
   }
   return true;
+}
+
+double WorldTracker::LastUpdate(const Track& t) {
+  if (t.seen.empty()) return t.time_s;
+  double last = -std::numeric_limits<double>::infinity();
+  for (const auto& [camera, when] : t.seen) last = std::max(last, when);
+  return last;
 }
 
 void WorldTracker::Predict(Track* t, double time_s) const {
@@ -99,10 +107,7 @@ void WorldTracker::EndStale(double time_s) {
   std::vector<Track> kept;
   kept.reserve(tracks_.size());
   for (Track& t : tracks_) {
-    double last = 0;
-    for (const auto& [camera, when] : t.seen) last = std::max(last, when);
-    if (t.seen.empty()) last = t.time_s;
-    const double gap = time_s - last;
+    const double gap = time_s - LastUpdate(t);
     if (gap > (t.id == 0 ? options_.tentative_gap_s : options_.max_gap_s)) {
       if (t.id != 0) ++stats_.tracks_ended;
       for (auto it = binding_.begin(); it != binding_.end();) {
@@ -252,9 +257,7 @@ void WorldTracker::AddScan(const std::vector<WorldObservation>& scan) {
     for (int i = 0; i < static_cast<int>(tracks_.size()); ++i) {
       const Track& t = tracks_[static_cast<std::size_t>(i)];
       if (track_used[static_cast<std::size_t>(i)] || t.id == 0) continue;
-      double last = -1e300;
-      for (const auto& [camera, when] : t.seen) last = std::max(last, when);
-      if (last < time - options_.seen_window_s) rows.push_back(i);
+      if (LastUpdate(t) < time - options_.seen_window_s) rows.push_back(i);
     }
     std::vector<int> cols;
     for (int j = 0; j < n; ++j) {

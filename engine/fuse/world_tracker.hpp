@@ -115,6 +115,8 @@ class WorldTracker {
     std::map<std::string, double> seen;  // camera -> last update time
   };
 
+  // When any camera last updated the track (its creation time when none has).
+  static double LastUpdate(const Track& t);
   void Predict(Track* t, double time_s) const;
   void Update(Track* t, const WorldObservation& o);
   double Mahalanobis2(const Track& t, const WorldObservation& o) const;
