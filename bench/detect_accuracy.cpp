@@ -4,9 +4,10 @@
 // With first=F, frames F..LAST_FRAME are scored (the detector still runs from frame 1), and
 // min_score=S keeps truth rows scoring at least S: with the Faster R-CNN detections as "truth"
 // this checks the held-out frames 451-795, which have no ground truth.
-// Keys override the defaults, for exploring: radius, samples, min, phi, colour (0/1), cscale,
-// warmup, median, close, area_top, area_bottom, share, diff, band, gap, models (ours or mog2),
-// shadows (none, band, colour or both).
+// Keys override the defaults, for exploring: radius, samples, min, phi, cradius,
+// warmup, median, close, area_top, area_bottom, share, diff, band, gap, ncc, texture, window,
+// tmin, tmax (the texture test's), models (ours: colour, ours-grey or mog2), shadows (as campos
+// detect --shadow).
 #include <cstdio>
 #include <string>
 
@@ -28,7 +29,8 @@ int main(int argc, char** argv) {
   double min_score = 0;
   engine::detect::VibeOptions vibe;
   engine::detect::DetectorOptions base;
-  std::vector<std::string> models = {"ours", "mog2"};
+  // Models: "ours" (colour, the default), "ours-grey" and "mog2".
+  std::vector<std::string> models = {"ours", "ours-grey", "mog2"};
   std::vector<engine::detect::ShadowTest> shadows = {
       engine::detect::ShadowTest::kNone, engine::detect::ShadowTest::kBand,
       engine::detect::ShadowTest::kColour, engine::detect::ShadowTest::kBoth};
@@ -42,8 +44,7 @@ int main(int argc, char** argv) {
     if (k == "samples") vibe.samples = std::stoi(v);
     if (k == "min") vibe.min_matches = std::stoi(v);
     if (k == "phi") vibe.subsampling = std::stoi(v);
-    if (k == "colour") vibe.colour = v == "1";
-    if (k == "cscale") vibe.colour_radius_scale = std::stod(v);
+    if (k == "cradius") vibe.colour_radius = std::stoi(v);
     if (k == "warmup") vibe.warmup_frames = std::stoi(v);
     if (k == "median") base.blobs.median_px = std::stoi(v);
     if (k == "area_top") base.blobs.min_area_top = std::stod(v);
@@ -53,6 +54,11 @@ int main(int argc, char** argv) {
     if (k == "band") base.band.band_px = std::stoi(v);
     if (k == "gap") base.blobs.merge_gap_px = std::stoi(v);
     if (k == "close") base.blobs.close_px = std::stoi(v);
+    if (k == "ncc") base.texture.min_ncc = std::stod(v);
+    if (k == "texture") base.texture.min_texture = std::stod(v);
+    if (k == "window") base.texture.window_px = std::stoi(v);
+    if (k == "tmin") base.texture.min_brightness = std::stod(v);
+    if (k == "tmax") base.texture.max_brightness = std::stod(v);
     if (k == "models") models = {v};
     if (k == "first") first = std::stol(v);
     if (k == "min_score") min_score = std::stod(v);
@@ -79,7 +85,14 @@ int main(int argc, char** argv) {
   std::printf("|---|---|---|---|---|---|---|---|---|\n");
   for (const std::string& model_name : models) {
     for (auto shadow : shadows) {
-      auto model = engine::detect::CreateBackgroundModel(model_name, vibe, {});
+      // On the grey model the colour test is the texture test (detector.hpp): "colour" alone
+      // repeats "band+texture" less the band test, so the grey rows skip it.
+      const bool grey = model_name == "ours-grey";
+      if (grey && shadow == engine::detect::ShadowTest::kColour && shadows.size() > 1) continue;
+      engine::detect::VibeOptions model_vibe = vibe;
+      model_vibe.colour = !grey;
+      auto model =
+          engine::detect::CreateBackgroundModel(grey ? "ours" : model_name, model_vibe, {});
       engine::detect::DetectorOptions options = base;
       options.shadow = shadow;
       auto detector =
@@ -95,10 +108,12 @@ int main(int argc, char** argv) {
       }
       auto at5 = engine::eval::MatchSequence(truth, detected, 0.5);
       auto at3 = engine::eval::MatchSequence(truth, detected, 0.3);
+      const std::string test = grey && shadow == engine::detect::ShadowTest::kBoth
+                                   ? "band+texture"
+                                   : engine::detect::ShadowTestName(shadow);
       std::printf("| %s | %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f |\n",
-                  model_name.c_str(), engine::detect::ShadowTestName(shadow), at5.Precision(),
-                  at5.Recall(), at5.F1(), at3.Precision(), at3.Recall(), at3.F1(),
-                  total_ms / frames.size());
+                  model_name.c_str(), test.c_str(), at5.Precision(), at5.Recall(), at5.F1(),
+                  at3.Precision(), at3.Recall(), at3.F1(), total_ms / frames.size());
       std::fflush(stdout);
     }
   }

@@ -45,8 +45,8 @@ std::unique_ptr<engine::detect::BackgroundModel> Model(const std::string& name) 
   engine::detect::VibeOptions vibe;
   engine::detect::Mog2Options mog2;
   std::string base = name;
-  if (name == "ours-colour") {
-    vibe.colour = true;
+  vibe.colour = name == "ours-colour";
+  if (name == "ours-grey" || name == "ours-colour") {
     base = "ours";
   } else if (name == "mog2-grey-noshadow") {
     mog2.grey = true;
@@ -116,10 +116,17 @@ int main(int argc, char** argv) {
       return 1;
     }
   }
-  const std::vector<std::string> order = {
-      "mog2-colour-shadows", "mog2-grey-noshadow", "ours-grey",
-      "ours-colour",         "stage-ours-none",    "stage-ours-band",
-      "stage-ours-colour",   "stage-ours-both",    "stage-mog2-band"};
+  const std::vector<std::string> order = {"mog2-colour-shadows",
+                                          "mog2-grey-noshadow",
+                                          "ours-grey",
+                                          "ours-colour",
+                                          "stage-grey-none",
+                                          "stage-grey-band",
+                                          "stage-grey-band+texture",
+                                          "stage-colour-none",
+                                          "stage-colour-band",
+                                          "stage-colour-both",
+                                          "stage-mog2-band"};
   for (const auto& [label, size] : sizes) {
     const std::vector<cv::Mat>* f = &frames[label];
     auto add = [&](const std::string& name, auto fn) {
@@ -127,13 +134,18 @@ int main(int argc, char** argv) {
     };
     add("mog2-colour-shadows", [f](benchmark::State& s) { ModelOnly(s, f, "mog2"); });
     add("mog2-grey-noshadow", [f](benchmark::State& s) { ModelOnly(s, f, "mog2-grey-noshadow"); });
-    add("ours-grey", [f](benchmark::State& s) { ModelOnly(s, f, "ours"); });
+    add("ours-grey", [f](benchmark::State& s) { ModelOnly(s, f, "ours-grey"); });
     add("ours-colour", [f](benchmark::State& s) { ModelOnly(s, f, "ours-colour"); });
-    add("stage-ours-none", [f](benchmark::State& s) { Stage(s, f, "ours", ShadowTest::kNone); });
-    add("stage-ours-band", [f](benchmark::State& s) { Stage(s, f, "ours", ShadowTest::kBand); });
-    add("stage-ours-colour",
-        [f](benchmark::State& s) { Stage(s, f, "ours", ShadowTest::kColour); });
-    add("stage-ours-both", [f](benchmark::State& s) { Stage(s, f, "ours", ShadowTest::kBoth); });
+    for (const char* model : {"grey", "colour"}) {
+      for (const char* shadow : {"none", "band", "both"}) {
+        // On the grey model "both" runs the texture test in the colour test's place.
+        const std::string test =
+            std::string(model) == "grey" && std::string(shadow) == "both" ? "band+texture" : shadow;
+        add("stage-" + std::string(model) + "-" + test, [f, model, shadow](benchmark::State& s) {
+          Stage(s, f, std::string("ours-") + model, *engine::detect::ParseShadowTest(shadow));
+        });
+      }
+    }
     add("stage-mog2-band", [f](benchmark::State& s) { Stage(s, f, "mog2", ShadowTest::kBand); });
   }
   // Defaults: 5 repetitions, medians only; flags given on the command line come after and win.

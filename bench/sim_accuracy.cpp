@@ -8,8 +8,11 @@
 // the tables and draws the error against distance into a PNG.
 //   sim_accuracy [OUT.png] [key=value ...]
 // Keys: cameras (4), targets (5), seconds (90), fps (10), size (640x480), seed (1), warmup
-// (frames fed but not scored, 50), model (ours | mog2), shadow (band | colour | both | none),
-// shadow_strength (0.45; 0: no cast shadows), sun_elevation (50 degrees).
+// (frames fed but not scored, 50), model (ours | mog2), shadow (as campos detect --shadow),
+// shadow_strength (0.45; 0: no cast shadows), sun_elevation (50 degrees), dump (a directory:
+// every 25th frame of each camera with the true boxes green, the detections red, and the mask),
+// ncc, texture, window (the texture shadow test's, engine/detect/shadow.hpp), colour (1: our
+// model in colour), radius (our model's R).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -168,12 +171,23 @@ void Plot(const std::vector<CameraResult>& results, const std::string& path) {
 
 int main(int argc, char** argv) {
   std::string plot = "sim_accuracy.png";
-  std::map<std::string, std::string> keys = {{"cameras", "4"},       {"targets", "5"},
-                                             {"seconds", "90"},      {"fps", "10"},
-                                             {"seed", "1"},          {"warmup", "50"},
-                                             {"size", "640x480"},    {"model", "ours"},
-                                             {"shadow", "band"},     {"shadow_strength", "0.45"},
-                                             {"sun_elevation", "50"}};
+  std::map<std::string, std::string> keys = {{"cameras", "4"},
+                                             {"targets", "5"},
+                                             {"seconds", "90"},
+                                             {"fps", "10"},
+                                             {"seed", "1"},
+                                             {"warmup", "50"},
+                                             {"size", "640x480"},
+                                             {"model", "ours"},
+                                             {"shadow", "band"},
+                                             {"shadow_strength", "0.45"},
+                                             {"sun_elevation", "50"},
+                                             {"dump", ""},
+                                             {"ncc", ""},
+                                             {"texture", ""},
+                                             {"window", ""},
+                                             {"colour", "0"},
+                                             {"radius", ""}};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const std::size_t eq = a.find('=');
@@ -208,8 +222,21 @@ int main(int argc, char** argv) {
     CameraResult r;
     r.name = live->camera(c).name;
     r.height_m = live->camera(c).model.Centre().z();
-    auto detector = detect::CreateDetector(keys["model"], keys["shadow"], detect::VibeOptions{},
-                                           detect::Mog2Options{});
+    detect::VibeOptions vibe;
+    vibe.colour = keys["colour"] == "1";
+    if (!keys["radius"].empty()) vibe.radius = std::stoi(keys["radius"]);
+    auto model = detect::CreateBackgroundModel(keys["model"], vibe, {});
+    auto shadow = detect::ParseShadowTest(keys["shadow"]);
+    if (!model.ok() || !shadow.ok()) {
+      std::fprintf(stderr, "bad model or shadow test\n");
+      return 2;
+    }
+    detect::DetectorOptions options;
+    options.shadow = *shadow;
+    if (!keys["ncc"].empty()) options.texture.min_ncc = std::stod(keys["ncc"]);
+    if (!keys["texture"].empty()) options.texture.min_texture = std::stod(keys["texture"]);
+    if (!keys["window"].empty()) options.texture.window_px = std::stoi(keys["window"]);
+    auto detector = detect::Detector::Create(std::move(*model), options);
     if (!detector.ok()) {
       std::fprintf(stderr, "%s\n", detector.status().ToString().c_str());
       return 2;
@@ -234,6 +261,16 @@ int main(int argc, char** argv) {
       std::vector<cv::Rect2f> boxes;
       for (const detect::Detection& d : *detections) boxes.push_back(d.box_px);
       const auto tracks = tracker.Update(boxes, f->image);
+      if (!keys["dump"].empty() && k % 25 == 0) {
+        cv::Mat view = f->image.clone();
+        for (const sim::TargetTruth& t : f->truth) cv::rectangle(view, t.box_px, {0, 255, 0}, 1);
+        for (const cv::Rect2f& b : boxes) cv::rectangle(view, b, {0, 0, 255}, 1);
+        cv::Mat mask;
+        cv::cvtColor((*detector)->foreground(), mask, cv::COLOR_GRAY2BGR);
+        cv::Mat both;
+        cv::hconcat(view, mask, both);
+        cv::imwrite(keys["dump"] + "/" + r.name + "-" + std::to_string(k) + ".png", both);
+      }
       if (k < warmup) continue;
       ++r.scored_frames;
       const long frame = k + 1;

@@ -23,9 +23,11 @@ constexpr const char* kUsage =
     "A progress bar and a summary go to stderr.\n\n"
     "Options:\n"
     "  --model ours|mog2        background model (default ours: the sample-based model)\n"
-    "  --shadow band|colour|both|none\n"
-    "                           shadow test (default band: the paper's border-band test)\n"
-    "  --colour                 run our model on colour instead of grey\n"
+    "  --shadow band|colour|texture|both|none, or tests joined by '+' (band+texture)\n"
+    "                           shadow test (default both: the paper's border-band test on\n"
+    "                           blobs, then the colour test on pixels; on a grey model the\n"
+    "                           texture test takes the colour test's place)\n"
+    "  --grey                   run our model on grey frames: twice as fast, less accurate\n"
     "  --threads N              rows of our model in parallel (default 1)\n"
     "  --seed N                 seed of our model's random tables (default 1)\n"
     "  --max-frames N           stop after N frames\n"
@@ -49,7 +51,7 @@ int UsageError(const std::string& message) {
 int RunDetect(const std::vector<std::string>& args) {
   std::string video;
   std::string model_name = "ours";
-  std::string shadow_name = "band";
+  std::string shadow_name = "both";
   std::string out_path;
   engine::detect::VibeOptions vibe;
   engine::detect::Mog2Options mog2;
@@ -72,8 +74,8 @@ int RunDetect(const std::vector<std::string>& args) {
       if (!value(&shadow_name)) return UsageError("--shadow needs a value");
     } else if (a == "--out") {
       if (!value(&out_path)) return UsageError("--out needs a value");
-    } else if (a == "--colour" || a == "--color") {
-      vibe.colour = true;
+    } else if (a == "--grey" || a == "--gray") {
+      vibe.colour = false;
     } else if (a == "--threads") {
       if (!value(&v) || !ParseInt(v, 1, 64, &n)) return UsageError("--threads needs 1 to 64");
       vibe.threads = static_cast<int>(n);

@@ -26,7 +26,7 @@ constexpr const char* kUsage =
     "(frame,-1,left,top,width,height,score,...) and still reads VIDEO for its optical flow.\n\n"
     "Options:\n"
     "  --model ours|mog2        background model (default ours)\n"
-    "  --shadow band|colour|both|none   shadow test (default band)\n"
+    "  --shadow TEST                    shadow test, as campos detect takes it (default both)\n"
     "  --detections FILE        use these detections instead of the detector\n"
     "  --min-score S            ignore given detections scoring under S (default 0)\n"
     "  --flow                   carry tracks through missed detections with optical flow\n"
@@ -47,7 +47,7 @@ int UsageError(const std::string& message) { return CommandUsageError("track", "
 int RunTrack(const std::vector<std::string>& args) {
   std::string video;
   std::string model_name = "ours";
-  std::string shadow_name = "band";
+  std::string shadow_name = "both";
   std::string detections_path;
   std::string out_path;
   double min_score = 0;

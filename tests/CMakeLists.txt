@@ -10,6 +10,7 @@ add_executable(engine_tests
   engine/calib/quality_test.cpp
   engine/calib/vanishing_test.cpp
   engine/detect/detector_test.cpp
+  engine/detect/shadow_test.cpp
   engine/detect/vibe_test.cpp
   engine/eval/detection_metrics_test.cpp
   engine/eval/ground_metrics_test.cpp

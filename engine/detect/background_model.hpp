@@ -23,16 +23,25 @@ class BackgroundModel {
   // size or type than the model was started with, or an empty one.
   virtual Status Apply(const cv::Mat& frame, cv::Mat* foreground) = 0;
 
-  // The model's current estimate of the background (the frame's channels), for shadow tests.
-  virtual void BackgroundImage(cv::Mat* background) const = 0;
+  // The model's current estimate of the background over `region` of the frame, for shadow tests:
+  // `*background` is (re)allocated at the frame's size and type when it is not, and only `region`
+  // (clipped to the frame) is written, so that a caller who needs a few boxes pays for those.
+  // Released when no frame has been applied.
+  virtual void BackgroundRegion(const cv::Rect& region, cv::Mat* background) const = 0;
+
+  // The whole background image.
+  void BackgroundImage(cv::Mat* background) const {
+    BackgroundRegion(cv::Rect(0, 0, 1 << 30, 1 << 30), background);
+  }
 
   // Forgets everything: the next frame initialises the model again.
   virtual void Reset() = 0;
 
   virtual std::string Name() const = 0;
 
-  // The channels the model works on (1: grey, 3: BGR): a caller that has the grey frame at hand
-  // may pass it to a grey model and save the conversion.
+  // The channels the model works on (1: grey, 3: BGR; before the first frame, the channels it
+  // would use on a BGR frame): a caller that has the grey frame at hand may pass it to a grey
+  // model and save the conversion.
   virtual int Channels() const = 0;
 };
 

@@ -5,25 +5,45 @@
 namespace campos::engine::detect {
 
 Result<ShadowTest> ParseShadowTest(const std::string& name) {
+  const std::string error =
+      "shadow test must be none, band, colour, texture, both (band+colour) or tests joined by "
+      "'+', not '" +
+      name + "'";
   if (name == "none") return ShadowTest::kNone;
-  if (name == "band") return ShadowTest::kBand;
-  if (name == "colour" || name == "color") return ShadowTest::kColour;
-  if (name == "both") return ShadowTest::kBoth;
-  return InvalidArgument("shadow test must be none, band, colour or both, not '" + name + "'");
+  ShadowTest set = ShadowTest::kNone;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t plus = name.find('+', start);
+    const std::string part = name.substr(start, plus - start);
+    if (part == "band") {
+      set = set | ShadowTest::kBand;
+    } else if (part == "colour" || part == "color") {
+      set = set | ShadowTest::kColour;
+    } else if (part == "texture") {
+      set = set | ShadowTest::kTexture;
+    } else if (part == "both") {
+      set = set | ShadowTest::kBoth;
+    } else {
+      return InvalidArgument(error);
+    }
+    if (plus == std::string::npos) break;
+    start = plus + 1;
+  }
+  return set;
 }
 
-const char* ShadowTestName(ShadowTest test) {
-  switch (test) {
-    case ShadowTest::kNone:
-      return "none";
-    case ShadowTest::kBand:
-      return "band";
-    case ShadowTest::kColour:
-      return "colour";
-    case ShadowTest::kBoth:
-      return "both";
+std::string ShadowTestName(ShadowTest test) {
+  if (test == ShadowTest::kNone) return "none";
+  if (test == ShadowTest::kBoth) return "both";
+  std::string name;
+  for (auto [flag, part] :
+       {std::pair{ShadowTest::kBand, "band"}, std::pair{ShadowTest::kColour, "colour"},
+        std::pair{ShadowTest::kTexture, "texture"}}) {
+    if (!Has(test, flag)) continue;
+    if (!name.empty()) name += '+';
+    name += part;
   }
-  return "none";
+  return name;
 }
 
 Result<std::unique_ptr<BackgroundModel>> CreateBackgroundModel(const std::string& name,
@@ -47,7 +67,12 @@ Result<std::unique_ptr<Detector>> CreateDetector(const std::string& model_name,
 }
 
 bool DetectorOptions::IsValid(std::string* error) const {
-  return band.IsValid(error) && colour.IsValid(error) && blobs.IsValid(error);
+  if (static_cast<unsigned>(shadow) > 7) {
+    *error = "unknown shadow test flags";
+    return false;
+  }
+  return band.IsValid(error) && colour.IsValid(error) && texture.IsValid(error) &&
+         blobs.IsValid(error);
 }
 
 Result<std::unique_ptr<Detector>> Detector::Create(std::unique_ptr<BackgroundModel> model,
@@ -61,7 +86,36 @@ Result<std::unique_ptr<Detector>> Detector::Create(std::unique_ptr<BackgroundMod
 void Detector::Reset() {
   model_->Reset();
   previous_grey_.release();
+  ground_mean_.Reset();
   stats_ = DetectorStats{};
+}
+
+void Detector::ClearShadowPixels(const cv::Mat& frame, Blob* blob, std::vector<Blob>* kept) {
+  int cleared = 0;
+  const bool colour_model = model_->Channels() == 3;
+  const bool colour = Has(options_.shadow, ShadowTest::kColour);
+  if (colour && colour_model && !background_.empty()) {
+    cleared += RemoveColourShadow(frame, background_, blob->roi, options_.colour, &blob->mask);
+  }
+  // A grey model has no chromaticity for the colour test: the texture test stands in for it.
+  const bool texture = Has(options_.shadow, ShadowTest::kTexture) || (colour && !colour_model);
+  if (texture && !ground_mean_.empty()) {
+    cleared +=
+        RemoveTextureShadow(grey_, background_grey_, blob->roi, options_.texture, &blob->mask);
+  }
+  if (cleared == 0) {
+    kept->push_back(std::move(*blob));
+    return;
+  }
+  stats_.shadow_pixels += cleared;
+  // What is left may fall apart into the target and specks: extract again.
+  cv::Mat cleaned;
+  cv::medianBlur(blob->mask, cleaned, 3);
+  for (Blob& part : FindBlobs(cleaned)) {
+    part.roi += blob->roi.tl();
+    double part_min = MinArea(options_.blobs, mask_.size(), part.roi.y + part.roi.height - 1);
+    if (cv::countNonZero(part.mask) >= part_min) kept->push_back(std::move(part));
+  }
 }
 
 Result<std::vector<Detection>> Detector::Process(const cv::Mat& frame) {
@@ -81,6 +135,10 @@ Result<std::vector<Detection>> Detector::Process(const cv::Mat& frame) {
   const cv::Mat& model_input = model_->Channels() == 1 ? grey_ : frame;
   if (Status s = model_->Apply(model_input, &raw_); !s.ok()) return s;
   ++stats_.frames;
+  // A grey model runs the texture test for the colour test.
+  const bool texture = Has(options_.shadow, ShadowTest::kTexture) ||
+                       (Has(options_.shadow, ShadowTest::kColour) && model_->Channels() == 1);
+  if (texture) ground_mean_.Update(grey_, raw_);
 
   if (options_.blobs.median_px > 0) {
     cv::medianBlur(raw_, mask_, options_.blobs.median_px);
@@ -100,15 +158,15 @@ Result<std::vector<Detection>> Detector::Process(const cv::Mat& frame) {
     cv::bitwise_and(mask_, ignore_, mask_);
   }
 
-  const bool band = options_.shadow == ShadowTest::kBand || options_.shadow == ShadowTest::kBoth;
-  const bool colour =
-      options_.shadow == ShadowTest::kColour || options_.shadow == ShadowTest::kBoth;
+  const bool band = Has(options_.shadow, ShadowTest::kBand);
+  const bool colour = Has(options_.shadow, ShadowTest::kColour);
+  std::vector<Blob> kept;
   std::vector<Blob> found = FindBlobs(mask_);
   stats_.blobs_found += static_cast<long>(found.size());
-  std::vector<Blob> kept;
-  bool have_background = false;
+  // Whole blobs first: the size filter (the box's area bounds the blob's, the cheap test first),
+  // then the band test.
+  std::vector<Blob> standing;
   for (Blob& blob : found) {
-    // The cheap test first: the box's area bounds the blob's.
     double min_area = MinArea(options_.blobs, mask_.size(), blob.roi.y + blob.roi.height - 1);
     if (blob.roi.area() < min_area || cv::countNonZero(blob.mask) < min_area) {
       ++stats_.removed_small;
@@ -120,30 +178,21 @@ Result<std::vector<Detection>> Detector::Process(const cv::Mat& frame) {
       ++stats_.removed_shadow;
       continue;
     }
-    if (colour) {
-      if (!have_background) {
-        model_->BackgroundImage(&background_);
-        have_background = !background_.empty();
-      }
-      const cv::Mat& image = background_.channels() == 3 ? frame : grey_;
-      if (have_background && image.channels() == background_.channels()) {
-        int cleared = RemoveColourShadow(image, background_, blob.roi, options_.colour, &blob.mask);
-        stats_.shadow_pixels += cleared;
-        if (cleared > 0) {
-          // What is left may fall apart into the target and specks: extract again.
-          cv::Mat cleaned;
-          cv::medianBlur(blob.mask, cleaned, 3);
-          for (Blob& part : FindBlobs(cleaned)) {
-            part.roi += blob.roi.tl();
-            double part_min =
-                MinArea(options_.blobs, mask_.size(), part.roi.y + part.roi.height - 1);
-            if (cv::countNonZero(part.mask) >= part_min) kept.push_back(std::move(part));
-          }
-          continue;
-        }
-      }
+    standing.push_back(std::move(blob));
+  }
+  if (!(colour || texture) || standing.empty()) {
+    kept = std::move(standing);
+  } else {
+    // The background over each standing blob only, grown by the texture test's half window.
+    const int half = options_.texture.window_px / 2;
+    for (Blob& blob : standing) {
+      const cv::Rect grown = cv::Rect(blob.roi.x - half, blob.roi.y - half,
+                                      blob.roi.width + 2 * half, blob.roi.height + 2 * half) &
+                             cv::Rect(0, 0, mask_.cols, mask_.rows);
+      if (colour && model_->Channels() == 3) model_->BackgroundRegion(grown, &background_);
+      if (texture) ground_mean_.Region(grown, &background_grey_);
+      ClearShadowPixels(frame, &blob, &kept);
     }
-    kept.push_back(std::move(blob));
   }
   kept = MergeFragments(std::move(kept), options_.blobs);
 

@@ -21,11 +21,24 @@
 
 namespace campos::engine::detect {
 
-enum class ShadowTest { kNone, kBand, kColour, kBoth };
+// The shadow tests to run, as a set of flags: the band test judges whole blobs; the colour and
+// texture tests then clear shadow pixels. kBoth is band and colour (the paper's test and the
+// usual one), the default. On a grey model, which has no chromaticity, the texture test stands
+// in for the colour test.
+enum class ShadowTest : unsigned { kNone = 0, kBand = 1, kColour = 2, kTexture = 4, kBoth = 3 };
 
-// "none", "band", "colour" (or "color"), "both".
+constexpr ShadowTest operator|(ShadowTest a, ShadowTest b) {
+  return static_cast<ShadowTest>(static_cast<unsigned>(a) | static_cast<unsigned>(b));
+}
+constexpr bool Has(ShadowTest set, ShadowTest test) {
+  return (static_cast<unsigned>(set) & static_cast<unsigned>(test)) != 0;
+}
+
+// "none", or names joined by '+' from "band", "colour" (or "color") and "texture"; "both" is
+// band+colour. For example "band+texture".
 Result<ShadowTest> ParseShadowTest(const std::string& name);
-const char* ShadowTestName(ShadowTest test);
+// The name ParseShadowTest reads back: "none", "both", or the flags joined by '+'.
+std::string ShadowTestName(ShadowTest test);
 
 // A background model by name, as the command line and the camera options give it:
 // "ours" (or "vibe"): the sample-based model with `vibe`; "mog2": OpenCV's with `mog2`.
@@ -34,9 +47,10 @@ Result<std::unique_ptr<BackgroundModel>> CreateBackgroundModel(const std::string
                                                                const Mog2Options& mog2);
 
 struct DetectorOptions {
-  ShadowTest shadow = ShadowTest::kBand;
+  ShadowTest shadow = ShadowTest::kBoth;
   BandShadowOptions band;
   ColourShadowOptions colour;
+  TextureShadowOptions texture;
   BlobOptions blobs;
 
   bool IsValid(std::string* error) const;
@@ -45,7 +59,7 @@ struct DetectorOptions {
 class Detector;
 
 // A detector from the names the command line and camera options use: model "ours" or "mog2",
-// shadow test "none", "band", "colour" or "both"; other options at their defaults.
+// shadow test as ParseShadowTest reads it; other options at their defaults.
 Result<std::unique_ptr<Detector>> CreateDetector(const std::string& model,
                                                  const std::string& shadow, const VibeOptions& vibe,
                                                  const Mog2Options& mog2);
@@ -55,7 +69,7 @@ struct DetectorStats {
   long blobs_found = 0;     // before any filter
   long removed_small = 0;   // under the row's minimum area
   long removed_shadow = 0;  // whole blobs the band test called shadow
-  long shadow_pixels = 0;   // pixels the colour test cleared
+  long shadow_pixels = 0;   // pixels the colour and texture tests cleared
   long detections = 0;
 };
 
@@ -77,6 +91,10 @@ class Detector {
   Detector(std::unique_ptr<BackgroundModel> model, const DetectorOptions& options)
       : model_(std::move(model)), options_(options) {}
 
+  // The colour and texture tests on one blob (the background already fetched over it); what is
+  // left of it, possibly in parts, goes to `kept`.
+  void ClearShadowPixels(const cv::Mat& frame, Blob* blob, std::vector<Blob>* kept);
+
   std::unique_ptr<BackgroundModel> model_;
   DetectorOptions options_;
   DetectorStats stats_;
@@ -87,6 +105,8 @@ class Detector {
   cv::Mat kept_;
   cv::Mat ignore_;  // 255 where detection is allowed; empty when there are no ignore regions
   cv::Mat background_;
+  cv::Mat background_grey_;
+  GroundMean ground_mean_;  // the texture test's background
 };
 
 }  // namespace campos::engine::detect

@@ -24,6 +24,7 @@ class Mog2 final : public BackgroundModel {
       input = &grey_;
     }
     model_->apply(*input, raw_, options_.learning_rate);
+    background_current_ = false;
     // 255 foreground, 127 shadow (with detect_shadows), 0 background: shadows are background.
     cv::threshold(raw_, *foreground, 200, 255, cv::THRESH_BINARY);
     if (!started_) {
@@ -35,14 +36,27 @@ class Mog2 final : public BackgroundModel {
     return Status::Ok();
   }
 
-  void BackgroundImage(cv::Mat* background) const override {
-    model_->getBackgroundImage(*background);
+  void BackgroundRegion(const cv::Rect& region, cv::Mat* background) const override {
+    // OpenCV computes the whole image in any case: once per frame applied.
+    if (!started_) {
+      background->release();
+      return;
+    }
+    if (!background_current_) {
+      model_->getBackgroundImage(background_);
+      background_current_ = true;
+    }
+    background->create(background_.size(), background_.type());
+    const cv::Rect r = region & cv::Rect(0, 0, background_.cols, background_.rows);
+    cv::Mat out = (*background)(r);
+    background_(r).copyTo(out);
   }
 
   void Reset() override {
     model_ = cv::createBackgroundSubtractorMOG2(options_.history, options_.var_threshold,
                                                 options_.detect_shadows);
     started_ = false;
+    background_current_ = false;
   }
 
   std::string Name() const override { return options_.grey ? "mog2-grey" : "mog2"; }
@@ -53,6 +67,8 @@ class Mog2 final : public BackgroundModel {
   cv::Ptr<cv::BackgroundSubtractorMOG2> model_;
   cv::Mat grey_;
   cv::Mat raw_;
+  mutable cv::Mat background_;  // OpenCV's background image of the last frame applied
+  mutable bool background_current_ = false;
   bool started_ = false;
   cv::Size size_;
   int type_ = -1;

@@ -1,5 +1,6 @@
 #include "engine/detect/shadow.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
@@ -29,6 +30,26 @@ bool ColourShadowOptions::IsValid(std::string* error) const {
   }
   if (!(max_chroma >= 0 && max_chroma <= 2)) {
     *error = "max_chroma must be from 0 to 2";
+    return false;
+  }
+  return true;
+}
+
+bool TextureShadowOptions::IsValid(std::string* error) const {
+  if (!(min_brightness > 0 && min_brightness < max_brightness && max_brightness <= 1)) {
+    *error = "texture brightness bounds must satisfy 0 < min_brightness < max_brightness <= 1";
+    return false;
+  }
+  if (window_px < 3 || window_px > 31 || window_px % 2 == 0) {
+    *error = "texture window_px must be odd, from 3 to 31";
+    return false;
+  }
+  if (!(min_ncc >= -1 && min_ncc <= 1)) {
+    *error = "min_ncc must be from -1 to 1";
+    return false;
+  }
+  if (!(min_texture >= 0 && min_texture <= 128)) {
+    *error = "min_texture must be from 0 to 128 grey levels";
     return false;
   }
   return true;
@@ -94,6 +115,102 @@ int RemoveColourShadow(const cv::Mat& frame, const cv::Mat& background, const cv
         if (chroma > options.max_chroma) continue;
       }
       m[x] = 0;
+      ++cleared;
+    }
+  }
+  return cleared;
+}
+
+void GroundMean::Update(const cv::Mat& grey, const cv::Mat& foreground) {
+  if (mean_.size() != grey.size()) {
+    grey.convertTo(mean_, CV_16U, 256.0);
+    frames_ = 1;
+    return;
+  }
+  constexpr int kSlowest = 32;
+  const int weight = 256 / std::min(frames_ + 1, kSlowest);  // of 256
+  ++frames_;
+  for (int y = 0; y < grey.rows; ++y) {
+    const std::uint8_t* g = grey.ptr<std::uint8_t>(y);
+    const std::uint8_t* f = foreground.ptr<std::uint8_t>(y);
+    std::uint16_t* m = mean_.ptr<std::uint16_t>(y);
+    for (int x = 0; x < grey.cols; ++x) {
+      const int target = static_cast<int>(g[x]) << 8;
+      const int step = ((target - m[x]) * weight) >> 8;
+      m[x] = static_cast<std::uint16_t>(m[x] + (f[x] == 0 ? step : 0));
+    }
+  }
+}
+
+void GroundMean::Region(const cv::Rect& region, cv::Mat* out) const {
+  out->create(mean_.size(), CV_8UC1);
+  const cv::Rect r = region & cv::Rect(0, 0, mean_.cols, mean_.rows);
+  cv::Mat dst = (*out)(r);
+  mean_(r).convertTo(dst, CV_8U, 1.0 / 256);
+}
+
+void GroundMean::Reset() {
+  mean_.release();
+  frames_ = 0;
+}
+
+int RemoveTextureShadow(const cv::Mat& grey, const cv::Mat& background_grey, const cv::Rect& roi,
+                        const TextureShadowOptions& options, cv::Mat* blob) {
+  // Window sums over the blob's pixels only: a window at the blob's edge would otherwise mix the
+  // unshadowed ground outside with the shadowed inside, and the step between them is no texture
+  // the background has. The blob's box is grown by half a window with zeros (outside the blob).
+  const int half = options.window_px / 2;
+  const cv::Rect grown(roi.x - half, roi.y - half, roi.width + 2 * half, roi.height + 2 * half);
+  const cv::Rect clipped = grown & cv::Rect(0, 0, grey.cols, grey.rows);
+  const cv::Rect inside(clipped.x - grown.x, clipped.y - grown.y, clipped.width, clipped.height);
+  cv::Mat m = cv::Mat::zeros(grown.size(), CV_32F);
+  cv::Mat i = cv::Mat::zeros(grown.size(), CV_32F);
+  cv::Mat b = cv::Mat::zeros(grown.size(), CV_32F);
+  blob->convertTo(m(cv::Rect(half, half, roi.width, roi.height)), CV_32F, 1.0 / 255);
+  grey(clipped).convertTo(i(inside), CV_32F);
+  background_grey(clipped).convertTo(b(inside), CV_32F);
+  i = i.mul(m);
+  b = b.mul(m);
+  const cv::Size window(options.window_px, options.window_px);
+  auto sum = [&](const cv::Mat& x) {
+    cv::Mat out;
+    cv::boxFilter(x, out, CV_32F, window, cv::Point(-1, -1), false, cv::BORDER_CONSTANT);
+    return out;
+  };
+  const cv::Mat n = sum(m);
+  const cv::Mat si = sum(i);
+  const cv::Mat sb = sum(b);
+  const cv::Mat sii = sum(i.mul(i));
+  const cv::Mat sbb = sum(b.mul(b));
+  const cv::Mat sib = sum(i.mul(b));
+  const double min_var_b = options.min_texture * options.min_texture;
+  // Fewer blob pixels than half a window: too few to judge.
+  const float min_count = 0.5f * static_cast<float>(options.window_px * options.window_px);
+  int cleared = 0;
+  for (int y = 0; y < roi.height; ++y) {
+    std::uint8_t* mask = blob->ptr<std::uint8_t>(y);
+    const int gy = y + half;
+    const float* pn = n.ptr<float>(gy) + half;
+    const float* pi = si.ptr<float>(gy) + half;
+    const float* pb = sb.ptr<float>(gy) + half;
+    const float* pii = sii.ptr<float>(gy) + half;
+    const float* pbb = sbb.ptr<float>(gy) + half;
+    const float* pib = sib.ptr<float>(gy) + half;
+    for (int x = 0; x < roi.width; ++x) {
+      if (mask[x] == 0 || pn[x] < min_count) continue;
+      const double count = pn[x];
+      const double mean_i = pi[x] / count;
+      const double mean_b = pb[x] / count;
+      if (mean_b < 3.0) continue;  // a black background says nothing
+      const double ratio = mean_i / mean_b;
+      if (ratio < options.min_brightness || ratio > options.max_brightness) continue;
+      const double var_b = pbb[x] / count - mean_b * mean_b;
+      if (var_b < min_var_b) continue;
+      const double var_i = pii[x] / count - mean_i * mean_i;
+      if (var_i <= 0) continue;
+      const double ncc = (pib[x] / count - mean_i * mean_b) / std::sqrt(var_i * var_b);
+      if (ncc < options.min_ncc) continue;
+      mask[x] = 0;
       ++cleared;
     }
   }

@@ -14,6 +14,16 @@
 // I over background B is shadow when
 //   min_brightness <= |I| / |B| <= max_brightness   and   |I/|I| - B/|B|| <= max_chroma
 // (|.| the L1 norm over B, G, R; in grey only the brightness ratio applies).
+//
+// The texture test works on grey images, where the colour test has only the brightness ratio and
+// so cannot tell a dark shirt from a shadow. A cast shadow darkens the ground but keeps its
+// texture (the approach Sanin, Sanderson and Lovell 2012 found the most reliable in their survey;
+// the window NCC is that of Jacques, Jung and Musse 2005): a foreground pixel is shadow when
+//   min_brightness <= mean(I) / mean(B) <= max_brightness   over a window around it, and
+//   NCC(I, B) >= min_ncc                                      over that window,
+// NCC being the zero-mean normalised cross-correlation. A background too flat to compare (its
+// standard deviation in the window under min_texture grey levels) says nothing, and such a pixel
+// is kept: on a flat floor the test removes nothing rather than the people.
 #pragma once
 
 #include <string>
@@ -39,6 +49,37 @@ struct ColourShadowOptions {
   bool IsValid(std::string* error) const;
 };
 
+struct TextureShadowOptions {
+  double min_brightness = 0.25;
+  double max_brightness = 0.95;
+  int window_px = 7;     // odd, 3 to 31
+  double min_ncc = 0.5;  // chosen on PETS 1-450 (0.4-0.7 within 0.013) and the simulator (README)
+  double min_texture = 2.0;  // grey levels (standard deviation of the background in the window)
+
+  bool IsValid(std::string* error) const;
+};
+
+// The texture test's background: a running mean of the grey frames, updated only where the
+// background model saw background (a passing target does not blur into it), weight 1/(n+1) over
+// the first frames and then 1/32, in 8.8 fixed point. The models' own estimates do not serve: the
+// sample-based model's samples are mixed between neighbouring pixels by its initialisation and
+// propagation, which blurs a fine ground texture (paving, tiles) away.
+class GroundMean {
+ public:
+  // `grey` CV_8UC1, `foreground` CV_8UC1 of its size (non-zero: not updated). The first frame,
+  // or one of another size, starts again.
+  void Update(const cv::Mat& grey, const cv::Mat& foreground);
+  // The mean over `region` (clipped to the image) written into `*out`, CV_8UC1 of the image's
+  // size, allocated when it is not.
+  void Region(const cv::Rect& region, cv::Mat* out) const;
+  void Reset();
+  bool empty() const { return mean_.empty(); }
+
+ private:
+  cv::Mat mean_;  // CV_16UC1, grey level x 256
+  int frames_ = 0;
+};
+
 // N2 / N1 for one blob. `blob` is CV_8UC1 over `roi` of the frame (255 inside the blob);
 // `grey` and `previous_grey` are whole frames. Pixels of the band outside the frame are skipped.
 double BandMovingShare(const cv::Mat& blob, const cv::Rect& roi, const cv::Mat& grey,
@@ -48,5 +89,10 @@ double BandMovingShare(const cv::Mat& blob, const cv::Rect& roi, const cv::Mat& 
 // images with the same channels (1 or 3). Returns how many pixels it cleared.
 int RemoveColourShadow(const cv::Mat& frame, const cv::Mat& background, const cv::Rect& roi,
                        const ColourShadowOptions& options, cv::Mat* blob);
+
+// Clears the shadow pixels of `blob` (CV_8UC1 over `roi`) by the texture test. `grey` and
+// `background_grey` are whole CV_8UC1 images. Returns how many pixels it cleared.
+int RemoveTextureShadow(const cv::Mat& grey, const cv::Mat& background_grey, const cv::Rect& roi,
+                        const TextureShadowOptions& options, cv::Mat* blob);
 
 }  // namespace campos::engine::detect

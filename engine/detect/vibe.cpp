@@ -13,6 +13,7 @@ namespace {
 
 constexpr std::size_t kTableSize = 1 << 16;  // entries of each random table (a power of two)
 constexpr int kChunk = 64;                   // pixels a row is cut into for the early exit
+constexpr int kBackgroundSamples = 6;        // samples averaged into BackgroundImage
 
 // 8-neighbourhood for propagation, and 3x3 (with the centre) for initialisation.
 constexpr std::array<std::array<int, 2>, 9> kOffsets = {
@@ -33,8 +34,6 @@ class Vibe final : public BackgroundModel {
       : options_(options),
         channels_(options.colour ? 3 : 1),
         rng_(options.seed ? options.seed : 1) {
-    radius_ = options.colour ? static_cast<int>(options.colour_radius_scale * options.radius + 0.5)
-                             : options.radius;
     gaps_.resize(kTableSize);
     update_sample_.resize(kTableSize);
     neighbour_.resize(kTableSize);
@@ -56,13 +55,15 @@ class Vibe final : public BackgroundModel {
     if (frame.depth() != CV_8U || (frame.channels() != 1 && frame.channels() != 3)) {
       return InvalidArgument("frames must be 8-bit grey or BGR");
     }
-    if (options_.colour && frame.channels() != 3) {
-      return InvalidArgument("the colour model needs BGR frames");
-    }
     if (initialised_ &&
         (frame.cols != width_ || frame.rows != height_ || frame.type() != frame_type_)) {
       return InvalidArgument("frame size or type changed from " + std::to_string(width_) + "x" +
                              std::to_string(height_) + "; Reset() the model first");
+    }
+    if (!initialised_) {
+      // The first frame decides: colour when it has colour and the options allow.
+      channels_ = options_.colour && frame.channels() == 3 ? 3 : 1;
+      radius_ = channels_ == 3 ? options_.colour_radius : options_.radius;
     }
     Prepare(frame);
     foreground->create(frame.rows, frame.cols, CV_8UC1);
@@ -86,25 +87,40 @@ class Vibe final : public BackgroundModel {
     return Status::Ok();
   }
 
-  void BackgroundImage(cv::Mat* background) const override {
+  void BackgroundRegion(const cv::Rect& region, cv::Mat* background) const override {
     if (!initialised_) {
       background->release();
       return;
     }
-    std::vector<cv::Mat> planes;
-    for (int c = 0; c < channels_; ++c) {
-      planes.emplace_back(height_, width_, CV_8UC1, const_cast<std::uint8_t*>(Plane(0, c)));
-    }
-    if (channels_ == 1) {
-      planes[0].copyTo(*background);
-    } else {
-      cv::merge(planes, *background);
+    background->create(height_, width_, channels_ == 1 ? CV_8UC1 : CV_8UC3);
+    const cv::Rect r = region & cv::Rect(0, 0, width_, height_);
+    // The mean of the first samples: one sample carries the sensor's noise, which the texture
+    // shadow test's correlation would otherwise have to fight.
+    const int averaged = std::min(options_.samples, kBackgroundSamples);
+    std::vector<int> sum(static_cast<std::size_t>(r.width));
+    for (int y = r.y; y < r.y + r.height; ++y) {
+      std::uint8_t* out =
+          background->ptr<std::uint8_t>(y) + static_cast<std::ptrdiff_t>(r.x) * channels_;
+      for (int c = 0; c < channels_; ++c) {
+        std::fill(sum.begin(), sum.end(), averaged / 2);
+        for (int k = 0; k < averaged; ++k) {
+          const std::uint8_t* in = Plane(k, c) + static_cast<std::ptrdiff_t>(y) * width_ + r.x;
+          for (int x = 0; x < r.width; ++x) sum[static_cast<std::size_t>(x)] += in[x];
+        }
+        for (int x = 0; x < r.width; ++x) {
+          out[x * channels_ + c] =
+              static_cast<std::uint8_t>(sum[static_cast<std::size_t>(x)] / averaged);
+        }
+      }
     }
   }
 
-  void Reset() override { initialised_ = false; }
+  void Reset() override {
+    initialised_ = false;
+    channels_ = options_.colour ? 3 : 1;
+  }
 
-  std::string Name() const override { return options_.colour ? "vibe-colour" : "vibe-grey"; }
+  std::string Name() const override { return channels_ == 3 ? "vibe-colour" : "vibe-grey"; }
   int Channels() const override { return channels_; }
 
  private:
@@ -193,32 +209,39 @@ class Vibe final : public BackgroundModel {
     }
   }
 
-  // Colour: L1 distance over the three planes in 16 bits.
+  // Colour: the L1 distance over the three planes in saturating byte arithmetic (the colour radius
+  // is at most 255, so a saturated sum still compares right), one pass per sample over the three
+  // planes, 16 pixels a vector op as in grey.
   void SegmentColour(int y0, int y1, cv::Mat* foreground) const {
-    alignas(64) std::uint16_t count[kChunk];
-    alignas(64) std::uint16_t dist[kChunk];
+    alignas(64) std::uint8_t count[kChunk];
     const int n = options_.samples;
-    const auto need = static_cast<std::uint16_t>(options_.min_matches);
-    const auto radius = static_cast<std::uint16_t>(radius_);
+    const auto need = static_cast<std::uint8_t>(options_.min_matches);
+    const auto radius = static_cast<std::uint8_t>(radius_);
+    auto absdiff = [](std::uint8_t a, std::uint8_t b) {
+      return static_cast<std::uint8_t>(a > b ? a - b : b - a);
+    };
+    auto add_saturated = [](std::uint8_t a, std::uint8_t b) {
+      return static_cast<std::uint8_t>(a + std::min<std::uint8_t>(b, 255 - a));
+    };
     for (int y = y0; y < y1; ++y) {
       std::uint8_t* out = foreground->ptr<std::uint8_t>(y);
       const std::size_t row = static_cast<std::size_t>(y) * width_;
       for (int x0 = 0; x0 < width_; x0 += kChunk) {
         const int len = std::min(kChunk, width_ - x0);
+        const std::uint8_t* __restrict in0 = input_[0].ptr<std::uint8_t>(y) + x0;
+        const std::uint8_t* __restrict in1 = input_[1].ptr<std::uint8_t>(y) + x0;
+        const std::uint8_t* __restrict in2 = input_[2].ptr<std::uint8_t>(y) + x0;
         std::fill(count, count + len, 0);
         for (int k = 0; k < n; ++k) {
-          std::fill(dist, dist + len, 0);
-          for (int c = 0; c < 3; ++c) {
-            const std::uint8_t* __restrict in = input_[c].ptr<std::uint8_t>(y) + x0;
-            const std::uint8_t* __restrict s = Plane(k, c) + row + x0;
-            for (int x = 0; x < len; ++x) {
-              int d = static_cast<int>(in[x]) - static_cast<int>(s[x]);
-              dist[x] = static_cast<std::uint16_t>(dist[x] + (d < 0 ? -d : d));
-            }
-          }
-          std::uint16_t least = 0xffff;
+          const std::uint8_t* __restrict s0 = Plane(k, 0) + row + x0;
+          const std::uint8_t* __restrict s1 = Plane(k, 1) + row + x0;
+          const std::uint8_t* __restrict s2 = Plane(k, 2) + row + x0;
+          std::uint8_t least = 0xff;
           for (int x = 0; x < len; ++x) {
-            count[x] = static_cast<std::uint16_t>(count[x] + (dist[x] < radius ? 1 : 0));
+            std::uint8_t d = absdiff(in0[x], s0[x]);
+            d = add_saturated(d, absdiff(in1[x], s1[x]));
+            d = add_saturated(d, absdiff(in2[x], s2[x]));
+            count[x] = static_cast<std::uint8_t>(count[x] + (d < radius ? 1 : 0));
             least = std::min(least, count[x]);
           }
           if (least >= need) break;
@@ -310,8 +333,8 @@ bool VibeOptions::IsValid(std::string* error) const {
   if (min_matches < 1 || min_matches > samples)
     return fail("min_matches must be from 1 to samples");
   if (subsampling < 1 || subsampling > 256) return fail("subsampling must be from 1 to 256");
-  if (!(colour_radius_scale >= 1.0 && colour_radius_scale <= 3.0 * 255 / radius)) {
-    return fail("colour_radius_scale must be at least 1 and keep the colour radius under 765");
+  if (colour_radius < 3 || colour_radius > 255) {
+    return fail("colour_radius must be from 3 to 255");
   }
   if (threads < 1 || threads > 64) return fail("threads must be from 1 to 64");
   if (warmup_frames < 0 || warmup_frames > 100000)

@@ -27,16 +27,20 @@ namespace campos::engine::detect {
 
 struct VibeOptions {
   int samples = 20;  // N, samples per pixel, 2..64
-  // R, grey levels, 1..255. ViBe's published default is 20. On PETS S2L1 (MPEG-4, 768x576) a
-  // larger R scores better on the annotated frames 1-450 and worse on the held-out frames
-  // 451-795 (F1 at IoU 0.5, band test, warm-up: R 20: 0.648 / 0.812, 28: 0.699 / 0.796,
-  // 35: 0.710 / 0.766, before the slimness rule for merges); 28 has the best mean (README).
+  // R, grey levels, 1..255, for the grey model. ViBe's published default is 20. On PETS S2L1
+  // (MPEG-4, 768x576) a larger R scores better in grey on the annotated frames 1-450 and worse on
+  // the held-out frames 451-795 (F1 at IoU 0.5, band test, warm-up: R 20: 0.648 / 0.812, 28:
+  // 0.699 / 0.796, 35: 0.710 / 0.766, before the slimness rule for merges); 28 has the best mean.
   int radius = 28;
   int min_matches = 2;   // #min, 1..samples
   int subsampling = 16;  // phi: a background pixel updates with probability 1/phi, 1..256
-  bool colour = false;   // false: the model works on grey (BGR frames are converted)
-  // Colour distance threshold as a multiple of R: L1 over three channels < colour_radius_scale*R.
-  double colour_radius_scale = 3.0;
+  // true: BGR frames are modelled in colour (grey frames still get the grey model); false: the
+  // grey model for every frame (BGR frames are converted), about half the cost.
+  bool colour = true;
+  // The colour model's radius: L1 distance over B, G, R, 3..255. 60 is ViBe's published 20 per
+  // channel, three times; it scored best of 48-84 on PETS 1-450, on the held-out frames and on
+  // the simulator alike (README, detection benchmark).
+  int colour_radius = 60;
   bool propagate = true;  // spatial propagation into a random neighbour
   // Frames after the initialisation over which the update probability rises from 1 to 1/phi
   // (0: 1/phi from the start, as published). See Gap() in vibe.cpp. PETS S2L1 starts with eight

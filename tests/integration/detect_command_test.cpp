@@ -69,7 +69,7 @@ TEST(DetectCommand, RefusesBadInput) {
   EXPECT_EQ(none.exit_code, 2);
   RunResult help = RunCampos({"detect", "--help"});
   EXPECT_EQ(help.exit_code, 0);
-  EXPECT_THAT(help.output, HasSubstr("--shadow band|colour|both|none"));
+  EXPECT_THAT(help.output, HasSubstr("--shadow band|colour|texture|both|none"));
 }
 
 }  // namespace

@@ -112,6 +112,55 @@ TEST(Detector, ColourTestCutsAnAttachedShadowOff) {
   EXPECT_GT(cut->stats().shadow_pixels, 0);
 }
 
+TEST(Detector, TextureTestCutsAnAttachedShadowOffInGrey) {
+  // A grey model has only brightness: the colour test's chromaticity is gone, and the ground's
+  // texture, which a shadow keeps and the target hides, tells them apart.
+  cv::Rect target;
+  auto paint = [&](cv::Mat& f, int i) {
+    target = cv::Rect(20 + 3 * i, 30, 20, 50);
+    SyntheticScene::Shadow(f, cv::Rect(target.x + 16, 62, 48, 18), 0.55, 2);
+    SyntheticScene::Square(f, target, cv::Scalar(60, 60, 60));  // darker than the ground, too
+  };
+  testing::SceneOptions fine;
+  fine.texture_cell = 2;
+  fine.texture_spread = 60;  // paving-like: a standard deviation of some 15 grey levels
+  VibeOptions grey;
+  grey.colour = false;
+  DetectorOptions none;
+  none.shadow = ShadowTest::kNone;
+  auto plain = MakeDetector(none, grey);
+  SyntheticScene a(fine);
+  auto merged = RunScene(plain.get(), &a, 12, paint);
+  ASSERT_EQ(merged.size(), 1u);
+  EXPECT_LT(IoU(merged[0].box_px, cv::Rect2f(target)), 0.7);
+
+  for (ShadowTest test : {ShadowTest::kTexture, ShadowTest::kColour}) {  // kColour: the stand-in
+    DetectorOptions options;
+    options.shadow = test;
+    auto cut = MakeDetector(options, grey);
+    SyntheticScene b(fine);
+    auto alone = RunScene(cut.get(), &b, 12, paint);
+    ASSERT_EQ(alone.size(), 1u) << ShadowTestName(test);
+    EXPECT_GT(IoU(alone[0].box_px, cv::Rect2f(target)), 0.8) << ShadowTestName(test);
+    EXPECT_GT(cut->stats().shadow_pixels, 0);
+  }
+}
+
+TEST(Detector, ShadowTestNamesReadBack) {
+  for (const char* name : {"none", "band", "colour", "texture", "both", "band+texture",
+                           "colour+texture", "band+colour+texture"}) {
+    auto test = ParseShadowTest(name);
+    ASSERT_TRUE(test.ok()) << name;
+    EXPECT_EQ(ShadowTestName(*test), name);
+  }
+  EXPECT_EQ(*ParseShadowTest("band+colour"), ShadowTest::kBoth);
+  EXPECT_EQ(*ParseShadowTest("texture+band"), ShadowTest::kBand | ShadowTest::kTexture);
+  EXPECT_EQ(*ParseShadowTest("color"), ShadowTest::kColour);
+  for (const char* bad : {"", "band+", "+band", "band+mist", "Band"}) {
+    EXPECT_FALSE(ParseShadowTest(bad).ok()) << bad;
+  }
+}
+
 TEST(Detector, MergesABodySplitByAPoleButNotTwoPeopleAbreast) {
   cv::Rect body;
   DetectorOptions options;
@@ -198,7 +247,7 @@ TEST(Detector, InvalidOptionsAndFramesAreRefused) {
   EXPECT_FALSE(Detector::Create(std::move(CreateVibe({})).value(), bad_blobs).ok());
   EXPECT_FALSE(Detector::Create(nullptr, DetectorOptions{}).ok());
   EXPECT_THAT(ParseShadowTest("sometimes").status().message(),
-              HasSubstr("none, band, colour or both"));
+              HasSubstr("none, band, colour, texture, both"));
   EXPECT_THAT(CreateBackgroundModel("gmm", {}, {}).status().message(), HasSubstr("ours or mog2"));
 
   auto detector = MakeDetector();

@@ -11,6 +11,8 @@ struct SceneOptions {
   cv::Size size{192, 144};
   double noise_sigma = 3.0;  // sensor noise, grey levels
   unsigned seed = 7;
+  int texture_cell = 8;        // px: the ground's blotches are this size (smaller: finer texture)
+  double texture_spread = 20;  // grey levels each side of the ground's mean colour
 };
 
 class SyntheticScene {
@@ -20,8 +22,11 @@ class SyntheticScene {
     background_.create(options.size, CV_8UC3);
     cv::RNG texture(options.seed + 1);
     // A mid-grey ground with low-contrast blotches: texture without extreme values.
-    cv::Mat small(options.size.height / 8, options.size.width / 8, CV_8UC3);
-    texture.fill(small, cv::RNG::UNIFORM, cv::Scalar(90, 100, 110), cv::Scalar(130, 140, 150));
+    cv::Mat small(options.size.height / options.texture_cell,
+                  options.size.width / options.texture_cell, CV_8UC3);
+    const cv::Scalar mean(110, 120, 130);
+    const cv::Scalar spread = cv::Scalar::all(options.texture_spread);
+    texture.fill(small, cv::RNG::UNIFORM, mean - spread, mean + spread);
     cv::resize(small, background_, options.size, 0, 0, cv::INTER_LINEAR);
   }
 

@@ -2,6 +2,8 @@
 // what only ours promises: determinism, ghost and sway handling, absorption, option checks.
 #include "engine/detect/vibe.hpp"
 
+#include <vector>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -97,23 +99,28 @@ TEST(Vibe, SameSeedSameMasksOtherSeedOtherModel) {
     auto model = Vibe(o);
     SyntheticScene scene;  // the scene's own noise is seeded too
     cv::Mat fg;
-    cv::Mat all;
+    std::vector<cv::Mat> all;
     for (int i = 0; i < 30; ++i) {
       cv::Rect box(10 + 3 * i, 30, 20, 40);
       EXPECT_TRUE(
           model->Apply(scene.Frame([&](cv::Mat& f) { SyntheticScene::Square(f, box); }), &fg).ok());
-      all.push_back(fg);
+      all.push_back(fg.clone());
     }
     cv::Mat bg;
     model->BackgroundImage(&bg);
     all.push_back(bg);
     return all;
   };
-  cv::Mat a = run(5);
-  cv::Mat b = run(5);
-  cv::Mat c = run(6);
-  EXPECT_EQ(cv::norm(a, b, cv::NORM_L1), 0.0);
-  EXPECT_GT(cv::norm(a, c, cv::NORM_L1), 0.0);
+  auto difference = [](const std::vector<cv::Mat>& x, const std::vector<cv::Mat>& y) {
+    double sum = 0;
+    for (std::size_t i = 0; i < x.size(); ++i) sum += cv::norm(x[i], y[i], cv::NORM_L1);
+    return sum;
+  };
+  const std::vector<cv::Mat> a = run(5);
+  const std::vector<cv::Mat> b = run(5);
+  const std::vector<cv::Mat> c = run(6);
+  EXPECT_EQ(difference(a, b), 0.0);
+  EXPECT_GT(difference(a, c), 0.0);
 }
 
 TEST(Vibe, RowParallelSegmentationMatchesOneThread) {
@@ -240,7 +247,7 @@ TEST(Vibe, InvalidOptionsAreRefusedWithAReason) {
       {[](VibeOptions* o) { o->min_matches = 0; }, "min_matches"},
       {[](VibeOptions* o) { o->subsampling = 0; }, "subsampling"},
       {[](VibeOptions* o) { o->threads = 0; }, "threads"},
-      {[](VibeOptions* o) { o->colour_radius_scale = 0.5; }, "colour_radius_scale"},
+      {[](VibeOptions* o) { o->colour_radius = 256; }, "colour_radius"},
       {[](VibeOptions* o) { o->absorb_subsampling = 4; }, "absorb_subsampling"},
       {[](VibeOptions* o) { o->warmup_frames = -1; }, "warmup_frames"},
   };
@@ -261,13 +268,30 @@ TEST(Vibe, InvalidOptionsAreRefusedWithAReason) {
   EXPECT_FALSE(CreateMog2(m).ok());
 }
 
-TEST(Vibe, ColourModelNeedsColourFrames) {
+TEST(Vibe, FirstFrameDecidesColourOrGrey) {
   VibeOptions o;
-  o.colour = true;
+  ASSERT_TRUE(o.colour);  // colour is the default
   auto model = Vibe(o);
+  EXPECT_EQ(model->Channels(), 3);  // what it would use on a BGR frame
   cv::Mat grey(20, 20, CV_8UC1, cv::Scalar(9));
   cv::Mat fg;
-  EXPECT_THAT(model->Apply(grey, &fg).message(), HasSubstr("BGR"));
+  ASSERT_TRUE(model->Apply(grey, &fg).ok());
+  EXPECT_EQ(model->Channels(), 1);
+  EXPECT_EQ(model->Name(), "vibe-grey");
+  cv::Mat bg;
+  model->BackgroundImage(&bg);
+  EXPECT_EQ(bg.type(), CV_8UC1);
+  // A BGR frame now is a change of type, refused until Reset().
+  cv::Mat bgr(20, 20, CV_8UC3, cv::Scalar(9, 9, 9));
+  EXPECT_THAT(model->Apply(bgr, &fg).message(), HasSubstr("Reset"));
+  model->Reset();
+  ASSERT_TRUE(model->Apply(bgr, &fg).ok());
+  EXPECT_EQ(model->Channels(), 3);
+  EXPECT_EQ(model->Name(), "vibe-colour");
+  o.colour = false;
+  auto forced_grey = Vibe(o);
+  ASSERT_TRUE(forced_grey->Apply(bgr, &fg).ok());
+  EXPECT_EQ(forced_grey->Channels(), 1);
 }
 
 }  // namespace
