@@ -8,11 +8,11 @@
 // the tables and draws the error against distance into a PNG.
 //   sim_accuracy [OUT.png] [key=value ...]
 // Keys: cameras (4), targets (5), seconds (90), fps (10), size (640x480), seed (1), warmup
-// (frames fed but not scored, 50), model (ours | mog2), shadow (as campos detect --shadow),
+// (frames fed but not scored, 50), model (ours | mog2), shadow (as campos detect --shadow; both),
 // shadow_strength (0.45; 0: no cast shadows), sun_elevation (50 degrees), dump (a directory:
 // every 25th frame of each camera with the true boxes green, the detections red, and the mask),
-// ncc, texture, window (the texture shadow test's, engine/detect/shadow.hpp), colour (1: our
-// model in colour), radius (our model's R).
+// ncc, texture, window (the texture shadow test's, engine/detect/shadow.hpp), colour (1, the
+// default: our model in colour; 0: grey), radius (our model's grey R).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -179,14 +179,14 @@ int main(int argc, char** argv) {
                                              {"warmup", "50"},
                                              {"size", "640x480"},
                                              {"model", "ours"},
-                                             {"shadow", "band"},
+                                             {"shadow", "both"},
                                              {"shadow_strength", "0.45"},
                                              {"sun_elevation", "50"},
                                              {"dump", ""},
                                              {"ncc", ""},
                                              {"texture", ""},
                                              {"window", ""},
-                                             {"colour", "0"},
+                                             {"colour", "1"},
                                              {"radius", ""}};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];

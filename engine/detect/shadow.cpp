@@ -90,8 +90,13 @@ double BandMovingShare(const cv::Mat& blob, const cv::Rect& roi, const cv::Mat& 
 
 int RemoveColourShadow(const cv::Mat& frame, const cv::Mat& background, const cv::Rect& roi,
                        const ColourShadowOptions& options, cv::Mat* blob) {
+  // Without divisions: min <= ip / bq <= max is min bq <= ip <= max bq, and
+  // sum |p/ip - q/bq| <= c is sum |p bq - q ip| <= c ip bq.
   int cleared = 0;
   const int channels = frame.channels();
+  const double min_b = options.min_brightness;
+  const double max_b = options.max_brightness;
+  const double max_c = options.max_chroma;
   for (int y = 0; y < roi.height; ++y) {
     std::uint8_t* m = blob->ptr<std::uint8_t>(y);
     const std::uint8_t* in = frame.ptr<std::uint8_t>(roi.y + y) + roi.x * channels;
@@ -100,19 +105,18 @@ int RemoveColourShadow(const cv::Mat& frame, const cv::Mat& background, const cv
       if (m[x] == 0) continue;
       const std::uint8_t* p = in + x * channels;
       const std::uint8_t* q = bg + x * channels;
-      double ip = 0;
-      double bq = 0;
+      int ip = 0;
+      int bq = 0;
       for (int c = 0; c < channels; ++c) {
         ip += p[c];
         bq += q[c];
       }
-      if (bq < 3.0 * channels) continue;  // a black background says nothing
-      double ratio = ip / bq;
-      if (ratio < options.min_brightness || ratio > options.max_brightness) continue;
-      if (channels == 3 && ip > 0) {
-        double chroma = 0;
-        for (int c = 0; c < 3; ++c) chroma += std::abs(p[c] / ip - q[c] / bq);
-        if (chroma > options.max_chroma) continue;
+      if (bq < 3 * channels) continue;  // a black background says nothing
+      if (ip < min_b * bq || ip > max_b * bq) continue;
+      if (channels == 3) {
+        int chroma = 0;
+        for (int c = 0; c < 3; ++c) chroma += std::abs(p[c] * bq - q[c] * ip);
+        if (chroma > max_c * ip * bq) continue;
       }
       m[x] = 0;
       ++cleared;
@@ -123,21 +127,29 @@ int RemoveColourShadow(const cv::Mat& frame, const cv::Mat& background, const cv
 
 void GroundMean::Update(const cv::Mat& grey, const cv::Mat& foreground) {
   if (mean_.size() != grey.size()) {
-    grey.convertTo(mean_, CV_16U, 256.0);
+    grey.convertTo(mean_, CV_16S, kOne);
     frames_ = 1;
     return;
   }
-  constexpr int kSlowest = 32;
-  const int weight = 256 / std::min(frames_ + 1, kSlowest);  // of 256
+  // Weight 2^-shift: 1/2, 1/2, 1/4, 1/4, 1/4, 1/4, 1/8 ... over the first frames (about their
+  // mean), every row. Then one row in four a frame, in turn, at weight 1/8: the time constant of
+  // 1/32 a frame at a quarter of the cost. Signed 16-bit lanes: the SSE2 baseline vectorises
+  // shifts, not 32-bit products.
+  constexpr int kRowStride = 4;
+  int shift = 0;
+  while ((2 << shift) <= frames_ + 1 && shift < 3) ++shift;
+  const bool started = frames_ >= 8 * kRowStride;
+  const int first_row = started ? frames_ % kRowStride : 0;
+  const int stride = started ? kRowStride : 1;
   ++frames_;
-  for (int y = 0; y < grey.rows; ++y) {
+  for (int y = first_row; y < grey.rows; y += stride) {
     const std::uint8_t* g = grey.ptr<std::uint8_t>(y);
     const std::uint8_t* f = foreground.ptr<std::uint8_t>(y);
-    std::uint16_t* m = mean_.ptr<std::uint16_t>(y);
+    std::int16_t* m = mean_.ptr<std::int16_t>(y);
     for (int x = 0; x < grey.cols; ++x) {
-      const int target = static_cast<int>(g[x]) << 8;
-      const int step = ((target - m[x]) * weight) >> 8;
-      m[x] = static_cast<std::uint16_t>(m[x] + (f[x] == 0 ? step : 0));
+      const auto target = static_cast<std::int16_t>(g[x] << 7);
+      const auto step = static_cast<std::int16_t>((target - m[x]) >> shift);
+      m[x] = static_cast<std::int16_t>(m[x] + (f[x] == 0 ? step : 0));
     }
   }
 }
@@ -146,7 +158,7 @@ void GroundMean::Region(const cv::Rect& region, cv::Mat* out) const {
   out->create(mean_.size(), CV_8UC1);
   const cv::Rect r = region & cv::Rect(0, 0, mean_.cols, mean_.rows);
   cv::Mat dst = (*out)(r);
-  mean_(r).convertTo(dst, CV_8U, 1.0 / 256);
+  mean_(r).convertTo(dst, CV_8U, 1.0 / kOne);
 }
 
 void GroundMean::Reset() {

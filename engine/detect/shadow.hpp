@@ -60,9 +60,10 @@ struct TextureShadowOptions {
 };
 
 // The texture test's background: a running mean of the grey frames, updated only where the
-// background model saw background (a passing target does not blur into it), weight 1/(n+1) over
-// the first frames and then 1/32, in 8.8 fixed point. The models' own estimates do not serve: the
-// sample-based model's samples are mixed between neighbouring pixels by its initialisation and
+// background model saw background (a passing target does not blur into it), weight about 1/(n+1)
+// over the first frames, then a time constant of 32 frames (a quarter of the rows a frame at
+// 1/8), in 8.7 fixed point. The models' own estimates do not serve:
+// the sample-based model's samples are mixed between neighbouring pixels by its initialisation and
 // propagation, which blurs a fine ground texture (paving, tiles) away.
 class GroundMean {
  public:
@@ -76,7 +77,8 @@ class GroundMean {
   bool empty() const { return mean_.empty(); }
 
  private:
-  cv::Mat mean_;  // CV_16UC1, grey level x 256
+  static constexpr int kOne = 128;  // fixed point: grey level x 128, in CV_16S
+  cv::Mat mean_;
   int frames_ = 0;
 };
 
