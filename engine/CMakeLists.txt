@@ -19,6 +19,7 @@ add_library(campos_engine
   eval/ground_metrics.cpp
   eval/mot_metrics.cpp
   fuse/similarity.cpp
+  fuse/reporting.cpp
   fuse/world_tracker.cpp
   position/ground_positioner.cpp
   sim/ground.cpp

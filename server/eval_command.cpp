@@ -29,21 +29,34 @@ constexpr const char* kUsage =
     "  -h, --help       show this help\n";
 
 constexpr const char* kGroundUsage =
-    "Usage: campos eval ground --gt GT.csv --pred WORLD.csv [--radius R]\n\n"
+    "Usage: campos eval ground --gt GT.csv --pred WORLD.csv [--frames A-B] [--radius R]\n\n"
     "Scores positions on the ground (rows frame,id,x,y[,...] in metres; a header row is skipped)\n"
     "as the WILDTRACK/MVDet evaluation does: per frame, predictions are matched one-to-one to\n"
     "the truth within R metres (default 0.5). Prints one JSON object: moda modp precision recall\n"
     "median_error_m p90_error_m rmse_m idf1 num_switches (and the counts). MODP is the mean of\n"
-    "1 - d / R over the matches.\n";
+    "1 - d / R over the matches. --frames A-B scores frames A to B only (both included).\n";
 
 int UsageError(const std::string& message) {
   return CommandUsageError("eval", "eval mot", message);
+}
+
+// "A-B" with A <= B into *first and *last.
+bool ParseFrameRange(const std::string& v, long* first, long* last) {
+  const std::size_t dash = v.find('-');
+  auto parse = [](std::string_view s, long* out) {
+    auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), *out);
+    return ec == std::errc() && end == s.data() + s.size();
+  };
+  return dash != std::string::npos && parse(std::string_view(v).substr(0, dash), first) &&
+         parse(std::string_view(v).substr(dash + 1), last) && *first <= *last;
 }
 
 int RunEvalGround(const std::vector<std::string>& args) {
   std::string gt_path;
   std::string pred_path;
   double radius = 0.5;
+  long first = 0;
+  long last = -1;  // all frames
   for (std::size_t i = 1; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "-h" || a == "--help") {
@@ -56,6 +69,10 @@ int RunEvalGround(const std::vector<std::string>& args) {
       gt_path = v;
     } else if (a == "--pred") {
       pred_path = v;
+    } else if (a == "--frames") {
+      if (!ParseFrameRange(v, &first, &last)) {
+        return UsageError("--frames must be A-B with A <= B, not '" + v + "'");
+      }
     } else if (a == "--radius") {
       char* end = nullptr;
       radius = std::strtod(v.c_str(), &end);
@@ -68,12 +85,17 @@ int RunEvalGround(const std::vector<std::string>& args) {
   }
   if (gt_path.empty() || pred_path.empty()) return UsageError("both --gt and --pred are needed");
   auto load =
-      [](const std::string& path) -> engine::Result<std::vector<engine::eval::GroundPoint>> {
+      [&](const std::string& path) -> engine::Result<std::vector<engine::eval::GroundPoint>> {
     auto text = ReadTextFile(path);
     if (!text.ok()) return text.status();
     auto points = engine::eval::ParseGroundCsv(*text);
     if (!points.ok()) return engine::InvalidArgument(path + ": " + points.status().message());
-    return points;
+    if (last < first) return points;
+    std::vector<engine::eval::GroundPoint> kept;
+    for (const auto& p : *points) {
+      if (p.frame >= first && p.frame <= last) kept.push_back(p);
+    }
+    return kept;
   };
   auto gt = load(gt_path);
   auto pred = gt.ok() ? load(pred_path) : gt;
@@ -132,13 +154,7 @@ int RunEval(const std::vector<std::string>& args) {
     } else if (a == "--pred") {
       pred_path = v;
     } else if (a == "--frames") {
-      std::size_t dash = v.find('-');
-      auto parse = [](std::string_view s, long* out) {
-        auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), *out);
-        return ec == std::errc() && end == s.data() + s.size();
-      };
-      if (dash == std::string::npos || !parse(std::string_view(v).substr(0, dash), &first) ||
-          !parse(std::string_view(v).substr(dash + 1), &last) || first > last) {
+      if (!ParseFrameRange(v, &first, &last)) {
         return UsageError("--frames must be A-B with A <= B, not '" + v + "'");
       }
     } else if (a == "--iou") {

@@ -11,6 +11,7 @@
 
 #include "api/calibration_json.hpp"
 #include "engine/eval/mot_metrics.hpp"
+#include "engine/fuse/reporting.hpp"
 #include "engine/fuse/world_tracker.hpp"
 #include "engine/position/ground_positioner.hpp"
 #include "engine/track/tracker.hpp"
@@ -23,7 +24,7 @@ namespace {
 constexpr const char* kUsage =
     "Usage: campos fuse --site SITE.json --detections DIR [--fps F] [--min-hits N]\n"
     "                   [--foot-sigma PX] [--foot-sigma-rel R] [--upright H] [--min-views N]\n"
-    "                   [--out WORLD.csv]\n\n"
+    "                   [--hold S] [--held-sigma M] [--out WORLD.csv]\n\n"
     "Each camera's detections (DIR/<camera>.txt, MOT detection rows frame,-1,left,top,width,\n"
     "height,score,...; frames synchronised across cameras) pass the camera's tracker and\n"
     "positioning (the bottom centre of a box is its foot, the top its head), then fusion across\n"
@@ -47,7 +48,11 @@ constexpr const char* kUsage =
     "                       plane H metres up, known to 0.1 m, combined with the foot by\n"
     "                       their covariances (default 1.7, a person; 0: the foot alone)\n"
     "  --min-views N        report a track seen by fewer than N cameras only where fewer\n"
-    "                       than N cameras can see (default 2)\n"
+    "                       than N cameras can see (default 2), or when two cameras saw\n"
+    "                       it together within the hold\n"
+    "  --hold S             how long two cameras' seeing a track together vouches for it\n"
+    "                       while only one sees it (default 0: not at all)\n"
+    "  --held-sigma M       a held track's largest standard deviation (default 0.15 m)\n"
     "  --out WORLD.csv      write the rows there (default: standard output)\n"
     "  --body-sigma M, --acceleration A, --gate-chi2 X, --sticky-chi2 X, --recover-chi2 X,\n"
     "  --merge-chi2 X, --distance-weight W, --world-min-hits N\n"
@@ -153,7 +158,7 @@ int RunFuse(const std::vector<std::string>& args) {
   double foot_sigma_px = 1;
   double foot_sigma_rel = 0.0;
   double upright_height = 1.7;
-  int min_views = 2;
+  engine::fuse::ReportOptions report;
   engine::fuse::FusionOptions fusion;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -207,9 +212,20 @@ int RunFuse(const std::vector<std::string>& args) {
         return UsageError("--upright needs a height in metres (0: off)");
       }
     } else if (a == "--min-views") {
-      min_views = static_cast<int>(std::strtol(v.c_str(), &end, 10));
-      if (end == v.c_str() || *end != '\0' || min_views < 1 || min_views > 100) {
+      report.min_views = static_cast<int>(std::strtol(v.c_str(), &end, 10));
+      if (end == v.c_str() || *end != '\0' || report.min_views < 1 || report.min_views > 100) {
         return UsageError("--min-views must be from 1 to 100");
+      }
+    } else if (a == "--held-sigma") {
+      report.held_max_sigma_m = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' ||
+          !(report.held_max_sigma_m > 0 && report.held_max_sigma_m <= 100)) {
+        return UsageError("--held-sigma must be above 0 and at most 100 metres");
+      }
+    } else if (a == "--hold") {
+      report.hold_s = std::strtod(v.c_str(), &end);
+      if (end == v.c_str() || *end != '\0' || !(report.hold_s >= 0 && report.hold_s <= 3600)) {
+        return UsageError("--hold must be from 0 to 3600 seconds");
       }
     } else if (a == "--min-hits") {
       min_hits = static_cast<int>(std::strtol(v.c_str(), &end, 10));
@@ -255,6 +271,16 @@ int RunFuse(const std::vector<std::string>& args) {
   std::string why;
   if (!fusion.IsValid(&why)) return UsageError(why);
   engine::fuse::WorldTracker world(fusion);
+  // How many cameras see a ground point (a person's middle, 1 m up, inside the image).
+  const engine::fuse::CoverageFn covering = [&](const Eigen::Vector2d& xy) {
+    int n = 0;
+    for (const Camera& c : *cameras) {
+      auto px = c.calibration.camera.Project({xy.x(), xy.y(), 1.0});
+      const cv::Size size = c.calibration.camera.image_size;
+      n += px.ok() && px->x() >= 0 && px->y() >= 0 && px->x() < size.width && px->y() < size.height;
+    }
+    return n;
+  };
   long refused = 0;
   long clipped = 0;
   long outside = 0;
@@ -314,23 +340,7 @@ int RunFuse(const std::vector<std::string>& args) {
       }
       world.AddScan(scan);
     }
-    for (const auto& w : world.Tracks(t)) {
-      if (w.cameras.empty()) continue;
-      if (min_views > 1 && static_cast<int>(w.cameras.size()) < min_views) {
-        // Seen by fewer cameras than see its place: report it only when fewer than min_views
-        // cameras can see there at all (the edge of coverage), else it is most likely a false
-        // or displaced detection of one camera.
-        int covering = 0;
-        for (const Camera& c : *cameras) {
-          auto px = c.calibration.camera.Project({w.xy_m.x(), w.xy_m.y(), 1.0});
-          const cv::Size size = c.calibration.camera.image_size;
-          if (px.ok() && px->x() >= 0 && px->y() >= 0 && px->x() < size.width &&
-              px->y() < size.height) {
-            ++covering;
-          }
-        }
-        if (static_cast<int>(w.cameras.size()) < std::min(min_views, covering)) continue;
-      }
+    for (const auto& w : engine::fuse::SelectReported(world.Tracks(t), t, covering, report)) {
       std::string names;
       for (const auto& n : w.cameras) names += (names.empty() ? "" : ";") + n;
       char line[256];

@@ -15,6 +15,7 @@ add_executable(engine_tests
   engine/eval/detection_metrics_test.cpp
   engine/eval/ground_metrics_test.cpp
   engine/eval/mot_metrics_test.cpp
+  engine/fuse/reporting_test.cpp
   engine/fuse/world_tracker_test.cpp
   engine/position/ground_positioner_test.cpp
   engine/sim/live_scene_test.cpp

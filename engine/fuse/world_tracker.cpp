@@ -75,6 +75,12 @@ double WorldTracker::Mahalanobis2(const Track& t, const WorldObservation& o) con
   return r.dot(s.inverse() * r);
 }
 
+void WorldTracker::NoteViews(Track* t, double time_s) const {
+  int views = 0;
+  for (const auto& [camera, when] : t->seen) views += when >= time_s - options_.seen_window_s;
+  if (views >= 2) t->corroborated_s = std::max(t->corroborated_s, time_s);
+}
+
 void WorldTracker::Update(Track* t, const WorldObservation& o) {
   const Eigen::Matrix2d r =
       o.covariance_m2 + options_.body_sigma_m * options_.body_sigma_m * Eigen::Matrix2d::Identity();
@@ -96,6 +102,7 @@ void WorldTracker::Update(Track* t, const WorldObservation& o) {
   learn(&t->height_m, o.height_m);
   learn(&t->width_m, o.width_m);
   t->seen[o.camera] = o.time_s;
+  NoteViews(t, o.time_s);
   ++t->hits;
   if (t->id == 0 && t->hits >= options_.min_hits) {
     t->id = next_id_++;
@@ -156,6 +163,8 @@ void WorldTracker::MergeDuplicates(double time_s) {
       for (const auto& [camera, when] : drop.seen) {
         keep.seen[camera] = std::max(keep.seen[camera], when);
       }
+      keep.corroborated_s = std::max(keep.corroborated_s, drop.corroborated_s);
+      NoteViews(&keep, time_s);
       if (keep.id == 0 && keep.hits >= options_.min_hits) {
         keep.id = next_id_++;
         ++stats_.tracks_confirmed;
@@ -344,6 +353,7 @@ std::vector<WorldTrack> WorldTracker::Tracks(double time_s) {
     w.width_m = t.width_m;
     w.time_s = t.time_s;
     w.hits = t.hits;
+    w.corroborated_s = std::isfinite(t.corroborated_s) ? t.corroborated_s : std::nan("");
     for (const auto& [camera, when] : t.seen) {
       if (when >= time_s - options_.seen_window_s) w.cameras.push_back(camera);
     }

@@ -25,6 +25,7 @@
 // Ids are given at confirmation, from 1. Not thread-safe: one tracker per site, fed in time order.
 #pragma once
 
+#include <limits>
 #include <map>
 #include <string>
 #include <vector>
@@ -74,6 +75,10 @@ struct WorldTrack {
   double time_s = 0;                                        // of the estimate (the last update)
   std::vector<std::string> cameras;                         // those that see it now (seen_window_s)
   int hits = 0;
+  // The last time two or more cameras saw it together (within seen_window_s of each other);
+  // NaN if never. A track corroborated by two cameras a moment ago is a target, even while one
+  // of them misses it; one that never was may be one camera's false or displaced detection.
+  double corroborated_s = 0;
 };
 
 struct FusionStats {
@@ -113,7 +118,11 @@ class WorldTracker {
     double width_m = 0;
     long key = 0;                        // internal, stable while the track lives
     std::map<std::string, double> seen;  // camera -> last update time
+    double corroborated_s = -std::numeric_limits<double>::infinity();  // see WorldTrack
   };
+
+  // Marks `t` corroborated at `time_s` when two or more cameras updated it within seen_window_s.
+  void NoteViews(Track* t, double time_s) const;
 
   // When any camera last updated the track (its creation time when none has).
   static double LastUpdate(const Track& t);

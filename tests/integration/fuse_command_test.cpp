@@ -91,6 +91,46 @@ TEST(FuseCommand, WildtrackFrameZeroLandsWherePeopleStand) {
   EXPECT_EQ(m["num_switches"].get<long>(), 0);  // nobody moved: every id is kept
 }
 
+// A simulated scene (3 cameras, 3 people walking, 25 s at 10 frames/s, 480x360) whose exact
+// truth scores fusion twice: from its true boxes, and end to end from its rendered videos through
+// `campos detect`.
+TEST(FuseCommand, SimulatedSceneFromTrueBoxesAndFromOurDetector) {
+  TempDir dir;
+  const std::string sim = dir.File("sim");
+  RunResult made =
+      RunCampos({"simulate", "--out", sim, "--cameras", "3", "--targets", "3", "--seconds", "25",
+                 "--fps", "10", "--size", "480x360", "--seed", "5"});
+  ASSERT_EQ(made.exit_code, 0) << made.output;
+  auto fuse_and_score = [&](const std::string& detections, const std::string& frames) {
+    const std::string world =
+        dir.File("world-" + std::filesystem::path(detections).filename().string() + ".csv");
+    RunResult fused = RunCampos({"fuse", "--site", sim + "/site.json", "--detections", detections,
+                                 "--fps", "10", "--out", world});
+    EXPECT_EQ(fused.exit_code, 0) << fused.output;
+    std::vector<std::string> eval = {"eval",   "ground", "--gt", sim + "/gt/world.csv",
+                                     "--pred", world};
+    if (!frames.empty()) eval.insert(eval.end(), {"--frames", frames});
+    RunResult scored = RunCampos(eval);
+    EXPECT_EQ(scored.exit_code, 0) << scored.output;
+    return json::parse(scored.output);
+  };
+  json truth = fuse_and_score(sim + "/gt", "");
+  EXPECT_GT(truth["moda"].get<double>(), 0.9);
+  EXPECT_LT(truth["median_error_m"].get<double>(), 0.06);
+
+  std::filesystem::create_directories(dir.File("detections"));
+  for (const char* camera : {"cam1", "cam2", "cam3"}) {
+    RunResult d = RunCampos({"detect", sim + "/" + camera + ".mp4", "--out",
+                             dir.File("detections/" + std::string(camera) + ".txt")});
+    ASSERT_EQ(d.exit_code, 0) << d.output;
+  }
+  // After the background model's 15 s warm-up.
+  json detected = fuse_and_score(dir.File("detections"), "151-250");
+  EXPECT_GT(detected["precision"].get<double>(), 0.6);
+  EXPECT_GT(detected["num_matches"].get<long>(), 80);
+  EXPECT_LT(detected["median_error_m"].get<double>(), 0.1);
+}
+
 TEST(FuseCommand, BadInputIsRefusedWithTheReason) {
   TempDir dir;
   RunResult none = RunCampos({"fuse", "--site", "/no/such/site.json", "--detections", "/tmp"});

@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 namespace campos::engine::fuse {
@@ -52,6 +53,26 @@ TEST(WorldTracker, TwoCamerasSeeingOnePersonMakeOneTrack) {
   // Fusing two views narrows the covariance below one view's.
   EXPECT_LT(last[0].covariance_m2.trace(), 2 * (0.05 * 0.05 + 0.15 * 0.15));
   EXPECT_EQ(w.stats().tracks_confirmed, 1);
+}
+
+TEST(WorldTracker, CorroboratedWhenTwoCamerasSeeItTogether) {
+  WorldTracker w({});
+  // Camera a alone for a second: never corroborated.
+  for (int k = 0; k < 10; ++k) w.AddScan({Obs(k / 10.0, "a", 1, {0.1 * k, 0})});
+  auto alone = w.Tracks(0.9);
+  ASSERT_EQ(alone.size(), 1u);
+  EXPECT_TRUE(std::isnan(alone[0].corroborated_s));
+  // Then b too, at 1.0 and 1.1 s; then a alone again. "Together" is within seen_window_s
+  // (0.25 s) of each other, so a's updates at 1.2 and 1.3 s still count; 1.4 s does not.
+  for (int k = 10; k < 12; ++k) {
+    w.AddScan({Obs(k / 10.0, "a", 1, {0.1 * k, 0})});
+    w.AddScan({Obs(k / 10.0, "b", 4, {0.1 * k, 0})});
+  }
+  for (int k = 12; k < 15; ++k) w.AddScan({Obs(k / 10.0, "a", 1, {0.1 * k, 0})});
+  auto later = w.Tracks(1.4);
+  ASSERT_EQ(later.size(), 1u);
+  EXPECT_NEAR(later[0].corroborated_s, 1.3, 1e-9);
+  EXPECT_THAT(later[0].cameras, ::testing::ElementsAre("a"));
 }
 
 TEST(WorldTracker, HandOffWithoutOverlapKeepsTheId) {
