@@ -43,7 +43,9 @@ constexpr const char* kUsage =
     "                       detections are trusted; fusion confirms across cameras)\n"
     "  --foot-sigma PX      the foot pixel's standard deviation, which sizes each ground\n"
     "                       point's covariance (default 1)\n"
-    "  --foot-sigma-rel R   or R times the box's height, when larger (default 0)\n"
+    "  --foot-sigma-rel R   or, when larger, R times the box's side: each edge errs by R\n"
+    "                       times the box's width (left, right) or height (top, bottom)\n"
+    "                       (default 0)\n"
     "  --upright H          also position each target from its head (the box's top) on the\n"
     "                       plane H metres up, known to 0.1 m, combined with the foot by\n"
     "                       their covariances (default 1.7, a person; 0: the foot alone)\n"
@@ -324,9 +326,13 @@ int RunFuse(const std::vector<std::string>& args) {
         o.local_track_id = tr.id;
         // The foot pixel's noise: a floor, or a share of the box's height (a detector's box edges
         // err in proportion to the box); the covariance scales with its square.
-        const double sigma = std::max(foot_sigma_px, foot_sigma_rel * b.height);
+        // Each edge errs by that share of the box's side: the centre column with the side edges
+        // (their mean: 1/sqrt(2) of one edge), the bottom and top rows with the height.
+        const Eigen::Vector2d sigma(
+            std::max(foot_sigma_px, foot_sigma_rel * b.width / std::sqrt(2.0)),
+            std::max(foot_sigma_px, foot_sigma_rel * b.height));
         o.xy_m = m->ground.xy_m;
-        o.covariance_m2 = m->ground.covariance_m2 * sigma * sigma;
+        o.covariance_m2 = m->ground.covariance_m2 * sigma.y() * sigma.y();
         if (upright_height > 0) {
           auto u = positioners[k].LocateUpright(foot, head, upright_height, 0.1, sigma);
           if (u.ok()) {

@@ -24,7 +24,7 @@ struct ReportOptions {
   int min_views = 2;  // 1: every track seen now
   // 0 (the default): corroboration does not vouch. Measured (README, fusion benchmark): 2 s lifts
   // WILDTRACK's MODA from 0.941 to 0.965 with 10 % missed boxes, but lowers it with jittered
-  // boxes (0.803 to 0.793) and with our detector on simulated video (0.586 to 0.538): one
+  // boxes (0.808 to 0.796) and with our detector on simulated video (0.586 to 0.538): one
   // camera's lone position is too often more than half a metre off to be worth reporting.
   double hold_s = 0;
   double duplicate_chi2 = 9.21;    // squared Mahalanobis distance on the summed covariances

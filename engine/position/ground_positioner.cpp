@@ -50,12 +50,25 @@ Result<GroundPoint> GroundPositioner::LocateUpright(const Eigen::Vector2d& foot_
                                                     const Eigen::Vector2d& head_px,
                                                     double assumed_height_m, double height_sigma_m,
                                                     double pixel_sigma_px) const {
+  const double sigma = pixel_sigma_px > 0 ? pixel_sigma_px : options_.pixel_sigma_px;
+  return LocateUpright(foot_px, head_px, assumed_height_m, height_sigma_m,
+                       Eigen::Vector2d(sigma, sigma));
+}
+
+Result<GroundPoint> GroundPositioner::LocateUpright(const Eigen::Vector2d& foot_px,
+                                                    const Eigen::Vector2d& head_px,
+                                                    double assumed_height_m, double height_sigma_m,
+                                                    const Eigen::Vector2d& pixel_sigma_uv) const {
+  if (!(pixel_sigma_uv.minCoeff() > 0) || !pixel_sigma_uv.allFinite()) {
+    return InvalidArgument("the pixel noise must be positive on both axes");
+  }
   auto foot = Locate(foot_px);
   if (!foot.ok()) return foot;
-  const double sigma = pixel_sigma_px > 0 ? pixel_sigma_px : options_.pixel_sigma_px;
-  const double s2 = sigma * sigma;
-  foot->covariance_m2 *= s2 / (options_.pixel_sigma_px * options_.pixel_sigma_px);
+  const Eigen::Matrix2d s2 = pixel_sigma_uv.cwiseProduct(pixel_sigma_uv).asDiagonal();
   const calib::CameraModel& cam = calibration_.camera;
+  auto jf = cam.PlaneJacobian(foot_px, calibration_.ground_z_m);
+  if (!jf.ok()) return jf.status();
+  foot->covariance_m2 = jf.value() * s2 * jf->transpose();
   const double plane = calibration_.ground_z_m + assumed_height_m;
   auto head = cam.BackProjectToPlane(head_px, plane);
   auto j = cam.PlaneJacobian(head_px, plane);
@@ -64,7 +77,7 @@ Result<GroundPoint> GroundPositioner::LocateUpright(const Eigen::Vector2d& foot_
   if (!head.ok() || !j.ok() || !up.ok() || !down.ok()) return foot;
   const Eigen::Vector2d dh = (up->head<2>() - down->head<2>()) / 0.1;  // d(X, Y)/d(height)
   const Eigen::Matrix2d head_cov =
-      s2 * j.value() * j->transpose() + height_sigma_m * height_sigma_m * dh * dh.transpose();
+      j.value() * s2 * j->transpose() + height_sigma_m * height_sigma_m * dh * dh.transpose();
   const Eigen::Matrix2d fi = foot->covariance_m2.inverse();
   const Eigen::Matrix2d hi = head_cov.inverse();
   if (!fi.allFinite() || !hi.allFinite()) return foot;

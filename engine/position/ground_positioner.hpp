@@ -67,6 +67,11 @@ class GroundPositioner {
   Result<GroundPoint> LocateUpright(const Eigen::Vector2d& foot_px, const Eigen::Vector2d& head_px,
                                     double assumed_height_m, double height_sigma_m,
                                     double pixel_sigma_px = 0) const;
+  // The same with the pixel noise per image axis (u, v), both positive: a box's centre column
+  // errs with its side edges, its bottom and top rows with its height, which differ.
+  Result<GroundPoint> LocateUpright(const Eigen::Vector2d& foot_px, const Eigen::Vector2d& head_px,
+                                    double assumed_height_m, double height_sigma_m,
+                                    const Eigen::Vector2d& pixel_sigma_uv) const;
 
   const calib::Calibration& calibration() const { return calibration_; }
 

@@ -3,6 +3,7 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <Eigen/Eigenvalues>
 
 #include <random>
 
@@ -138,6 +139,30 @@ TEST(GroundPositioner, UprightTargetsUseTheHeadToo) {
   auto noisy = p->LocateUpright(foot_px, head_px, 1.7, 0.1, 3.0);
   ASSERT_TRUE(noisy.ok());
   EXPECT_GT(noisy->covariance_m2.trace(), 2 * both->covariance_m2.trace());
+}
+
+// Pixel noise per image axis: equal axes are the scalar form; a box's rows erring more than its
+// columns stretch the covariance along the camera's line of sight on the ground.
+TEST(GroundPositioner, UprightNoisePerAxisStretchesAlongTheLineOfSight) {
+  auto p = GroundPositioner::Create(Camera(), {});
+  ASSERT_TRUE(p.ok());
+  const calib::CameraModel& cam = p->calibration().camera;
+  const Eigen::Vector3d foot(-1, 15, 0);
+  const Eigen::Vector2d foot_px = cam.Project(foot).value();
+  const Eigen::Vector2d head_px = cam.Project(foot + Eigen::Vector3d(0, 0, 1.7)).value();
+  auto scalar = p->LocateUpright(foot_px, head_px, 1.7, 0.1, 2.0);
+  auto equal = p->LocateUpright(foot_px, head_px, 1.7, 0.1, Eigen::Vector2d(2.0, 2.0));
+  ASSERT_TRUE(scalar.ok() && equal.ok());
+  EXPECT_LT((scalar->covariance_m2 - equal->covariance_m2).norm(), 1e-12);
+  EXPECT_LT((scalar->xy_m - equal->xy_m).norm(), 1e-12);
+  auto rows = p->LocateUpright(foot_px, head_px, 1.7, 0.1, Eigen::Vector2d(0.5, 4.0));
+  ASSERT_TRUE(rows.ok());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(rows->covariance_m2);
+  const Eigen::Vector2d major = eig.eigenvectors().col(1);
+  const Eigen::Vector2d sight = (foot.head<2>() - cam.Centre().head<2>()).normalized();
+  EXPECT_GT(std::abs(major.dot(sight)), 0.95);
+  EXPECT_GT(eig.eigenvalues()(1), 10 * eig.eigenvalues()(0));
+  EXPECT_FALSE(p->LocateUpright(foot_px, head_px, 1.7, 0.1, Eigen::Vector2d(0, 1)).ok());
 }
 
 }  // namespace
