@@ -92,14 +92,10 @@ void Detector::Reset() {
 
 void Detector::ClearShadowPixels(const cv::Mat& frame, Blob* blob, std::vector<Blob>* kept) {
   int cleared = 0;
-  const bool colour_model = model_->Channels() == 3;
-  const bool colour = Has(options_.shadow, ShadowTest::kColour);
-  if (colour && colour_model && !background_.empty()) {
+  if (RunsColourTest() && !background_.empty()) {
     cleared += RemoveColourShadow(frame, background_, blob->roi, options_.colour, &blob->mask);
   }
-  // A grey model has no chromaticity for the colour test: the texture test stands in for it.
-  const bool texture = Has(options_.shadow, ShadowTest::kTexture) || (colour && !colour_model);
-  if (texture && !ground_mean_.empty()) {
+  if (RunsTextureTest() && !ground_mean_.empty()) {
     cleared +=
         RemoveTextureShadow(grey_, background_grey_, blob->roi, options_.texture, &blob->mask);
   }
@@ -135,9 +131,8 @@ Result<std::vector<Detection>> Detector::Process(const cv::Mat& frame) {
   const cv::Mat& model_input = model_->Channels() == 1 ? grey_ : frame;
   if (Status s = model_->Apply(model_input, &raw_); !s.ok()) return s;
   ++stats_.frames;
-  // A grey model runs the texture test for the colour test.
-  const bool texture = Has(options_.shadow, ShadowTest::kTexture) ||
-                       (Has(options_.shadow, ShadowTest::kColour) && model_->Channels() == 1);
+  const bool colour = RunsColourTest();
+  const bool texture = RunsTextureTest();
   if (texture) ground_mean_.Update(grey_, raw_);
 
   if (options_.blobs.median_px > 0) {
@@ -159,7 +154,6 @@ Result<std::vector<Detection>> Detector::Process(const cv::Mat& frame) {
   }
 
   const bool band = Has(options_.shadow, ShadowTest::kBand);
-  const bool colour = Has(options_.shadow, ShadowTest::kColour);
   std::vector<Blob> kept;
   std::vector<Blob> found = FindBlobs(mask_);
   stats_.blobs_found += static_cast<long>(found.size());
@@ -189,7 +183,7 @@ Result<std::vector<Detection>> Detector::Process(const cv::Mat& frame) {
       const cv::Rect grown = cv::Rect(blob.roi.x - half, blob.roi.y - half,
                                       blob.roi.width + 2 * half, blob.roi.height + 2 * half) &
                              cv::Rect(0, 0, mask_.cols, mask_.rows);
-      if (colour && model_->Channels() == 3) model_->BackgroundRegion(grown, &background_);
+      if (colour) model_->BackgroundRegion(grown, &background_);
       if (texture) ground_mean_.Region(grown, &background_grey_);
       ClearShadowPixels(frame, &blob, &kept);
     }

@@ -91,6 +91,16 @@ class Detector {
   Detector(std::unique_ptr<BackgroundModel> model, const DetectorOptions& options)
       : model_(std::move(model)), options_(options) {}
 
+  // Which pixel tests run: the colour test on a colour model; the texture test when asked for,
+  // and in the colour test's place on a grey model.
+  bool RunsColourTest() const {
+    return Has(options_.shadow, ShadowTest::kColour) && model_->Channels() == 3;
+  }
+  bool RunsTextureTest() const {
+    return Has(options_.shadow, ShadowTest::kTexture) ||
+           (Has(options_.shadow, ShadowTest::kColour) && model_->Channels() == 1);
+  }
+
   // The colour and texture tests on one blob (the background already fetched over it); what is
   // left of it, possibly in parts, goes to `kept`.
   void ClearShadowPixels(const cv::Mat& frame, Blob* blob, std::vector<Blob>* kept);
