@@ -324,10 +324,10 @@ int RunFuse(const std::vector<std::string>& args) {
         o.time_s = t;
         o.camera = cam.name;
         o.local_track_id = tr.id;
-        // The foot pixel's noise: a floor, or a share of the box's height (a detector's box edges
-        // err in proportion to the box); the covariance scales with its square.
-        // Each edge errs by that share of the box's side: the centre column with the side edges
-        // (their mean: 1/sqrt(2) of one edge), the bottom and top rows with the height.
+        // The pixel noise per axis: a floor, or a share of the box's side (a detector's box edges
+        // err in proportion to the box): the centre column with the side edges (their mean:
+        // 1/sqrt(2) of one edge), the bottom and top rows with the height. The foot-only
+        // fallback below takes the row's, the larger, on both axes.
         const Eigen::Vector2d sigma(
             std::max(foot_sigma_px, foot_sigma_rel * b.width / std::sqrt(2.0)),
             std::max(foot_sigma_px, foot_sigma_rel * b.height));
