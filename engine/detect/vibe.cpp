@@ -13,7 +13,7 @@ namespace {
 
 constexpr std::size_t kTableSize = 1 << 16;  // entries of each random table (a power of two)
 constexpr int kChunk = 64;                   // pixels a row is cut into for the early exit
-constexpr int kBackgroundSamples = 6;        // samples averaged into BackgroundImage
+constexpr int kBackgroundSamples = 6;        // samples averaged into BackgroundRegion
 
 // 8-neighbourhood for propagation, and 3x3 (with the centre) for initialisation.
 constexpr std::array<std::array<int, 2>, 9> kOffsets = {
@@ -94,8 +94,8 @@ class Vibe final : public BackgroundModel {
     }
     background->create(height_, width_, channels_ == 1 ? CV_8UC1 : CV_8UC3);
     const cv::Rect r = region & cv::Rect(0, 0, width_, height_);
-    // The mean of the first samples: one sample carries the sensor's noise, which the texture
-    // shadow test's correlation would otherwise have to fight.
+    // The mean of the first samples: one sample carries the sensor's noise, which unsettles the
+    // chromaticity the colour shadow test compares.
     const int averaged = std::min(options_.samples, kBackgroundSamples);
     std::vector<int> sum(static_cast<std::size_t>(r.width));
     for (int y = r.y; y < r.y + r.height; ++y) {
