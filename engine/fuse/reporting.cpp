@@ -21,6 +21,10 @@ bool ReportOptions::IsValid(std::string* error) const {
     *error = "held_max_sigma_m must be positive";
     return false;
   }
+  if (!(min_height_m >= 0 && min_height_m < max_height_m)) {
+    *error = "the height range must satisfy 0 <= min_height_m < max_height_m";
+    return false;
+  }
   if (!(duplicate_chi2 >= 0)) {
     *error = "duplicate_chi2 must not be negative";
     return false;
@@ -36,7 +40,13 @@ std::vector<WorldTrack> SelectReported(const std::vector<WorldTrack>& tracks, do
     const WorldTrack& w = tracks[i];
     if (w.cameras.empty()) continue;
     const int views = static_cast<int>(w.cameras.size());
-    if (views >= options.min_views || views >= covering(w.xy_m)) {
+    if (views >= options.min_views) {
+      kind[i] = Kind::kAgreed;
+      continue;
+    }
+    // Fewer views than asked for: it must look like a person (false for an unknown height).
+    if (!(w.height_m >= options.min_height_m && w.height_m <= options.max_height_m)) continue;
+    if (views >= covering(w.xy_m)) {
       kind[i] = Kind::kAgreed;
     } else if (std::isfinite(w.corroborated_s) && time_s - w.corroborated_s <= options.hold_s &&
                Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(w.covariance_m2).eigenvalues()(1) <=

@@ -6,8 +6,11 @@
 // reported only
 //   - where fewer than min_views cameras can see at all (the edge of coverage), or
 //   - when two or more cameras saw it together within hold_s (a target one camera misses for a
-//     moment), and no track that the cameras do agree on lies within the duplicate gate (else it
-//     is the displaced copy of that one).
+//     moment), it is placed to within held_max_sigma_m, and no track that the cameras do agree
+//     on lies within the duplicate gate (else it is the displaced copy of that one);
+// and in both cases only when its measured height is a person's (min_height_m to
+// max_height_m): what fewer cameras report must at least look like a person. A shadow's
+// remnant, a fragment or a ghost seldom does.
 #pragma once
 
 #include <functional>
@@ -22,12 +25,15 @@ namespace campos::engine::fuse {
 
 struct ReportOptions {
   int min_views = 2;  // 1: every track seen now
-  // 0 (the default): corroboration does not vouch. Measured (README, fusion benchmark): 2 s lifts
-  // WILDTRACK's MODA from 0.941 to 0.965 with 10 % missed boxes, but lowers it with jittered
-  // boxes (0.808 to 0.796) and with our detector on simulated video (0.586 to 0.538): one
-  // camera's lone position is too often more than half a metre off to be worth reporting.
-  double hold_s = 0;
-  double duplicate_chi2 = 9.21;    // squared Mahalanobis distance on the summed covariances
+  // 0: corroboration does not vouch. Measured (README, fusion benchmark), 2 s against 0: our
+  // detector on simulated video 0.491 -> 0.624 MODA, WILDTRACK with 10 % missed boxes 0.941 ->
+  // 0.965, from its true boxes 0.983 -> 0.985, from perturbed boxes 0.808 -> 0.797.
+  double hold_s = 2.0;
+  double duplicate_chi2 = 9.21;  // squared Mahalanobis distance on the summed covariances
+  // A person's height, for tracks fewer cameras report. Without this test the hold costs our
+  // detector on the simulator precision (0.85 against 0.94) and 0.07 MODA.
+  double min_height_m = 1.3;
+  double max_height_m = 2.2;
   double held_max_sigma_m = 0.15;  // a held track is reported only this well placed (1 sigma)
 
   bool IsValid(std::string* error) const;

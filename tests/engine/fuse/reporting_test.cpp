@@ -14,8 +14,9 @@ namespace {
 using ::testing::HasSubstr;
 
 WorldTrack Track(long id, double x, std::vector<std::string> cameras, double corroborated_s,
-                 double sigma_m = 0.1) {
+                 double sigma_m = 0.1, double height_m = 1.75) {
   WorldTrack t;
+  t.height_m = height_m;
   t.id = id;
   t.xy_m = {x, 0};
   t.covariance_m2 = sigma_m * sigma_m * Eigen::Matrix2d::Identity();
@@ -57,7 +58,20 @@ TEST(Reporting, HoldVouchesForACorroboratedTargetOneCameraMisses) {
       Track(3, 7, {"a"}, 4.5, 0.5),  // held, but placed too loosely
   };
   EXPECT_THAT(Ids(SelectReported(tracks, 5.0, kCoverage, hold)), ::testing::ElementsAre(1));
-  EXPECT_TRUE(SelectReported(tracks, 5.0, kCoverage, {}).empty());  // the default holds nothing
+  ReportOptions no_hold;
+  no_hold.hold_s = 0;
+  EXPECT_TRUE(SelectReported(tracks, 5.0, kCoverage, no_hold).empty());
+}
+
+TEST(Reporting, WhatOneCameraAloneReportsMustHaveAPersonsHeight) {
+  const std::vector<WorldTrack> tracks = {
+      Track(1, 12, {"b"}, kNever, 0.1, 0.4),           // the edge of coverage, 0.4 m: a shadow
+      Track(2, 13, {"b"}, kNever, 0.1, std::nan("")),  // unknown height
+      Track(3, 14, {"b"}, kNever, 0.1, 1.8),
+      Track(4, 0, {"a"}, 4.5, 0.1, 2.9),       // held, 2.9 m tall
+      Track(5, 1, {"a", "b"}, 5.0, 0.1, 0.4),  // two cameras agree: no height asked
+  };
+  EXPECT_THAT(Ids(SelectReported(tracks, 5.0, kCoverage, {})), ::testing::ElementsAre(3, 5));
 }
 
 TEST(Reporting, AHeldCopyBesideAnAgreedTrackIsADuplicate) {
@@ -82,6 +96,10 @@ TEST(Reporting, OptionsAreChecked) {
   hold.hold_s = -1;
   EXPECT_FALSE(hold.IsValid(&error));
   EXPECT_THAT(error, HasSubstr("hold_s"));
+  ReportOptions heights;
+  heights.min_height_m = 2.5;
+  EXPECT_FALSE(heights.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("height"));
   ReportOptions sigma;
   sigma.held_max_sigma_m = 0;
   EXPECT_FALSE(sigma.IsValid(&error));
