@@ -187,7 +187,7 @@ int main(int argc, char** argv) {
                                              {"texture", ""},
                                              {"window", ""},
                                              {"colour", "1"},
-                                             {"radius", ""}};
+                                             {"radius", ""}, {"close", ""}};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const std::size_t eq = a.find('=');
@@ -236,6 +236,7 @@ int main(int argc, char** argv) {
     if (!keys["ncc"].empty()) options.texture.min_ncc = std::stod(keys["ncc"]);
     if (!keys["texture"].empty()) options.texture.min_texture = std::stod(keys["texture"]);
     if (!keys["window"].empty()) options.texture.window_px = std::stoi(keys["window"]);
+    if (!keys["close"].empty()) options.blobs.close_px = std::stoi(keys["close"]);
     auto detector = detect::Detector::Create(std::move(*model), options);
     if (!detector.ok()) {
       std::fprintf(stderr, "%s\n", detector.status().ToString().c_str());
