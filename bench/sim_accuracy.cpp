@@ -187,7 +187,8 @@ int main(int argc, char** argv) {
                                              {"texture", ""},
                                              {"window", ""},
                                              {"colour", "1"},
-                                             {"radius", ""}, {"close", ""}};
+                                             {"radius", ""},
+                                             {"close", ""}};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const std::size_t eq = a.find('=');
