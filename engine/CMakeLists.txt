@@ -31,10 +31,11 @@ add_library(campos_engine
   track/kalman_box.cpp
   track/tracker.cpp
 )
-# The per-pixel loops of the sample-based model are written for the vectoriser, which GCC runs
-# fully only at -O3.
+# The per-pixel loops of the sample-based model, the mask's closing and the ground mean are
+# written for the vectoriser, which GCC runs fully only at -O3.
 if(CMAKE_BUILD_TYPE MATCHES "Rel")
-  set_source_files_properties(detect/vibe.cpp PROPERTIES COMPILE_OPTIONS "-O3")
+  set_source_files_properties(detect/vibe.cpp detect/blobs.cpp detect/shadow.cpp
+                              PROPERTIES COMPILE_OPTIONS "-O3")
 endif()
 add_library(campos::engine ALIAS campos_engine)
 target_include_directories(campos_engine PUBLIC

@@ -1,6 +1,7 @@
 #include "engine/detect/blobs.hpp"
 
 #include <algorithm>
+#include <cstring>
 
 #include <opencv2/imgproc.hpp>
 
@@ -85,6 +86,33 @@ bool BlobOptions::IsValid(std::string* error) const {
     }
   }
   return true;
+}
+
+void VerticalClose(int height, cv::Mat* mask, cv::Mat* scratch) {
+  const int rows = mask->rows;
+  const int cols = mask->cols;
+  // The line's rows relative to its anchor, OpenCV's (height / 2), in both passes.
+  const int above = height / 2;
+  const int below = height - 1 - above;
+  scratch->create(mask->size(), CV_8UC1);
+  // Dilation: each row the maximum of the rows from y - above to y + below within the image.
+  for (int y = 0; y < rows; ++y) {
+    std::uint8_t* __restrict out = scratch->ptr<std::uint8_t>(y);
+    std::memcpy(out, mask->ptr<std::uint8_t>(y), static_cast<std::size_t>(cols));
+    for (int k = std::max(0, y - above); k <= std::min(rows - 1, y + below); ++k) {
+      const std::uint8_t* __restrict in = mask->ptr<std::uint8_t>(k);
+      for (int x = 0; x < cols; ++x) out[x] = std::max(out[x], in[x]);
+    }
+  }
+  // Erosion of the dilated mask: the minimum over the same rows.
+  for (int y = 0; y < rows; ++y) {
+    std::uint8_t* __restrict out = mask->ptr<std::uint8_t>(y);
+    std::memcpy(out, scratch->ptr<std::uint8_t>(y), static_cast<std::size_t>(cols));
+    for (int k = std::max(0, y - above); k <= std::min(rows - 1, y + below); ++k) {
+      const std::uint8_t* __restrict in = scratch->ptr<std::uint8_t>(k);
+      for (int x = 0; x < cols; ++x) out[x] = std::min(out[x], in[x]);
+    }
+  }
 }
 
 std::vector<Blob> FindBlobs(const cv::Mat& mask) {

@@ -45,6 +45,12 @@ struct BlobOptions {
   bool IsValid(std::string* error) const;
 };
 
+// A morphological closing of a CV_8UC1 mask by a vertical line of `height` pixels (a dilation,
+// then an erosion; outside the image counts as neither), in place; `scratch` is reused between
+// calls. As cv::morphologyEx(MORPH_CLOSE) with a 1 x height kernel, at a fraction of its cost:
+// row maxima and minima over contiguous bytes, which the compiler vectorises.
+void VerticalClose(int height, cv::Mat* mask, cv::Mat* scratch);
+
 // The external contours of `mask`, each filled (holes closed) into its own blob.
 std::vector<Blob> FindBlobs(const cv::Mat& mask);
 

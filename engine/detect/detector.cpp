@@ -140,11 +140,7 @@ Result<std::vector<Detection>> Detector::Process(const cv::Mat& frame) {
   } else {
     raw_.copyTo(mask_);
   }
-  if (options_.blobs.close_px > 0) {
-    cv::morphologyEx(
-        mask_, mask_, cv::MORPH_CLOSE,
-        cv::getStructuringElement(cv::MORPH_RECT, cv::Size(1, options_.blobs.close_px)));
-  }
+  if (options_.blobs.close_px > 0) VerticalClose(options_.blobs.close_px, &mask_, &closing_);
   if (!options_.blobs.ignore_regions.empty()) {
     if (ignore_.size() != mask_.size()) {
       ignore_ = cv::Mat(mask_.size(), CV_8UC1, cv::Scalar(255));

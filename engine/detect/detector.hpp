@@ -112,6 +112,7 @@ class Detector {
   cv::Mat previous_grey_;
   cv::Mat raw_;
   cv::Mat mask_;
+  cv::Mat closing_;  // VerticalClose's scratch
   cv::Mat kept_;
   cv::Mat ignore_;  // 255 where detection is allowed; empty when there are no ignore regions
   cv::Mat background_;

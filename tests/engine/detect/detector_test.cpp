@@ -146,6 +146,21 @@ TEST(Detector, TextureTestCutsAnAttachedShadowOffInGrey) {
   }
 }
 
+TEST(Blobs, VerticalCloseIsOpenCvsClosing) {
+  cv::Mat random(37, 53, CV_8UC1);
+  cv::RNG(3).fill(random, cv::RNG::UNIFORM, 0, 2);
+  random *= 255;
+  for (int height = 1; height <= 8; ++height) {
+    cv::Mat expected;
+    cv::morphologyEx(random, expected, cv::MORPH_CLOSE,
+                     cv::getStructuringElement(cv::MORPH_RECT, cv::Size(1, height)));
+    cv::Mat ours = random.clone();
+    cv::Mat scratch;
+    VerticalClose(height, &ours, &scratch);
+    EXPECT_EQ(cv::countNonZero(ours != expected), 0) << "height " << height;
+  }
+}
+
 TEST(Detector, ShadowTestNamesReadBack) {
   for (const char* name : {"none", "band", "colour", "texture", "both", "band+texture",
                            "colour+texture", "band+colour+texture"}) {
