@@ -38,8 +38,8 @@ struct VibeOptions {
   // grey model for every frame (BGR frames are converted), about half the cost.
   bool colour = true;
   // The colour model's radius: L1 distance over B, G, R, 3..255. 60 is ViBe's published 20 per
-  // channel, three times; it scored best of 48-84 on PETS 1-450, on the held-out frames and on
-  // the simulator alike (README, detection benchmark).
+  // channel, three times. Of 48-84 it scored best on PETS 1-450 (tied with 72), within 0.003 of
+  // the best (48) on the held-out frames, and best of 60-84 on the simulator (README).
   int colour_radius = 60;
   bool propagate = true;  // spatial propagation into a random neighbour
   // Frames after the initialisation over which the update probability rises from 1 to 1/phi
