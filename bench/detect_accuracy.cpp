@@ -108,9 +108,8 @@ int main(int argc, char** argv) {
       }
       auto at5 = engine::eval::MatchSequence(truth, detected, 0.5);
       auto at3 = engine::eval::MatchSequence(truth, detected, 0.3);
-      const std::string test = grey && shadow == engine::detect::ShadowTest::kBoth
-                                   ? "band+texture"
-                                   : engine::detect::ShadowTestName(shadow);
+      const std::string test =
+          engine::detect::ShadowTestName(engine::detect::EffectiveShadowTest(shadow, grey ? 1 : 3));
       std::printf("| %s | %s | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %.2f |\n",
                   model_name.c_str(), test.c_str(), at5.Precision(), at5.Recall(), at5.F1(),
                   at3.Precision(), at3.Recall(), at3.F1(), total_ms / frames.size());

@@ -138,11 +138,12 @@ int main(int argc, char** argv) {
     add("ours-colour", [f](benchmark::State& s) { ModelOnly(s, f, "ours-colour"); });
     for (const char* model : {"grey", "colour"}) {
       for (const char* shadow : {"none", "band", "both"}) {
-        // On the grey model "both" runs the texture test in the colour test's place.
-        const std::string test =
-            std::string(model) == "grey" && std::string(shadow) == "both" ? "band+texture" : shadow;
-        add("stage-" + std::string(model) + "-" + test, [f, model, shadow](benchmark::State& s) {
-          Stage(s, f, std::string("ours-") + model, *engine::detect::ParseShadowTest(shadow));
+        const ShadowTest test = *engine::detect::ParseShadowTest(shadow);
+        const int channels = std::string(model) == "grey" ? 1 : 3;
+        const std::string name = engine::detect::ShadowTestName(engine::detect::EffectiveShadowTest(
+            test, channels));  // what runs: grey both = band+texture
+        add("stage-" + std::string(model) + "-" + name, [f, model, test](benchmark::State& s) {
+          Stage(s, f, std::string("ours-") + model, test);
         });
       }
     }

@@ -88,31 +88,35 @@ bool BlobOptions::IsValid(std::string* error) const {
   return true;
 }
 
+namespace {
+
+// Each row of `dst` the combination by `pick` (max or min) of the rows of `src` from y - above to
+// y + below that lie in the image.
+template <typename Pick>
+void CombineRows(const cv::Mat& src, int above, int below, Pick pick, cv::Mat* dst) {
+  const int rows = src.rows;
+  const int cols = src.cols;
+  for (int y = 0; y < rows; ++y) {
+    std::uint8_t* __restrict out = dst->ptr<std::uint8_t>(y);
+    std::memcpy(out, src.ptr<std::uint8_t>(y), static_cast<std::size_t>(cols));
+    for (int k = std::max(0, y - above); k <= std::min(rows - 1, y + below); ++k) {
+      const std::uint8_t* __restrict in = src.ptr<std::uint8_t>(k);
+      for (int x = 0; x < cols; ++x) out[x] = pick(out[x], in[x]);
+    }
+  }
+}
+
+}  // namespace
+
 void VerticalClose(int height, cv::Mat* mask, cv::Mat* scratch) {
-  const int rows = mask->rows;
-  const int cols = mask->cols;
   // The line's rows relative to its anchor, OpenCV's (height / 2), in both passes.
   const int above = height / 2;
   const int below = height - 1 - above;
   scratch->create(mask->size(), CV_8UC1);
-  // Dilation: each row the maximum of the rows from y - above to y + below within the image.
-  for (int y = 0; y < rows; ++y) {
-    std::uint8_t* __restrict out = scratch->ptr<std::uint8_t>(y);
-    std::memcpy(out, mask->ptr<std::uint8_t>(y), static_cast<std::size_t>(cols));
-    for (int k = std::max(0, y - above); k <= std::min(rows - 1, y + below); ++k) {
-      const std::uint8_t* __restrict in = mask->ptr<std::uint8_t>(k);
-      for (int x = 0; x < cols; ++x) out[x] = std::max(out[x], in[x]);
-    }
-  }
-  // Erosion of the dilated mask: the minimum over the same rows.
-  for (int y = 0; y < rows; ++y) {
-    std::uint8_t* __restrict out = mask->ptr<std::uint8_t>(y);
-    std::memcpy(out, scratch->ptr<std::uint8_t>(y), static_cast<std::size_t>(cols));
-    for (int k = std::max(0, y - above); k <= std::min(rows - 1, y + below); ++k) {
-      const std::uint8_t* __restrict in = scratch->ptr<std::uint8_t>(k);
-      for (int x = 0; x < cols; ++x) out[x] = std::min(out[x], in[x]);
-    }
-  }
+  auto max = [](std::uint8_t a, std::uint8_t b) { return std::max(a, b); };
+  auto min = [](std::uint8_t a, std::uint8_t b) { return std::min(a, b); };
+  CombineRows(*mask, above, below, max, scratch);  // dilation
+  CombineRows(*scratch, above, below, min, mask);  // erosion
 }
 
 std::vector<Blob> FindBlobs(const cv::Mat& mask) {

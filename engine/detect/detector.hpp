@@ -34,6 +34,15 @@ constexpr bool Has(ShadowTest set, ShadowTest test) {
   return (static_cast<unsigned>(set) & static_cast<unsigned>(test)) != 0;
 }
 
+// The tests that run on a model of `channels` (1 or 3): a grey model has no chromaticity for the
+// colour test, and the texture test takes its place.
+constexpr ShadowTest EffectiveShadowTest(ShadowTest requested, int channels) {
+  if (channels == 3 || !Has(requested, ShadowTest::kColour)) return requested;
+  return static_cast<ShadowTest>(
+      (static_cast<unsigned>(requested) & ~static_cast<unsigned>(ShadowTest::kColour)) |
+      static_cast<unsigned>(ShadowTest::kTexture));
+}
+
 // "none", or names joined by '+' from "band", "colour" (or "color") and "texture"; "both" is
 // band+colour. For example "band+texture".
 Result<ShadowTest> ParseShadowTest(const std::string& name);
@@ -91,14 +100,12 @@ class Detector {
   Detector(std::unique_ptr<BackgroundModel> model, const DetectorOptions& options)
       : model_(std::move(model)), options_(options) {}
 
-  // Which pixel tests run: the colour test on a colour model; the texture test when asked for,
-  // and in the colour test's place on a grey model.
+  // Which pixel tests run on this model (EffectiveShadowTest).
   bool RunsColourTest() const {
-    return Has(options_.shadow, ShadowTest::kColour) && model_->Channels() == 3;
+    return Has(EffectiveShadowTest(options_.shadow, model_->Channels()), ShadowTest::kColour);
   }
   bool RunsTextureTest() const {
-    return Has(options_.shadow, ShadowTest::kTexture) ||
-           (Has(options_.shadow, ShadowTest::kColour) && model_->Channels() == 1);
+    return Has(EffectiveShadowTest(options_.shadow, model_->Channels()), ShadowTest::kTexture);
   }
 
   // The colour and texture tests on one blob (the background already fetched over it); what is

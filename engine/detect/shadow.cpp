@@ -93,31 +93,21 @@ int RemoveColourShadow(const cv::Mat& frame, const cv::Mat& background, const cv
   // Without divisions: min <= ip / bq <= max is min bq <= ip <= max bq, and
   // sum |p/ip - q/bq| <= c is sum |p bq - q ip| <= c ip bq.
   int cleared = 0;
-  const int channels = frame.channels();
-  const double min_b = options.min_brightness;
-  const double max_b = options.max_brightness;
-  const double max_c = options.max_chroma;
   for (int y = 0; y < roi.height; ++y) {
     std::uint8_t* m = blob->ptr<std::uint8_t>(y);
-    const std::uint8_t* in = frame.ptr<std::uint8_t>(roi.y + y) + roi.x * channels;
-    const std::uint8_t* bg = background.ptr<std::uint8_t>(roi.y + y) + roi.x * channels;
+    const std::uint8_t* in = frame.ptr<std::uint8_t>(roi.y + y) + roi.x * 3;
+    const std::uint8_t* bg = background.ptr<std::uint8_t>(roi.y + y) + roi.x * 3;
     for (int x = 0; x < roi.width; ++x) {
       if (m[x] == 0) continue;
-      const std::uint8_t* p = in + x * channels;
-      const std::uint8_t* q = bg + x * channels;
-      int ip = 0;
-      int bq = 0;
-      for (int c = 0; c < channels; ++c) {
-        ip += p[c];
-        bq += q[c];
-      }
-      if (bq < 3 * channels) continue;  // a black background says nothing
-      if (ip < min_b * bq || ip > max_b * bq) continue;
-      if (channels == 3) {
-        int chroma = 0;
-        for (int c = 0; c < 3; ++c) chroma += std::abs(p[c] * bq - q[c] * ip);
-        if (chroma > max_c * ip * bq) continue;
-      }
+      const std::uint8_t* p = in + x * 3;
+      const std::uint8_t* q = bg + x * 3;
+      const int ip = p[0] + p[1] + p[2];
+      const int bq = q[0] + q[1] + q[2];
+      if (bq < 9) continue;  // a black background says nothing
+      if (ip < options.min_brightness * bq || ip > options.max_brightness * bq) continue;
+      int chroma = 0;
+      for (int c = 0; c < 3; ++c) chroma += std::abs(p[c] * bq - q[c] * ip);
+      if (chroma > options.max_chroma * ip * bq) continue;
       m[x] = 0;
       ++cleared;
     }

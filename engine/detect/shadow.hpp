@@ -13,7 +13,8 @@
 // 2003): a shadow darkens the background without changing its chromaticity, so a foreground pixel
 // I over background B is shadow when
 //   min_brightness <= |I| / |B| <= max_brightness   and   |I/|I| - B/|B|| <= max_chroma
-// (|.| the L1 norm over B, G, R; in grey only the brightness ratio applies).
+// (|.| the L1 norm over B, G, R; on BGR images only: in grey it would be a brightness ratio alone,
+// which cuts dark clothing, and the texture test serves instead).
 //
 // The texture test works on grey images, where the colour test has only the brightness ratio and
 // so cannot tell a dark shirt from a shadow. A cast shadow darkens the ground but keeps its
@@ -88,7 +89,7 @@ double BandMovingShare(const cv::Mat& blob, const cv::Rect& roi, const cv::Mat& 
                        const cv::Mat& previous_grey, const BandShadowOptions& options);
 
 // Clears the shadow pixels of `blob` (CV_8UC1 over `roi`). `frame` and `background` are whole
-// images with the same channels (1 or 3). Returns how many pixels it cleared.
+// BGR images. Returns how many pixels it cleared.
 int RemoveColourShadow(const cv::Mat& frame, const cv::Mat& background, const cv::Rect& roi,
                        const ColourShadowOptions& options, cv::Mat* blob);
 

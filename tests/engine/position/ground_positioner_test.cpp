@@ -118,13 +118,22 @@ namespace {
 
 // Foot and head of an upright person of the assumed height: the combined point is the truth, and
 // steadier than the foot alone.
+// The foot and head pixels of a person 1.7 m tall standing at `foot` in Camera()'s view.
+struct Upright {
+  explicit Upright(const calib::CameraModel& cam, Eigen::Vector3d at = {-1, 15, 0})
+      : foot(at),
+        foot_px(cam.Project(at).value()),
+        head_px(cam.Project(at + Eigen::Vector3d(0, 0, 1.7)).value()) {}
+  Eigen::Vector3d foot;
+  Eigen::Vector2d foot_px;
+  Eigen::Vector2d head_px;
+};
+
 TEST(GroundPositioner, UprightTargetsUseTheHeadToo) {
   auto p = GroundPositioner::Create(Camera(), {});
   ASSERT_TRUE(p.ok());
   const calib::CameraModel& cam = p->calibration().camera;
-  const Eigen::Vector3d foot(-1, 15, 0);
-  const Eigen::Vector2d foot_px = cam.Project(foot).value();
-  const Eigen::Vector2d head_px = cam.Project(foot + Eigen::Vector3d(0, 0, 1.7)).value();
+  const auto [foot, foot_px, head_px] = Upright(cam);
   auto alone = p->Locate(foot_px);
   auto both = p->LocateUpright(foot_px, head_px, 1.7, 0.1);
   ASSERT_TRUE(alone.ok());
@@ -147,9 +156,7 @@ TEST(GroundPositioner, UprightNoisePerAxisStretchesAlongTheLineOfSight) {
   auto p = GroundPositioner::Create(Camera(), {});
   ASSERT_TRUE(p.ok());
   const calib::CameraModel& cam = p->calibration().camera;
-  const Eigen::Vector3d foot(-1, 15, 0);
-  const Eigen::Vector2d foot_px = cam.Project(foot).value();
-  const Eigen::Vector2d head_px = cam.Project(foot + Eigen::Vector3d(0, 0, 1.7)).value();
+  const auto [foot, foot_px, head_px] = Upright(cam);
   auto scalar = p->LocateUpright(foot_px, head_px, 1.7, 0.1, 2.0);
   auto equal = p->LocateUpright(foot_px, head_px, 1.7, 0.1, Eigen::Vector2d(2.0, 2.0));
   ASSERT_TRUE(scalar.ok() && equal.ok());
