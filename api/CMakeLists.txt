@@ -3,13 +3,18 @@
 add_library(campos_api
   api.cpp
   calibration_json.cpp
+  calibration_resource.cpp
   camera.cpp
   cameras_resource.cpp
+  correspondence_json.cpp
   health_resource.cpp
   http.cpp
+  live_resource.cpp
   openapi.cpp
   problem.cpp
   router.cpp
+  stream_messages.cpp
+  tracks_resource.cpp
   vanishing_json.cpp
 )
 add_library(campos::api ALIAS campos_api)

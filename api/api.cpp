@@ -73,10 +73,16 @@ bool ApiOptions::IsValid(std::string* error) const {
 }
 
 Api::Api(CameraRepository* cameras, ReadinessCheck readiness, ApiOptions options)
-    : options_(std::move(options)) {
-  AddHealthRoutes(&router_, std::move(readiness));
+    : Api(ApiServices{cameras, nullptr, nullptr, nullptr, std::move(readiness)},
+          std::move(options)) {}
+
+Api::Api(const ApiServices& services, ApiOptions options) : options_(std::move(options)) {
+  AddHealthRoutes(&router_, services.readiness);
   AddOpenApiRoute(&router_);
-  AddCameraRoutes(&router_, cameras);
+  if (services.cameras != nullptr) AddCameraRoutes(&router_, services.cameras);
+  AddCalibrationRoutes(&router_, services);
+  AddTrackRoutes(&router_, services);
+  AddLiveRoutes(&router_, services);
 }
 
 bool Api::Authorized(const Request& request) const {
@@ -101,7 +107,10 @@ Response Api::Handle(const Request& request) const {
     r.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"campos\"");
     return r;
   }
-  if (HasBody(request.method) && !IsJsonMediaType(request.Header("Content-Type"))) {
+  // A POST without a body (an action such as .../activate) needs no media type.
+  if (HasBody(request.method) &&
+      !(request.body.empty() && request.Header("Content-Type").empty()) &&
+      !IsJsonMediaType(request.Header("Content-Type"))) {
     std::string_view got = request.Header("Content-Type");
     return Problem(ProblemKind::kUnsupportedMedia,
                    "the body must be application/json, not " +

@@ -31,10 +31,25 @@ struct ApiOptions {
 // Says whether the service can serve: the database is open and migrated. Called by /readyz.
 using ReadinessCheck = std::function<engine::Status()>;
 
+class CalibrationRepository;  // api/calibration_repository.hpp
+class TrackRepository;        // api/track_repository.hpp
+class LiveView;               // api/live_view.hpp
+
+// What the API reaches behind its resources. Each must outlive the Api and be thread-safe. A null
+// one leaves its routes out (a unit test of one resource needs only that resource's store).
+struct ApiServices {
+  CameraRepository* cameras = nullptr;
+  CalibrationRepository* calibrations = nullptr;
+  TrackRepository* tracks = nullptr;
+  LiveView* live = nullptr;  // the running cameras: status, snapshots, metrics
+  ReadinessCheck readiness;
+};
+
 class Api {
  public:
   // `cameras` must outlive the Api.
   Api(CameraRepository* cameras, ReadinessCheck readiness, ApiOptions options);
+  Api(const ApiServices& services, ApiOptions options);
 
   Response Handle(const Request& request) const;
 
@@ -52,6 +67,10 @@ class Api {
 void AddCameraRoutes(Router* router, CameraRepository* cameras);
 void AddHealthRoutes(Router* router, ReadinessCheck readiness);
 void AddOpenApiRoute(Router* router);
+// Each adds the routes of the services it needs, when they are not null.
+void AddCalibrationRoutes(Router* router, const ApiServices& services);  // calibration_resource
+void AddTrackRoutes(Router* router, const ApiServices& services);        // tracks_resource
+void AddLiveRoutes(Router* router, const ApiServices& services);  // live_resource: status, ...
 
 // The OpenAPI 3.1 document of every endpoint above.
 const nlohmann::ordered_json& OpenApiDocument();

@@ -262,7 +262,10 @@ Status ValidateCameraUrl(std::string_view url) {
   }
   std::string_view path = url.substr(0, url.find('?'));
   if (IsVideoDevice(path)) return Status::Ok();
-  if (url.find("://") == std::string_view::npos && IsImageSequence(url)) return Status::Ok();
+  // An image sequence may carry options in a query string ("frames/%06d.jpg?fps=10").
+  if (url.find("://") == std::string_view::npos && IsImageSequence(url.substr(0, url.find('?')))) {
+    return Status::Ok();
+  }
   return InvalidArgument("'" + std::string(url.substr(0, 64)) +
                          "' is not a supported source: " + kAccepted);
 }

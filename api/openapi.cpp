@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api/api.hpp"
+#include "api/stream_messages.hpp"
 #include "engine/version.hpp"
 
 namespace campos::api {
@@ -40,12 +41,41 @@ constexpr const char* kDocument = R"json(
         }
       }
     },
+    "/metrics": {
+      "get": {
+        "summary": "Prometheus metrics: per camera fps, drops, processing and latency, reconnects; fusion; WebSocket clients and drops; database writes",
+        "operationId": "getMetrics",
+        "tags": ["health"],
+        "responses": {
+          "200": {"description": "The text exposition format, version 0.0.4", "content": {"text/plain": {"schema": {"type": "string"}}}}
+        }
+      }
+    },
     "/api/v1/openapi.json": {
       "get": {
         "summary": "This document",
         "operationId": "getOpenApi",
         "tags": ["meta"],
         "responses": {"200": {"description": "The OpenAPI 3.1 document", "content": {"application/json": {"schema": {"type": "object"}}}}}
+      }
+    },
+    "/api/v1/stream": {
+      "get": {
+        "summary": "Live world positions, camera states and track ends over a WebSocket",
+        "description": "Connect with a WebSocket (GET with `Upgrade: websocket`, RFC 6455). The server sends JSON text messages, each with `type` and `time` (Unix ms, UTC): `positions` (StreamPositions, at the service's rate), `camera` (StreamCamera, each camera's state first, then on every change), `track_end` (StreamTrackEnd), and answers to the client's `subscribe` (StreamSubscribe) with `subscribed` (StreamSubscribed) or `error` (StreamError, the old filter stays). A client that falls behind gets only the newest positions; one that stays behind is closed with 1008 `too slow`; on shutdown the server closes with 1001. The server pings an idle client and closes a connection that does not answer. Client messages are limited to 4096 bytes. When the server has an API token the stream needs it, as `Authorization: Bearer <token>` or `?token=` (browsers cannot set headers on a WebSocket).",
+        "operationId": "openStream",
+        "tags": ["stream"],
+        "security": [{"bearer": []}, {"token": []}, {}],
+        "parameters": [
+          {"name": "camera", "in": "query", "required": false, "description": "Only targets seen by one of these cameras (and only their camera messages): ids separated by commas; repeatable", "schema": {"type": "string", "pattern": "^[0-9]+(,[0-9]+)*$"}, "example": "1,3"},
+          {"name": "bbox", "in": "query", "required": false, "description": "Only targets inside min_x,min_y,max_x,max_y (metres, world frame, edges included)", "schema": {"type": "string"}, "example": "0,0,10,5"},
+          {"name": "token", "in": "query", "required": false, "description": "The API token, for clients that cannot set headers", "schema": {"type": "string"}}
+        ],
+        "responses": {
+          "101": {"description": "Switching protocols: the WebSocket is open; messages are StreamMessage", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StreamMessage"}}}},
+          "400": {"$ref": "#/components/responses/BadRequest"},
+          "401": {"$ref": "#/components/responses/Unauthorized"}
+        }
       }
     },
     "/api/v1/cameras": {
@@ -117,11 +147,201 @@ constexpr const char* kDocument = R"json(
           "404": {"$ref": "#/components/responses/NotFound"}
         }
       }
+    },
+    "/api/v1/cameras/{id}/status": {
+      "parameters": [{"name": "id", "in": "path", "required": true, "schema": {"type": "integer", "minimum": 1}}],
+      "get": {
+        "summary": "A running camera's state, rates, drops and latency",
+        "operationId": "getCameraStatus",
+        "tags": ["cameras"],
+        "responses": {
+          "200": {"description": "Its status", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CameraStatus"}}}},
+          "404": {"$ref": "#/components/responses/NotFound"},
+          "503": {"$ref": "#/components/responses/Unavailable"}
+        }
+      }
+    },
+    "/api/v1/cameras/{id}/snapshot.jpg": {
+      "parameters": [{"name": "id", "in": "path", "required": true, "schema": {"type": "integer", "minimum": 1}}],
+      "get": {
+        "summary": "The camera's latest processed frame as JPEG",
+        "operationId": "getCameraSnapshot",
+        "tags": ["cameras"],
+        "parameters": [
+          {"name": "overlay", "in": "query", "required": false, "description": "Draw the detections (orange) and the tracks with their ids (green)", "schema": {"type": "boolean", "default": false}}
+        ],
+        "responses": {
+          "200": {"description": "The frame", "content": {"image/jpeg": {"schema": {"type": "string", "contentMediaType": "image/jpeg"}}}},
+          "400": {"$ref": "#/components/responses/BadRequest"},
+          "404": {"$ref": "#/components/responses/NotFound"},
+          "503": {"$ref": "#/components/responses/Unavailable"}
+        }
+      }
+    },
+    "/api/v1/cameras/{id}/calibration": {
+      "parameters": [{"name": "id", "in": "path", "required": true, "schema": {"type": "integer", "minimum": 1}}],
+      "get": {
+        "summary": "The camera's active calibration",
+        "operationId": "getCalibration",
+        "tags": ["calibrations"],
+        "responses": {
+          "200": {"description": "The active version, with its solver's report when it was solved", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StoredCalibration"}}}},
+          "404": {"$ref": "#/components/responses/NotFound"}
+        }
+      },
+      "put": {
+        "summary": "Upload a calibration: stored as the next version and made active",
+        "operationId": "putCalibration",
+        "tags": ["calibrations"],
+        "security": [{"bearer": []}, {}],
+        "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Calibration"}}}},
+        "responses": {
+          "201": {
+            "description": "Stored and active",
+            "headers": {"Location": {"description": "The active calibration's URL", "schema": {"type": "string"}}},
+            "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StoredCalibration"}}}
+          },
+          "400": {"$ref": "#/components/responses/BadRequest"},
+          "401": {"$ref": "#/components/responses/Unauthorized"},
+          "404": {"$ref": "#/components/responses/NotFound"},
+          "413": {"$ref": "#/components/responses/PayloadTooLarge"},
+          "415": {"$ref": "#/components/responses/UnsupportedMediaType"},
+          "422": {"$ref": "#/components/responses/Unprocessable"}
+        }
+      }
+    },
+    "/api/v1/cameras/{id}/calibration/history": {
+      "parameters": [{"name": "id", "in": "path", "required": true, "schema": {"type": "integer", "minimum": 1}}],
+      "get": {
+        "summary": "Every stored version of the camera's calibration, newest first",
+        "operationId": "getCalibrationHistory",
+        "tags": ["calibrations"],
+        "responses": {
+          "200": {"description": "The versions", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationHistory"}}}},
+          "404": {"$ref": "#/components/responses/NotFound"}
+        }
+      }
+    },
+    "/api/v1/cameras/{id}/calibration/{version}/activate": {
+      "parameters": [
+        {"name": "id", "in": "path", "required": true, "schema": {"type": "integer", "minimum": 1}},
+        {"name": "version", "in": "path", "required": true, "schema": {"type": "integer", "minimum": 1}}
+      ],
+      "post": {
+        "summary": "Make a stored version the active one (roll back or forward)",
+        "operationId": "activateCalibration",
+        "tags": ["calibrations"],
+        "security": [{"bearer": []}, {}],
+        "description": "Takes no body: send none (or {} as application/json).",
+        "responses": {
+          "200": {"description": "The version, now active", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StoredCalibration"}}}},
+          "401": {"$ref": "#/components/responses/Unauthorized"},
+          "404": {"$ref": "#/components/responses/NotFound"},
+          "415": {"$ref": "#/components/responses/UnsupportedMediaType"}
+        }
+      }
+    },
+    "/api/v1/cameras/{id}/calibration/solve": {
+      "parameters": [{"name": "id", "in": "path", "required": true, "schema": {"type": "integer", "minimum": 1}}],
+      "post": {
+        "summary": "Solve a calibration from control points or vanishing lines; with apply it is stored and made active",
+        "operationId": "solveCalibration",
+        "tags": ["calibrations"],
+        "security": [{"bearer": []}, {}],
+        "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationSolveRequest"}}}},
+        "responses": {
+          "200": {"description": "The calibration, the solver's summary and the quality report", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationSolveResult"}}}},
+          "400": {"$ref": "#/components/responses/BadRequest"},
+          "401": {"$ref": "#/components/responses/Unauthorized"},
+          "404": {"$ref": "#/components/responses/NotFound"},
+          "413": {"$ref": "#/components/responses/PayloadTooLarge"},
+          "415": {"$ref": "#/components/responses/UnsupportedMediaType"},
+          "422": {"$ref": "#/components/responses/Unprocessable"}
+        }
+      }
+    },
+    "/api/v1/tracks": {
+      "get": {
+        "summary": "Stored world tracks, filtered, a page at a time",
+        "operationId": "listTracks",
+        "tags": ["tracks"],
+        "description": "Tracks by ascending id. Coordinates are metres in the site's world frame (not WGS84). format=geojson gives a FeatureCollection (one LineString per track; a Point for a single point; null geometry when no point is in the window), format=csv one row per point; both carry at most 10000 points per track (properties.truncated says when more exist; GET /api/v1/tracks/{id} reads more). The next page is at next_cursor and in the Link header (rel=next).",
+        "parameters": [
+          {"name": "from", "in": "query", "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "Tracks that lasted until at least this time"},
+          {"name": "to", "in": "query", "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "Tracks that started at or before this time"},
+          {"name": "bbox", "in": "query", "schema": {"type": "string", "examples": ["-10,-10,25.5,40"]}, "description": "min_x,min_y,max_x,max_y in metres: some point of the track (within from..to) lies in the box"},
+          {"name": "camera", "in": "query", "schema": {"type": "integer", "minimum": 1}, "description": "Tracks this camera saw"},
+          {"name": "limit", "in": "query", "schema": {"type": "integer", "minimum": 1, "maximum": 1000, "default": 100}},
+          {"name": "cursor", "in": "query", "schema": {"type": "string"}, "description": "next_cursor of the previous page, unchanged"},
+          {"name": "format", "in": "query", "schema": {"$ref": "#/components/schemas/TrackFormat"}}
+        ],
+        "responses": {
+          "200": {
+            "description": "A page of tracks",
+            "headers": {"Link": {"description": "<...&cursor=...>; rel=\"next\" when another page follows", "schema": {"type": "string"}}},
+            "content": {
+              "application/json": {"schema": {"$ref": "#/components/schemas/TrackList"}},
+              "application/geo+json": {"schema": {"$ref": "#/components/schemas/TrackFeatureCollection"}},
+              "text/csv": {"schema": {"$ref": "#/components/schemas/TrackCsv"}}
+            }
+          },
+          "400": {"$ref": "#/components/responses/BadRequest"}
+        }
+      }
+    },
+    "/api/v1/tracks/{id}": {
+      "parameters": [{"name": "id", "in": "path", "required": true, "schema": {"type": "integer", "minimum": 1}}],
+      "get": {
+        "summary": "A stored track and its points",
+        "operationId": "getTrack",
+        "tags": ["tracks"],
+        "parameters": [
+          {"name": "from", "in": "query", "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "Only points at or after this time"},
+          {"name": "to", "in": "query", "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "Only points at or before this time"},
+          {"name": "max_points", "in": "query", "schema": {"type": "integer", "minimum": 1, "maximum": 100000, "default": 10000}, "description": "The earliest this many points; truncated says when more exist"},
+          {"name": "format", "in": "query", "schema": {"$ref": "#/components/schemas/TrackFormat"}}
+        ],
+        "responses": {
+          "200": {
+            "description": "The track",
+            "content": {
+              "application/json": {"schema": {"$ref": "#/components/schemas/TrackDetail"}},
+              "application/geo+json": {"schema": {"$ref": "#/components/schemas/TrackFeatureCollection"}},
+              "text/csv": {"schema": {"$ref": "#/components/schemas/TrackCsv"}}
+            }
+          },
+          "400": {"$ref": "#/components/responses/BadRequest"},
+          "404": {"$ref": "#/components/responses/NotFound"}
+        }
+      }
     }
   },
   "components": {
-    "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer", "description": "The server's --api-token"}},
+    "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer", "description": "The server's --api-token"},
+      "token": {"type": "apiKey", "in": "query", "name": "token", "description": "The server's --api-token as a query parameter (the stream only)"}},
     "schemas": {
+      "CameraStatus": {
+        "type": "object",
+        "properties": {
+          "id": {"type": "integer"},
+          "state": {"enum": ["connecting", "streaming", "stalled", "reconnecting", "failed", "disabled"]},
+          "since": {"type": ["string", "null"], "format": "date-time", "description": "When it entered this state"},
+          "last_error": {"type": "string", "description": "The last failure in words; kept after it recovers"},
+          "positioning": {"type": "boolean", "description": "It has a usable calibration: its targets reach the world"},
+          "positioning_error": {"type": "string", "description": "Why not, when not"},
+          "frame_size": {"type": ["object", "null"], "properties": {"width": {"type": "integer"}, "height": {"type": "integer"}}},
+          "fps_in": {"type": "number", "description": "Frames read per second, last 5 s"},
+          "fps_out": {"type": "number", "description": "Frames processed per second, last 5 s"},
+          "frames_in": {"type": "integer"},
+          "frames_processed": {"type": "integer"},
+          "frames_dropped": {"type": "integer", "description": "Read but not processed: processing fell behind and the oldest frames went"},
+          "reconnects": {"type": "integer"},
+          "processing_ms": {"type": "number", "description": "Pipeline time per frame, median of the last 200"},
+          "latency_ms": {"type": "number", "description": "Capture to the end of processing, median of the last 200"},
+          "last_frame": {"type": ["string", "null"], "format": "date-time"},
+          "tracks": {"type": "integer", "description": "Image tracks it follows now"}
+        }
+      },
       "Health": {
         "type": "object", "required": ["status", "version"],
         "properties": {"status": {"const": "ok"}, "version": {"type": "string"}}
@@ -175,6 +395,224 @@ constexpr const char* kDocument = R"json(
           "description": {"type": "string", "maxLength": 2048}
         }
       },
+      "StreamMessage": {
+        "description": "A message the server sends on /api/v1/stream",
+        "oneOf": [
+          {"$ref": "#/components/schemas/StreamPositions"}, {"$ref": "#/components/schemas/StreamCamera"},
+          {"$ref": "#/components/schemas/StreamTrackEnd"}, {"$ref": "#/components/schemas/StreamSubscribed"},
+          {"$ref": "#/components/schemas/StreamError"}
+        ],
+        "discriminator": {"propertyName": "type"}
+      },
+      "StreamPositions": {
+        "type": "object", "required": ["type", "time", "latest_capture", "targets"], "additionalProperties": false,
+        "properties": {
+          "type": {"const": "positions"},
+          "time": {"type": "integer", "description": "Unix ms, UTC"},
+          "latest_capture": {"type": "integer", "description": "Capture time (Unix ms) of the newest frame in these positions; 0 when none"},
+          "targets": {"type": "array", "items": {"$ref": "#/components/schemas/StreamTarget"}}
+        }
+      },
+      "StreamTarget": {
+        "type": "object", "required": ["id", "x", "y", "vx", "vy", "cov", "height", "cameras"], "additionalProperties": false,
+        "properties": {
+          "id": {"type": "integer", "description": "World track id"},
+          "x": {"type": "number", "description": "metres, world frame"},
+          "y": {"type": "number", "description": "metres, world frame"},
+          "vx": {"type": "number", "description": "metres per second"},
+          "vy": {"type": "number", "description": "metres per second"},
+          "cov": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3, "description": "Position covariance [xx, xy, yy], m^2"},
+          "height": {"type": ["number", "null"], "description": "metres; null when unknown"},
+          "cameras": {"type": "array", "items": {"type": "integer"}, "description": "The cameras that see it"}
+        }
+      },
+      "StreamCamera": {
+        "type": "object", "required": ["type", "time", "camera", "name", "state", "error"], "additionalProperties": false,
+        "properties": {
+          "type": {"const": "camera"},
+          "time": {"type": "integer"},
+          "camera": {"type": "integer"},
+          "name": {"type": "string"},
+          "state": {"enum": ["connecting", "streaming", "stalled", "reconnecting", "failed", "disabled"]},
+          "error": {"type": "string", "description": "The last error in words; empty when none"}
+        }
+      },
+      "StreamTrackEnd": {
+        "type": "object", "required": ["type", "time", "id", "start"], "additionalProperties": false,
+        "properties": {"type": {"const": "track_end"}, "time": {"type": "integer"}, "id": {"type": "integer"}, "start": {"type": "integer", "description": "Unix ms of the track's start"}}
+      },
+      "StreamSubscribe": {
+        "type": "object", "required": ["type"], "additionalProperties": false,
+        "description": "Sent by the client: replaces its filter (absent or null: everything)",
+        "properties": {
+          "type": {"const": "subscribe"},
+          "cameras": {"type": ["array", "null"], "items": {"type": "integer", "minimum": 1}, "minItems": 1},
+          "bbox": {"type": ["array", "null"], "items": {"type": "number"}, "minItems": 4, "maxItems": 4, "description": "[min_x, min_y, max_x, max_y], metres"}
+        }
+      },
+      "StreamSubscribed": {
+        "type": "object", "required": ["type", "time", "cameras", "bbox"], "additionalProperties": false,
+        "properties": {
+          "type": {"const": "subscribed"}, "time": {"type": "integer"},
+          "cameras": {"type": ["array", "null"], "items": {"type": "integer"}},
+          "bbox": {"type": ["array", "null"], "items": {"type": "number"}}
+        }
+      },
+      "StreamError": {
+        "type": "object", "required": ["type", "time", "message"], "additionalProperties": false,
+        "properties": {"type": {"const": "error"}, "time": {"type": "integer"}, "message": {"type": "string"}}
+      },
+      "ImageSize": {
+        "type": "object", "required": ["width", "height"], "additionalProperties": false,
+        "properties": {"width": {"type": "integer", "minimum": 1, "maximum": 100000}, "height": {"type": "integer", "minimum": 1, "maximum": 100000}},
+        "description": "Pixels; must be the camera's frame size once it streams"
+      },
+      "Calibration": {
+        "type": "object",
+        "required": ["version", "image_size", "intrinsics", "distortion", "camera_from_world"],
+        "description": "campos's calibration JSON, schema version 1. X_c = R X_w + t (camera_from_world; metres, world Z up); pixels with (0, 0) the centre of the top-left pixel. R must be a rotation (orthonormal, det +1, to 1e-6), fx and fy positive, every number finite. summary and quality (as the solve writes them) are accepted and ignored.",
+        "properties": {
+          "version": {"const": 1},
+          "source": {"type": "string", "description": "How it was made (free text)"},
+          "image_size": {"$ref": "#/components/schemas/ImageSize"},
+          "intrinsics": {"type": "object", "required": ["fx", "fy", "cx", "cy"], "additionalProperties": false,
+            "properties": {"fx": {"type": "number", "exclusiveMinimum": 0}, "fy": {"type": "number", "exclusiveMinimum": 0}, "cx": {"type": "number"}, "cy": {"type": "number"}, "skew": {"type": "number", "default": 0}}},
+          "distortion": {"type": "object", "required": ["model"], "additionalProperties": false,
+            "properties": {"model": {"enum": ["none", "opencv", "tsai"]}, "k1": {"type": "number"}, "k2": {"type": "number"}, "p1": {"type": "number"}, "p2": {"type": "number"}, "k3": {"type": "number"}}},
+          "camera_from_world": {"type": "object", "required": ["rotation", "translation_m"], "additionalProperties": false,
+            "properties": {
+              "rotation": {"type": "array", "minItems": 3, "maxItems": 3, "items": {"type": "array", "minItems": 3, "maxItems": 3, "items": {"type": "number"}}},
+              "translation_m": {"type": "array", "minItems": 3, "maxItems": 3, "items": {"type": "number"}}}},
+          "ground_z_m": {"type": "number", "default": 0},
+          "camera_centre_m": {"type": "array", "items": {"type": "number"}, "description": "Derived: written, ignored on reading"},
+          "summary": {"type": "object"},
+          "quality": {"type": "object"}
+        }
+      },
+      "StoredCalibration": {
+        "type": "object",
+        "required": ["camera_id", "version", "active", "method", "created_at", "calibration"],
+        "additionalProperties": false,
+        "properties": {
+          "camera_id": {"type": "integer", "minimum": 1},
+          "version": {"type": "integer", "minimum": 1, "description": "1, 2, ... per camera"},
+          "active": {"type": "boolean", "description": "At most one version per camera is active"},
+          "method": {"type": "string", "examples": ["upload", "points", "vanishing"]},
+          "created_at": {"type": "string", "format": "date-time"},
+          "calibration": {"$ref": "#/components/schemas/Calibration"},
+          "summary": {"type": "object", "description": "The solver's summary, when it was solved"},
+          "quality": {"type": "object", "description": "The quality report, when it was solved"},
+          "vanishing": {"type": "object", "description": "The vanishing points, when solved from vanishing lines"}
+        }
+      },
+      "CalibrationHistory": {
+        "type": "object", "required": ["camera_id", "active_version", "calibrations"], "additionalProperties": false,
+        "properties": {
+          "camera_id": {"type": "integer", "minimum": 1},
+          "active_version": {"type": ["integer", "null"]},
+          "calibrations": {"type": "array", "items": {"$ref": "#/components/schemas/StoredCalibration"}, "description": "Newest first"}
+        }
+      },
+      "Correspondence": {
+        "type": "object", "required": ["u", "v", "x", "y", "z"], "additionalProperties": false,
+        "description": "A pixel (u, v) and its world point (x, y, z), metres, Z up",
+        "properties": {"u": {"type": "number"}, "v": {"type": "number"}, "x": {"type": "number"}, "y": {"type": "number"}, "z": {"type": "number"}, "name": {"type": "string"}}
+      },
+      "KnownSegment": {
+        "type": "object", "required": ["a_px", "b_px", "length_m"], "additionalProperties": false,
+        "description": "A known length checked in the quality report: both ends on the ground, or (vertical) b straight above a",
+        "properties": {
+          "a_px": {"type": "array", "minItems": 2, "maxItems": 2, "items": {"type": "number"}},
+          "b_px": {"type": "array", "minItems": 2, "maxItems": 2, "items": {"type": "number"}},
+          "length_m": {"type": "number", "exclusiveMinimum": 0},
+          "vertical": {"type": "boolean", "default": false},
+          "name": {"type": "string"}
+        }
+      },
+      "CalibrationSolveRequest": {
+        "type": "object", "required": ["method", "image_size"], "additionalProperties": false,
+        "description": "The inputs of `campos calibrate points` (correspondences, intrinsics, ransac, threshold_px, ground_z_m) or `campos calibrate vanishing` (lines: the same JSON as its --lines file). A solver failure (too few or degenerate inputs) is a 422 and stores nothing.",
+        "properties": {
+          "method": {"enum": ["points", "vanishing"]},
+          "image_size": {"$ref": "#/components/schemas/ImageSize"},
+          "correspondences": {"type": "array", "items": {"$ref": "#/components/schemas/Correspondence"}, "description": "points: >= 4 (with intrinsics, or all on one horizontal plane), else >= 6"},
+          "intrinsics": {"$ref": "#/components/schemas/Calibration"},
+          "ransac": {"type": "boolean", "default": false},
+          "threshold_px": {"type": "number", "default": 4},
+          "ground_z_m": {"type": "number", "default": 0},
+          "lines": {"type": "object", "description": "vanishing: {x: [[u1,v1,u2,v2],...], y: [...], z: [...] (optional), origin_px: [u,v], reference: {axis, segment_px, length_m} or {camera_height_m}}"},
+          "check": {"type": "array", "items": {"$ref": "#/components/schemas/Correspondence"}, "description": "Independent points: the quality report is over them"},
+          "segments": {"type": "array", "items": {"$ref": "#/components/schemas/KnownSegment"}},
+          "apply": {"type": "boolean", "default": false, "description": "Store the result as the next version and make it active"}
+        }
+      },
+      "CalibrationSolveResult": {
+        "type": "object", "required": ["calibration", "summary", "quality", "applied"], "additionalProperties": false,
+        "properties": {
+          "calibration": {"$ref": "#/components/schemas/Calibration"},
+          "summary": {"type": "object", "description": "termination, message, iterations, initial_rms_px, final_rms_px, rejected, warnings"},
+          "quality": {"type": "object", "description": "rms_px, max_px, rms_ground_m, points, segments, error_grid"},
+          "vanishing": {"type": "object", "description": "method vanishing: the vanishing points and uncertainties"},
+          "applied": {"type": "boolean"},
+          "version": {"type": "integer", "minimum": 1, "description": "The stored version, when applied"}
+        }
+      },
+      "TimeParameter": {
+        "type": "string", "description": "Unix milliseconds, or RFC 3339 with a zone (Z or +hh:mm)",
+        "examples": ["1797052833120", "2026-12-12T05:20:33.120Z"]
+      },
+      "TrackFormat": {"type": "string", "enum": ["json", "geojson", "csv"], "default": "json"},
+      "TrackSummary": {
+        "type": "object", "required": ["id", "start", "end", "last", "cameras", "point_count", "bbox"],
+        "properties": {
+          "id": {"type": "integer", "minimum": 1, "description": "The world track id, unique across restarts"},
+          "start": {"type": "string", "format": "date-time", "description": "First stored point"},
+          "end": {"type": ["string", "null"], "format": "date-time", "description": "When the track ended; null while it is live"},
+          "last": {"type": "string", "format": "date-time", "description": "Last stored point"},
+          "cameras": {"type": "array", "items": {"type": "integer"}, "description": "Every camera that saw it"},
+          "point_count": {"type": "integer", "minimum": 0},
+          "bbox": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4, "description": "min_x, min_y, max_x, max_y of its points, metres, world frame"}
+        }
+      },
+      "TrackPoint": {
+        "type": "object", "required": ["t", "x", "y", "cov", "height", "cameras"],
+        "properties": {
+          "t": {"type": "string", "format": "date-time"},
+          "x": {"type": "number", "description": "metres, world frame"},
+          "y": {"type": "number", "description": "metres, world frame"},
+          "cov": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3, "description": "position covariance xx, xy, yy in m^2"},
+          "height": {"type": ["number", "null"], "description": "metres; null when unknown"},
+          "cameras": {"type": "array", "items": {"type": "integer"}, "description": "The cameras behind this position"}
+        }
+      },
+      "TrackList": {
+        "type": "object", "required": ["tracks", "next_cursor"],
+        "properties": {
+          "tracks": {"type": "array", "items": {"$ref": "#/components/schemas/TrackSummary"}},
+          "next_cursor": {"type": ["string", "null"], "description": "Pass as cursor for the next page; null on the last"}
+        }
+      },
+      "TrackDetail": {
+        "allOf": [{"$ref": "#/components/schemas/TrackSummary"}],
+        "type": "object", "required": ["points", "truncated"],
+        "properties": {
+          "points": {"type": "array", "items": {"$ref": "#/components/schemas/TrackPoint"}, "description": "In time order"},
+          "truncated": {"type": "boolean", "description": "More points matched than max_points"}
+        }
+      },
+      "TrackFeatureCollection": {
+        "type": "object", "required": ["type", "campos:frame", "features"],
+        "description": "GeoJSON (RFC 7946) in the site's metric world frame by prior agreement (RFC 7946 section 4): coordinates are [x, y] in metres, NOT WGS84 longitude/latitude. Each Feature's properties are the TrackSummary plus times (one per coordinate) and truncated.",
+        "properties": {
+          "type": {"const": "FeatureCollection"},
+          "campos:frame": {"type": "object", "description": "Says the frame and units: crs, units (m), description"},
+          "features": {"type": "array", "items": {"type": "object"}}
+        }
+      },
+      "TrackCsv": {
+        "type": "string",
+        "description": "RFC 4180, CRLF lines, a header row then one row per point: track_id,t_ms,x,y,cov_xx,cov_xy,cov_yy,height,cameras (height empty when unknown; several cameras are quoted, \"1,3\")"
+      },
       "Problem": {
         "type": "object", "required": ["type", "title", "status", "detail"],
         "description": "RFC 9457 problem details",
@@ -196,6 +634,7 @@ constexpr const char* kDocument = R"json(
       "Conflict": {"description": "The name is taken", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "PayloadTooLarge": {"description": "The body is over 1 MiB", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "UnsupportedMediaType": {"description": "The body is not application/json", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
+      "Unprocessable": {"description": "Understood, but not usable: an invalid calibration, an image size other than the camera's, a solve that fails; the problem names the field", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "Unavailable": {"description": "Not ready", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}}
     }
   }
@@ -217,6 +656,9 @@ void AddOpenApiRoute(Router* router) {
   router->Add(
       "GET", std::string(kApiPrefix) + "/openapi.json",
       [](const Request&, const PathParams&) { return JsonResponse(200, OpenApiDocument()); });
+  // The stream's WebSocket is upgraded by the transport before the Api sees a request; its
+  // route here answers a plain GET, and keeps the document and the router in agreement.
+  AddStreamRoutes(router);
 }
 
 }  // namespace campos::api

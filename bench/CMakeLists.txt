@@ -24,3 +24,17 @@ target_link_libraries(sim_render PRIVATE campos::engine campos_warnings)
 
 add_executable(sim_accuracy sim_accuracy.cpp)
 target_link_libraries(sim_accuracy PRIVATE campos::engine campos_warnings)
+
+# The live service end to end (scripts/bench-service): runs the real `campos` binary, with the
+# tests' process, HTTP and WebSocket helpers.
+add_executable(service_bench
+  service_bench.cpp
+  ${PROJECT_SOURCE_DIR}/tests/support/campos_process.cpp
+  ${PROJECT_SOURCE_DIR}/tests/support/http_client.cpp
+  ${PROJECT_SOURCE_DIR}/tests/support/ws_client.cpp
+)
+target_link_libraries(service_bench PRIVATE
+  ${OpenCV_LIBS} nlohmann_json::nlohmann_json Threads::Threads Boost::headers campos_warnings)
+target_include_directories(service_bench PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(service_bench PRIVATE CAMPOS_BINARY="$<TARGET_FILE:campos>")
+add_dependencies(service_bench campos)

@@ -21,6 +21,7 @@ add_library(campos_engine
   fuse/similarity.cpp
   fuse/reporting.cpp
   fuse/world_tracker.cpp
+  pipeline/camera_pipeline.cpp
   position/ground_positioner.cpp
   sim/ground.cpp
   sim/live_scene.cpp

@@ -6,17 +6,40 @@ campos_embed_migrations(
   DIRECTORY ${PROJECT_SOURCE_DIR}/migrations
   FILES
     0001_cameras.sql
+    0002_calibrations.sql
+    0003_tracks.sql
+)
+
+include(${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake)
+# The demo's PETS calibration and the live page at /, carried by the binary.
+campos_embed_files(
+  OUTPUT ${CMAKE_BINARY_DIR}/generated/server/demo_files.cpp
+  FUNCTION DemoFile
+  BASE ${PROJECT_SOURCE_DIR}/tests/data/calib/pets2009
+  FILES View_001.xml
+)
+campos_embed_files(
+  OUTPUT ${CMAKE_BINARY_DIR}/generated/server/web_files.cpp
+  FUNCTION WebFile
+  BASE ${PROJECT_SOURCE_DIR}/web
+  FILES live.html
 )
 
 add_library(campos_server
   calibrate_command.cpp
+  calibration_store.cpp
   camera_store.cpp
   cli.cpp
   config.cpp
+  demo.cpp
   detect_command.cpp
   eval_command.cpp
   fuse_command.cpp
   http_server.cpp
+  ingest/camera_capture.cpp
+  ingest/frame_source.cpp
+  ingest/source_url.cpp
+  live_service.cpp
   log.cpp
   migrations.cpp
   offline_io.cpp
@@ -24,8 +47,13 @@ add_library(campos_server
   serve.cpp
   simulate_command.cpp
   sqlite.cpp
+  stream_hub.cpp
   track_command.cpp
+  track_store.cpp
+  track_writer.cpp
   ${CMAKE_BINARY_DIR}/generated/server/migrations_embedded.cpp
+  ${CMAKE_BINARY_DIR}/generated/server/demo_files.cpp
+  ${CMAKE_BINARY_DIR}/generated/server/web_files.cpp
 )
 add_library(campos::server ALIAS campos_server)
 target_link_libraries(campos_server

@@ -1,6 +1,7 @@
 #include "server/config.hpp"
 
 #include <charconv>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <thread>
@@ -20,6 +21,18 @@ const std::vector<OptionSpec> kServeOptions = {
     {"api-token", "CAMPOS_API_TOKEN", "TOKEN",
      "require 'Authorization: Bearer TOKEN' on every mutating request", "none"},
     {"log-level", "CAMPOS_LOG_LEVEL", "LEVEL", "debug, info, warn or error", "info"},
+    {"workers", "CAMPOS_WORKERS", "N", "processing threads for the cameras (1-256)",
+     "one per core"},
+    {"stream-rate", "CAMPOS_STREAM_RATE", "HZ",
+     "positions messages per second on /api/v1/stream, and stored points (0.1-100)", "10"},
+    {"retention-days", "CAMPOS_RETENTION_DAYS", "DAYS",
+     "delete stored track points older than this (0: keep them all)", "30"},
+    {"demo", "CAMPOS_DEMO", "true|false",
+     "when the database has no cameras, register the demo site (simulated cameras, and PETS "
+     "2009 View_001 when its video is found)",
+     "false"},
+    {"demo-video", "CAMPOS_DEMO_VIDEO", "PATH", "the PETS 2009 View_001 video for the demo",
+     "build/data/vtest.avi beside the binary's build"},
     {"config", "CAMPOS_CONFIG", "FILE",
      "config file of 'key = value' lines (keys: the long options)", "none"},
 };
@@ -66,6 +79,39 @@ Status Apply(const OptionSpec& option, const std::string& value, const std::stri
         return bad("the API token must be printable ASCII without spaces");
     }
     config->api_token = value;
+  } else if (flag == "workers") {
+    int n = 0;
+    auto [end, ec] = std::from_chars(value.data(), value.data() + value.size(), n);
+    if (ec != std::errc() || end != value.data() + value.size() || n < 1 || n > 256) {
+      return bad("workers must be a number from 1 to 256, not '" + value + "'");
+    }
+    config->workers = n;
+  } else if (flag == "stream-rate" || flag == "retention-days") {
+    char* end = nullptr;
+    double v = std::strtod(value.c_str(), &end);
+    bool number = !value.empty() && end == value.c_str() + value.size();
+    if (flag == "stream-rate") {
+      if (!number || !(v >= 0.1 && v <= 100)) {
+        return bad("stream-rate must be a number from 0.1 to 100 (per second), not '" + value +
+                   "'");
+      }
+      config->stream_rate_hz = v;
+    } else {
+      if (!number || !(v >= 0 && v <= 36500)) {
+        return bad("retention-days must be a number from 0 to 36500, not '" + value + "'");
+      }
+      config->retention_days = v;
+    }
+  } else if (flag == "demo") {
+    if (value == "true" || value == "1" || value == "yes" || value == "on") {
+      config->demo = true;
+    } else if (value == "false" || value == "0" || value == "no" || value == "off") {
+      config->demo = false;
+    } else {
+      return bad("demo must be true or false, not '" + value + "'");
+    }
+  } else if (flag == "demo-video") {
+    config->demo_video = value;
   } else if (flag == "log-level") {
     auto level = ParseLogLevel(value);
     if (!level) return bad("log level must be debug, info, warn or error, not '" + value + "'");
@@ -123,6 +169,12 @@ Result<ServeCommandLine> ResolveServeConfig(const ConfigInputs& inputs) {
       has_value = true;
     }
     if (FindOption(name) == nullptr) return InvalidArgument("unknown option '--" + name + "'");
+    // --demo alone means --demo=true.
+    if (!has_value && name == "demo" &&
+        (i + 1 >= inputs.args.size() || inputs.args[i + 1].rfind("--", 0) == 0)) {
+      value = "true";
+      has_value = true;
+    }
     if (!has_value) {
       if (i + 1 >= inputs.args.size())
         return InvalidArgument("option '--" + name + "' needs a value");

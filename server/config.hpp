@@ -21,6 +21,11 @@ struct ServeConfig {
   int threads = 0;        // HTTP threads; 0: one per core
   std::string api_token;  // empty: no token required
   LogLevel log_level = LogLevel::kInfo;
+  int workers = 0;             // processing threads for the cameras; 0: one per core
+  double stream_rate_hz = 10;  // positions messages (and stored points) per second
+  double retention_days = 30;  // track points older than this are deleted; 0: kept
+  bool demo = false;           // register the demo site when the database has no cameras
+  std::string demo_video;      // PETS 2009 View_001 for the demo; empty: look in build/data
 
   // True when listen_host can only be reached from this machine.
   bool ListensOnLoopbackOnly() const;

@@ -13,6 +13,7 @@
 #include "engine/eval/mot_metrics.hpp"
 #include "engine/fuse/reporting.hpp"
 #include "engine/fuse/world_tracker.hpp"
+#include "engine/pipeline/camera_pipeline.hpp"
 #include "engine/position/ground_positioner.hpp"
 #include "engine/track/tracker.hpp"
 #include "server/config.hpp"  // ReadTextFile
@@ -158,9 +159,10 @@ int RunFuse(const std::vector<std::string>& args) {
   std::string out_path;
   double fps = 10;
   int min_hits = 1;
-  double foot_sigma_px = 1;
-  double foot_sigma_rel = 0.0;
-  double upright_height = 1.7;
+  engine::pipeline::ObservationOptions observation;
+  double& foot_sigma_px = observation.foot_sigma_px;
+  double& foot_sigma_rel = observation.foot_sigma_rel;
+  double& upright_height = observation.upright_height_m;
   engine::fuse::ReportOptions report;
   engine::fuse::FusionOptions fusion;
   for (std::size_t i = 0; i < args.size(); ++i) {
@@ -287,7 +289,6 @@ int RunFuse(const std::vector<std::string>& args) {
   long refused = 0;
   long clipped = 0;
   long outside = 0;
-  constexpr float kEdgePx = 2;
   for (long frame = first; frame <= last; ++frame) {
     const double t = static_cast<double>(frame - 1) / fps;
     for (std::size_t k = 0; k < cameras->size(); ++k) {
@@ -302,48 +303,19 @@ int RunFuse(const std::vector<std::string>& args) {
         // ground, where all cameras' evidence meets. Tracks not updated by a detection now
         // (coasting, standing) give no observation.
         if (tr.detection < 0) continue;
-        const cv::Rect2f& b = boxes[static_cast<std::size_t>(tr.detection)];
-        // A box cut by the image's bottom edge has no foot in view: its ground point would be
-        // wrong, so it gives no observation.
-        const cv::Size size = cam.calibration.camera.image_size;
-        if (b.y + b.height >= static_cast<float>(size.height) - kEdgePx) {
-          ++clipped;
-          continue;
-        }
-        const Eigen::Vector2d foot(b.x + b.width / 2.0, b.y + b.height);
-        const Eigen::Vector2d head(b.x + b.width / 2.0, b.y);
-        auto m = positioners[k].Measure(foot, head, b.width);
-        if (!m.ok()) {
-          ++refused;
-          continue;
-        }
-        if (!bounds.Contains(m->ground.xy_m)) {
+        bool was_clipped = false;
+        bool was_refused = false;
+        auto o = engine::pipeline::ObserveBox(positioners[k], observation,
+                                              boxes[static_cast<std::size_t>(tr.detection)], tr.id,
+                                              cam.name, t, &was_clipped, &was_refused);
+        clipped += was_clipped;
+        refused += was_refused;
+        if (!o) continue;
+        if (!bounds.Contains(o->xy_m)) {
           ++outside;
           continue;
         }
-        engine::fuse::WorldObservation o;
-        o.time_s = t;
-        o.camera = cam.name;
-        o.local_track_id = tr.id;
-        // The pixel noise per axis: a floor, or a share of the box's side (a detector's box edges
-        // err in proportion to the box): the centre column with the side edges (their mean:
-        // 1/sqrt(2) of one edge), the bottom and top rows with the height. The foot-only
-        // fallback below takes the row's, the larger, on both axes.
-        const Eigen::Vector2d sigma(
-            std::max(foot_sigma_px, foot_sigma_rel * b.width / std::sqrt(2.0)),
-            std::max(foot_sigma_px, foot_sigma_rel * b.height));
-        o.xy_m = m->ground.xy_m;
-        o.covariance_m2 = m->ground.covariance_m2 * sigma.y() * sigma.y();
-        if (upright_height > 0) {
-          auto u = positioners[k].LocateUpright(foot, head, upright_height, 0.1, sigma);
-          if (u.ok()) {
-            o.xy_m = u->xy_m;
-            o.covariance_m2 = u->covariance_m2;
-          }
-        }
-        o.height_m = m->height_m;
-        o.width_m = m->width_m;
-        scan.push_back(o);
+        scan.push_back(std::move(*o));
       }
       world.AddScan(scan);
     }

@@ -7,6 +7,7 @@
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
 #include <cmath>
 #include <list>
 #include <mutex>
@@ -15,18 +16,37 @@
 #include <vector>
 
 #include "api/problem.hpp"
+#include "api/router.hpp"
+#include "api/stream_messages.hpp"
+#include "server/stream_hub.hpp"
 
 namespace campos::server {
 namespace {
 
 namespace beast = boost::beast;
 namespace http = beast::http;
+namespace websocket = beast::websocket;
 namespace net = boost::asio;
 using tcp = net::ip::tcp;
 using Clock = std::chrono::steady_clock;
 
 constexpr std::size_t kMaxDrainBytes = 4 << 20;
 constexpr std::chrono::seconds kDrainTimeout{2};
+
+std::chrono::steady_clock::duration Seconds(double s) {
+  return std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(s));
+}
+
+// An open connection, HTTP or WebSocket, as the server sees it on stop.
+class Connection {
+ public:
+  virtual ~Connection() = default;
+  // Thread-safe: the connection winds down on its own strand.
+  virtual void Shutdown() = 0;
+  // After the io threads ended: let go of everything outside the server (the stream hub).
+  virtual void Abandon() {}
+};
 
 // What every session shares with the server. Lives as long as the longest session.
 struct Shared {
@@ -35,19 +55,228 @@ struct Shared {
   const Logger* logger;
   std::atomic<int> active{0};
   std::function<void()> on_idle;  // called (from any thread) when `active` drops to zero
+
+  // False once the server is stopping: the caller shuts the connection down itself.
+  bool Register(const std::shared_ptr<Connection>& connection) {
+    std::lock_guard lock(connections_mutex);
+    std::erase_if(connections, [](const std::weak_ptr<Connection>& c) { return c.expired(); });
+    connections.push_back(connection);
+    return !stopping;
+  }
+  // Marks the server stopping; the connections open now.
+  std::vector<std::shared_ptr<Connection>> Open(bool stop) {
+    std::lock_guard lock(connections_mutex);
+    if (stop) stopping = true;
+    std::vector<std::shared_ptr<Connection>> open;
+    for (auto& weak : connections) {
+      if (auto c = weak.lock()) open.push_back(std::move(c));
+    }
+    return open;
+  }
+
+  std::mutex connections_mutex;
+  std::list<std::weak_ptr<Connection>> connections;  // GUARDED_BY(connections_mutex)
+  bool stopping = false;                             // GUARDED_BY(connections_mutex)
 };
 
-class Session : public std::enable_shared_from_this<Session> {
+// A WebSocket of /api/v1/stream: sends what the hub queues for its client, one message at a time,
+// and reads the client's subscribe messages. Ends on a close (either side), an error, a ping
+// that gets no answer, or the hub's request (too slow, shutting down).
+// The kernel send buffer of a WebSocket connection: some seconds of positions for a site.
+constexpr int kStreamSendBufferBytes = 64 << 10;
+
+class WsSession : public Connection, public std::enable_shared_from_this<WsSession> {
+ public:
+  WsSession(beast::tcp_stream&& stream, std::shared_ptr<Shared> shared, api::StreamFilter filter,
+            std::string remote, http::request<http::string_body>&& request)
+      : ws_(std::move(stream)),
+        shared_(std::move(shared)),
+        hub_(shared_->options.stream_hub),
+        filter_(std::move(filter)),
+        remote_(std::move(remote)),
+        request_(std::move(request)),
+        close_timer_(ws_.get_executor()) {
+    ++shared_->active;
+  }
+
+  ~WsSession() override {
+    Abandon();
+    if (--shared_->active == 0 && shared_->on_idle) shared_->on_idle();
+  }
+
+  void Start() {
+    net::dispatch(ws_.get_executor(), [self = shared_from_this()] { self->Accept(); });
+  }
+
+  void Shutdown() override {
+    net::post(ws_.get_executor(), [self = shared_from_this()] {
+      self->shutting_down_ = true;
+      if (self->accepted_) self->StartClose({1001, "server shutting down"});
+    });
+  }
+
+  void Abandon() override {
+    if (client_) client_->Detach();
+  }
+
+ private:
+  void Accept() {
+    const StreamHubOptions& options = hub_->options();
+    beast::get_lowest_layer(ws_).expires_never();  // the WebSocket keeps its own time
+    websocket::stream_base::timeout timeout{};
+    timeout.handshake_timeout = Seconds(options.close_timeout_s);
+    // Beast pings after half the idle time without a frame from the client, and closes after the
+    // whole of it: a ping every ping_interval_s, as long again for the answer.
+    timeout.idle_timeout = Seconds(2 * options.ping_interval_s);
+    timeout.keep_alive_pings = true;
+    ws_.set_option(timeout);
+    ws_.set_option(websocket::stream_base::decorator(
+        [server = shared_->options.server_header](websocket::response_type& res) {
+          res.set(http::field::server, server);
+        }));
+    ws_.read_message_max(api::kMaxStreamClientMessageBytes);
+    // A small kernel send buffer, so that a client that stops reading shows as a write that does
+    // not finish (and the hub coalesces, then closes it) rather than as megabytes Linux would
+    // otherwise buffer for it by autotuning.
+    beast::error_code ignored;
+    beast::get_lowest_layer(ws_).socket().set_option(
+        net::socket_base::send_buffer_size(kStreamSendBufferBytes), ignored);
+    ws_.async_accept(request_, [self = shared_from_this()](beast::error_code ec) {
+      self->request_ = {};
+      if (ec) return self->Fail(ec, "ws_accept");
+      self->OnAccepted();
+    });
+  }
+
+  void OnAccepted() {
+    accepted_ = true;
+    std::weak_ptr<WsSession> weak = weak_from_this();
+    auto executor = ws_.get_executor();
+    client_ = hub_->Connect(filter_, [weak, executor] {
+      net::post(executor, [weak] {
+        if (auto self = weak.lock()) self->OnWake();
+      });
+    });
+    shared_->logger->Info("ws_open",
+                          {{"remote", remote_}, {"path", std::string(api::kStreamPath)}});
+    ws_.text(true);
+    if (shutting_down_) return StartClose({1001, "server shutting down"});
+    Read();
+    Pump();
+  }
+
+  void OnWake() {
+    if (closing_ || !client_) return;
+    if (writing_) {
+      if (auto close = client_->TakeClose()) StartClose(*close);
+      return;
+    }
+    Pump();
+  }
+
+  void Pump() {
+    if (closing_ || writing_) return;
+    std::optional<StreamClient::Item> item = client_->Next();
+    if (!item) return;  // idle until the hub wakes us
+    if (item->close) return StartClose(*item->close);
+    writing_ = true;
+    current_ = std::move(item->text);
+    ws_.async_write(net::buffer(*current_),
+                    [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                      self->writing_ = false;
+                      self->current_.reset();
+                      if (ec) return self->Fail(ec, "ws_write");
+                      self->client_->Sent();
+                      self->Pump();
+                    });
+  }
+
+  void Read() {
+    ws_.async_read(read_buffer_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+      if (ec) return self->Fail(ec, "ws_read");
+      std::string text = beast::buffers_to_string(self->read_buffer_.data());
+      self->read_buffer_.consume(self->read_buffer_.size());
+      if (!self->closing_) {
+        if (self->ws_.got_text()) {
+          self->client_->Receive(text);
+        } else {
+          self->client_->Receive("binary frame");  // answered as an error in words
+        }
+      }
+      self->Read();
+    });
+  }
+
+  // Sends the close frame (after a write in flight, if any); the socket goes when the client
+  // answers, or after close_timeout_s in any case.
+  void StartClose(const StreamClose& close) {
+    if (closing_) return;
+    closing_ = true;
+    shared_->logger->Info("ws_closing",
+                          {{"remote", remote_}, {"code", close.code}, {"reason", close.reason}});
+    close_timer_.expires_after(Seconds(hub_->options().close_timeout_s));
+    close_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (ec) return;
+      self->CloseSocket();
+    });
+    ws_.async_close(
+        websocket::close_reason(static_cast<websocket::close_code>(close.code), close.reason),
+        [self = shared_from_this()](beast::error_code ec) {
+          if (ec) return self->Fail(ec, "ws_close");
+          // The read loop sees the client's close answer and ends the session.
+        });
+  }
+
+  void Fail(beast::error_code ec, const char* what) {
+    if (ec != net::error::operation_aborted && ec != websocket::error::closed) {
+      shared_->logger->Debug("ws_error",
+                             {{"remote", remote_}, {"op", what}, {"error", ec.message()}});
+    }
+    if (ec == websocket::error::closed && !closing_) {
+      shared_->logger->Info("ws_closed_by_client", {{"remote", remote_}});
+    }
+    CloseSocket();
+  }
+
+  void CloseSocket() {
+    closing_ = true;
+    close_timer_.cancel();
+    beast::error_code ignored;
+    auto& socket = beast::get_lowest_layer(ws_).socket();
+    if (socket.is_open()) {
+      socket.shutdown(tcp::socket::shutdown_both, ignored);
+      socket.close(ignored);
+    }
+    if (client_) client_->Detach();
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  std::shared_ptr<Shared> shared_;
+  StreamHub* hub_;
+  api::StreamFilter filter_;
+  std::string remote_;
+  http::request<http::string_body> request_;  // the upgrade request, until accepted
+  net::steady_timer close_timer_;
+  std::shared_ptr<StreamClient> client_;
+  std::shared_ptr<const std::string> current_;  // the message being written
+  beast::flat_buffer read_buffer_;
+  bool accepted_ = false;
+  bool writing_ = false;
+  bool closing_ = false;
+  bool shutting_down_ = false;
+};
+
+class Session : public Connection, public std::enable_shared_from_this<Session> {
  public:
   Session(tcp::socket&& socket, std::shared_ptr<Shared> shared)
-      : stream_(std::move(socket)), shared_(std::move(shared)) {
+      : stream_(std::move(socket)), shared_(std::move(shared)), executor_(stream_.get_executor()) {
     ++shared_->active;
     beast::error_code ec;
     auto endpoint = stream_.socket().remote_endpoint(ec);
     if (!ec) remote_ = endpoint.address().to_string() + ":" + std::to_string(endpoint.port());
   }
 
-  ~Session() {
+  ~Session() override {
     if (--shared_->active == 0 && shared_->on_idle) shared_->on_idle();
   }
 
@@ -57,10 +286,10 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // Posted by the server on stop: a connection waiting for its next request closes now; one in
   // the middle of a request closes after its answer.
-  void Shutdown() {
-    net::post(stream_.get_executor(), [self = shared_from_this()] {
+  void Shutdown() override {
+    net::post(executor_, [self = shared_from_this()] {
       self->closing_ = true;
-      if (self->idle_) self->stream_.socket().cancel();
+      if (self->idle_ && !self->upgraded_) self->stream_.socket().cancel();
     });
   }
 
@@ -151,6 +380,10 @@ class Session : public std::enable_shared_from_this<Session> {
     for (const auto& field : req) {
       request.headers.emplace_back(std::string(field.name_string()), std::string(field.value()));
     }
+    if (shared_->options.stream_hub != nullptr && websocket::is_upgrade(req) &&
+        api::PathOf(request.target) == api::kStreamPath) {
+      return Upgrade(request);
+    }
     request.body = std::move(req.body());
     api::Response response;
     try {
@@ -160,6 +393,23 @@ class Session : public std::enable_shared_from_this<Session> {
       response = api::Problem(api::ProblemKind::kInternal, "internal error; see the server log");
     }
     Write(response, req.keep_alive() && !closing_, request.method, request.target);
+  }
+
+  // Checks the token and the query, then hands the connection to a WebSocket session.
+  void Upgrade(const api::Request& request) {
+    api::Response rejection;
+    std::optional<api::StreamFilter> filter =
+        api::AcceptStreamRequest(request, shared_->options.stream_token, &rejection);
+    if (!filter) {
+      return Write(rejection, parser_->get().keep_alive() && !closing_, request.method,
+                   request.target);
+    }
+    upgraded_ = true;
+    auto ws = std::make_shared<WsSession>(std::move(stream_), shared_, std::move(*filter), remote_,
+                                          parser_->release());
+    bool open = shared_->Register(ws);
+    ws->Start();
+    if (!open || closing_) ws->Shutdown();
   }
 
   void Write(const api::Response& response, bool keep_alive, const std::string& method,
@@ -229,6 +479,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   beast::tcp_stream stream_;
   std::shared_ptr<Shared> shared_;
+  net::any_io_executor executor_;  // stream_'s, kept: stream_ is moved out on an upgrade
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   std::optional<http::response<http::empty_body>> continue_;
@@ -237,8 +488,9 @@ class Session : public std::enable_shared_from_this<Session> {
   std::size_t drained_ = 0;
   std::string remote_ = "?";
   Clock::time_point started_ = Clock::now();
-  bool idle_ = false;     // waiting for the next request's header
-  bool closing_ = false;  // the server is stopping
+  bool idle_ = false;      // waiting for the next request's header
+  bool closing_ = false;   // the server is stopping
+  bool upgraded_ = false;  // stream_ now belongs to a WsSession
 };
 
 }  // namespace
@@ -264,12 +516,9 @@ struct HttpServer::Impl {
         return;
       }
       auto session = std::make_shared<Session>(std::move(socket), shared);
-      {
-        std::lock_guard lock(sessions_mutex);
-        sessions.remove_if([](const std::weak_ptr<Session>& s) { return s.expired(); });
-        sessions.push_back(session);
-      }
+      bool open = shared->Register(session);
       session->Start();
+      if (!open) session->Shutdown();
       Accept();
     });
   }
@@ -283,14 +532,7 @@ struct HttpServer::Impl {
     acceptor.close(ignored);
     signals.cancel(ignored);
     grace.cancel();
-    std::list<std::weak_ptr<Session>> open;
-    {
-      std::lock_guard lock(sessions_mutex);
-      open.swap(sessions);
-    }
-    for (auto& weak : open) {
-      if (auto s = weak.lock()) s->Shutdown();
-    }
+    for (auto& connection : shared->Open(/*stop=*/true)) connection->Shutdown();
     if (shared->active.load() == 0) return;
     grace.expires_after(shared->options.shutdown_grace);
     grace.async_wait([this](beast::error_code ec) {
@@ -306,9 +548,7 @@ struct HttpServer::Impl {
   net::signal_set signals;
   net::steady_timer grace;
   std::shared_ptr<Shared> shared;
-  std::mutex sessions_mutex;
-  std::list<std::weak_ptr<Session>> sessions;  // GUARDED_BY(sessions_mutex)
-  bool stopping = false;                       // on `strand` only
+  bool stopping = false;  // on `strand` only
   std::uint16_t port = 0;
 };
 
@@ -393,6 +633,9 @@ void HttpServer::Run() {
   }
   impl.ioc.run();
   for (auto& t : threads) t.join();
+  // No io thread runs now: sessions left over (a forced stop) let go of the hub, so that it
+  // never wakes a session of a finished io_context.
+  for (auto& connection : impl.shared->Open(/*stop=*/false)) connection->Abandon();
 }
 
 void HttpServer::Stop() {

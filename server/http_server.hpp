@@ -1,6 +1,8 @@
 // The HTTP/1.1 transport: Beast sessions with keep-alive, body and header limits, read timeouts
 // and a graceful stop. Each request becomes an api::Request, handed to the RequestHandler; the
-// handler's api::Response is written back. Beast stays inside http_server.cpp (it is costly to
+// handler's api::Response is written back. A WebSocket upgrade of /api/v1/stream (when a
+// StreamHub is given) becomes a WebSocket session that drains its client's queue in the hub;
+// Stop() closes those too (1001 going away). Beast stays inside http_server.cpp (it is costly to
 // compile), so this header is plain C++.
 #pragma once
 
@@ -17,6 +19,8 @@
 
 namespace campos::server {
 
+class StreamHub;  // server/stream_hub.hpp
+
 struct HttpServerOptions {
   std::string host = "0.0.0.0";
   std::uint16_t port = 8080;                // 0: any free port; port() says which
@@ -29,6 +33,13 @@ struct HttpServerOptions {
   std::chrono::milliseconds shutdown_grace{10000};
   bool handle_signals = true;  // SIGINT and SIGTERM stop the server
   std::string server_header = "campos";
+  // The live stream: GET /api/v1/stream with "Upgrade: websocket" becomes a WebSocket fed by this
+  // hub (its options give the ping interval and the close timeout). Null: no stream; such
+  // requests go to the handler like any other. The hub must outlive the server.
+  StreamHub* stream_hub = nullptr;
+  // When not empty the stream needs it: "Authorization: Bearer <token>" or ?token=<token>;
+  // 401 before the upgrade otherwise. Give it the API's token (api::ApiOptions::api_token).
+  std::string stream_token;
 
   bool IsValid(std::string* error) const;
 };
@@ -50,7 +61,8 @@ class HttpServer {
   std::uint16_t port() const;
 
   // Serves on options.threads threads (this one among them) until Stop() or a signal, then lets
-  // the requests in flight finish (at most shutdown_grace) and returns.
+  // the requests in flight finish (at most shutdown_grace) and returns. On return no WebSocket
+  // is attached to the stream hub any more.
   void Run();
 
   // Thread-safe; may be called before, during or after Run.

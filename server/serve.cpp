@@ -3,16 +3,50 @@
 #include <cstdio>
 #include <mutex>
 
+#include <filesystem>
+#include <optional>
+#include <string_view>
+
 #include "api/api.hpp"
 #include "engine/version.hpp"
+#include "server/calibration_store.hpp"
 #include "server/camera_store.hpp"
 #include "server/config.hpp"
+#include "server/demo.hpp"
 #include "server/http_server.hpp"
+#include "server/ingest/frame_source.hpp"
+#include "server/live_service.hpp"
 #include "server/log.hpp"
 #include "server/migrations.hpp"
+#include "server/notifying_repositories.hpp"
 #include "server/sqlite.hpp"
+#include "server/stream_hub.hpp"
+#include "server/track_store.hpp"
+#include "server/track_writer.hpp"
 
 namespace campos::server {
+
+// Generated from web/ (server/CMakeLists.txt).
+std::optional<std::string_view> WebFile(std::string_view path);
+
+namespace {
+
+// The demo's PETS video: the --demo-video path, or build/data/vtest.avi of the source tree this
+// binary was built in (scripts/fetch-vtest puts it there), found from the binary's own path.
+std::string DemoVideoPath(const ServeConfig& config) {
+  if (!config.demo_video.empty()) return config.demo_video;
+  std::error_code ec;
+  std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  for (std::filesystem::path dir = self.parent_path(); !ec && !dir.empty();
+       dir = dir.parent_path()) {
+    std::filesystem::path candidate = dir / "data" / "vtest.avi";
+    if (std::filesystem::exists(candidate, ec)) return candidate.string();
+    if (dir == dir.root_path()) break;
+  }
+  return "build/data/vtest.avi";
+}
+
+}  // namespace
 
 int RunServe(const std::vector<std::string>& args) {
   ConfigInputs inputs{args, ProcessEnvironment(), ReadTextFile};
@@ -51,8 +85,45 @@ int RunServe(const std::vector<std::string>& args) {
                                  {"applied", migrated->applied}});
 
   std::mutex db_mutex;
-  SqliteCameraStore cameras(db->get(), &db_mutex);
+  SqliteCameraStore camera_store(db->get(), &db_mutex);
+  SqliteCalibrationStore calibration_store(db->get(), &db_mutex);
+  SqliteTrackStore track_store(db->get(), &db_mutex);
   Database* database = db->get();
+
+  if (config.demo) {
+    std::string video = DemoVideoPath(config);
+    auto demo = SetUpDemo(&camera_store, &calibration_store, video);
+    if (!demo.ok()) return fail("demo_failed", demo.status());
+    logger.Info("demo", {{"cameras_added", demo->cameras},
+                         {"pets_view001", demo->pets},
+                         {"note", demo->pets_note}});
+  }
+
+  std::int64_t max_track_id = 0;
+  {
+    std::lock_guard lock(db_mutex);
+    auto max_id = TrackWriter::MaxTrackId(database);
+    if (!max_id.ok()) return fail("database_open_failed", max_id.status());
+    max_track_id = *max_id;
+  }
+  TrackWriterOptions writer_options;
+  writer_options.retention_days = config.retention_days;
+  auto writer = TrackWriter::Open(config.db_path, writer_options, &logger);
+  if (!writer.ok()) return fail("database_open_failed", writer.status());
+
+  StreamHub hub;
+  LiveServiceOptions live_options;
+  live_options.workers = config.workers;
+  live_options.positions_rate_hz = config.stream_rate_hz;
+  live_options.first_track_id = max_track_id + 1;
+  if (std::string why; !live_options.IsValid(&why)) {
+    return fail("config_invalid", engine::InvalidArgument(why));
+  }
+  LiveService live(live_options, &camera_store, &calibration_store, &hub, writer->get(), &logger);
+  hub.SetWelcome([&live] { return live.CameraStateMessages(); });
+  auto changed = [&live](std::int64_t id) { live.CameraChanged(id); };
+  NotifyingCameraRepository cameras(&camera_store, changed);
+  NotifyingCalibrationRepository calibrations(&calibration_store, changed);
   api::ReadinessCheck readiness = [database, &db_mutex]() -> engine::Status {
     std::lock_guard lock(db_mutex);
     engine::Result<int> version = SchemaVersion(database);
@@ -62,15 +133,34 @@ int RunServe(const std::vector<std::string>& args) {
     }
     return engine::Status::Ok();
   };
-  api::Api api(&cameras, readiness, api::ApiOptions{config.api_token});
+  api::ApiServices services;
+  services.cameras = &cameras;
+  services.calibrations = &calibrations;
+  services.tracks = &track_store;
+  services.live = &live;
+  services.readiness = readiness;
+  api::Api api(services, api::ApiOptions{config.api_token});
 
   HttpServerOptions http;
   http.host = config.listen_host;
   http.port = config.listen_port;
   http.threads = config.threads;
   http.server_header = std::string("campos/") + engine::kVersion;
+  http.stream_hub = &hub;
+  http.stream_token = config.api_token;
+  const std::string_view page = WebFile("live.html").value_or("");
   auto server = HttpServer::Create(
-      http, [&api](const api::Request& request) { return api.Handle(request); }, &logger);
+      http,
+      [&api, page](const api::Request& request) {
+        if (request.method == "GET" && api::PathOf(request.target) == "/") {
+          api::Response r;
+          r.content_type = "text/html; charset=utf-8";
+          r.body = std::string(page);
+          return r;
+        }
+        return api.Handle(request);
+      },
+      &logger);
   if (!server.ok()) return fail("listen_failed", server.status());
 
   logger.Info("listening", {{"address", config.listen_host}, {"port", (*server)->port()}});
@@ -80,8 +170,20 @@ int RunServe(const std::vector<std::string>& args) {
                   "listening beyond loopback without an API token: anyone who can reach "
                   "this port can change cameras; set --api-token or CAMPOS_API_TOKEN"}});
   }
+  ingest::PrepareFfmpegEnvironment();  // process-wide FFmpeg options, before any capture thread
+  live.Start();
   (*server)->Run();
+  // Stopping: the cameras first, then fusion hands its last points to the writer, which commits
+  // everything before the database closes (the SIGTERM path).
+  hub.CloseAll();
   server->reset();
+  live.Stop();
+  (*writer)->Stop();
+  TrackWriterStats written = (*writer)->Stats();
+  logger.Info("tracks_flushed", {{"points_written", written.points_written},
+                                 {"points_dropped", written.points_dropped},
+                                 {"write_errors", written.write_errors}});
+  writer->reset();
   db->reset();  // closes the database: the last connection checkpoints the WAL into the file
   logger.Info("stopped");
   return 0;

@@ -17,6 +17,7 @@ add_executable(engine_tests
   engine/eval/mot_metrics_test.cpp
   engine/fuse/reporting_test.cpp
   engine/fuse/world_tracker_test.cpp
+  engine/pipeline/camera_pipeline_test.cpp
   engine/position/ground_positioner_test.cpp
   engine/sim/live_scene_test.cpp
   engine/sim/renderer_test.cpp
@@ -33,18 +34,48 @@ gtest_discover_tests(engine_tests DISCOVERY_TIMEOUT 60)
 add_executable(api_tests
   api/api_test.cpp
   api/calibration_json_test.cpp
+  api/calibration_resource_test.cpp
   api/camera_test.cpp
+  api/live_resource_test.cpp
+  api/stream_messages_test.cpp
+  api/tracks_resource_test.cpp
 )
 target_link_libraries(api_tests PRIVATE campos::api GTest::gmock_main campos_warnings)
 gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
 add_executable(server_tests
+  server/calibration_store_test.cpp
   server/camera_store_test.cpp
   server/config_test.cpp
+  server/ingest/camera_capture_test.cpp
+  server/ingest/frame_source_test.cpp
+  server/ingest/rtsp_capture_test.cpp
+  server/ingest/source_url_test.cpp
+  server/live_service_test.cpp
   server/migrations_test.cpp
+  server/stream_hub_test.cpp
+  support/ws_client.cpp
+  server/track_store_test.cpp
+  server/track_writer_test.cpp
 )
+# Beast is header-only: every file that includes it must see the same configuration as
+# campos_server's, or the linker mixes two versions of its templates (an ODR violation).
+set_source_files_properties(support/ws_client.cpp PROPERTIES
+  COMPILE_DEFINITIONS "BOOST_BEAST_USE_STD_STRING_VIEW;BOOST_ASIO_NO_DEPRECATED")
 target_link_libraries(server_tests PRIVATE campos::server GTest::gmock_main campos_warnings)
 gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS threaded)
+
+# A real RTSP server (gst-rtsp-server, in C) for the ingestion tests: tests/support/rtsp_server.c,
+# run by tests/support/rtsp_fixture.cpp.
+enable_language(C)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(GST_RTSP REQUIRED IMPORTED_TARGET gstreamer-rtsp-server-1.0)
+add_executable(rtsp_server support/rtsp_server.c)
+target_link_libraries(rtsp_server PRIVATE PkgConfig::GST_RTSP)
+target_compile_options(rtsp_server PRIVATE -Wall -Wextra -Werror)
+target_sources(server_tests PRIVATE support/rtsp_fixture.cpp)
+target_compile_definitions(server_tests PRIVATE CAMPOS_RTSP_SERVER="$<TARGET_FILE:rtsp_server>")
+add_dependencies(server_tests rtsp_server)
 
 # Integration tests: the real binary, real sockets, a real SQLite file.
 add_executable(integration_tests
@@ -52,18 +83,22 @@ add_executable(integration_tests
   integration/detect_command_test.cpp
   integration/eval_command_test.cpp
   integration/fuse_command_test.cpp
+  integration/live_test.cpp
   integration/serve_test.cpp
   integration/simulate_command_test.cpp
   integration/track_command_test.cpp
   support/campos_process.cpp
   support/http_client.cpp
+  support/rtsp_fixture.cpp
+  support/ws_client.cpp
 )
 target_link_libraries(integration_tests PRIVATE
-  ${OpenCV_LIBS} nlohmann_json::nlohmann_json SQLite::SQLite3 Threads::Threads GTest::gmock_main campos_warnings)
+  ${OpenCV_LIBS} nlohmann_json::nlohmann_json SQLite::SQLite3 Threads::Threads Boost::headers GTest::gmock_main campos_warnings)
 target_include_directories(integration_tests PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(integration_tests PRIVATE CAMPOS_BINARY="$<TARGET_FILE:campos>"
                                                      CAMPOS_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
-add_dependencies(integration_tests campos)
+target_compile_definitions(integration_tests PRIVATE CAMPOS_RTSP_SERVER="$<TARGET_FILE:rtsp_server>")
+add_dependencies(integration_tests campos rtsp_server)
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "integration;threaded" TIMEOUT 300)
 
 # Checks on the tree itself.

@@ -8,7 +8,10 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "tests/support/fake_live_view.hpp"
+#include "tests/support/memory_calibration_repository.hpp"
 #include "tests/support/memory_camera_repository.hpp"
+#include "tests/support/memory_track_repository.hpp"
 
 namespace campos::api {
 namespace {
@@ -207,8 +210,18 @@ TEST_F(ApiTest, OpenApiMatchesRoutes) {
       EXPECT_TRUE(op.contains("operationId")) << method << " " << path;
     }
   }
+  // Every service present, so that every resource adds its routes.
+  testing::MemoryCalibrationRepository calibrations(&repo_);
+  ApiServices services;
+  services.cameras = &repo_;
+  services.calibrations = &calibrations;
+  testing::MemoryTrackRepository tracks;
+  services.tracks = &tracks;
+  testing::FakeLiveView live;
+  services.live = &live;
+  const Api full(services, ApiOptions{});
   std::set<std::string> served;
-  for (const RouteInfo& route : api_->Routes()) {
+  for (const RouteInfo& route : full.Routes()) {
     for (const std::string& method : route.methods) served.insert(method + " " + route.path);
   }
   EXPECT_EQ(documented, served);

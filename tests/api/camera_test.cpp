@@ -27,8 +27,8 @@ INSTANTIATE_TEST_SUITE_P(
                       "rtsp://[::1]/s", "file:///var/video/lobby.mp4", "file:clips/a.mp4",
                       "file://localhost/var/a.mp4", "v4l2:///dev/video0",
                       "v4l2:///dev/video12?width=1280&height=720&fps=30", "/dev/video2",
-                      "frames/%06d.jpg", "/data/seq/img%d.PNG", "shots/100%%/%04d.png",
-                      "sim://demo", "sim://scenes/yard.json?seed=3"));
+                      "frames/%06d.jpg", "frames/%06d.jpg?fps=10", "/data/seq/img%d.PNG",
+                      "shots/100%%/%04d.png", "sim://demo", "sim://scenes/yard.json?seed=3"));
 
 class RejectedUrl : public ::testing::TestWithParam<std::pair<const char*, const char*>> {};
 

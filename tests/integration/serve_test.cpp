@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <sqlite3.h>
 
+#include <cstring>
 #include <fstream>
 #include <set>
 #include <thread>
@@ -16,6 +17,7 @@ namespace campos::testing {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 constexpr const char* kCameras = "/api/v1/cameras";
 
@@ -65,15 +67,36 @@ TEST_F(ServeTest, HealthReadinessAndOpenApi) {
   nlohmann::json paths = doc.Json()["paths"];
   std::set<std::string> names;
   for (const auto& [path, item] : paths.items()) names.insert(path);
-  // Every documented path answers (a template with a camera that exists).
+  // Every documented path and method is served by the real server (a template with a camera
+  // that exists): never "no resource" nor 405. What each answers is its resource's own test.
   ASSERT_EQ(Http(port(), "POST", kCameras, R"({"name":"x","url":"sim://demo"})").status, 201);
-  for (const std::string& path : names) {
-    std::string concrete = path;
-    if (auto p = concrete.find("{id}"); p != std::string::npos) concrete.replace(p, 4, "1");
-    EXPECT_EQ(Http(port(), "GET", concrete).status, 200) << path;
+  // The plain GETs of the registry, health and documents answer 200.
+  for (const char* path : {"/healthz", "/readyz", "/api/v1/openapi.json", "/api/v1/cameras",
+                           "/api/v1/cameras/1", "/api/v1/tracks", "/metrics"}) {
+    EXPECT_EQ(Http(port(), "GET", path).status, 200) << path;
   }
-  EXPECT_EQ(names, (std::set<std::string>{"/healthz", "/readyz", "/api/v1/openapi.json",
-                                          "/api/v1/cameras", "/api/v1/cameras/{id}"}));
+  for (const auto& [path, item] : paths.items()) {
+    std::string concrete = path;
+    for (const char* name : {"{id}", "{version}"}) {
+      if (auto p = concrete.find(name); p != std::string::npos)
+        concrete.replace(p, std::strlen(name), "1");
+    }
+    for (const auto& [method, op] : item.items()) {
+      if (method == "parameters") continue;
+      std::string upper = method;
+      for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+      HttpReply r = Http(port(), upper, concrete, upper == "GET" ? "" : "{}");
+      EXPECT_NE(r.status, 405) << upper << " " << path;
+      EXPECT_THAT(r.body, Not(HasSubstr("no resource at"))) << upper << " " << path;
+      EXPECT_LT(r.status, 500) << upper << " " << path << ": " << r.body;
+    }
+  }
+  for (const char* path :
+       {"/healthz", "/readyz", "/api/v1/openapi.json", "/api/v1/cameras", "/api/v1/cameras/{id}",
+        "/api/v1/cameras/{id}/calibration", "/api/v1/cameras/{id}/status", "/api/v1/stream",
+        "/api/v1/tracks", "/metrics"}) {
+    EXPECT_EQ(names.count(path), 1u) << path << " is not documented";
+  }
 }
 
 TEST_F(ServeTest, CameraLifecycle) {

@@ -149,6 +149,11 @@ TEST(Migrations, BuiltinMigrationsAreOrderedAndApply) {
   ASSERT_TRUE(summary.ok()) << summary.status().message();
   EXPECT_EQ(summary->to_version, builtin.back().version);
   EXPECT_TRUE(TableExists(db.get(), "cameras"));
+  EXPECT_TRUE(TableExists(db.get(), "calibrations"));
+  EXPECT_EQ(builtin[1].name, "0002_calibrations");
+  EXPECT_TRUE(TableExists(db.get(), "tracks"));
+  EXPECT_TRUE(TableExists(db.get(), "track_cameras"));
+  EXPECT_TRUE(TableExists(db.get(), "track_points"));
 }
 
 }  // namespace

@@ -1,0 +1,31 @@
+// The demo site `campos serve --demo` registers in an empty database: the four cameras of the
+// simulated scene sim://demo with their exact calibrations, and PETS 2009 S2L1 View_001 (the
+// real video, looping at its own frame rate) with its published Tsai calibration
+// (tests/data/calib/pets2009/SOURCE.md), moved 45 m east and 15 m north so that its ground lies
+// beside the simulated site in the one world frame instead of on top of it.
+#pragma once
+
+#include <string>
+
+#include "api/calibration_repository.hpp"
+#include "api/camera_repository.hpp"
+#include "engine/status.hpp"
+#include "server/log.hpp"
+
+namespace campos::server {
+
+struct DemoSummary {
+  int cameras = 0;
+  bool pets = false;      // View_001 was registered
+  std::string pets_note;  // why not, when not
+};
+
+// Registers the demo cameras and their calibrations. Does nothing (and says so) when the
+// repository already has cameras: a demo never mixes into an operator's site. `pets_video` is
+// the path of View_001 (vtest.avi); when it does not exist the demo has the simulated cameras
+// only.
+engine::Result<DemoSummary> SetUpDemo(api::CameraRepository* cameras,
+                                      api::CalibrationRepository* calibrations,
+                                      const std::string& pets_video);
+
+}  // namespace campos::server

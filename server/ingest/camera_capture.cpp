@@ -1,0 +1,300 @@
+#include "server/ingest/camera_capture.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace campos::server::ingest {
+namespace {
+
+using api::CameraState;
+using engine::StatusCode;
+using Clock = std::chrono::steady_clock;
+
+constexpr auto kFpsWindow = std::chrono::seconds(5);
+
+std::int64_t UnixNowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(
+             std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string Seconds(double s) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%g s", s);
+  return text;
+}
+
+const char* StateName(CameraState state) {
+  switch (state) {
+    case CameraState::kConnecting:
+      return "connecting";
+    case CameraState::kStreaming:
+      return "streaming";
+    case CameraState::kStalled:
+      return "stalled";
+    case CameraState::kReconnecting:
+      return "reconnecting";
+    case CameraState::kFailed:
+      return "failed";
+    case CameraState::kDisabled:
+      return "disabled";
+  }
+  return "unknown";
+}
+
+}  // namespace
+
+bool CaptureOptions::IsValid(std::string* error) const {
+  auto fail = [error](const std::string& message) {
+    if (error) *error = message;
+    return false;
+  };
+  if (!(backoff_initial_s > 0 && backoff_initial_s <= 600)) {
+    return fail("backoff_initial_s must be in (0, 600] seconds");
+  }
+  if (!(backoff_max_s >= backoff_initial_s && backoff_max_s <= 3600)) {
+    return fail("backoff_max_s must be in [backoff_initial_s, 3600] seconds");
+  }
+  if (!(stall_timeout_s > 0 && stall_timeout_s <= 600)) {
+    return fail("stall_timeout_s must be in (0, 600] seconds");
+  }
+  std::string source_error;
+  if (!source.IsValid(&source_error)) return fail("source." + source_error);
+  return true;
+}
+
+engine::Result<std::unique_ptr<FrameSource>> MakeFrameSourceForUrl(const std::string& url,
+                                                                   const SourceOptions& options) {
+  auto spec = ParseSourceUrl(url);
+  if (!spec.ok()) return spec.status();
+  return MakeFrameSource(*spec, options);
+}
+
+CameraCapture::CameraCapture(std::string url, CaptureOptions options, FrameSink on_frame,
+                             StateSink on_state, const Logger* logger, SourceFactory factory)
+    : url_(std::move(url)),
+      masked_url_(MaskUrlPassword(url_)),
+      options_(std::move(options)),
+      on_frame_(std::move(on_frame)),
+      on_state_(std::move(on_state)),
+      logger_(logger),
+      factory_(factory ? std::move(factory) : SourceFactory(MakeFrameSourceForUrl)),
+      since_ms_(UnixNowMs()) {}
+
+CameraCapture::~CameraCapture() { Stop(); }
+
+void CameraCapture::Start() {
+  std::lock_guard lock(stop_mutex_);
+  if (started_) return;
+  started_ = true;
+  capture_thread_ = std::thread([this] { Run(); });
+  watchdog_thread_ = std::thread([this] { Watch(); });
+}
+
+void CameraCapture::Stop() {
+  std::lock_guard lock(stop_mutex_);
+  {
+    std::lock_guard state_lock(mutex_);
+    stop_ = true;
+  }
+  wake_.notify_all();
+  if (capture_thread_.joinable()) capture_thread_.join();
+  if (watchdog_thread_.joinable()) watchdog_thread_.join();
+}
+
+bool CameraCapture::stopping() const {
+  std::lock_guard lock(mutex_);
+  return stop_;
+}
+
+CaptureSnapshot CameraCapture::Snapshot() const {
+  std::lock_guard lock(mutex_);
+  CaptureSnapshot s;
+  s.state = state_;
+  s.last_error = last_error_;
+  s.since_ms = since_ms_;
+  s.frames_in = frames_in_;
+  s.reconnects = reconnects_;
+  s.width = width_;
+  s.height = height_;
+  s.last_frame_ms = last_frame_ms_;
+  // Frames of the last 5 s: (n - 1) intervals over the time they span.
+  Clock::time_point cutoff = Clock::now() - kFpsWindow;
+  auto first = std::lower_bound(recent_frames_.begin(), recent_frames_.end(), cutoff);
+  auto n = std::distance(first, recent_frames_.end());
+  if (n >= 2) {
+    double span = std::chrono::duration<double>(recent_frames_.back() - *first).count();
+    if (span > 0) s.fps_in = static_cast<double>(n - 1) / span;
+  }
+  return s;
+}
+
+void CameraCapture::Log(LogLevel level, std::string_view event, nlohmann::json fields) const {
+  if (logger_ == nullptr || !logger_->Enabled(level)) return;
+  fields["url"] = masked_url_;
+  logger_->Log(level, event, fields);
+}
+
+void CameraCapture::SetState(CameraState state, const std::string& error) {
+  std::lock_guard sink_lock(sink_mutex_);
+  {
+    std::lock_guard lock(mutex_);
+    if (state_ == state && (error.empty() || error == last_error_)) return;
+    if (state_ != state) since_ms_ = UnixNowMs();
+    state_ = state;
+    if (!error.empty()) last_error_ = error;
+  }
+  if (on_state_) on_state_(state, error);
+}
+
+void CameraCapture::Fail(const std::string& error) {
+  {
+    std::lock_guard lock(mutex_);
+    open_ = false;
+  }
+  SetState(CameraState::kFailed, error);
+  Log(LogLevel::kError, "camera_failed", {{"error", error}});
+}
+
+void CameraCapture::Run() {
+  {
+    std::string error;
+    if (!options_.IsValid(&error)) {
+      Fail("capture options: " + error);
+      return;
+    }
+  }
+  if (on_state_) {
+    std::lock_guard sink_lock(sink_mutex_);
+    on_state_(CameraState::kConnecting, "");
+  }
+  Log(LogLevel::kInfo, "camera_connecting", {{"state", StateName(CameraState::kConnecting)}});
+  double backoff_s = options_.backoff_initial_s;
+  std::unique_ptr<FrameSource> source;
+  while (!stopping()) {
+    if (source == nullptr) {
+      auto made = factory_(url_, options_.source);
+      if (!made.ok()) {
+        if (made.status().code() == StatusCode::kInvalidArgument) {
+          Fail(made.status().message());
+          return;
+        }
+        if (!Backoff(made.status().message(), &backoff_s)) return;
+        continue;
+      }
+      source = std::move(made).value();
+    }
+    engine::Status opened = source->Open();
+    if (!opened.ok()) {
+      source->Close();
+      if (opened.code() == StatusCode::kInvalidArgument) {
+        Fail(opened.message());
+        return;
+      }
+      if (!Backoff(opened.message(), &backoff_s)) return;
+      continue;
+    }
+    {
+      std::lock_guard lock(mutex_);
+      open_ = true;
+      stalled_ = false;
+      last_activity_ = Clock::now();
+    }
+    std::optional<std::string> reason = ReadUntilFailure(source.get(), &backoff_s);
+    source->Close();
+    {
+      std::lock_guard lock(mutex_);
+      open_ = false;
+    }
+    if (!reason) return;
+    if (!Backoff(*reason, &backoff_s)) return;
+  }
+}
+
+std::optional<std::string> CameraCapture::ReadUntilFailure(FrameSource* source, double* backoff_s) {
+  while (true) {
+    engine::Result<Frame> read = source->Read();
+    bool stalled = false;
+    bool became_streaming = false;
+    {
+      std::lock_guard lock(mutex_);
+      if (stop_) return std::nullopt;
+      stalled = stalled_;
+      if (!stalled && read.ok()) {
+        Frame& frame = *read;
+        frame.seq = frames_in_++;
+        width_ = frame.image.cols;
+        height_ = frame.image.rows;
+        last_frame_ms_ = std::llround(frame.capture_unix_s * 1000);
+        last_activity_ = Clock::now();
+        recent_frames_.push_back(last_activity_);
+        while (!recent_frames_.empty() && recent_frames_.front() < last_activity_ - kFpsWindow) {
+          recent_frames_.pop_front();
+        }
+        became_streaming = state_ != CameraState::kStreaming;
+      }
+    }
+    if (stalled) {
+      return "stalled: no frame for " + Seconds(options_.stall_timeout_s) +
+             (read.ok() ? std::string() : " (" + read.status().message() + ")");
+    }
+    if (!read.ok()) {
+      if (read.status().code() == StatusCode::kOutOfRange ||
+          read.status().code() == StatusCode::kInvalidArgument) {
+        Fail(read.status().message());
+        return std::nullopt;
+      }
+      return read.status().message();
+    }
+    *backoff_s = options_.backoff_initial_s;  // a frame read: the next failure waits the least
+    if (became_streaming) {
+      SetState(CameraState::kStreaming, "");
+      Log(LogLevel::kInfo, "camera_streaming",
+          {{"width", read->image.cols}, {"height", read->image.rows}});
+    }
+    if (on_frame_) on_frame_(std::move(read).value());
+  }
+}
+
+bool CameraCapture::Backoff(const std::string& reason, double* backoff_s) {
+  double wait_s = *backoff_s;
+  {
+    std::lock_guard lock(mutex_);
+    ++reconnects_;
+  }
+  SetState(CameraState::kReconnecting, reason + "; next try in " + Seconds(wait_s));
+  Log(LogLevel::kWarn, "camera_reconnecting", {{"error", reason}, {"retry_in_s", wait_s}});
+  *backoff_s = std::min(wait_s * 2, options_.backoff_max_s);
+  std::unique_lock lock(mutex_);
+  return !wake_.wait_for(lock, std::chrono::duration<double>(wait_s), [this] { return stop_; });
+}
+
+void CameraCapture::Watch() {
+  // Checks a few times per stall timeout; a stall is noticed within ~1.25 timeouts.
+  auto period = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(std::clamp(options_.stall_timeout_s / 4, 0.01, 1.0)));
+  auto stall = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(options_.stall_timeout_s));
+  while (true) {
+    {
+      std::unique_lock lock(mutex_);
+      if (wake_.wait_for(lock, period, [this] { return stop_; })) return;
+    }
+    std::lock_guard sink_lock(sink_mutex_);
+    std::string error;
+    {
+      std::lock_guard lock(mutex_);
+      if (stop_ || !open_ || stalled_ || Clock::now() - last_activity_ < stall) continue;
+      stalled_ = true;
+      if (state_ != CameraState::kStalled) since_ms_ = UnixNowMs();
+      state_ = CameraState::kStalled;
+      error = "no frame for " + Seconds(options_.stall_timeout_s);
+      last_error_ = error;
+    }
+    if (on_state_) on_state_(CameraState::kStalled, error);
+    Log(LogLevel::kWarn, "camera_stalled", {{"error", error}});
+  }
+}
+
+}  // namespace campos::server::ingest

@@ -1,0 +1,399 @@
+// The live service end to end, with real parts: the real `campos serve` binary on a real SQLite
+// file, simulated and RTSP cameras (a real gst-rtsp-server on 127.0.0.1), real WebSocket
+// clients. Positions stream, filters filter, a slow client slows nobody, a calibration put over
+// REST moves the positions and a bad one changes nothing, SIGTERM flushes every point sent,
+// kill -9 leaves an intact database, a missing V4L2 device fails alone, and an RTSP camera whose
+// server dies reconnects when it comes back.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sqlite3.h>
+
+#include <fstream>
+#include <set>
+#include <thread>
+
+#include "tests/support/campos_process.hpp"
+#include "tests/support/http_client.hpp"
+#include "tests/support/rtsp_fixture.hpp"
+#include "tests/support/temp_dir.hpp"
+#include "tests/support/ws_client.hpp"
+
+namespace campos::testing {
+namespace {
+
+using ::testing::HasSubstr;
+using Clock = std::chrono::steady_clock;
+using nlohmann::json;
+
+constexpr auto kLong = std::chrono::seconds(90);
+
+// The next message of `type` on `ws` that satisfies `pred`; nothing after `limit`.
+std::optional<json> NextMessage(WsClient* ws, const std::string& type,
+                                const std::function<bool(const json&)>& pred,
+                                std::chrono::seconds limit = kLong) {
+  const auto deadline = Clock::now() + limit;
+  while (Clock::now() < deadline && !ws->closed()) {
+    auto text = ws->Read(std::chrono::milliseconds(500));
+    if (!text) continue;
+    json m = json::parse(*text);
+    if (m.value("type", "") == type && pred(m)) return m;
+  }
+  return std::nullopt;
+}
+
+bool HasTargets(const json& m) { return !m["targets"].empty(); }
+
+// Polls `fn` until it is true; false after `limit`.
+bool WaitFor(const std::function<bool()>& fn, std::chrono::seconds limit = kLong) {
+  const auto deadline = Clock::now() + limit;
+  while (Clock::now() < deadline) {
+    if (fn()) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  return false;
+}
+
+// One value of the database at `path`, read by a fresh connection.
+std::int64_t QueryInt(const std::string& path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  std::int64_t value = -1;
+  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW) {
+      value = sqlite3_column_int64(st, 0);
+    }
+    sqlite3_finalize(st);
+  }
+  sqlite3_close(db);
+  return value;
+}
+
+std::string QueryText(const std::string& path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  std::string value;
+  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW) {
+      const unsigned char* t = sqlite3_column_text(st, 0);
+      value = t ? reinterpret_cast<const char*>(t) : "";
+    }
+    sqlite3_finalize(st);
+  }
+  sqlite3_close(db);
+  return value;
+}
+
+class LiveTest : public ::testing::Test {
+ protected:
+  // The demo's simulated cameras only (no PETS video), two workers.
+  void StartDemo(const std::vector<std::string>& extra = {}) {
+    std::vector<std::string> args = {"--demo", "--demo-video", dir_.File("none.avi"), "--workers",
+                                     "2"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    std::string failure;
+    server_ = CamposServer::Start(db_, args, {}, &failure);
+    ASSERT_NE(server_, nullptr) << failure;
+  }
+  void StartEmpty() {
+    std::string failure;
+    server_ = CamposServer::Start(db_, {"--workers", "2"}, {}, &failure);
+    ASSERT_NE(server_, nullptr) << failure;
+  }
+  int port() const { return server_->port(); }
+
+  json Status(std::int64_t id) {
+    HttpReply r = Http(port(), "GET", "/api/v1/cameras/" + std::to_string(id) + "/status");
+    if (r.status != 200) return json{{"state", "?"}, {"http", r.status}, {"body", r.body}};
+    return r.Json();
+  }
+
+  std::int64_t CreateCamera(const std::string& name, const std::string& url) {
+    HttpReply r =
+        Http(port(), "POST", "/api/v1/cameras", json{{"name", name}, {"url", url}}.dump());
+    EXPECT_EQ(r.status, 201) << r.body;
+    return r.status == 201 ? r.Json()["id"].get<std::int64_t>() : 0;
+  }
+
+  TempDir dir_;
+  std::string db_ = dir_.File("campos.db");
+  std::unique_ptr<CamposServer> server_;
+};
+
+TEST_F(LiveTest, DemoStreamsWorldPositionsStatusSnapshotAndMetrics) {
+  StartDemo();
+  WsClient ws(port(), "/api/v1/stream");
+  ASSERT_TRUE(ws.connected()) << ws.error();
+  // Every camera's state first, then positions of targets seen by the simulated cameras.
+  std::set<std::int64_t> streaming;
+  auto cam = NextMessage(&ws, "camera", [&](const json& m) {
+    if (m["state"] == "streaming") streaming.insert(m["camera"].get<std::int64_t>());
+    return streaming.size() == 4;
+  });
+  ASSERT_TRUE(cam) << "the four demo cameras did not all report streaming";
+  auto positions = NextMessage(&ws, "positions", HasTargets);
+  ASSERT_TRUE(positions) << server_->Log();
+  for (const json& t : (*positions)["targets"]) {
+    EXPECT_GT(t["id"].get<long>(), 0);
+    // The simulated site is 20 m x 15 m; fused positions lie on it (give a metre of margin).
+    EXPECT_GT(t["x"].get<double>(), -1);
+    EXPECT_LT(t["x"].get<double>(), 21);
+    EXPECT_GT(t["y"].get<double>(), -1);
+    EXPECT_LT(t["y"].get<double>(), 16);
+    ASSERT_EQ(t["cov"].size(), 3u);
+    EXPECT_GT(t["cov"][0].get<double>(), 0);
+    EXPECT_FALSE(t["cameras"].empty());
+    EXPECT_TRUE(t.contains("vx") && t.contains("vy") && t.contains("height"));
+  }
+  EXPECT_GT((*positions)["time"].get<std::int64_t>(), 1700000000000);
+  EXPECT_GT((*positions)["latest_capture"].get<std::int64_t>(), 1700000000000);
+
+  json st = Status(1);
+  EXPECT_EQ(st["state"], "streaming") << st.dump();
+  EXPECT_TRUE(st["positioning"].get<bool>()) << st.dump();
+  EXPECT_EQ(st["frame_size"]["width"], 768);
+  EXPECT_GT(st["frames_processed"].get<long>(), 0);
+
+  HttpReply jpeg = Http(port(), "GET", "/api/v1/cameras/1/snapshot.jpg?overlay=true");
+  EXPECT_EQ(jpeg.status, 200);
+  EXPECT_EQ(jpeg.Header("content-type"), "image/jpeg");
+  ASSERT_GT(jpeg.body.size(), 1000u);
+  EXPECT_EQ(static_cast<unsigned char>(jpeg.body[0]), 0xFF);
+  EXPECT_EQ(static_cast<unsigned char>(jpeg.body[1]), 0xD8);
+  EXPECT_EQ(Http(port(), "GET", "/api/v1/cameras/99/snapshot.jpg").status, 404);
+
+  HttpReply metrics = Http(port(), "GET", "/metrics");
+  EXPECT_EQ(metrics.status, 200);
+  EXPECT_THAT(metrics.body, HasSubstr("campos_camera_frames_processed_total{camera=\"1\""));
+  EXPECT_THAT(metrics.body, HasSubstr("campos_ws_clients 1"));
+  EXPECT_THAT(metrics.body, HasSubstr("campos_db_points_written_total"));
+
+  HttpReply page = Http(port(), "GET", "/");
+  EXPECT_EQ(page.status, 200);
+  EXPECT_THAT(page.body, HasSubstr("/api/v1/stream"));
+}
+
+TEST_F(LiveTest, FiltersByCameraAndRegionFromQueryAndSubscribe) {
+  StartDemo();
+  WsClient by_camera(port(), "/api/v1/stream?camera=2");
+  ASSERT_TRUE(by_camera.connected()) << by_camera.error();
+  WsClient by_region(port(), "/api/v1/stream?bbox=0,0,10,15");
+  ASSERT_TRUE(by_region.connected()) << by_region.error();
+  int checked = 0;
+  for (int i = 0; i < 20; ++i) {
+    auto m = NextMessage(&by_camera, "positions", HasTargets);
+    ASSERT_TRUE(m);
+    for (const json& t : (*m)["targets"]) {
+      auto cams = t["cameras"].get<std::vector<std::int64_t>>();
+      EXPECT_NE(std::find(cams.begin(), cams.end(), 2), cams.end()) << t.dump();
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 0);
+  checked = 0;
+  for (int i = 0; i < 20; ++i) {
+    auto m = NextMessage(&by_region, "positions", HasTargets);
+    ASSERT_TRUE(m);
+    for (const json& t : (*m)["targets"]) {
+      EXPECT_LE(t["x"].get<double>(), 10) << t.dump();
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 0);
+  // A subscribe message replaces the filter: now the other half of the site.
+  ASSERT_TRUE(by_region.Send(R"({"type":"subscribe","cameras":null,"bbox":[10,0,20,15]})"));
+  auto first = NextMessage(&by_region, "positions", [](const json& m) {
+    for (const json& t : m["targets"]) {
+      if (t["x"].get<double>() > 10) return true;
+    }
+    return false;
+  });
+  ASSERT_TRUE(first) << "no target east of x = 10 m after the subscribe";
+  for (int i = 0; i < 10; ++i) {
+    auto m = NextMessage(&by_region, "positions", [](const json&) { return true; });
+    ASSERT_TRUE(m);
+    for (const json& t : (*m)["targets"]) EXPECT_GE(t["x"].get<double>(), 10) << t.dump();
+  }
+  // A bad filter is refused before the upgrade, naming the parameter.
+  WsClient bad(port(), "/api/v1/stream?bbox=1,2,3");
+  EXPECT_FALSE(bad.connected());
+  EXPECT_EQ(bad.status(), 400);
+  EXPECT_THAT(bad.body(), HasSubstr("bbox"));
+}
+
+TEST_F(LiveTest, ASlowClientDoesNotDelayAFastOne) {
+  StartDemo();
+  WsClientOptions slow_options;
+  slow_options.receive_buffer_bytes = 4096;
+  std::vector<std::unique_ptr<WsClient>> slow;
+  for (int i = 0; i < 5; ++i) {
+    slow.push_back(std::make_unique<WsClient>(port(), "/api/v1/stream", slow_options));
+    ASSERT_TRUE(slow.back()->connected());
+  }
+  WsClient fast(port(), "/api/v1/stream");
+  ASSERT_TRUE(fast.connected());
+  // The slow ones never read. The fast one sees positions go on, each newer than the last.
+  std::int64_t last = 0;
+  for (int i = 0; i < 50; ++i) {
+    auto m = NextMessage(&fast, "positions", [](const json&) { return true; });
+    ASSERT_TRUE(m) << "positions stopped after " << i << " messages";
+    EXPECT_GT((*m)["time"].get<std::int64_t>(), last);
+    last = (*m)["time"].get<std::int64_t>();
+  }
+  EXPECT_FALSE(fast.closed());
+}
+
+TEST_F(LiveTest, CalibrationOverRestMovesPositionsAndABadOneChangesNothing) {
+  StartDemo();
+  // One camera left, so that every position is that camera's.
+  for (int id = 2; id <= 4; ++id) {
+    EXPECT_EQ(Http(port(), "DELETE", "/api/v1/cameras/" + std::to_string(id)).status, 204);
+  }
+  HttpReply active = Http(port(), "GET", "/api/v1/cameras/1/calibration");
+  ASSERT_EQ(active.status, 200) << active.body;
+  json calibration = active.Json()["calibration"];
+  ASSERT_TRUE(calibration.is_object()) << active.body;
+  const int version = active.Json()["version"].get<int>();
+
+  WsClient ws(port(), "/api/v1/stream");
+  ASSERT_TRUE(ws.connected());
+  ASSERT_TRUE(NextMessage(&ws, "positions", [](const json& m) {
+    return HasTargets(m) && m["targets"][0]["x"].get<double>() < 25;
+  })) << server_->Log();
+
+  // The same camera with its world moved 100 m along X: t' = t - R d, d = (100, 0, 0).
+  json moved = calibration;
+  json& r = moved["camera_from_world"]["rotation"];
+  json& t = moved["camera_from_world"]["translation_m"];
+  for (int i = 0; i < 3; ++i) t[i] = t[i].get<double>() - r[i][0].get<double>() * 100;
+  moved.erase("camera_centre_m");
+  HttpReply put = Http(port(), "PUT", "/api/v1/cameras/1/calibration", moved.dump());
+  ASSERT_TRUE(put.status == 200 || put.status == 201) << put.body;
+  ASSERT_TRUE(NextMessage(&ws, "positions", [](const json& m) {
+    return HasTargets(m) && m["targets"][0]["x"].get<double>() > 90;
+  })) << "positions did not move with the new calibration";
+
+  // A rotation that is not one: refused, and nothing changes.
+  json bad = moved;
+  bad["camera_from_world"]["rotation"][0][0] = 2.0;
+  HttpReply refused = Http(port(), "PUT", "/api/v1/cameras/1/calibration", bad.dump());
+  EXPECT_EQ(refused.status, 422) << refused.body;
+  EXPECT_THAT(refused.body, HasSubstr("rotation"));
+  HttpReply after = Http(port(), "GET", "/api/v1/cameras/1/calibration");
+  EXPECT_EQ(after.Json()["version"].get<int>(), version + 1);
+  for (int i = 0; i < 10; ++i) {
+    auto m = NextMessage(&ws, "positions", HasTargets);
+    ASSERT_TRUE(m);
+    EXPECT_GT((*m)["targets"][0]["x"].get<double>(), 80) << m->dump();
+  }
+}
+
+TEST_F(LiveTest, SigtermStoresEveryPointItSent) {
+  StartDemo();
+  WsClient ws(port(), "/api/v1/stream");
+  ASSERT_TRUE(ws.connected());
+  std::optional<json> last;
+  for (int i = 0; i < 30; ++i) {
+    auto m = NextMessage(&ws, "positions", HasTargets);
+    ASSERT_TRUE(m);
+    last = m;
+  }
+  ASSERT_EQ(server_->Stop(SIGTERM), 0) << server_->Log();
+  EXPECT_THAT(server_->Log(), HasSubstr("tracks_flushed"));
+  EXPECT_EQ(QueryText(db_, "PRAGMA integrity_check"), "ok");
+  // Every target of the last positions message is stored at that time.
+  for (const json& t : (*last)["targets"]) {
+    EXPECT_EQ(QueryInt(db_, "SELECT count(*) FROM track_points WHERE track_id = " +
+                                std::to_string(t["id"].get<long>()) +
+                                " AND t_ms = " + std::to_string((*last)["time"].get<long>())),
+              1)
+        << t.dump();
+  }
+  EXPECT_GT(QueryInt(db_, "SELECT count(*) FROM tracks"), 0);
+}
+
+TEST_F(LiveTest, KillNineLeavesAnIntactDatabaseAndIdsStayUnique) {
+  StartDemo();
+  ASSERT_TRUE(WaitFor([&] { return QueryInt(db_, "SELECT count(*) FROM track_points") > 50; }))
+      << server_->Log();
+  EXPECT_EQ(server_->Stop(SIGKILL), 128 + SIGKILL);
+  EXPECT_EQ(QueryText(db_, "PRAGMA integrity_check"), "ok");
+  const std::int64_t points = QueryInt(db_, "SELECT count(*) FROM track_points");
+  const std::int64_t max_id = QueryInt(db_, "SELECT max(id) FROM tracks");
+  EXPECT_GT(points, 50);
+  // It starts again on the same file, and new tracks are numbered after the stored ones.
+  StartDemo();
+  WsClient ws(port(), "/api/v1/stream");
+  ASSERT_TRUE(ws.connected());
+  auto m = NextMessage(&ws, "positions", HasTargets);
+  ASSERT_TRUE(m);
+  for (const json& t : (*m)["targets"]) EXPECT_GT(t["id"].get<std::int64_t>(), max_id);
+  HttpReply tracks = Http(port(), "GET", "/api/v1/tracks?limit=5");
+  EXPECT_EQ(tracks.status, 200) << tracks.body;
+}
+
+TEST_F(LiveTest, AMissingV4l2DeviceFailsAloneWithAClearError) {
+  StartDemo();
+  const std::int64_t id = CreateCamera("usb", "/dev/video9");
+  ASSERT_GT(id, 0);
+  json st;
+  ASSERT_TRUE(WaitFor([&] {
+    st = Status(id);
+    return st["state"] == "failed" || st["state"] == "reconnecting";
+  })) << st.dump();
+  EXPECT_THAT(st["last_error"].get<std::string>(), HasSubstr("/dev/video9"));
+  // The other cameras go on.
+  const long before = Status(1)["frames_processed"].get<long>();
+  EXPECT_TRUE(WaitFor([&] { return Status(1)["frames_processed"].get<long>() > before + 20; }));
+  EXPECT_EQ(Status(1)["state"], "streaming");
+}
+
+TEST_F(LiveTest, RtspCameraReconnectsAfterItsServerDiesAndPositionsResume) {
+  // A simulated camera's video, served over RTSP by a real server on 127.0.0.1.
+  const std::string sim = dir_.File("sim");
+  RunResult made =
+      RunCampos({"simulate", "--out", sim, "--cameras", "1", "--targets", "4", "--seconds", "40",
+                 "--fps", "10", "--size", "640x480", "--seed", "5"});
+  ASSERT_EQ(made.exit_code, 0) << made.output;
+  json site = json::parse(std::ifstream(sim + "/site.json"));
+  const std::string video = sim + "/" + site["cameras"][0]["video"].get<std::string>();
+  std::string failure;
+  auto rtsp = RtspServer::Start("cam", video, &failure);
+  ASSERT_NE(rtsp, nullptr) << failure;
+
+  StartEmpty();
+  const std::int64_t id = CreateCamera("rtsp-cam", rtsp->url());
+  ASSERT_GT(id, 0);
+  HttpReply put = Http(port(), "PUT", "/api/v1/cameras/" + std::to_string(id) + "/calibration",
+                       site["cameras"][0]["calibration"].dump());
+  ASSERT_TRUE(put.status == 200 || put.status == 201) << put.body;
+
+  WsClient ws(port(), "/api/v1/stream");
+  ASSERT_TRUE(ws.connected());
+  auto from_rtsp = [id](const json& m) {
+    for (const json& t : m["targets"]) {
+      for (const json& c : t["cameras"]) {
+        if (c.get<std::int64_t>() == id) return true;
+      }
+    }
+    return false;
+  };
+  ASSERT_TRUE(NextMessage(&ws, "positions", from_rtsp)) << server_->Log();
+
+  rtsp->Kill();
+  auto down = NextMessage(&ws, "camera", [](const json& m) {
+    return m["state"] == "reconnecting" || m["state"] == "stalled";
+  });
+  ASSERT_TRUE(down) << server_->Log();
+  EXPECT_FALSE((*down)["error"].get<std::string>().empty());
+
+  ASSERT_TRUE(rtsp->Restart(&failure)) << failure;
+  ASSERT_TRUE(NextMessage(&ws, "camera", [](const json& m) { return m["state"] == "streaming"; }))
+      << server_->Log();
+  EXPECT_TRUE(NextMessage(&ws, "positions", from_rtsp)) << "positions did not resume";
+  EXPECT_GE(Status(id)["reconnects"].get<long>(), 1);
+}
+
+}  // namespace
+}  // namespace campos::testing

@@ -1,0 +1,108 @@
+// An in-memory TrackRepository: the test seam for the API's track routes, and the reference the
+// SQLite store is checked against (tests/server/track_store_test.cpp). Thread-safe.
+#pragma once
+
+#include <algorithm>
+#include <limits>
+#include <map>
+#include <mutex>
+#include <set>
+
+#include "api/track_repository.hpp"
+
+namespace campos::testing {
+
+class MemoryTrackRepository final : public api::TrackRepository {
+ public:
+  // Stores a track with these points (any order; at most one per millisecond); its summary is
+  // derived from them as the SQLite writer derives it. Replaces a track of the same id.
+  void Add(std::int64_t id, std::vector<api::TrackSample> points,
+           std::optional<std::int64_t> end_ms = std::nullopt) {
+    std::lock_guard lock(mutex_);
+    std::sort(points.begin(), points.end(),
+              [](const auto& a, const auto& b) { return a.time_ms < b.time_ms; });
+    Stored& s = tracks_[id];
+    s.summary = api::TrackSummary{};
+    s.summary.id = id;
+    s.summary.end_ms = end_ms;
+    s.summary.points = static_cast<std::int64_t>(points.size());
+    std::set<std::int64_t> cameras;
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      const api::TrackSample& p = points[i];
+      auto& b = s.summary.bbox;
+      if (i == 0) {
+        s.summary.start_ms = p.time_ms;
+        b = {p.x_m, p.y_m, p.x_m, p.y_m};
+      }
+      s.summary.last_ms = p.time_ms;
+      b = {std::min(b[0], p.x_m), std::min(b[1], p.y_m), std::max(b[2], p.x_m),
+           std::max(b[3], p.y_m)};
+      cameras.insert(p.cameras.begin(), p.cameras.end());
+    }
+    s.summary.cameras.assign(cameras.begin(), cameras.end());
+    s.points = std::move(points);
+  }
+
+  engine::Result<api::TrackPage> List(const api::TrackQuery& query) override {
+    std::string error;
+    if (!query.IsValid(&error)) return engine::InvalidArgument(error);
+    std::int64_t after = query.cursor ? *api::DecodeTrackCursor(*query.cursor) : 0;
+    std::int64_t from = query.from_ms.value_or(std::numeric_limits<std::int64_t>::min());
+    std::int64_t to = query.to_ms.value_or(std::numeric_limits<std::int64_t>::max());
+    std::lock_guard lock(mutex_);
+    api::TrackPage page;
+    for (auto it = tracks_.upper_bound(after); it != tracks_.end(); ++it) {
+      const api::TrackSummary& t = it->second.summary;
+      std::int64_t span_end = std::max(t.end_ms.value_or(t.last_ms), t.last_ms);
+      if (span_end < from || t.start_ms > to) continue;
+      if (query.camera && !std::binary_search(t.cameras.begin(), t.cameras.end(), *query.camera)) {
+        continue;
+      }
+      if (query.bbox) {
+        const auto& b = *query.bbox;
+        bool inside = std::any_of(it->second.points.begin(), it->second.points.end(),
+                                  [&](const api::TrackSample& p) {
+                                    return p.time_ms >= from && p.time_ms <= to && p.x_m >= b[0] &&
+                                           p.x_m <= b[2] && p.y_m >= b[1] && p.y_m <= b[3];
+                                  });
+        if (!inside) continue;
+      }
+      if (page.tracks.size() == static_cast<std::size_t>(query.limit)) {
+        page.next_cursor = api::EncodeTrackCursor(page.tracks.back().id);
+        break;
+      }
+      page.tracks.push_back(t);
+    }
+    return page;
+  }
+
+  engine::Result<api::TrackDetail> Get(std::int64_t id, std::optional<std::int64_t> from_ms,
+                                       std::optional<std::int64_t> to_ms, int max_points) override {
+    if (max_points < 1) return engine::InvalidArgument("max_points must be at least 1");
+    std::lock_guard lock(mutex_);
+    auto it = tracks_.find(id);
+    if (it == tracks_.end()) return engine::NotFound("no track with id " + std::to_string(id));
+    api::TrackDetail detail;
+    detail.track = it->second.summary;
+    for (const api::TrackSample& p : it->second.points) {
+      if (from_ms && p.time_ms < *from_ms) continue;
+      if (to_ms && p.time_ms > *to_ms) continue;
+      if (detail.points.size() == static_cast<std::size_t>(max_points)) {
+        detail.truncated = true;
+        break;
+      }
+      detail.points.push_back(p);
+    }
+    return detail;
+  }
+
+ private:
+  struct Stored {
+    api::TrackSummary summary;
+    std::vector<api::TrackSample> points;
+  };
+  std::mutex mutex_;
+  std::map<std::int64_t, Stored> tracks_;
+};
+
+}  // namespace campos::testing
