@@ -7,6 +7,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "engine/detect/detector.hpp"
+
 namespace campos::api {
 namespace {
 
@@ -203,6 +205,8 @@ bool ParseFields(const nlohmann::json& body, CameraPatch* out, std::vector<Field
       CheckDescription(value, &out->description, errors);
     } else if (key == "enabled") {
       CheckEnabled(value, &out->enabled, errors);
+    } else if (key == "options") {
+      out->options = ParseCameraOptions(value, "/options", errors);
     } else if (key == "id" || key == "created_at" || key == "updated_at") {
       errors->push_back({"/" + key, key + " is read-only"});
     } else {
@@ -284,6 +288,7 @@ std::optional<CameraCreate> ParseCameraCreate(const nlohmann::json& body,
   create.url = *fields.url;
   create.enabled = fields.enabled.value_or(true);
   create.description = fields.description.value_or("");
+  create.options = fields.options.value_or(CameraOptions{});
   return create;
 }
 
@@ -301,9 +306,59 @@ nlohmann::ordered_json CameraToJson(const Camera& camera) {
       {"url", camera.url},
       {"enabled", camera.enabled},
       {"description", camera.description},
+      {"options", CameraOptionsToJson(camera.options)},
       {"created_at", FormatTimestamp(camera.created_at_ms)},
       {"updated_at", FormatTimestamp(camera.updated_at_ms)},
   };
+}
+
+nlohmann::ordered_json CameraOptionsToJson(const CameraOptions& options) {
+  return {{"model", options.model}, {"shadow", options.shadow}, {"grey", options.grey}};
+}
+
+std::optional<CameraOptions> ParseCameraOptions(const nlohmann::json& value,
+                                                const std::string& pointer,
+                                                std::vector<FieldError>* errors) {
+  if (!value.is_object()) {
+    errors->push_back({pointer,
+                       "options must be an object such as {\"model\": \"ours\", "
+                       "\"shadow\": \"both\", \"grey\": false}"});
+    return std::nullopt;
+  }
+  const std::size_t before = errors->size();
+  CameraOptions out;
+  for (const auto& [key, v] : value.items()) {
+    const std::string at = pointer + "/" + key;
+    if (key == "model") {
+      if (!v.is_string() || (v != "ours" && v != "vibe" && v != "mog2")) {
+        errors->push_back({at, "options.model must be \"ours\" or \"mog2\""});
+      } else {
+        out.model = v.get<std::string>() == "vibe" ? "ours" : v.get<std::string>();
+      }
+    } else if (key == "shadow") {
+      if (!v.is_string()) {
+        errors->push_back({at, "options.shadow must be a string"});
+      } else if (auto test = engine::detect::ParseShadowTest(v.get<std::string>()); !test.ok()) {
+        errors->push_back({at, "options.shadow: " + test.status().message()});
+      } else {
+        out.shadow = engine::detect::ShadowTestName(*test);
+      }
+    } else if (key == "grey") {
+      if (!v.is_boolean()) {
+        errors->push_back({at, "options.grey must be true or false"});
+      } else {
+        out.grey = v.get<bool>();
+      }
+    } else {
+      nlohmann::json quoted = key;
+      errors->push_back(
+          {at, "unknown option " +
+                   quoted.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) +
+                   " (options are model, shadow and grey)"});
+    }
+  }
+  if (errors->size() != before) return std::nullopt;
+  return out;
 }
 
 std::string FormatTimestamp(std::int64_t unix_ms) {

@@ -20,6 +20,16 @@ inline constexpr std::size_t kMaxCameraNameBytes = 128;
 inline constexpr std::size_t kMaxCameraUrlBytes = 2048;
 inline constexpr std::size_t kMaxCameraDescriptionBytes = 2048;
 
+// What a camera's pipeline runs, as JSON {"model": "ours", "shadow": "both", "grey": false}.
+// Every field has its default; a PATCH that sends "options" replaces them all.
+struct CameraOptions {
+  std::string model = "ours";   // background model: "ours" or "mog2"
+  std::string shadow = "both";  // shadow tests: "none", "both" or names joined by '+'
+  bool grey = false;  // force the grey model (ours only): about twice as fast, weaker on shadows
+
+  friend bool operator==(const CameraOptions&, const CameraOptions&) = default;
+};
+
 struct Camera {
   std::int64_t id = 0;  // assigned by the store, never reused
   std::string name;     // unique, compared without regard to ASCII case
@@ -28,6 +38,7 @@ struct Camera {
   std::string description;
   std::int64_t created_at_ms = 0;  // Unix time, milliseconds, UTC
   std::int64_t updated_at_ms = 0;
+  CameraOptions options;
 };
 
 // The body of POST /cameras, validated.
@@ -36,6 +47,7 @@ struct CameraCreate {
   std::string url;
   bool enabled = true;
   std::string description;
+  CameraOptions options;
 };
 
 // The body of PATCH /cameras/{id}, validated: only the fields present change.
@@ -44,8 +56,9 @@ struct CameraPatch {
   std::optional<std::string> url;
   std::optional<bool> enabled;
   std::optional<std::string> description;
+  std::optional<CameraOptions> options;
 
-  bool empty() const { return !name && !url && !enabled && !description; }
+  bool empty() const { return !name && !url && !enabled && !description && !options; }
 };
 
 // Checks a camera URL and says what is wrong with it. Accepted:
@@ -66,6 +79,12 @@ std::optional<CameraPatch> ParseCameraPatch(const nlohmann::json& body,
                                             std::vector<FieldError>* errors);
 
 nlohmann::ordered_json CameraToJson(const Camera& camera);
+
+nlohmann::ordered_json CameraOptionsToJson(const CameraOptions& options);
+// `value` must be an object of the fields above; errors name them under `pointer` ("/options").
+std::optional<CameraOptions> ParseCameraOptions(const nlohmann::json& value,
+                                                const std::string& pointer,
+                                                std::vector<FieldError>* errors);
 
 // RFC 3339 in UTC with milliseconds: "2026-12-12T05:20:33.120Z".
 std::string FormatTimestamp(std::int64_t unix_ms);

@@ -352,7 +352,7 @@ constexpr const char* kDocument = R"json(
       },
       "Camera": {
         "type": "object",
-        "required": ["id", "name", "url", "enabled", "description", "created_at", "updated_at"],
+        "required": ["id", "name", "url", "enabled", "description", "options", "created_at", "updated_at"],
         "additionalProperties": false,
         "properties": {
           "id": {"type": "integer", "minimum": 1, "description": "Assigned by the server, never reused"},
@@ -360,6 +360,7 @@ constexpr const char* kDocument = R"json(
           "url": {"$ref": "#/components/schemas/CameraUrl"},
           "enabled": {"type": "boolean"},
           "description": {"type": "string", "maxLength": 2048},
+          "options": {"$ref": "#/components/schemas/CameraOptions"},
           "created_at": {"type": "string", "format": "date-time"},
           "updated_at": {"type": "string", "format": "date-time"}
         }
@@ -383,7 +384,17 @@ constexpr const char* kDocument = R"json(
           "name": {"$ref": "#/components/schemas/CameraName"},
           "url": {"$ref": "#/components/schemas/CameraUrl"},
           "enabled": {"type": "boolean", "default": true},
-          "description": {"type": "string", "maxLength": 2048, "default": ""}
+          "description": {"type": "string", "maxLength": 2048, "default": ""},
+          "options": {"$ref": "#/components/schemas/CameraOptions"}
+        }
+      },
+      "CameraOptions": {
+        "type": "object", "additionalProperties": false,
+        "description": "What the camera's pipeline runs. A PATCH that sends options replaces them all (a field left out takes its default); the camera restarts with them.",
+        "properties": {
+          "model": {"enum": ["ours", "mog2"], "default": "ours", "description": "Background model: the sample-based model, or OpenCV's MOG2"},
+          "shadow": {"type": "string", "default": "both", "description": "Shadow tests: none, both (band + colour), or band, colour, texture joined by +"},
+          "grey": {"type": "boolean", "default": false, "description": "Force the grey model (ours only): about twice as fast, weaker against shadows"}
         }
       },
       "CameraPatch": {
@@ -392,7 +403,8 @@ constexpr const char* kDocument = R"json(
           "name": {"$ref": "#/components/schemas/CameraName"},
           "url": {"$ref": "#/components/schemas/CameraUrl"},
           "enabled": {"type": "boolean"},
-          "description": {"type": "string", "maxLength": 2048}
+          "description": {"type": "string", "maxLength": 2048},
+          "options": {"$ref": "#/components/schemas/CameraOptions"}
         }
       },
       "StreamMessage": {
@@ -433,7 +445,7 @@ constexpr const char* kDocument = R"json(
           "time": {"type": "integer"},
           "camera": {"type": "integer"},
           "name": {"type": "string"},
-          "state": {"enum": ["connecting", "streaming", "stalled", "reconnecting", "failed", "disabled"]},
+          "state": {"enum": ["connecting", "streaming", "stalled", "reconnecting", "failed", "disabled", "deleted"], "description": "deleted: the camera was removed; no more messages about it"},
           "error": {"type": "string", "description": "The last error in words; empty when none"}
         }
       },

@@ -8,6 +8,7 @@ campos_embed_migrations(
     0001_cameras.sql
     0002_calibrations.sql
     0003_tracks.sql
+    0004_camera_options.sql
 )
 
 include(${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake)

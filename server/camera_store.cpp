@@ -2,6 +2,8 @@
 
 #include <chrono>
 
+#include <nlohmann/json.hpp>
+
 namespace campos::server {
 
 using api::Camera;
@@ -11,7 +13,19 @@ using engine::Status;
 namespace {
 
 constexpr const char* kColumns =
-    "id, name, url, enabled, description, created_at_ms, updated_at_ms";
+    "id, name, url, enabled, description, created_at_ms, updated_at_ms, options";
+
+// The options column holds CameraOptionsToJson's text; only this store writes it.
+std::string OptionsText(const api::CameraOptions& options) {
+  return api::CameraOptionsToJson(options).dump();
+}
+
+api::CameraOptions ReadOptions(const std::string& text) {
+  std::vector<api::FieldError> errors;
+  auto parsed = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  auto options = api::ParseCameraOptions(parsed, "/options", &errors);
+  return options.value_or(api::CameraOptions{});
+}
 
 Camera ReadCamera(const Statement& row) {
   Camera c;
@@ -22,6 +36,7 @@ Camera ReadCamera(const Statement& row) {
   c.description = row.ColumnText(4);
   c.created_at_ms = row.ColumnInt(5);
   c.updated_at_ms = row.ColumnInt(6);
+  c.options = ReadOptions(row.ColumnText(7));
   return c;
 }
 
@@ -75,15 +90,16 @@ Result<Camera> SqliteCameraStore::Create(const api::CameraCreate& camera) {
   std::lock_guard lock(*mutex_);
   std::int64_t now = clock_();
   auto stmt = db_->Prepare(
-      "INSERT INTO cameras (name, url, enabled, description, created_at_ms, updated_at_ms)"
-      " VALUES (?, ?, ?, ?, ?, ?)");
+      "INSERT INTO cameras (name, url, enabled, description, created_at_ms, updated_at_ms,"
+      " options) VALUES (?, ?, ?, ?, ?, ?, ?)");
   if (!stmt.ok()) return stmt.status();
   stmt->Bind(1, camera.name)
       .Bind(2, camera.url)
       .Bind(3, std::int64_t{camera.enabled ? 1 : 0})
       .Bind(4, camera.description)
       .Bind(5, now)
-      .Bind(6, now);
+      .Bind(6, now)
+      .Bind(7, OptionsText(camera.options));
   if (Status s = stmt->Run(); !s.ok()) return NameTaken(s, camera.name);
   return GetLocked(db_->LastInsertRowId());
 }
@@ -97,18 +113,20 @@ Result<Camera> SqliteCameraStore::Update(std::int64_t id, const api::CameraPatch
   if (patch.url) next.url = *patch.url;
   if (patch.enabled) next.enabled = *patch.enabled;
   if (patch.description) next.description = *patch.description;
+  if (patch.options) next.options = *patch.options;
   next.updated_at_ms = clock_();
   // One statement: it applies in full or not at all.
   auto stmt = db_->Prepare(
-      "UPDATE cameras SET name = ?, url = ?, enabled = ?, description = ?, updated_at_ms = ?"
-      " WHERE id = ?");
+      "UPDATE cameras SET name = ?, url = ?, enabled = ?, description = ?, updated_at_ms = ?,"
+      " options = ? WHERE id = ?");
   if (!stmt.ok()) return stmt.status();
   stmt->Bind(1, next.name)
       .Bind(2, next.url)
       .Bind(3, std::int64_t{next.enabled ? 1 : 0})
       .Bind(4, next.description)
       .Bind(5, next.updated_at_ms)
-      .Bind(6, id);
+      .Bind(6, OptionsText(next.options))
+      .Bind(7, id);
   if (Status s = stmt->Run(); !s.ok()) return NameTaken(s, next.name);
   return next;
 }

@@ -201,8 +201,12 @@ struct LiveService::Impl {
       if (active.ok()) calibration = active->calibration;
     }
     cam->calibration = calibration;
+    engine::pipeline::PipelineOptions pipeline_options = options.pipeline;
+    pipeline_options.model = record.options.model;
+    pipeline_options.shadow = record.options.shadow;
+    if (record.options.grey) pipeline_options.vibe.colour = false;
     auto pipeline = engine::pipeline::CameraPipeline::Create(std::to_string(record.id),
-                                                             options.pipeline, calibration);
+                                                             pipeline_options, calibration);
     if (!pipeline.ok()) {
       cam->state = api::CameraState::kFailed;
       cam->last_error = "cannot build its pipeline: " + pipeline.status().message();
@@ -232,7 +236,7 @@ struct LiveService::Impl {
       std::lock_guard lock(cameras_mutex);
       running[cam->id] = cam;
     }
-    if (cam->pipeline) UpdateCoverage();
+    UpdateCoverage();  // a camera that positions, or no longer does, changes what is covered
     PublishState(*cam);
     if (cam->capture) cam->capture->Start();
   }
@@ -262,7 +266,15 @@ struct LiveService::Impl {
     auto record = cameras_repo->Get(id);
     if (!record.ok()) {
       UpdateCoverage();
-      if (old) logger->Info("camera_removed", {{"camera", id}});
+      if (old) {
+        logger->Info("camera_removed", {{"camera", id}});
+        if (hub != nullptr) {
+          api::CameraMessage m = StateMessage(*old);
+          m.state = "deleted";
+          m.error = "";
+          hub->PublishCamera(m);
+        }
+      }
       return;
     }
     auto cam = MakeCamera(*record);
@@ -414,7 +426,7 @@ struct LiveService::Impl {
         ++fusion_dropped;
       }
     }
-    fusion_cv.notify_one();
+    // Fusion takes its queue at each tick of the positions rate (FusionLoop): no wake-up here.
   }
 
   // --- fusion ----------------------------------------------------------------------------------
@@ -635,11 +647,11 @@ struct LiveService::Impl {
   bool stopping_workers = false;              // GUARDED_BY(ready_mutex)
   std::vector<std::thread> workers;
 
-  std::mutex fusion_mutex;
-  std::condition_variable fusion_cv;
-  std::deque<CameraScan> fusion_in;  // GUARDED_BY(fusion_mutex)
-  long fusion_dropped = 0;           // GUARDED_BY(fusion_mutex)
-  bool stopping_fusion = false;      // GUARDED_BY(fusion_mutex)
+  mutable std::mutex fusion_mutex;
+  std::condition_variable fusion_cv;  // wakes the fusion thread to stop
+  std::deque<CameraScan> fusion_in;   // GUARDED_BY(fusion_mutex)
+  long fusion_dropped = 0;            // GUARDED_BY(fusion_mutex)
+  bool stopping_fusion = false;       // GUARDED_BY(fusion_mutex)
   std::thread fusion_thread;
   std::atomic<long> fusion_scans{0};
   std::atomic<double> latest_capture_s{0};
@@ -875,7 +887,7 @@ std::string LiveService::PrometheusMetrics() const {
   }
   long fusion_dropped = 0;
   {
-    std::lock_guard lock(const_cast<std::mutex&>(s.fusion_mutex));
+    std::lock_guard lock(s.fusion_mutex);
     fusion_dropped = s.fusion_dropped;
   }
   auto single = [&](const char* name, const char* type, const char* help, double value) {

@@ -112,7 +112,7 @@ const json kSize = {{"width", 1280}, {"height", 720}};
 class CalibrationResourceTest : public ::testing::Test {
  protected:
   CalibrationResourceTest() {
-    camera_id_ = cameras_.Create({"lobby", "sim://demo", true, ""})->id;
+    camera_id_ = cameras_.Create({"lobby", "sim://demo", true, "", {}})->id;
     ApiServices services;
     services.cameras = &cameras_;
     services.calibrations = &calibrations_;

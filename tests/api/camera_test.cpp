@@ -142,12 +142,47 @@ TEST(ParseCameraPatch, RejectsNullAndReadOnly) {
 }
 
 TEST(CameraToJson, HasEveryField) {
-  Camera c{5, "gate", "rtsp://cam/1", false, "north gate", 1765516833120, 1765516834000};
+  Camera c{5, "gate", "rtsp://cam/1", false, "north gate", 1765516833120, 1765516834000, {}};
   nlohmann::ordered_json j = CameraToJson(c);
   EXPECT_EQ(
       j.dump(),
       R"({"id":5,"name":"gate","url":"rtsp://cam/1","enabled":false,"description":"north gate",)"
+      R"("options":{"model":"ours","shadow":"both","grey":false},)"
       R"("created_at":"2025-12-12T05:20:33.120Z","updated_at":"2025-12-12T05:20:34.000Z"})");
+}
+
+TEST(CameraOptions, ParsedNormalisedAndChecked) {
+  std::vector<FieldError> errors;
+  auto create = ParseCameraCreate(
+      nlohmann::json::parse(R"({"name":"a","url":"sim://demo",)"
+                            R"("options":{"model":"mog2","shadow":"colour+band","grey":true}})"),
+      &errors);
+  ASSERT_TRUE(create.has_value()) << (errors.empty() ? "" : errors[0].detail);
+  EXPECT_EQ(create->options.model, "mog2");
+  EXPECT_EQ(create->options.shadow, "both");  // band + colour, by its name
+  EXPECT_TRUE(create->options.grey);
+  // Left out: the defaults. A patch with options replaces them all.
+  auto patch = ParseCameraPatch(nlohmann::json::parse(R"({"options":{"grey":true}})"), &errors);
+  ASSERT_TRUE(patch.has_value());
+  EXPECT_EQ(patch->options, (CameraOptions{"ours", "both", true}));
+  EXPECT_FALSE(patch->empty());
+
+  struct Case {
+    const char* body;
+    const char* field;
+    const char* why;
+  };
+  for (const Case& c : {Case{R"({"options":{"model":"gmm"}})", "/options/model", "ours"},
+                        Case{R"({"options":{"shadow":"sunlight"}})", "/options/shadow", "shadow"},
+                        Case{R"({"options":{"grey":"yes"}})", "/options/grey", "true or false"},
+                        Case{R"({"options":{"speed":2}})", "/options/speed", "unknown option"},
+                        Case{R"({"options":[1]})", "/options", "object"}}) {
+    std::vector<FieldError> e;
+    EXPECT_FALSE(ParseCameraPatch(nlohmann::json::parse(c.body), &e).has_value()) << c.body;
+    ASSERT_EQ(e.size(), 1u) << c.body;
+    EXPECT_EQ(e[0].field, c.field) << c.body;
+    EXPECT_THAT(e[0].detail, HasSubstr(c.why)) << c.body;
+  }
 }
 
 TEST(FormatTimestamp, Rfc3339Utc) {

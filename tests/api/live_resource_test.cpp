@@ -22,7 +22,7 @@ class LiveResourceTest : public ::testing::Test {
     services.cameras = &cameras_;
     services.live = &live_;
     api_ = std::make_unique<Api>(services, ApiOptions{});
-    id_ = cameras_.Create({"lobby", "sim://demo", true, ""})->id;
+    id_ = cameras_.Create({"lobby", "sim://demo", true, "", {}})->id;
   }
 
   Response Get(std::string target) {

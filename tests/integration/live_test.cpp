@@ -246,10 +246,17 @@ TEST_F(LiveTest, ASlowClientDoesNotDelayAFastOne) {
 
 TEST_F(LiveTest, CalibrationOverRestMovesPositionsAndABadOneChangesNothing) {
   StartDemo();
+  WsClient watcher(port(), "/api/v1/stream");
+  ASSERT_TRUE(watcher.connected());
   // One camera left, so that every position is that camera's.
   for (int id = 2; id <= 4; ++id) {
     EXPECT_EQ(Http(port(), "DELETE", "/api/v1/cameras/" + std::to_string(id)).status, 204);
   }
+  std::set<std::int64_t> deleted;
+  EXPECT_TRUE(NextMessage(&watcher, "camera", [&](const json& m) {
+    if (m["state"] == "deleted") deleted.insert(m["camera"].get<std::int64_t>());
+    return deleted.size() == 3;
+  })) << "the stream did not say that cameras 2-4 were deleted";
   HttpReply active = Http(port(), "GET", "/api/v1/cameras/1/calibration");
   ASSERT_EQ(active.status, 200) << active.body;
   json calibration = active.Json()["calibration"];

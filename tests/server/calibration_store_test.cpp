@@ -87,7 +87,7 @@ class CalibrationRepositoryContract : public ::testing::TestWithParam<FixtureFac
   api::CalibrationRepository& repo() { return *fixture_->repo(); }
 
   std::int64_t NewCamera(const std::string& name) {
-    auto c = fixture_->cameras()->Create({name, "sim://demo", true, ""});
+    auto c = fixture_->cameras()->Create({name, "sim://demo", true, "", {}});
     EXPECT_TRUE(c.ok()) << c.status().message();
     return c.ok() ? c->id : 0;
   }
@@ -270,8 +270,8 @@ TEST(SqliteCalibrationStore, DeletingTheCameraDeletesItsCalibrations) {
   auto o = OpenMigrated(dir.File("c.db"));
   SqliteCameraStore cameras(o->db.get(), &o->mutex);
   SqliteCalibrationStore store(o->db.get(), &o->mutex);
-  std::int64_t a = cameras.Create({"a", "sim://a", true, ""})->id;
-  std::int64_t b = cameras.Create({"b", "sim://b", true, ""})->id;
+  std::int64_t a = cameras.Create({"a", "sim://a", true, "", {}})->id;
+  std::int64_t b = cameras.Create({"b", "sim://b", true, "", {}})->id;
   ASSERT_TRUE(store.Add(a, MakeCalibration(1000), "upload", "", true).ok());
   ASSERT_TRUE(store.Add(a, MakeCalibration(1100), "upload", "", true).ok());
   ASSERT_TRUE(store.Add(b, MakeCalibration(900), "upload", "", true).ok());
@@ -294,7 +294,7 @@ TEST(SqliteCalibrationStore, SurvivesReopening) {
     auto o = OpenMigrated(dir.File("c.db"));
     SqliteCameraStore cameras(o->db.get(), &o->mutex);
     SqliteCalibrationStore store(o->db.get(), &o->mutex);
-    id = cameras.Create({"yard", "sim://yard", true, ""})->id;
+    id = cameras.Create({"yard", "sim://yard", true, "", {}})->id;
     ASSERT_TRUE(store.Add(id, MakeCalibration(1000), "upload", "", true).ok());
     ASSERT_TRUE(store.Add(id, original, "points", R"({"quality":{"rms_px":0.5}})", true).ok());
   }
@@ -321,7 +321,7 @@ TEST(SqliteCalibrationStore, TheSchemaAllowsOneActiveVersionPerCamera) {
   auto o = OpenMigrated(dir.File("c.db"));
   SqliteCameraStore cameras(o->db.get(), &o->mutex);
   SqliteCalibrationStore store(o->db.get(), &o->mutex);
-  std::int64_t a = cameras.Create({"a", "sim://a", true, ""})->id;
+  std::int64_t a = cameras.Create({"a", "sim://a", true, "", {}})->id;
   ASSERT_TRUE(store.Add(a, MakeCalibration(1000), "upload", "", true).ok());
   ASSERT_TRUE(store.Add(a, MakeCalibration(1100), "upload", "", false).ok());
   Status s = o->db->Exec("UPDATE calibrations SET active = 1 WHERE version = 2");
@@ -343,7 +343,7 @@ TEST(SqliteCalibrationStore, ARowChangedBehindItsBackIsReportedAsDataLoss) {
   auto o = OpenMigrated(dir.File("c.db"));
   SqliteCameraStore cameras(o->db.get(), &o->mutex);
   SqliteCalibrationStore store(o->db.get(), &o->mutex);
-  std::int64_t a = cameras.Create({"a", "sim://a", true, ""})->id;
+  std::int64_t a = cameras.Create({"a", "sim://a", true, "", {}})->id;
   ASSERT_TRUE(store.Add(a, MakeCalibration(1000), "upload", "", true).ok());
   ASSERT_TRUE(o->db->Exec("UPDATE calibrations SET calibration = '{\"version\": 1}'").ok());
   auto active = store.Active(a);

@@ -61,7 +61,7 @@ class CameraRepositoryContract : public ::testing::TestWithParam<FixtureFactory>
   api::CameraRepository& repo() { return *fixture_->repo(); }
 
   api::Camera CreateOrDie(std::string name, std::string url = "sim://demo") {
-    auto c = repo().Create({std::move(name), std::move(url), true, ""});
+    auto c = repo().Create({std::move(name), std::move(url), true, "", {}});
     EXPECT_TRUE(c.ok()) << c.status().message();
     return c.ok() ? *c : api::Camera{};
   }
@@ -83,9 +83,24 @@ TEST_P(CameraRepositoryContract, CreateAssignsIdsAndTimestamps) {
   EXPECT_EQ((*list)[1].name, "b");
 }
 
+TEST_P(CameraRepositoryContract, OptionsAreKeptAndReplacedByAPatch) {
+  api::CameraCreate create{"a", "sim://demo", true, "", {}};
+  create.options = {"mog2", "band", false};
+  auto a = repo().Create(create);
+  ASSERT_TRUE(a.ok());
+  EXPECT_EQ(a->options, create.options);
+  EXPECT_EQ(repo().Get(a->id)->options, create.options);
+  EXPECT_EQ(CreateOrDie("b").options, api::CameraOptions{});
+  api::CameraPatch patch;
+  patch.options = api::CameraOptions{"ours", "none", true};
+  ASSERT_TRUE(repo().Update(a->id, patch).ok());
+  EXPECT_EQ(repo().Get(a->id)->options, *patch.options);
+  EXPECT_EQ(repo().Get(a->id)->name, "a");
+}
+
 TEST_P(CameraRepositoryContract, NamesAreUniqueWithoutRegardToCase) {
   CreateOrDie("Lobby");
-  auto dup = repo().Create({"LOBBY", "sim://x", true, ""});
+  auto dup = repo().Create({"LOBBY", "sim://x", true, "", {}});
   ASSERT_FALSE(dup.ok());
   EXPECT_EQ(dup.status().code(), StatusCode::kAlreadyExists);
   EXPECT_EQ(repo().List()->size(), 1u);
@@ -160,7 +175,7 @@ TEST_P(CameraRepositoryContract, ConcurrentCreatesGetDistinctIds) {
     threads.emplace_back([this, t] {
       for (int i = 0; i < kEach; ++i) {
         auto c = repo().Create(
-            {"cam-" + std::to_string(t) + "-" + std::to_string(i), "sim://d", true, ""});
+            {"cam-" + std::to_string(t) + "-" + std::to_string(i), "sim://d", true, "", {}});
         EXPECT_TRUE(c.ok()) << c.status().message();
       }
     });
@@ -187,7 +202,7 @@ TEST(SqliteCameraStore, SurvivesReopening) {
     ASSERT_TRUE(ApplyMigrations(db.get(), BuiltinMigrations()).ok());
     std::mutex m;
     SqliteCameraStore store(db.get(), &m);
-    auto c = store.Create({"yard", "rtsp://cam/yard", false, "über die Mauer"});
+    auto c = store.Create({"yard", "rtsp://cam/yard", false, "über die Mauer", {}});
     ASSERT_TRUE(c.ok());
     id = c->id;
   }

@@ -62,7 +62,7 @@ class LiveServiceTest : public ::testing::Test {
 
 TEST_F(LiveServiceTest, CamerasFollowTheRepositoryLive) {
   Start();
-  auto cam = cameras_.Create({"one", "sim://demo?camera=cam1&cameras=1&targets=2", true, ""});
+  auto cam = cameras_.Create({"one", "sim://demo?camera=cam1&cameras=1&targets=2", true, "", {}});
   ASSERT_TRUE(cam.ok());
   ASSERT_TRUE(WaitFor([&] {
     auto s = live_->Status(cam->id);
@@ -82,7 +82,7 @@ TEST_F(LiveServiceTest, CamerasFollowTheRepositoryLive) {
   ASSERT_TRUE(cameras_.Update(cam->id, off).ok());
   EXPECT_TRUE(WaitFor([&] { return StateOf(cam->id) == api::CameraState::kDisabled; }));
   // A URL that cannot work fails alone, with the reason.
-  auto bad = cameras_.Create({"bad", "sim://demo?camera=nobody", true, ""});
+  auto bad = cameras_.Create({"bad", "sim://demo?camera=nobody", true, "", {}});
   ASSERT_TRUE(bad.ok());
   EXPECT_TRUE(WaitFor([&] { return StateOf(bad->id) == api::CameraState::kFailed; }));
   EXPECT_THAT(live_->Status(bad->id)->last_error, HasSubstr("nobody"));
@@ -93,6 +93,19 @@ TEST_F(LiveServiceTest, CamerasFollowTheRepositoryLive) {
   EXPECT_TRUE(WaitFor([&] {
     auto s = live_->Status(cam->id);
     return s.ok() && s->state == api::CameraState::kStreaming && s->frames_processed > 0;
+  }));
+  // New options restart it with them.
+  const long processed = live_->Status(cam->id)->frames_processed;
+  api::CameraPatch grey;
+  grey.options = api::CameraOptions{"mog2", "none", false};
+  ASSERT_TRUE(cameras_.Update(cam->id, grey).ok());
+  EXPECT_TRUE(WaitFor([&] {
+    auto s = live_->Status(cam->id);
+    return s.ok() && s->frames_processed < processed;
+  })) << "new options did not restart the camera";
+  EXPECT_TRUE(WaitFor([&] {
+    auto s = live_->Status(cam->id);
+    return s.ok() && s->state == api::CameraState::kStreaming && s->frames_processed > 2;
   }));
   // Deleted: gone.
   ASSERT_TRUE(cameras_.Delete(cam->id).ok());

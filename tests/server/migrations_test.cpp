@@ -154,6 +154,22 @@ TEST(Migrations, BuiltinMigrationsAreOrderedAndApply) {
   EXPECT_TRUE(TableExists(db.get(), "tracks"));
   EXPECT_TRUE(TableExists(db.get(), "track_cameras"));
   EXPECT_TRUE(TableExists(db.get(), "track_points"));
+  EXPECT_EQ(builtin[3].name, "0004_camera_options");
+}
+
+TEST(Migrations, CamerasFromBeforeTheOptionsGetTheDefaults) {
+  const auto& builtin = BuiltinMigrations();
+  auto db = OpenOrDie(":memory:");
+  std::vector<Migration> first_three(builtin.begin(), builtin.begin() + 3);
+  ASSERT_TRUE(ApplyMigrations(db.get(), first_three).ok());
+  ASSERT_TRUE(db->Exec("INSERT INTO cameras (name, url, created_at_ms, updated_at_ms) VALUES "
+                       "('old', 'sim://demo', 1, 1)")
+                  .ok());
+  ASSERT_TRUE(ApplyMigrations(db.get(), builtin).ok());
+  EXPECT_EQ(Count(db.get(),
+                  "SELECT count(*) FROM cameras WHERE options = "
+                  "'{\"model\":\"ours\",\"shadow\":\"both\",\"grey\":false}'"),
+            1);
 }
 
 }  // namespace

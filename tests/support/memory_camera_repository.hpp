@@ -34,6 +34,7 @@ class MemoryCameraRepository final : public api::CameraRepository {
     c.url = create.url;
     c.enabled = create.enabled;
     c.description = create.description;
+    c.options = create.options;
     c.created_at_ms = c.updated_at_ms = ++clock_;
     cameras_[c.id] = c;
     return c;
@@ -49,6 +50,7 @@ class MemoryCameraRepository final : public api::CameraRepository {
     if (patch.url) c.url = *patch.url;
     if (patch.enabled) c.enabled = *patch.enabled;
     if (patch.description) c.description = *patch.description;
+    if (patch.options) c.options = *patch.options;
     c.updated_at_ms = ++clock_;
     return c;
   }
