@@ -82,6 +82,16 @@ struct BenchOptions {
   int slow_clients = 50;     // never reading, 4 KiB receive buffer
   double fanout_s = 20;
   std::vector<std::string> only;  // sections to run (decode, service, latency, fanout); all
+  // The cameras' detector: "default" (colour + band and colour tests) or "grey" (the grey model
+  // with the band test, the fastest of README's detection table).
+  std::string detector = "default";
+
+  json CameraOptions() const {
+    if (detector == "grey") return {{"grey", true}, {"shadow", "band"}};
+    return json::object();
+  }
+  // What the configuration column adds for the detector.
+  std::string DetectorNote() const { return detector == "grey" ? ", grey + band detector" : ""; }
 
   bool IsValid(std::string* error) const {
     auto fail = [error](const std::string& why) {
@@ -117,7 +127,8 @@ const char* Usage() {
          "  streams=2,8 warmup=5 window=10 windows=3\n"
          "  latency_cameras=8 latency=20\n"
          "  fanout_cameras=2 fanout_clients=500 slow_clients=50 fanout=20\n"
-         "  only=decode,service,latency,fanout\n";
+         "  only=decode,service,latency,fanout\n"
+         "  detector=default|grey  the cameras' detector (grey: the grey model + band test)\n";
 }
 
 std::vector<std::string> Split(const std::string& text, char sep) {
@@ -190,7 +201,13 @@ bool ParseArgs(int argc, char** argv, BenchOptions* o, std::string* error) {
       ok = number(&o->fanout_s);
     else if (key == "only")
       o->only = Split(value, ',');
-    else if (key == "streams") {
+    else if (key == "detector") {
+      if (value != "default" && value != "grey") {
+        *error = "detector: 'default' or 'grey', not '" + value + "'";
+        return false;
+      }
+      o->detector = value;
+    } else if (key == "streams") {
       o->streams.clear();
       for (const std::string& s : Split(value, ',')) {
         int n = 0;
@@ -442,10 +459,13 @@ class Service {
   std::string Log() const { return server_->Log(); }
 
   // Adds `n` cameras of `url`, each with `calibration`. Ids in ids().
-  bool AddCameras(int n, const std::string& url, const json& calibration, std::string* error) {
+  bool AddCameras(int n, const std::string& url, const json& calibration, const json& options,
+                  std::string* error) {
     for (int i = 0; i < n; ++i) {
-      HttpReply made = Http(port(), "POST", "/api/v1/cameras",
-                            json{{"name", "bench-" + std::to_string(i + 1)}, {"url", url}}.dump());
+      HttpReply made =
+          Http(port(), "POST", "/api/v1/cameras",
+               json{{"name", "bench-" + std::to_string(i + 1)}, {"url", url}, {"options", options}}
+                   .dump());
       if (made.status != 201) {
         *error = "POST /api/v1/cameras: " + std::to_string(made.status) + " " + made.body;
         return false;
@@ -546,7 +566,7 @@ std::optional<ThroughputFigures> Throughput(const campos::testing::TempDir& dir,
   auto service = Service::Start(dir, "throughput-" + std::to_string(cameras), error);
   if (service == nullptr) return std::nullopt;
   if (!service->AddCameras(cameras, "file://" + stream.video + "?loop=1&pace=fast",
-                           stream.calibration, error) ||
+                           stream.calibration, o.CameraOptions(), error) ||
       !service->WaitStreaming(std::chrono::seconds(120), error)) {
     return std::nullopt;
   }
@@ -597,7 +617,7 @@ std::optional<LatencyFigures> Latency(const campos::testing::TempDir& dir, const
   auto service = Service::Start(dir, "latency", error);
   if (service == nullptr) return std::nullopt;
   if (!service->AddCameras(o.latency_cameras, "file://" + stream.video + "?loop=1",
-                           stream.calibration, error) ||
+                           stream.calibration, o.CameraOptions(), error) ||
       !service->WaitStreaming(std::chrono::seconds(120), error)) {
     return std::nullopt;
   }
@@ -759,7 +779,7 @@ std::optional<FanOutFigures> FanOut(const campos::testing::TempDir& dir, const S
   auto service = Service::Start(dir, "fanout", error);
   if (service == nullptr) return std::nullopt;
   if (!service->AddCameras(o.fanout_cameras, "file://" + stream.video + "?loop=1",
-                           stream.calibration, error) ||
+                           stream.calibration, o.CameraOptions(), error) ||
       !service->WaitStreaming(std::chrono::seconds(120), error)) {
     return std::nullopt;
   }
@@ -960,7 +980,7 @@ int main(int argc, char** argv) {
       }
       const std::string setting = std::to_string(n) + " cameras, pace=fast, median of " +
                                   std::to_string(o.windows) + " x " + Fmt("%.0f", o.window_s) +
-                                  " s";
+                                  " s" + o.DetectorNote();
       const double ratio = t->frames_per_cpu_s / decode_per_cpu;
       table.Row("2", "service: frames processed/s (all cameras)", setting,
                 Fmt("%.0f", t->processed_per_s));
@@ -991,10 +1011,11 @@ int main(int argc, char** argv) {
     if (!l) {
       fail("latency");
     } else {
-      const std::string setting =
-          std::to_string(l->cameras) + " cameras at " + Fmt("%.0f", stream->fps) +
-          " fps, 1 client, " + Fmt("%.0f", o.latency_s) + " s, " + std::to_string(l->messages) +
-          " positions messages (" + std::to_string(l->with_targets) + " with targets)";
+      const std::string setting = std::to_string(l->cameras) + " cameras at " +
+                                  Fmt("%.0f", stream->fps) + " fps, 1 client, " +
+                                  Fmt("%.0f", o.latency_s) + " s, " + std::to_string(l->messages) +
+                                  " positions messages (" + std::to_string(l->with_targets) +
+                                  " with targets)" + o.DetectorNote();
       table.Row(
           "3", "capture to WebSocket receive, p50 / p99 / max ms", setting,
           Fmt("%.0f", l->p50_ms) + " / " + Fmt("%.0f", l->p99_ms) + " / " + Fmt("%.0f", l->max_ms),
