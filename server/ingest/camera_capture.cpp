@@ -25,24 +25,6 @@ std::string Seconds(double s) {
   return text;
 }
 
-const char* StateName(CameraState state) {
-  switch (state) {
-    case CameraState::kConnecting:
-      return "connecting";
-    case CameraState::kStreaming:
-      return "streaming";
-    case CameraState::kStalled:
-      return "stalled";
-    case CameraState::kReconnecting:
-      return "reconnecting";
-    case CameraState::kFailed:
-      return "failed";
-    case CameraState::kDisabled:
-      return "disabled";
-  }
-  return "unknown";
-}
-
 }  // namespace
 
 bool CaptureOptions::IsValid(std::string* error) const {
@@ -169,7 +151,8 @@ void CameraCapture::Run() {
     std::lock_guard sink_lock(sink_mutex_);
     on_state_(CameraState::kConnecting, "");
   }
-  Log(LogLevel::kInfo, "camera_connecting", {{"state", StateName(CameraState::kConnecting)}});
+  Log(LogLevel::kInfo, "camera_connecting",
+      {{"state", api::CameraStateName(CameraState::kConnecting)}});
   double backoff_s = options_.backoff_initial_s;
   std::unique_ptr<FrameSource> source;
   while (!stopping()) {
