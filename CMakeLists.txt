@@ -8,6 +8,7 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(CAMPOS_BUILD_TESTS "Build the tests" ON)
 option(CAMPOS_BUILD_BENCH "Build the benchmarks" OFF)
+option(CAMPOS_BUILD_WEB "Build the dashboard (web/; needs Node.js and npm) and embed it" ON)
 option(CAMPOS_SANITIZE "Sanitizers to build with: address,undefined or thread (empty: none)" "")
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
@@ -30,6 +31,11 @@ if(CAMPOS_SANITIZE)
   endforeach()
   add_compile_options(-fsanitize=${CAMPOS_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${CAMPOS_SANITIZE})
+  if("address" IN_LIST campos_sanitizers AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # With ASan's instrumentation at -O1, g++ 12 reports -Wmaybe-uninitialized inside libstdc++'s
+    # <regex> (a known false positive). The release build keeps the warning, as an error.
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
   if("thread" IN_LIST campos_sanitizers)
     # g++ 12 warns that TSan does not model std::atomic_thread_fence, which Asio uses around
     # handler memory; Asio's mutexes, which order the shared state, are modelled.
