@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api/problem.hpp"
+#include "api/stream_messages.hpp"
 
 namespace campos::api {
 namespace {
@@ -99,7 +100,10 @@ bool Api::Authorized(const Request& request) const {
 Response Api::Handle(const Request& request) const {
   Router::Match match = router_.Find(request.method, PathOf(request.target));
   if (match.handler == nullptr) return std::move(match.error);
-  if (IsMutating(request.method) && !Authorized(request)) {
+  // The stream needs the token as its WebSocket does (stream_messages.cpp), so that a plain GET
+  // of its URL tells a client whether the token is what its refused upgrade lacked.
+  const bool guarded = IsMutating(request.method) || PathOf(request.target) == kStreamPath;
+  if (guarded && !Authorized(request)) {
     Response r = Problem(ProblemKind::kUnauthorized,
                          request.Header("Authorization").empty()
                              ? "this request needs the API token: Authorization: Bearer <token>"

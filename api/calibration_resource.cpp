@@ -127,7 +127,7 @@ ordered_json StoredToJson(const StoredCalibration& c) {
   if (!c.quality_json.empty()) {
     ordered_json stored = ordered_json::parse(c.quality_json, nullptr, false);
     if (stored.is_object()) {
-      for (const char* key : {"summary", "quality", "vanishing"}) {
+      for (const char* key : {"summary", "quality", "vanishing", "inputs"}) {
         if (stored.contains(key)) out[key] = stored[key];
       }
     }
@@ -399,8 +399,13 @@ Response Solve(const ApiServices& services, std::int64_t id, const json& body) {
   for (auto it = report.begin(); it != report.end(); ++it) answer[it.key()] = it.value();
   answer["applied"] = *apply;
   if (*apply) {
+    // The inputs go with the version, so that re-editing it starts from them.
+    ordered_json stored_report = report;
+    json inputs = body;
+    inputs.erase("apply");
+    stored_report["inputs"] = inputs;
     engine::Result<StoredCalibration> stored =
-        services.calibrations->Add(id, solved.calibration, method, report.dump(), true);
+        services.calibrations->Add(id, solved.calibration, method, stored_report.dump(), true);
     if (!stored.ok()) return ProblemFromStatus(stored.status());
     answer["version"] = stored->version;
   }

@@ -514,7 +514,8 @@ constexpr const char* kDocument = R"json(
           "calibration": {"$ref": "#/components/schemas/Calibration"},
           "summary": {"type": "object", "description": "The solver's summary, when it was solved"},
           "quality": {"type": "object", "description": "The quality report, when it was solved"},
-          "vanishing": {"type": "object", "description": "The vanishing points, when solved from vanishing lines"}
+          "vanishing": {"type": "object", "description": "The vanishing points, when solved from vanishing lines"},
+          "inputs": {"$ref": "#/components/schemas/CalibrationSolveRequest", "description": "What the solve was given (without apply), when it was solved: a client re-editing the calibration starts from it"}
         }
       },
       "CalibrationHistory": {

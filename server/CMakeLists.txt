@@ -12,19 +12,45 @@ campos_embed_migrations(
 )
 
 include(${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake)
-# The demo's PETS calibration and the live page at /, carried by the binary.
+# The demo's PETS calibration, carried by the binary.
 campos_embed_files(
   OUTPUT ${CMAKE_BINARY_DIR}/generated/server/demo_files.cpp
   FUNCTION DemoFile
   BASE ${PROJECT_SOURCE_DIR}/tests/data/calib/pets2009
   FILES View_001.xml
 )
-campos_embed_files(
+
+# The dashboard (web/), built with Vite into the build tree, then embedded: the binary serves it at
+# / and needs no folder beside it. Without CAMPOS_BUILD_WEB a one-line page says so.
+set(web_dist ${CMAKE_BINARY_DIR}/web/dist)
+if(CAMPOS_BUILD_WEB)
+  set(web_dir ${PROJECT_SOURCE_DIR}/web)
+  set(web_inputs
+    index.html package.json package-lock.json tsconfig.json vite.config.ts
+    src/api.ts src/cameras_cache.ts src/geometry.ts src/main.ts src/site.ts src/stream.ts
+    src/style.css src/types.ts src/ui.ts src/worldmap.ts
+    src/views/calibrate.ts src/views/cameras.ts src/views/history.ts src/views/live.ts
+    src/views/site.ts src/views/view.ts src/views/view3d.ts)
+  list(TRANSFORM web_inputs PREPEND ${web_dir}/)
+  add_custom_command(
+    OUTPUT ${web_dist}/index.html
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/build-web ${web_dist}
+    DEPENDS ${web_inputs} ${PROJECT_SOURCE_DIR}/scripts/build-web
+    COMMENT "Building the dashboard (web/) with Vite"
+    VERBATIM)
+else()
+  file(WRITE ${web_dist}/index.html
+    "<!doctype html><title>campos</title><p>This campos was built without its dashboard "
+    "(CAMPOS_BUILD_WEB=OFF). The API is described at <a href=\"/api/v1/openapi.json\">"
+    "/api/v1/openapi.json</a>.\n")
+endif()
+add_custom_command(
   OUTPUT ${CMAKE_BINARY_DIR}/generated/server/web_files.cpp
-  FUNCTION WebFile
-  BASE ${PROJECT_SOURCE_DIR}/web
-  FILES live.html
-)
+  COMMAND ${CMAKE_COMMAND} -DDIR=${web_dist} -DOUTPUT=${CMAKE_BINARY_DIR}/generated/server/web_files.cpp
+          -DFUNCTION=WebFile -P ${PROJECT_SOURCE_DIR}/cmake/embed_dir.cmake
+  DEPENDS ${web_dist}/index.html ${PROJECT_SOURCE_DIR}/cmake/embed_dir.cmake
+  COMMENT "Embedding the dashboard"
+  VERBATIM)
 
 add_library(campos_server
   calibrate_command.cpp
@@ -52,6 +78,7 @@ add_library(campos_server
   track_command.cpp
   track_store.cpp
   track_writer.cpp
+  web_assets.cpp
   ${CMAKE_BINARY_DIR}/generated/server/migrations_embedded.cpp
   ${CMAKE_BINARY_DIR}/generated/server/demo_files.cpp
   ${CMAKE_BINARY_DIR}/generated/server/web_files.cpp

@@ -23,11 +23,9 @@
 #include "server/stream_hub.hpp"
 #include "server/track_store.hpp"
 #include "server/track_writer.hpp"
+#include "server/web_assets.hpp"
 
 namespace campos::server {
-
-// Generated from web/ (server/CMakeLists.txt).
-std::optional<std::string_view> WebFile(std::string_view path);
 
 namespace {
 
@@ -148,16 +146,10 @@ int RunServe(const std::vector<std::string>& args) {
   http.server_header = std::string("campos/") + engine::kVersion;
   http.stream_hub = &hub;
   http.stream_token = config.api_token;
-  const std::string_view page = WebFile("live.html").value_or("");
   auto server = HttpServer::Create(
       http,
-      [&api, page](const api::Request& request) {
-        if (request.method == "GET" && api::PathOf(request.target) == "/") {
-          api::Response r;
-          r.content_type = "text/html; charset=utf-8";
-          r.body = std::string(page);
-          return r;
-        }
+      [&api](const api::Request& request) {
+        if (std::optional<api::Response> page = ServeWebAsset(request)) return std::move(*page);
         return api.Handle(request);
       },
       &logger);

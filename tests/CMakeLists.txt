@@ -101,6 +101,18 @@ target_compile_definitions(integration_tests PRIVATE CAMPOS_RTSP_SERVER="$<TARGE
 add_dependencies(integration_tests campos rtsp_server)
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "integration;threaded" TIMEOUT 300)
 
+# The dashboard end to end: headless Chromium against the real binary (tests/web). Not in the
+# sanitizer builds: it tests the browser side, and the server's code runs there in the other tests.
+if(CAMPOS_BUILD_WEB AND NOT CAMPOS_SANITIZE)
+  find_program(CAMPOS_NODE node REQUIRED)
+  add_test(NAME web.dashboard
+           COMMAND ${CAMPOS_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/web/dashboard.test.mjs)
+  set_tests_properties(web.dashboard PROPERTIES
+    LABELS "integration;web"
+    TIMEOUT 900
+    ENVIRONMENT "CAMPOS_BIN=$<TARGET_FILE:campos>;CAMPOS_WEB_ARTIFACTS=${CMAKE_BINARY_DIR}/web-artifacts;CAMPOS_NODE_MODULES=${PROJECT_SOURCE_DIR}/web/node_modules")
+endif()
+
 # Checks on the tree itself.
 add_test(NAME check.format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format)
 add_test(NAME check.layers COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layers ${PROJECT_SOURCE_DIR})

@@ -160,7 +160,7 @@ TEST_F(ApiTest, WrongContentTypeIs415) {
             201);
 }
 
-TEST_F(ApiTest, TokenGuardsMutatingRequestsOnly) {
+TEST_F(ApiTest, TokenGuardsMutatingRequestsAndTheStreamOnly) {
   UseToken("s3cret-token");
   const std::string body = R"({"name":"a","url":"sim://d"})";
   Response missing = Call("POST", "/api/v1/cameras", body);
@@ -176,6 +176,10 @@ TEST_F(ApiTest, TokenGuardsMutatingRequestsOnly) {
   EXPECT_EQ(Call("POST", "/api/v1/cameras", body, "application/json", "Bearer s3cret-token").status,
             201);
   EXPECT_EQ(Call("GET", "/api/v1/cameras").status, 200);
+  // A plain GET of the stream's URL needs the token as its WebSocket does: a browser whose upgrade
+  // was refused asks it why. With the token it is the usual "use a WebSocket".
+  ExpectProblem(Call("GET", "/api/v1/stream", "", ""), 401, "unauthorized");
+  ExpectProblem(Call("GET", "/api/v1/stream", "", "", "Bearer s3cret-token"), 400, "bad-request");
   ExpectProblem(Call("DELETE", "/api/v1/cameras/1"), 401, "unauthorized");
   ExpectProblem(Call("PATCH", "/api/v1/cameras/1", "{}"), 401, "unauthorized");
   EXPECT_EQ(repo_.List()->size(), 1u);

@@ -363,6 +363,11 @@ TEST_F(CalibrationResourceTest, SolvePointsRecoversTheCameraAndAppliesOnlyWhenAs
   EXPECT_EQ(active["calibration"], j["calibration"]);
   EXPECT_EQ(active["quality"], j["quality"]);  // the report is kept with it
   EXPECT_EQ(active["summary"], j["summary"]);
+  // So are its inputs, for re-editing: the request as sent, without apply.
+  json inputs = request;
+  inputs.erase("apply");
+  EXPECT_EQ(active["inputs"], inputs);
+  EXPECT_FALSE(j.contains("inputs"));  // the solve's own answer does not repeat them
 }
 
 TEST_F(CalibrationResourceTest, SolvePointsWithKnownIntrinsicsAndCheckPoints) {

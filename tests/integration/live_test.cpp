@@ -9,6 +9,7 @@
 #include <sqlite3.h>
 
 #include <fstream>
+#include <regex>
 #include <set>
 #include <thread>
 
@@ -170,9 +171,22 @@ TEST_F(LiveTest, DemoStreamsWorldPositionsStatusSnapshotAndMetrics) {
   EXPECT_THAT(metrics.body, HasSubstr("campos_ws_clients 1"));
   EXPECT_THAT(metrics.body, HasSubstr("campos_db_points_written_total"));
 
+  // The dashboard: the page, never cached, and its script, named by its hash and cached.
   HttpReply page = Http(port(), "GET", "/");
   EXPECT_EQ(page.status, 200);
-  EXPECT_THAT(page.body, HasSubstr("/api/v1/stream"));
+  EXPECT_THAT(page.Header("content-type"), HasSubstr("text/html"));
+  EXPECT_EQ(page.Header("cache-control"), "no-cache");
+  std::smatch script;
+  if (std::regex_search(page.body, script, std::regex(R"re(src="(/assets/[^"]+\.js)")re"))) {
+    HttpReply code = Http(port(), "GET", script[1].str());
+    EXPECT_EQ(code.status, 200);
+    EXPECT_THAT(code.Header("content-type"), HasSubstr("javascript"));
+    EXPECT_THAT(code.Header("cache-control"), HasSubstr("immutable"));
+    EXPECT_THAT(code.body, HasSubstr("/api/v1/stream"));
+  } else {
+    EXPECT_THAT(page.body, HasSubstr("CAMPOS_BUILD_WEB=OFF"));  // built without the dashboard
+  }
+  EXPECT_EQ(Http(port(), "GET", "/assets/none.js").status, 404);
 }
 
 TEST_F(LiveTest, FiltersByCameraAndRegionFromQueryAndSubscribe) {

@@ -1,0 +1,308 @@
+// End-to-end tests of the dashboard (web/) in headless Chromium (Debian's /usr/bin/chromium,
+// driven by playwright-core; no browser download) against the real campos binary serving its
+// demo site of simulated cameras. Each view is photographed into CAMPOS_WEB_ARTIFACTS.
+//
+// Run by ctest (tests/CMakeLists.txt sets CAMPOS_BIN, CAMPOS_WEB_ARTIFACTS and
+// CAMPOS_NODE_MODULES); by hand:
+//   CAMPOS_BIN=build/release/campos node --test tests/web/dashboard.test.mjs
+import { spawn } from "node:child_process";
+import { mkdirSync, mkdtempSync, rmSync } from "node:fs";
+import { createRequire } from "node:module";
+import { tmpdir } from "node:os";
+import path from "node:path";
+import { after, before, describe, test } from "node:test";
+import assert from "node:assert/strict";
+import { fileURLToPath } from "node:url";
+
+const here = path.dirname(fileURLToPath(import.meta.url));
+const repo = path.resolve(here, "../..");
+const nodeModules = process.env.CAMPOS_NODE_MODULES ?? path.join(repo, "web/node_modules");
+const { chromium } = createRequire(path.join(nodeModules, "playwright-core/package.json"))("playwright-core");
+const bin = path.resolve(process.env.CAMPOS_BIN ?? path.join(repo, "build/release/campos"));
+const artifacts = process.env.CAMPOS_WEB_ARTIFACTS ?? path.join(repo, "build/web-artifacts");
+const chromiumPath = process.env.CAMPOS_CHROMIUM ?? "/usr/bin/chromium";
+mkdirSync(artifacts, { recursive: true });
+
+// A campos server on a free loopback port; resolves once it logs "listening".
+function startCampos(args, dir) {
+  return new Promise((resolve, reject) => {
+    const child = spawn(bin, ["serve", "--listen", "127.0.0.1:0", "--db", path.join(dir, "campos.db"), "--log-level", "info", ...args],
+      { stdio: ["ignore", "pipe", "pipe"], cwd: dir });
+    let log = "";
+    const onData = (chunk) => {
+      log += chunk.toString();
+      for (const line of log.split("\n")) {
+        if (!line.includes('"listening"')) continue;
+        try {
+          const port = JSON.parse(line).port;
+          if (port) {
+            child.stdout.off("data", onData);
+            child.stderr.off("data", onData);
+            resolve({ child, port, url: `http://127.0.0.1:${port}`, log: () => log });
+            return;
+          }
+        } catch { /* a partial line */ }
+      }
+    };
+    child.stdout.on("data", onData);
+    child.stderr.on("data", onData);
+    child.on("error", (e) => reject(new Error(`cannot start ${bin}: ${e.message}`)));
+    child.on("exit", (code) => reject(new Error(`campos exited (${code}) before listening:\n${log}`)));
+    setTimeout(() => reject(new Error(`campos did not listen within 60 s:\n${log}`)), 60000).unref();
+  });
+}
+
+function stopCampos(server) {
+  return new Promise((resolve) => {
+    if (!server || server.child.exitCode !== null) return resolve();
+    server.child.once("exit", () => resolve());
+    server.child.kill("SIGTERM");
+  });
+}
+
+async function rest(server, method, p, body, token) {
+  const headers = { Accept: "application/json" };
+  if (body !== undefined) headers["Content-Type"] = "application/json";
+  if (token) headers.Authorization = `Bearer ${token}`;
+  const res = await fetch(server.url + p, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
+  const text = await res.text();
+  return { status: res.status, json: text && res.headers.get("content-type")?.includes("json") ? JSON.parse(text) : null };
+}
+
+// Polls f until it returns something truthy, or fails after timeoutMs with what it last saw.
+async function until(what, f, timeoutMs = 120000, periodMs = 250) {
+  const end = Date.now() + timeoutMs;
+  let last;
+  while (Date.now() < end) {
+    last = await f();
+    if (last) return last;
+    await new Promise((r) => setTimeout(r, periodMs));
+  }
+  throw new Error(`timed out waiting for ${what} (last: ${JSON.stringify(last)})`);
+}
+
+// X_c = R X_w + t, then the pinhole (the demo's simulated cameras have no distortion).
+function project(cal, [x, y, z]) {
+  const R = cal.camera_from_world.rotation, t = cal.camera_from_world.translation_m;
+  const c = [0, 1, 2].map((i) => R[i][0] * x + R[i][1] * y + R[i][2] * z + t[i]);
+  const { fx, fy, cx, cy } = cal.intrinsics;
+  const skew = cal.intrinsics.skew ?? 0;
+  return [fx * (c[0] / c[2]) + skew * (c[1] / c[2]) + cx, fy * (c[1] / c[2]) + cy];
+}
+
+// The ground point (z = 0) seen at pixel (u, v).
+function groundAt(cal, u, v) {
+  const R = cal.camera_from_world.rotation, t = cal.camera_from_world.translation_m;
+  const { fx, fy, cx, cy } = cal.intrinsics;
+  const d = [(u - cx) / fx, (v - cy) / fy, 1];
+  const world = [0, 1, 2].map((j) => R[0][j] * d[0] + R[1][j] * d[1] + R[2][j] * d[2]);
+  const centre = [0, 1, 2].map((j) => -(R[0][j] * t[0] + R[1][j] * t[1] + R[2][j] * t[2]));
+  const s = -centre[2] / world[2];
+  return [centre[0] + s * world[0], centre[1] + s * world[1], 0];
+}
+
+// The console errors that say the page is broken. Chromium also logs every HTTP error answer as
+// "Failed to load resource: ... status of N"; those are answers the page handles (a camera's
+// status before it streams, a refused form), so they are left out here and checked by the
+// assertions on what the page shows.
+function pageErrors(errors) {
+  return errors.filter((e) => !/^Failed to load resource: the server responded with a status of [45]\d\d/.test(e));
+}
+
+const launchArgs = ["--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
+  "--disable-quic", "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync"];
+
+describe("dashboard", () => {
+  let dir, server, browser;
+
+  before(async () => {
+    dir = mkdtempSync(path.join(tmpdir(), "campos-web-"));
+    server = await startCampos(["--demo", "true", "--demo-video", "none", "--workers", "2"], dir);
+    browser = await chromium.launch({ executablePath: chromiumPath, args: launchArgs });
+  });
+
+  after(async () => {
+    await browser?.close();
+    await stopCampos(server);
+    if (dir) rmSync(dir, { recursive: true, force: true });
+  });
+
+  // A new page that records console errors and uncaught exceptions.
+  async function openPage(hash, width = 1400, height = 900) {
+    const context = await browser.newContext({ viewport: { width, height } });
+    const page = await context.newPage();
+    const errors = [];
+    page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
+    page.on("pageerror", (e) => errors.push(String(e)));
+    await page.goto(`${server.url}/${hash}`);
+    return { page, errors, context };
+  }
+
+  test("the live map loads with no console errors, and targets appear and move", async () => {
+    const { page, errors, context } = await openPage("#/live");
+    await page.waitForSelector("#live-map .leaflet-pane", { state: "attached" });
+    await until("the stream to open", () => page.evaluate(() => window.campos.stream.status === "open"), 30000);
+    const first = await until("a target on the map", () => page.evaluate(() => {
+      const t = window.campos.stream.targets;
+      return t.length > 0 ? { id: t[0].id, x: t[0].x, y: t[0].y } : null;
+    }));
+    // The same target, later, somewhere else (the demo's people walk at about 1.3 m/s).
+    const moved = await until("the target to move", () => page.evaluate((f) => {
+      const t = window.campos.stream.targets.find((x) => x.id === f.id);
+      return t && Math.hypot(t.x - f.x, t.y - f.y) > 0.5 ? { x: t.x, y: t.y } : null;
+    }, first), 60000);
+    assert.ok(moved);
+    await until("the dots drawn", async () => (await page.locator(".target-dot").count()) > 0);
+    assert.ok(Number(await page.locator("#target-count").textContent()) > 0);
+    // The demo's four cameras are calibrated: their footprints and states are listed.
+    await until("the camera list", async () => (await page.locator("#live-cameras li").count()) >= 4);
+    await page.screenshot({ path: path.join(artifacts, "live.png") });
+    assert.deepEqual(pageErrors(errors), []);
+    await context.close();
+  });
+
+  test("a camera added through the UI shows its snapshot", async () => {
+    const { page, errors, context } = await openPage("#/cameras");
+    await page.click("#camera-add");
+    await page.fill('#camera-form [data-field="name"]', "Entrance (UI)");
+    await page.fill('#camera-form [data-field="url"]', "sim://demo?camera=cam2");
+    await page.click("#camera-save");
+    await page.waitForSelector('#camera-rows tr:has-text("Entrance (UI)")');
+    const list = await rest(server, "GET", "/api/v1/cameras");
+    const added = list.json.cameras.find((c) => c.name === "Entrance (UI)");
+    assert.ok(added, "the camera is stored");
+    assert.equal(added.url, "sim://demo?camera=cam2");
+    // The new camera's snapshot opens by itself and fills in once it streams.
+    await page.waitForSelector(`#snapshot-card[data-camera-id="${added.id}"]`);
+    await page.waitForSelector('#snapshot-image[data-loaded="true"]', { timeout: 90000 });
+    const size = await page.evaluate(() => {
+      const img = document.getElementById("snapshot-image");
+      return [img.naturalWidth, img.naturalHeight];
+    });
+    assert.deepEqual(size, [768, 576]);
+    // A bad URL is refused with the server's words, and nothing is added.
+    await page.click("#camera-add");
+    await page.fill('#camera-form [data-field="name"]', "Broken");
+    await page.fill('#camera-form [data-field="url"]', "gopher://nowhere");
+    await page.click("#camera-save");
+    await until("the form's error", async () => ((await page.locator("#camera-form-error").textContent()) ?? "").length > 0);
+    const after = await rest(server, "GET", "/api/v1/cameras");
+    assert.equal(after.json.cameras.length, list.json.cameras.length);
+    await page.screenshot({ path: path.join(artifacts, "cameras.png"), fullPage: true });
+    assert.deepEqual(pageErrors(errors), []);
+    await context.close();
+  });
+
+  test("the calibration wizard solves from control points and applies", async () => {
+    const before = await rest(server, "GET", "/api/v1/cameras/1/calibration");
+    assert.equal(before.status, 200);
+    const truth = before.json.calibration;
+    const { width, height } = truth.image_size;
+    // Six ground points, spread over the lower two thirds of the image, at centimetre coordinates.
+    const pixels = [[0.2, 0.55], [0.8, 0.55], [0.15, 0.9], [0.85, 0.9], [0.5, 0.7], [0.35, 0.8]];
+    const points = pixels.map(([fu, fv]) => {
+      const w = groundAt(truth, fu * width, fv * height).map((c) => Math.round(c * 100) / 100);
+      return { world: w, pixel: project(truth, w) };
+    });
+    const { page, errors, context } = await openPage("#/calibrate/1");
+    await page.click('[data-method="points"]');
+    const canvas = page.locator("#calib-canvas");
+    await until("the snapshot on the canvas", async () => (await canvas.evaluate((c) => c.width)) === width, 90000);
+    // Start from no points (the wizard may have pre-filled the previous inputs).
+    while ((await page.locator("tr[data-point-index] button").count()) > 0) {
+      await page.locator("tr[data-point-index] button").first().click();
+    }
+    for (const [i, p] of points.entries()) {
+      const box = await canvas.boundingBox();
+      const x = box.x + ((p.pixel[0] + 0.5) * box.width) / width;
+      const y = box.y + ((p.pixel[1] + 0.5) * box.height) / height;
+      await page.mouse.click(x, y);
+      const row = page.locator(`tr[data-point-index="${i}"]`);
+      await row.waitFor();
+      await row.locator('[data-field="x"]').fill(String(p.world[0]));
+      await row.locator('[data-field="y"]').fill(String(p.world[1]));
+      await row.locator('[data-field="z"]').fill("0");
+    }
+    await page.click("#calib-solve");
+    const rms = Number(await until("the quality report", () => page.locator("#calib-report").getAttribute("data-rms-px"), 30000));
+    assert.ok(rms < 2.0, `reprojection rms ${rms} px (clicks on a scaled canvas are within a pixel)`);
+    await page.screenshot({ path: path.join(artifacts, "calibrate.png"), fullPage: true });
+    await page.click("#calib-apply");
+    await page.waitForSelector("#calib-applied");
+    const now = await rest(server, "GET", "/api/v1/cameras/1/calibration");
+    assert.equal(now.json.method, "points");
+    assert.ok(now.json.version > before.json.version);
+    // The solved camera sits where the true one is, to a few centimetres.
+    const c0 = before.json.calibration.camera_centre_m, c1 = now.json.calibration.camera_centre_m;
+    assert.ok(Math.hypot(c0[0] - c1[0], c0[1] - c1[1], c0[2] - c1[2]) < 0.3, `camera centre moved ${JSON.stringify([c0, c1])}`);
+    assert.deepEqual(pageErrors(errors), []);
+    await context.close();
+  });
+
+  test("the history view replays a stored track", async () => {
+    const stored = await until("a stored track of 20 points", async () => {
+      const r = await rest(server, "GET", "/api/v1/tracks?limit=1000");
+      return r.json.tracks.find((t) => t.point_count >= 20) ?? null;
+    }, 120000, 1000);
+    const { page, errors, context } = await openPage("#/history");
+    await page.click("#history-load");
+    await until("the loaded tracks", async () => Number(await page.locator("#history-summary").getAttribute("data-tracks")) > 0, 60000);
+    // Move the slider into the stored track's life: it is drawn there.
+    const mid = (Date.parse(stored.start) + Date.parse(stored.last)) / 2;
+    // The slider runs in ms from the window's start (data-from on the summary).
+    const from = Number(await page.locator("#history-summary").getAttribute("data-from"));
+    const offset = mid - from;
+    const max = Number(await page.locator("#history-slider").getAttribute("max"));
+    assert.ok(offset >= 0 && offset <= max, `the track (at ${mid}) lies in the loaded window (${from} + ${max} ms)`);
+    await page.locator("#history-slider").evaluate((el, v) => {
+      el.value = String(v);
+      el.dispatchEvent(new Event("input", { bubbles: true }));
+    }, offset);
+    await until("a target at the slider's time", async () => Number(await page.locator("#history-count").textContent()) > 0, 10000);
+    await page.screenshot({ path: path.join(artifacts, "history.png") });
+    assert.deepEqual(pageErrors(errors), []);
+    await context.close();
+  });
+
+  test("the 3-D view draws the cameras and the live targets", async () => {
+    const { page, errors, context } = await openPage("#/3d");
+    await until("the frusta", async () => Number(await page.locator("#view3d").getAttribute("data-cameras")) >= 4, 30000);
+    assert.equal(await page.locator("#view3d-error").count(), 0);
+    await until("targets in 3-D", async () => Number(await page.locator("#view3d").getAttribute("data-targets")) > 0, 60000);
+    await page.waitForTimeout(500);
+    await page.screenshot({ path: path.join(artifacts, "3d.png") });
+    assert.deepEqual(pageErrors(errors).filter((e) => !/GPU stall|swiftshader/i.test(e)), []);
+    await context.close();
+  });
+});
+
+describe("dashboard against a server with a token", () => {
+  let dir, server, browser;
+  before(async () => {
+    dir = mkdtempSync(path.join(tmpdir(), "campos-web-token-"));
+    server = await startCampos(["--api-token", "s3cret-token"], dir);
+    browser = await chromium.launch({ executablePath: chromiumPath, args: launchArgs });
+  });
+  after(async () => {
+    await browser?.close();
+    await stopCampos(server);
+    if (dir) rmSync(dir, { recursive: true, force: true });
+  });
+
+  test("asks for the token, then streams; says so when the server goes away", async () => {
+    const context = await browser.newContext();
+    const page = await context.newPage();
+    await page.goto(`${server.url}/#/live`);
+    await page.waitForSelector('.dialog-form input[name="token"]', { timeout: 30000 });
+    await page.fill('.dialog-form input[name="token"]', "s3cret-token");
+    await page.click('.dialog-form button[type="submit"]');
+    await until("the stream to open", () => page.evaluate(() => window.campos.stream.status === "open"), 30000);
+    assert.equal(await page.locator("#connection").textContent(), "live");
+    await page.screenshot({ path: path.join(artifacts, "token.png") });
+    await stopCampos(server);
+    await until("the indicator to say the stream is down", async () =>
+      (await page.locator("#connection").getAttribute("class"))?.includes("down"), 30000);
+    await page.screenshot({ path: path.join(artifacts, "unreachable.png") });
+    await context.close();
+  });
+});

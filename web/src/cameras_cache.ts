@@ -1,0 +1,39 @@
+// The cameras and their active calibrations, fetched once and refreshed on demand or when the
+// stream says a camera changed. Shared by the map, the 3-D view and the camera list.
+import { api, ApiError } from "./api";
+import type { Calibration, Camera, StoredCalibration } from "./types";
+
+export class CameraCache {
+  cameras: Camera[] = [];
+  calibrations = new Map<number, Calibration>();
+  private loading: Promise<void> | null = null;
+
+  async refresh(): Promise<void> {
+    if (this.loading) return this.loading;
+    this.loading = (async () => {
+      try {
+        const list = await api.get<{ cameras: Camera[] }>("/api/v1/cameras");
+        this.cameras = list.cameras;
+        const calibrations = new Map<number, Calibration>();
+        await Promise.all(list.cameras.map(async (c) => {
+          try {
+            const stored = await api.get<StoredCalibration>(`/api/v1/cameras/${c.id}/calibration`);
+            calibrations.set(c.id, stored.calibration);
+          } catch (e) {
+            if (!(e instanceof ApiError && e.status === 404)) throw e;
+          }
+        }));
+        this.calibrations = calibrations;
+      } finally {
+        this.loading = null;
+      }
+    })();
+    return this.loading;
+  }
+
+  name(id: number): string {
+    return this.cameras.find((c) => c.id === id)?.name ?? `camera ${id}`;
+  }
+}
+
+export const cameraCache = new CameraCache();
