@@ -22,6 +22,12 @@ target_compile_options(campos_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
   -Woverloaded-virtual -Wimplicit-fallthrough -Werror)
 
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+  # At -O3 (CMAKE_BUILD_TYPE=Release) g++ 12 reports -Wrestrict inside libstdc++'s std::string
+  # concatenation (GCC bug 105329), a false positive; the presets build at -O2 and keep it.
+  target_compile_options(campos_warnings INTERFACE $<$<CONFIG:Release>:-Wno-restrict>)
+endif()
+
 if(CAMPOS_SANITIZE)
   string(REPLACE "," ";" campos_sanitizers "${CAMPOS_SANITIZE}")
   foreach(s IN LISTS campos_sanitizers)

@@ -218,6 +218,9 @@ Result<VanishingFit> FitVanishingPoint(const std::vector<Segment>& segments, Wor
   Eigen::Vector2d jtr;
   NormalEquations(segments, fit.v, scale, TangentBasis(fit.v), &jtj, &jtr);
   Eigen::FullPivLU<Eigen::Matrix2d> lu(jtj);
+  // Eigen's own default threshold (epsilon times the size), set explicitly: g++ 12 at -O3 warns
+  // that the unset one may be read uninitialised when the decomposition is copied.
+  lu.setThreshold(2 * std::numeric_limits<double>::epsilon());
   fit.unit_covariance =
       lu.isInvertible() ? Eigen::Matrix2d(lu.inverse()) : Eigen::Matrix2d::Constant(kInf);
   return fit;

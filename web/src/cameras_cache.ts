@@ -1,6 +1,7 @@
 // The cameras and their active calibrations, fetched once and refreshed on demand or when the
 // stream says a camera changed. Shared by the map, the 3-D view and the camera list.
 import { api, ApiError } from "./api";
+import { stream } from "./stream";
 import type { Calibration, Camera, StoredCalibration } from "./types";
 
 export class CameraCache {
@@ -37,3 +38,18 @@ export class CameraCache {
 }
 
 export const cameraCache = new CameraCache();
+
+// A check to run on every stream message: it calls `redraw` when a camera's state changed, after
+// refreshing the cache when a camera appeared or went (its calibration may have changed too).
+export function cameraChangeWatcher(redraw: () => void, fail: (e: unknown) => void): () => void {
+  let last = "";
+  return () => {
+    const states = [...stream.cameras.values()].map((c) => `${c.id}:${c.state}:${c.error}`).join("|");
+    if (states === last) return;
+    last = states;
+    const known = new Set(cameraCache.cameras.map((c) => c.id));
+    const changed = [...stream.cameras.keys()].some((id) => !known.has(id)) || known.size !== stream.cameras.size;
+    if (changed) cameraCache.refresh().then(redraw, fail);
+    else redraw();
+  };
+}

@@ -1,7 +1,7 @@
 // The live map: targets as dots with their id, a fading trail of the last seconds and their 2-sigma
 // uncertainty ellipse; each calibrated camera's ground footprint, coloured by its state.
 import L from "leaflet";
-import { cameraCache } from "../cameras_cache";
+import { cameraCache, cameraChangeWatcher } from "../cameras_cache";
 import { cameraCentre, ellipsePolygon, groundFootprint } from "../geometry";
 import { loadSite } from "../site";
 import { stream } from "../stream";
@@ -101,18 +101,10 @@ export const liveView: View = (root) => {
     clock.textContent = stream.lastTime ? formatTime(stream.lastTime) : "";
   };
 
-  let lastStates = "";
+  const camerasChanged = cameraChangeWatcher(drawCameras, (e) => notify(errorText(e), "error"));
   const onMessage = () => {
     drawTargets();
-    const states = [...stream.cameras.values()].map((c) => `${c.id}:${c.state}:${c.error}`).join("|");
-    if (states !== lastStates) {
-      lastStates = states;
-      // A camera that appeared, went or changed: its calibration may have too.
-      const known = new Set(cameraCache.cameras.map((c) => c.id));
-      const unknown = [...stream.cameras.keys()].some((id) => !known.has(id)) || known.size !== stream.cameras.size;
-      if (unknown) cameraCache.refresh().then(drawCameras, (e) => notify(errorText(e), "error"));
-      else drawCameras();
-    }
+    camerasChanged();
   };
   const unsubscribe = stream.subscribe(onMessage);
   cameraCache.refresh().then(drawCameras, (e) => notify(`Cannot read the cameras: ${errorText(e)}`, "error"));

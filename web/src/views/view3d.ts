@@ -3,7 +3,7 @@
 // the live targets as upright cylinders with their trajectory of the last seconds on the ground.
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
-import { cameraCache } from "../cameras_cache";
+import { cameraCache, cameraChangeWatcher } from "../cameras_cache";
 import { cameraCentre, frustumCorners, groundFootprint } from "../geometry";
 import { stream, type TrailPoint } from "../stream";
 import type { Calibration, CameraState, StreamTarget } from "../types";
@@ -547,19 +547,11 @@ export const view3d: View = (root) => {
     container.dataset.targets = String(stream.targets.length);
   };
 
-  let lastStates = "";
+  const camerasChanged = cameraChangeWatcher(drawCameras, (e) => alive && notify(errorText(e), "error"));
   // Every stream message: the targets, and the cameras when a state changed.
   const onMessage = () => {
     drawTargets();
-    const states = [...stream.cameras.values()].map((c) => `${c.id}:${c.state}:${c.error}`).join("|");
-    if (states !== lastStates) {
-      lastStates = states;
-      // A camera that appeared, went or changed: its calibration may have too.
-      const known = new Set(cameraCache.cameras.map((c) => c.id));
-      const unknown = [...stream.cameras.keys()].some((id) => !known.has(id)) || known.size !== stream.cameras.size;
-      if (unknown) cameraCache.refresh().then(drawCameras, (e) => alive && notify(errorText(e), "error"));
-      else drawCameras();
-    }
+    camerasChanged();
   };
 
   // The footprints checkbox.
