@@ -62,6 +62,7 @@ add_library(campos_server
   detect_command.cpp
   eval_command.cpp
   fuse_command.cpp
+  health_command.cpp
   http_server.cpp
   ingest/camera_capture.cpp
   ingest/frame_source.cpp

@@ -8,6 +8,7 @@
 #include "server/detect_command.hpp"
 #include "server/eval_command.hpp"
 #include "server/fuse_command.hpp"
+#include "server/health_command.hpp"
 #include "server/serve.hpp"
 #include "server/simulate_command.hpp"
 #include "server/track_command.hpp"
@@ -33,6 +34,7 @@ const std::vector<Command>& Commands() {
        RunCalibrationImport},
       {"project", "map pixels to ground metres through a calibration, or back", RunProject},
       {"simulate", "render a simulated camera network with exact ground truth", RunSimulate},
+      {"health", "ask a running 'campos serve' whether it is ready (GET /readyz)", RunHealth},
   };
   return commands;
 }

@@ -47,6 +47,7 @@ add_executable(server_tests
   server/calibration_store_test.cpp
   server/camera_store_test.cpp
   server/config_test.cpp
+  server/health_command_test.cpp
   server/ingest/camera_capture_test.cpp
   server/ingest/frame_source_test.cpp
   server/ingest/rtsp_capture_test.cpp

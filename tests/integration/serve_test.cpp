@@ -348,6 +348,28 @@ TEST_F(ServeTest, StopsCleanlyWithAnIdleConnectionOpen) {
   EXPECT_TRUE(idle.WaitClosed());
 }
 
+TEST_F(ServeTest, HealthCommandAsksReadyz) {
+  StartServer();
+  const std::string base = "http://127.0.0.1:" + std::to_string(port());
+  RunResult ready = RunCampos({"health", "--url", base + "/readyz"});
+  EXPECT_EQ(ready.exit_code, 0) << ready.output;
+  EXPECT_THAT(ready.output, HasSubstr("\"status\":\"ready\""));
+  // Without --url it asks where `campos serve` would listen: a wildcard address on loopback.
+  RunResult from_env =
+      RunCampos({"health"}, {{"CAMPOS_LISTEN", "0.0.0.0:" + std::to_string(port())}});
+  EXPECT_EQ(from_env.exit_code, 0) << from_env.output;
+  RunResult missing = RunCampos({"health", "--url", base + "/no-such-path"});
+  EXPECT_EQ(missing.exit_code, 1) << missing.output;
+  EXPECT_THAT(missing.output, HasSubstr("answered 404"));
+  EXPECT_EQ(RunCampos({"health", "--url", "https://127.0.0.1/readyz"}).exit_code, 2);
+  EXPECT_EQ(RunCampos({"health", "--timeout", "0"}).exit_code, 2);
+
+  ASSERT_EQ(server_->Stop(), 0);
+  RunResult down = RunCampos({"health", "--url", base + "/readyz", "--timeout", "2"});
+  EXPECT_EQ(down.exit_code, 1) << down.output;
+  EXPECT_THAT(down.output, HasSubstr("campos health: " + base + "/readyz"));
+}
+
 TEST_F(ServeTest, ConfigFileIsRead) {
   std::string conf = dir_.File("campos.conf");
   std::ofstream(conf) << "# test\napi-token = from-file\nlog-level = debug\n";
