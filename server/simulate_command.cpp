@@ -4,6 +4,7 @@
 #include <charconv>
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -11,6 +12,7 @@
 #include <memory>
 #include <optional>
 #include <set>
+#include <thread>
 
 #include <nlohmann/json.hpp>
 
@@ -71,6 +73,11 @@ constexpr const char* kUsage =
     "  --seed K                 seed (default 1)\n"
     "  --masks                  also write the per-pixel masks\n"
     "  --images                 write PNG image sequences instead of videos\n"
+    "  --stream CAMERA          instead of videos and ground truth, write CAMERA's frames to\n"
+    "                           stdout in real time, for ever (raw BGR, 3 x width x height\n"
+    "                           bytes a frame; the scene loops after --seconds): a live\n"
+    "                           simulated camera for an encoder such as the compose demo's\n"
+    "                           RTSP camera. DIR gets scene.json and site.json only\n"
     "  -h, --help               show this help\n"
     "The options override the scene file's values.\n\n"
     "Scene file: a JSON object; every key may be left out (its default is used; boxes and trees\n"
@@ -655,6 +662,68 @@ Result<sim::Scene> ReadSceneFile(const std::string& path, int cameras, cv::Size 
   return *scene;
 }
 
+namespace {
+
+// site.json: the site's bounds, and each camera's name, video, ground truth and calibration.
+Status WriteSite(const sim::LiveScene& live, const fs::path& dir,
+                 const std::vector<std::string>& videos, bool ground_truth) {
+  const sim::Scene& scene = live.scene();
+  ordered_json site;
+  site["version"] = 1;
+  site["site"] = {{"min_m", {0.0, 0.0}}, {"max_m", {scene.site.size_x_m, scene.site.size_y_m}}};
+  site["fps"] = scene.fps;
+  site["frames"] = live.frame_count();
+  site["seed"] = scene.seed;
+  if (ground_truth) site["world_truth"] = "gt/world.csv";
+  site["cameras"] = ordered_json::array();
+  for (int c = 0; c < live.camera_count(); ++c) {
+    ordered_json camera = {{"name", live.camera(c).name},
+                           {"video", videos[static_cast<std::size_t>(c)]}};
+    if (ground_truth) camera["ground_truth"] = "gt/" + live.camera(c).name + ".txt";
+    camera["calibration"] = api::CalibrationToJson(live.calibration(c));
+    site["cameras"].push_back(std::move(camera));
+  }
+  return WriteText(dir / "site.json", site.dump(2) + "\n");
+}
+
+// --stream: frame floor(elapsed x fps) of one camera, raw BGR on stdout, paced in real time.
+// A reader that falls behind (or is away: the pipe blocks) skips frames rather than lagging.
+// Ends with 0 when stdout closes.
+int StreamCamera(const sim::LiveScene& live, const fs::path& dir, const std::string& name) {
+  auto index = live.CameraIndex(name);
+  if (!index.ok()) return UsageError(index.status().message());
+  std::vector<std::string> videos(static_cast<std::size_t>(live.camera_count()), "");
+  videos[static_cast<std::size_t>(*index)] = "-";
+  if (Status s = WriteSite(live, dir, videos, false); !s.ok()) return Failure(s.message());
+  std::signal(SIGPIPE, SIG_IGN);
+  const cv::Size size = live.camera(*index).model.image_size;
+  std::fprintf(stderr,
+               "campos simulate: streaming camera %s on stdout: %dx%d BGR (%d bytes a frame) at "
+               "%g fps; the scene loops every %ld frames\n",
+               name.c_str(), size.width, size.height, size.area() * 3, live.fps(),
+               live.frame_count());
+  using Clock = std::chrono::steady_clock;
+  const Clock::time_point start = Clock::now();
+  const double fps = live.fps();
+  for (;;) {
+    const double elapsed = std::chrono::duration<double>(Clock::now() - start).count();
+    const long k = static_cast<long>(std::floor(elapsed * fps));
+    auto f = live.Render(*index, k);
+    if (!f.ok()) return Failure("frame " + std::to_string(k) + ": " + f.status().message());
+    const cv::Mat& image = f->image;
+    for (int row = 0; row < image.rows; ++row) {
+      const std::size_t bytes = static_cast<std::size_t>(image.cols) * 3;
+      if (std::fwrite(image.ptr(row), 1, bytes, stdout) != bytes) return 0;  // reader gone
+    }
+    if (std::fflush(stdout) != 0) return 0;
+    std::this_thread::sleep_until(
+        start + std::chrono::duration_cast<Clock::duration>(
+                    std::chrono::duration<double>(static_cast<double>(k + 1) / fps)));
+  }
+}
+
+}  // namespace
+
 int RunSimulate(const std::vector<std::string>& args) {
   std::string out_dir;
   std::string scene_path;
@@ -662,6 +731,7 @@ int RunSimulate(const std::vector<std::string>& args) {
   double seconds = -1, fps = -1;
   cv::Size size;
   bool masks = false, images = false;
+  std::string stream_camera;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     std::string v;
@@ -703,11 +773,17 @@ int RunSimulate(const std::vector<std::string>& args) {
       masks = true;
     } else if (a == "--images") {
       images = true;
+    } else if (a == "--stream") {
+      if (!value() || v.empty()) return UsageError("--stream needs a camera name");
+      stream_camera = v;
     } else {
       return UsageError("unexpected argument '" + a + "'");
     }
   }
   if (out_dir.empty()) return UsageError("--out DIR is required");
+  if (!stream_camera.empty() && (images || masks)) {
+    return UsageError("--stream writes frames to stdout: not with --images or --masks");
+  }
 
   // The scene: the default one, or the file's, then the options over it.
   sim::Scene scene;
@@ -738,7 +814,7 @@ int RunSimulate(const std::vector<std::string>& args) {
   // The directories first: a bad --out fails before any rendering.
   const fs::path dir(out_dir);
   std::error_code ec;
-  fs::create_directories(dir / "gt", ec);
+  fs::create_directories(stream_camera.empty() ? dir / "gt" : dir, ec);
   if (ec) return Failure("cannot make " + (dir / "gt").string() + ": " + ec.message());
   for (const sim::SimCamera& c : scene.cameras) {
     if (images) fs::create_directories(dir / c.name, ec);
@@ -751,6 +827,7 @@ int RunSimulate(const std::vector<std::string>& args) {
 
   auto live = sim::LiveScene::Create(scene);
   if (!live.ok()) return UsageError(live.status().message());
+  if (!stream_camera.empty()) return StreamCamera(*live, dir, stream_camera);
 
   // One output per camera; the first camera finds the best codec this machine can write.
   std::vector<std::unique_ptr<CameraOutput>> outputs;
@@ -793,23 +870,9 @@ int RunSimulate(const std::vector<std::string>& args) {
   }
 
   // site.json: what the rest of campos needs to use the output as a site.
-  ordered_json site;
-  site["version"] = 1;
-  site["site"] = {{"min_m", {0.0, 0.0}}, {"max_m", {scene.site.size_x_m, scene.site.size_y_m}}};
-  site["fps"] = scene.fps;
-  site["frames"] = live->frame_count();
-  site["seed"] = scene.seed;
-  site["world_truth"] = "gt/world.csv";
-  site["cameras"] = ordered_json::array();
-  for (int c = 0; c < live->camera_count(); ++c) {
-    site["cameras"].push_back({{"name", live->camera(c).name},
-                               {"video", outputs[static_cast<std::size_t>(c)]->video},
-                               {"ground_truth", "gt/" + live->camera(c).name + ".txt"},
-                               {"calibration", api::CalibrationToJson(live->calibration(c))}});
-  }
-  if (Status s = WriteText(dir / "site.json", site.dump(2) + "\n"); !s.ok()) {
-    return Failure(s.message());
-  }
+  std::vector<std::string> videos;
+  for (const auto& o : outputs) videos.push_back(o->video);
+  if (Status s = WriteSite(*live, dir, videos, true); !s.ok()) return Failure(s.message());
   std::ofstream world(dir / "gt" / "world.csv", std::ios::trunc);
   if (!world) return Failure("cannot write " + (dir / "gt" / "world.csv").string());
   world << "frame,id,x,y,height\n";

@@ -5,6 +5,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -317,6 +321,53 @@ TEST(SimulateCommand, RefusesBadArgumentsAndUnwritableOutput) {
   EXPECT_THAT(help.output, HasSubstr("\"auto_cameras\""));
   RunResult listed = RunCampos({"--help"});
   EXPECT_THAT(listed.output, HasSubstr("simulate"));
+}
+
+}  // namespace
+}  // namespace campos::testing
+
+namespace campos::testing {
+namespace {
+
+// --stream: raw BGR frames of one camera on stdout, paced in real time, until the reader leaves;
+// the directory gets site.json (with that camera's calibration) and scene.json, nothing else.
+TEST(SimulateStream, WritesRawFramesUntilTheReaderLeaves) {
+  TempDir dir;
+  const std::string out = dir.File("live");
+  const std::string command = std::string(CAMPOS_BINARY) + " simulate --out '" + out +
+                              "' --cameras 2 --size 32x24 --fps 20 --seconds 2 --stream cam2";
+  FILE* pipe = popen(command.c_str(), "r");
+  ASSERT_NE(pipe, nullptr);
+  const std::size_t frame_bytes = 32 * 24 * 3;
+  std::vector<unsigned char> frames(frame_bytes * 3);
+  const std::size_t got = std::fread(frames.data(), 1, frames.size(), pipe);
+  const int status = pclose(pipe);  // closes the pipe: the next write fails, campos ends
+  EXPECT_EQ(got, frames.size());
+  EXPECT_TRUE(WIFEXITED(status)) << status;
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  // A rendered frame: not all one value (the paving, the walls and the sensor noise).
+  const auto [lo, hi] = std::minmax_element(frames.begin(), frames.begin() + frame_bytes);
+  EXPECT_GT(*hi - *lo, 20);
+
+  json site = json::parse(Read(out + "/site.json"));
+  ASSERT_EQ(site["cameras"].size(), 2u);
+  EXPECT_EQ(site["cameras"][1]["name"], "cam2");
+  EXPECT_EQ(site["cameras"][1]["video"], "-");
+  EXPECT_TRUE(site["cameras"][1]["calibration"]["intrinsics"].is_object()) << site.dump();
+  EXPECT_FALSE(site.contains("world_truth"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/scene.json"));
+  EXPECT_FALSE(std::filesystem::exists(out + "/gt"));
+}
+
+TEST(SimulateStream, RefusesAnUnknownCameraAndImageOptions) {
+  TempDir dir;
+  RunResult unknown = RunCampos({"simulate", "--out", dir.File("a"), "--cameras", "1", "--size",
+                                 "32x24", "--stream", "nope"});
+  EXPECT_EQ(unknown.exit_code, 2) << unknown.output;
+  EXPECT_THAT(unknown.output, HasSubstr("nope"));
+  RunResult images =
+      RunCampos({"simulate", "--out", dir.File("b"), "--stream", "cam1", "--images"});
+  EXPECT_EQ(images.exit_code, 2) << images.output;
 }
 
 }  // namespace

@@ -1,0 +1,63 @@
+# campos: the service, its dashboard and its migrations in one image.
+#   podman build --format docker -f docker/Dockerfile -t campos .   (or: docker build ...)
+#   docker run -p 8080:8080 -v campos-data:/data campos
+# The base images are arguments so that a locally made base works without a registry
+# (docker/test.sh makes one with debootstrap). The README's "Deployment" section has the rest.
+ARG BUILD_IMAGE=debian:bookworm
+ARG RUNTIME_IMAGE=debian:bookworm-slim
+
+# --- The runtime base's own libraries: the build stage copies only what this lacks. ---
+FROM ${RUNTIME_IMAGE} AS runtime-base
+RUN ldconfig -p > /base-sonames.txt
+
+# --- Build: campos (RelWithDebInfo, as the tested release preset, then stripped). ---
+FROM ${BUILD_IMAGE} AS build
+ENV DEBIAN_FRONTEND=noninteractive
+RUN apt-get update -q \
+ && apt-get install -y -q --no-install-recommends \
+      build-essential cmake ninja-build pkg-config \
+      libboost-dev libopencv-dev libeigen3-dev nlohmann-json3-dev libsqlite3-dev \
+      nodejs npm ca-certificates \
+ && rm -rf /var/lib/apt/lists/*
+WORKDIR /src
+# The dashboard's npm packages first, so that a source change does not fetch them again.
+COPY web/package.json web/package-lock.json web/
+RUN cd web && npm ci --no-audit --no-fund --loglevel=error
+COPY . .
+RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+      -DCAMPOS_BUILD_TESTS=OFF -DCAMPOS_BUILD_BENCH=OFF -DCAMPOS_BUILD_WEB=ON \
+ && cmake --build /build --target campos \
+ && mkdir -p /out/usr/local/bin \
+ && strip --strip-unneeded -o /out/usr/local/bin/campos /build/campos
+COPY --from=runtime-base /base-sonames.txt /tmp/base-sonames.txt
+RUN docker/runtime-libs /out/usr/local/bin/campos /tmp/base-sonames.txt /out
+
+# --- Runtime: the binary and the shared libraries it links, on the slim base. ---
+FROM ${RUNTIME_IMAGE} AS runtime
+ARG VERSION=0.1.0
+ARG REVISION=unknown
+ARG SOURCE=unknown
+LABEL org.opencontainers.image.title="campos" \
+      org.opencontainers.image.description="Camera positioning service: detects and tracks people and vehicles in RTSP, V4L2 and file streams and positions them on the ground in metres" \
+      org.opencontainers.image.version="${VERSION}" \
+      org.opencontainers.image.revision="${REVISION}" \
+      org.opencontainers.image.source="${SOURCE}" \
+      org.opencontainers.image.base.name="${RUNTIME_IMAGE}"
+COPY --from=build /out/ /
+RUN ldconfig \
+ && useradd --system --uid 10001 --user-group --home-dir /data --no-create-home \
+      --shell /usr/sbin/nologin campos \
+ && mkdir -p /data \
+ && chown campos:campos /data \
+ && campos --version
+ENV CAMPOS_LISTEN=0.0.0.0:8080 \
+    CAMPOS_DB=/data/campos.db
+VOLUME /data
+WORKDIR /data
+USER campos
+EXPOSE 8080
+STOPSIGNAL SIGTERM
+HEALTHCHECK --interval=15s --timeout=5s --start-period=30s --retries=3 \
+  CMD ["campos", "health", "--timeout", "4"]
+ENTRYPOINT ["campos"]
+CMD ["serve"]
