@@ -20,9 +20,12 @@ RUN apt-get update -q \
       nodejs npm ca-certificates \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
-# The dashboard's npm packages first, so that a source change does not fetch them again.
+# The dashboard's npm packages first, so that a source change does not fetch them again. Behind a
+# TLS-intercepting proxy, pass its CA bundle: --secret id=extra-ca,src=/etc/ssl/certs/ca-certificates.crt
 COPY web/package.json web/package-lock.json web/
-RUN cd web && npm ci --no-audit --no-fund --loglevel=error
+RUN --mount=type=secret,id=extra-ca,target=/run/secrets/extra-ca \
+    cd web \
+ && NODE_EXTRA_CA_CERTS=/run/secrets/extra-ca npm ci --no-audit --no-fund --loglevel=error
 COPY . .
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
       -DCAMPOS_BUILD_TESTS=OFF -DCAMPOS_BUILD_BENCH=OFF -DCAMPOS_BUILD_WEB=ON \
@@ -61,3 +64,31 @@ HEALTHCHECK --interval=15s --timeout=5s --start-period=30s --retries=3 \
   CMD ["campos", "health", "--timeout", "4"]
 ENTRYPOINT ["campos"]
 CMD ["serve"]
+
+# --- The compose demo's simulated RTSP camera (--target simcam): docker/simcam. ---
+FROM ${BUILD_IMAGE} AS simcam-build
+ENV DEBIAN_FRONTEND=noninteractive
+RUN apt-get update -q \
+ && apt-get install -y -q --no-install-recommends gcc libc6-dev pkg-config libgstrtspserver-1.0-dev \
+ && rm -rf /var/lib/apt/lists/*
+COPY tests/support/rtsp_server.c /src/rtsp_server.c
+RUN gcc -O2 -Wall -Wextra -Werror -o /campos-rtsp-server /src/rtsp_server.c \
+      $(pkg-config --cflags --libs gstreamer-rtsp-server-1.0)
+
+FROM runtime AS simcam
+USER root
+ENV DEBIAN_FRONTEND=noninteractive
+RUN apt-get update -q \
+ && apt-get install -y -q --no-install-recommends libgstrtspserver-1.0-0 \
+      gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-plugins-ugly curl jq \
+ && rm -rf /var/lib/apt/lists/*
+COPY --from=simcam-build /campos-rtsp-server /usr/local/bin/campos-rtsp-server
+COPY docker/simcam /usr/local/bin/campos-simcam
+USER campos
+EXPOSE 8554
+HEALTHCHECK NONE
+ENTRYPOINT ["campos-simcam"]
+CMD []
+
+# --- The default target: the service. ---
+FROM runtime

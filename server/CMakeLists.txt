@@ -53,6 +53,7 @@ add_custom_command(
   VERBATIM)
 
 add_library(campos_server
+  backup_command.cpp
   calibrate_command.cpp
   calibration_store.cpp
   camera_store.cpp

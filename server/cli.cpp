@@ -4,6 +4,7 @@
 #include <functional>
 
 #include "engine/version.hpp"
+#include "server/backup_command.hpp"
 #include "server/calibrate_command.hpp"
 #include "server/detect_command.hpp"
 #include "server/eval_command.hpp"
@@ -35,6 +36,8 @@ const std::vector<Command>& Commands() {
       {"project", "map pixels to ground metres through a calibration, or back", RunProject},
       {"simulate", "render a simulated camera network with exact ground truth", RunSimulate},
       {"health", "ask a running 'campos serve' whether it is ready (GET /readyz)", RunHealth},
+      {"backup", "copy the database while campos serves, checked (SQLite's online backup)",
+       RunBackup},
   };
   return commands;
 }

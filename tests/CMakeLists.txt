@@ -102,10 +102,10 @@ target_compile_definitions(integration_tests PRIVATE CAMPOS_RTSP_SERVER="$<TARGE
 add_dependencies(integration_tests campos rtsp_server)
 gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "integration;threaded" TIMEOUT 300)
 
+find_program(CAMPOS_NODE node REQUIRED)
 # The dashboard end to end: headless Chromium against the real binary (tests/web). Not in the
 # sanitizer builds: it tests the browser side, and the server's code runs there in the other tests.
 if(CAMPOS_BUILD_WEB AND NOT CAMPOS_SANITIZE)
-  find_program(CAMPOS_NODE node REQUIRED)
   add_test(NAME web.dashboard
            COMMAND ${CAMPOS_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/web/dashboard.test.mjs)
   set_tests_properties(web.dashboard PROPERTIES
@@ -113,6 +113,15 @@ if(CAMPOS_BUILD_WEB AND NOT CAMPOS_SANITIZE)
     TIMEOUT 900
     ENVIRONMENT "CAMPOS_BIN=$<TARGET_FILE:campos>;CAMPOS_WEB_ARTIFACTS=${CMAKE_BINARY_DIR}/web-artifacts;CAMPOS_NODE_MODULES=${PROJECT_SOURCE_DIR}/web/node_modules")
 endif()
+
+# The Dockerfile lint (npm's dockerfile-utils and the image's own rules: docker/lint.mjs), and
+# proof that it reports each kind of problem. docker/test.sh builds and runs the image.
+add_test(NAME docker.lint COMMAND ${CAMPOS_NODE} ${PROJECT_SOURCE_DIR}/docker/lint.mjs)
+add_test(NAME docker.lint_reports_problems
+         COMMAND ${CAMPOS_NODE} ${PROJECT_SOURCE_DIR}/docker/lint.mjs
+                 ${CMAKE_CURRENT_SOURCE_DIR}/data/docker/bad.Dockerfile)
+set_tests_properties(docker.lint_reports_problems PROPERTIES
+  PASS_REGULAR_EXPRESSION "bad.Dockerfile:1: a \"# syntax=\" line.*bad.Dockerfile:3: the final image has no HEALTHCHECK.*docker lint: 10 problem")
 
 # Checks on the tree itself.
 add_test(NAME check.format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format)

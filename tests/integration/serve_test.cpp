@@ -5,7 +5,9 @@
 #include <sqlite3.h>
 
 #include <cstring>
+#include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
 #include <thread>
 
@@ -368,6 +370,57 @@ TEST_F(ServeTest, HealthCommandAsksReadyz) {
   RunResult down = RunCampos({"health", "--url", base + "/readyz", "--timeout", "2"});
   EXPECT_EQ(down.exit_code, 1) << down.output;
   EXPECT_THAT(down.output, HasSubstr("campos health: " + base + "/readyz"));
+}
+
+// The number of rows of `table` in the database file at `path` (-1 when it cannot be read).
+int CountRows(const std::string& path, const std::string& table) {
+  sqlite3* handle = nullptr;
+  int count = -1;
+  if (sqlite3_open_v2(path.c_str(), &handle, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
+    sqlite3_stmt* statement = nullptr;
+    const std::string sql = "SELECT count(*) FROM " + table;
+    if (sqlite3_prepare_v2(handle, sql.c_str(), -1, &statement, nullptr) == SQLITE_OK &&
+        sqlite3_step(statement) == SQLITE_ROW) {
+      count = sqlite3_column_int(statement, 0);
+    }
+    sqlite3_finalize(statement);
+  }
+  sqlite3_close(handle);
+  return count;
+}
+
+TEST_F(ServeTest, BackupCopiesTheDatabaseWhileItServes) {
+  StartServer();
+  for (const char* name : {"a", "b"}) {
+    ASSERT_EQ(Http(port(), "POST", kCameras,
+                   std::string(R"({"name":")") + name + R"(","url":"sim://demo?camera=cam1"})")
+                  .status,
+              201);
+  }
+  const std::string copy = dir_.File("copy.db");
+  RunResult backup = RunCampos({"backup", copy}, {{"CAMPOS_DB", db_}});
+  ASSERT_EQ(backup.exit_code, 0) << backup.output;
+  EXPECT_THAT(backup.output, HasSubstr("integrity ok"));
+  EXPECT_EQ(CountRows(copy, "cameras"), 2);
+  EXPECT_FALSE(std::filesystem::exists(copy + ".partial"));
+
+  // It never overwrites, and a missing database is an error, not an empty copy.
+  std::ofstream(dir_.File("taken.db")) << "mine";
+  RunResult taken = RunCampos({"backup", dir_.File("taken.db"), "--db", db_});
+  EXPECT_EQ(taken.exit_code, 1) << taken.output;
+  EXPECT_THAT(taken.output, HasSubstr("not overwriting"));
+  std::ifstream kept(dir_.File("taken.db"));
+  EXPECT_EQ(std::string(std::istreambuf_iterator<char>(kept), {}), "mine");
+  RunResult missing = RunCampos({"backup", dir_.File("x.db"), "--db", dir_.File("none.db")});
+  EXPECT_EQ(missing.exit_code, 1) << missing.output;
+  EXPECT_FALSE(std::filesystem::exists(dir_.File("x.db")));
+  EXPECT_EQ(RunCampos({"backup"}).exit_code, 2);
+
+  // The copy serves: a campos started on it has the cameras.
+  server_->Stop();
+  db_ = copy;
+  StartServer();
+  EXPECT_EQ(CamerasNow().size(), 2u);
 }
 
 TEST_F(ServeTest, ConfigFileIsRead) {

@@ -1,0 +1,199 @@
+#!/usr/bin/env bash
+# The container image, end to end, on a Debian 12 machine that reaches no image registry:
+#   1. a local base image: debootstrap of bookworm (minbase) from Debian's mirror, podman import;
+#   2. podman build (runtime runc, explicit ulimits, --network host) of docker/Dockerfile's
+#      service image and its simcam target, with both base images set to the local one;
+#   3. the service with a named volume and a token: its HEALTHCHECK passes, it runs as a user
+#      that is not root, a sim:// camera is registered over REST and calibrated, and positions
+#      arrive on the WebSocket;
+#   4. SIGTERM stops it with exit code 0 after flushing the tracks; restarted on the same volume
+#      it still has the camera, its calibration and every stored point, and streams again;
+#   5. the compose demo's simulated RTSP camera next to a fresh service (one pod): it registers
+#      itself, and positions seen by that camera arrive on the WebSocket.
+# Run as root (rootful podman). Installs podman, runc and debootstrap when missing.
+# Environment: DEBIAN_MIRROR (default http://deb.debian.org/debian), CAMPOS_TEST_PORT (18080),
+# CAMPOS_BUILD_CA (the CA bundle the build's npm trusts; /etc/ssl/certs/ca-certificates.crt).
+set -euo pipefail
+repo="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$repo"
+mirror="${DEBIAN_MIRROR:-http://deb.debian.org/debian}"
+port="${CAMPOS_TEST_PORT:-18080}"
+work="$repo/build/docker-test"
+base=localhost/campos-base:bookworm
+image=localhost/campos:test
+simcam=localhost/campos-simcam:test
+token="docker-test-token"
+name=campos-test
+started=$(date +%s)
+
+step() { printf '\n--- docker/test.sh: %s (%d s) ---\n' "$*" "$(( $(date +%s) - started ))"; }
+fail() {
+  echo "docker/test.sh: FAILED: $*" >&2
+  for c in campos-test campos-test-svc campos-test-cam; do
+    if podman container exists "$c" 2> /dev/null; then
+      echo "--- log of $c ---" >&2
+      podman logs --tail 40 "$c" >&2 || true
+    fi
+  done
+  exit 1
+}
+cleanup() {
+  podman pod rm -f campos-test-pod > /dev/null 2>&1 || true
+  podman rm -f "$name" campos-test-svc campos-test-cam > /dev/null 2>&1 || true
+  podman volume rm -f campos-test-data campos-test-demo > /dev/null 2>&1 || true
+}
+trap cleanup EXIT
+
+[ "$(id -u)" -eq 0 ] || fail "run as root (rootful podman)"
+need=()
+for p in podman runc debootstrap curl nodejs; do
+  dpkg-query -W -f='${Status}' "$p" 2> /dev/null | grep -q 'install ok installed' || need+=("$p")
+done
+if [ ${#need[@]} -gt 0 ]; then
+  command -v node > /dev/null && need=("${need[@]/nodejs}")
+  DEBIAN_FRONTEND=noninteractive apt-get update -q
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends ${need[*]}
+fi
+
+# crun fails on this machine kind's cgroups, and podman's default ulimits cannot be applied.
+mkdir -p "$work"
+cat > "$work/containers.conf" << 'CONF'
+[containers]
+default_ulimits = ["nofile=20000:20000", "nproc=32768:32768"]
+[engine]
+runtime = "runc"
+CONF
+export CONTAINERS_CONF="$work/containers.conf"
+cleanup
+
+step "base image $base"
+if podman image exists "$base"; then
+  echo "kept from an earlier run"
+else
+  rm -rf "$work/rootfs"
+  debootstrap --variant=minbase bookworm "$work/rootfs" "$mirror" > "$work/debootstrap.log" 2>&1 ||
+    { tail -20 "$work/debootstrap.log"; fail "debootstrap from $mirror"; }
+  # Debian's images clean the apt lists and caches the same way.
+  rm -rf "$work/rootfs/var/cache/apt/archives/"*.deb "$work/rootfs/var/lib/apt/lists/"*
+  tar -C "$work/rootfs" -c . | podman import --message "debootstrap --variant=minbase bookworm" - "$base"
+  rm -rf "$work/rootfs"
+fi
+
+step "podman build $image and $simcam"
+version="$(sed -n 's/^project(campos VERSION \([0-9.]*\).*/\1/p' CMakeLists.txt)"
+revision="$(git rev-parse HEAD 2> /dev/null || echo unknown)"
+build_args=(--format docker --network host -f docker/Dockerfile
+  --build-arg "BUILD_IMAGE=$base" --build-arg "RUNTIME_IMAGE=$base"
+  --build-arg "VERSION=$version" --build-arg "REVISION=$revision"
+  --build-arg "SOURCE=$(git remote get-url origin 2> /dev/null || echo local)")
+# npm reaches its registry from the build; this machine's CA bundle covers a TLS-intercepting proxy.
+ca="${CAMPOS_BUILD_CA:-/etc/ssl/certs/ca-certificates.crt}"
+[ ! -f "$ca" ] || build_args+=(--secret "id=extra-ca,src=$ca")
+podman build "${build_args[@]}" -t "$image" . || fail "podman build of the service"
+podman build "${build_args[@]}" --target simcam -t "$simcam" . || fail "podman build of simcam"
+size_mb=$(( $(podman image inspect --format '{{.Size}}' "$image") / 1000000 ))
+simcam_mb=$(( $(podman image inspect --format '{{.Size}}' "$simcam") / 1000000 ))
+base_mb=$(( $(podman image inspect --format '{{.Size}}' "$base") / 1000000 ))
+echo "image sizes: $image ${size_mb} MB, $simcam ${simcam_mb} MB, the base ${base_mb} MB"
+label="$(podman image inspect --format '{{index .Labels "org.opencontainers.image.version"}}' "$image")"
+[ "$label" = "$version" ] || fail "image label version '$label', expected '$version'"
+podman run --rm "$image" --version | grep -q "campos $version" || fail "campos --version"
+
+api() { curl -sS -o "$work/body" -w '%{http_code}' "$@"; }
+wait_healthy() {  # CONTAINER: podman's timed checks need systemd, so run the image's check here
+  local i
+  for i in $(seq 1 60); do
+    if podman healthcheck run "$1" > /dev/null 2>&1; then
+      echo "$1: healthy after $i checks"
+      return 0
+    fi
+    [ "$(podman inspect --format '{{.State.Running}}' "$1")" = true ] || fail "$1 exited"
+    sleep 1
+  done
+  fail "$1 not healthy in 60 s"
+}
+run_service() {
+  podman run -d --name "$name" -p "127.0.0.1:$port:8080" -v campos-test-data:/data \
+    -e CAMPOS_API_TOKEN="$token" -e CAMPOS_WORKERS=2 "$image" > /dev/null ||
+    fail "podman run $image"
+  wait_healthy "$name"
+}
+points_stored() {  # the sum of point_count over every stored track, page by page
+  node -e 'const base=process.argv[1];(async()=>{let n=0,cursor="";for(;;){
+    const r=await fetch(base+"/api/v1/tracks?limit=500"+(cursor?"&cursor="+cursor:""));
+    if(!r.ok)throw new Error("GET tracks: "+r.status);const j=await r.json();
+    for(const t of j.tracks)n+=t.point_count;if(!j.next_cursor)break;cursor=j.next_cursor}
+    console.log(n)})().catch(e=>{console.error(e.message);process.exit(1)})' "http://127.0.0.1:$port"
+}
+
+step "the service on 127.0.0.1:$port, volume campos-test-data"
+run_service
+[ "$(podman exec "$name" id -u)" != 0 ] || fail "the service runs as root"
+[ "$(podman exec "$name" id -un)" = campos ] || fail "the service's user is not campos"
+url="http://127.0.0.1:$port"
+code=$(api -X POST -H 'Content-Type: application/json' \
+  --data '{"name":"yard","url":"sim://demo?camera=cam1"}' "$url/api/v1/cameras")
+[ "$code" = 401 ] || fail "POST without the token answered $code, not 401"
+code=$(api -X POST -H 'Content-Type: application/json' -H "Authorization: Bearer $token" \
+  --data '{"name":"yard","url":"sim://demo?camera=cam1","description":"docker/test.sh"}' \
+  "$url/api/v1/cameras")
+[ "$code" = 201 ] || fail "POST camera answered $code: $(cat "$work/body")"
+camera_id=$(node -e 'console.log(JSON.parse(require("fs").readFileSync(process.argv[1])).id)' "$work/body")
+# The demo scene's exact calibration of cam1, from `campos simulate` in the image itself (the
+# demo's scene: 4 cameras of 768x576; one frame is enough).
+podman exec "$name" campos simulate --out /tmp/scene --cameras 4 --size 768x576 --seconds 0.1 \
+  > /dev/null 2>&1 || fail "campos simulate in the container"
+podman exec "$name" cat /tmp/scene/site.json |
+  node -e 'let s="";process.stdin.on("data",d=>s+=d).on("end",()=>console.log(JSON.stringify(JSON.parse(s).cameras[0].calibration)))' \
+  > "$work/calibration.json"
+code=$(api -X PUT -H 'Content-Type: application/json' -H "Authorization: Bearer $token" \
+  --data-binary @"$work/calibration.json" "$url/api/v1/cameras/$camera_id/calibration")
+[ "$code" = 201 ] || [ "$code" = 200 ] || fail "PUT calibration answered $code: $(cat "$work/body")"
+echo "camera $camera_id registered and calibrated"
+node docker/ws-positions.mjs "ws://127.0.0.1:$port/api/v1/stream" 120 10 ||
+  fail "no positions on the WebSocket"
+
+step "SIGTERM, then a restart on the same volume"
+sleep 2
+before=$(points_stored)
+[ "$before" -gt 0 ] || fail "no track points stored before the stop"
+podman stop --time 30 "$name" > /dev/null
+exit_code=$(podman inspect --format '{{.State.ExitCode}}' "$name")
+logs="$(podman logs "$name" 2>&1)"
+[ "$exit_code" = 0 ] || fail "the service exited with $exit_code on SIGTERM"
+grep -q '"signal":"SIGTERM"' <<< "$logs" || fail "the log names no SIGTERM"
+grep -q '"msg":"tracks_flushed"\|tracks_flushed' <<< "$logs" || fail "the log has no tracks_flushed"
+echo "stopped with exit code 0; $(grep -o '"points_written":[0-9]*' <<< "$logs" | tail -1)"
+podman rm "$name" > /dev/null
+run_service
+code=$(api "$url/api/v1/cameras/$camera_id")
+[ "$code" = 200 ] || fail "after the restart GET camera $camera_id answered $code"
+code=$(api "$url/api/v1/cameras/$camera_id/calibration")
+[ "$code" = 200 ] || fail "after the restart the camera has no calibration ($code)"
+after=$(points_stored)
+echo "track points stored: $before before the stop, $after after the restart"
+[ "$after" -ge "$before" ] || fail "points were lost: $before before the stop, $after after"
+node docker/ws-positions.mjs "ws://127.0.0.1:$port/api/v1/stream" 120 5 ||
+  fail "no positions on the WebSocket after the restart"
+podman stop --time 30 "$name" > /dev/null
+podman rm "$name" > /dev/null
+
+step "the compose demo's simulated RTSP camera beside a fresh service (one pod)"
+podman pod create --name campos-test-pod -p "127.0.0.1:$port:8080" > /dev/null
+podman run -d --pod campos-test-pod --name campos-test-svc -v campos-test-demo:/data \
+  "$image" > /dev/null || fail "podman run the service in the pod"
+wait_healthy campos-test-svc
+podman run -d --pod campos-test-pod --name campos-test-cam -e CAMPOS_URL=http://127.0.0.1:8080 \
+  -e SIMCAM_URL=rtsp://127.0.0.1:8554/cam "$simcam" > /dev/null || fail "podman run simcam"
+for i in $(seq 1 90); do
+  podman logs campos-test-cam 2>&1 | grep -q "registered with campos" && break
+  [ "$i" -lt 90 ] || fail "simcam did not register in 90 s"
+  sleep 1
+done
+sim_id=$(curl -fsS "$url/api/v1/cameras" | node -e 'let s="";process.stdin.on("data",d=>s+=d).on("end",
+  ()=>console.log(JSON.parse(s).cameras.find(c=>c.url==="rtsp://127.0.0.1:8554/cam").id))')
+echo "simcam registered as camera $sim_id"
+node docker/ws-positions.mjs "ws://127.0.0.1:$port/api/v1/stream" 120 10 "$sim_id" ||
+  fail "no positions from the RTSP camera on the WebSocket"
+
+step "passed: image ${size_mb} MB (simcam ${simcam_mb} MB); $(( $(date +%s) - started )) s in all"
