@@ -26,13 +26,23 @@ COPY web/package.json web/package-lock.json web/
 RUN --mount=type=secret,id=extra-ca,target=/run/secrets/extra-ca \
     cd web \
  && NODE_EXTRA_CA_CERTS=/run/secrets/extra-ca npm ci --no-audit --no-fund --loglevel=error
-COPY . .
+# What the build reads, and no more: a change to the tests or the docs keeps this layer's cache.
+COPY CMakeLists.txt CMakePresets.json ./
+COPY cmake/ cmake/
+COPY engine/ engine/
+COPY api/ api/
+COPY server/ server/
+COPY migrations/ migrations/
+COPY web/ web/
+COPY scripts/build-web scripts/
+COPY tests/data/calib/pets2009/View_001.xml tests/data/calib/pets2009/
 RUN cmake -S . -B /build -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
       -DCAMPOS_BUILD_TESTS=OFF -DCAMPOS_BUILD_BENCH=OFF -DCAMPOS_BUILD_WEB=ON \
  && cmake --build /build --target campos \
  && mkdir -p /out/usr/local/bin \
  && strip --strip-unneeded -o /out/usr/local/bin/campos /build/campos
 COPY --from=runtime-base /base-sonames.txt /tmp/base-sonames.txt
+COPY docker/runtime-libs docker/
 RUN docker/runtime-libs /out/usr/local/bin/campos /tmp/base-sonames.txt /out
 
 # --- Runtime: the binary and the shared libraries it links, on the slim base. ---

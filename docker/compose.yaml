@@ -1,10 +1,10 @@
 # campos with its database on a named volume; the demo profile adds a simulated RTSP camera.
-#   docker compose -f docker/compose.yaml up -d --build          the service on :8080
-#   docker compose -f docker/compose.yaml --profile demo up -d   plus the camera: moving targets
+#   docker compose -p campos -f docker/compose.yaml up -d --build          the service on :8080
+#   docker compose -p campos -f docker/compose.yaml --profile demo up -d   plus the camera
+# (-p campos names the project, and so the volume campos_campos-data; the file sets no name so
+# that Debian 12's docker-compose 1.29 reads it as well as Compose v2 does.)
 # Set CAMPOS_API_TOKEN (in the environment or an .env file beside this file) before exposing the
 # port beyond this machine. The README's "Deployment" section has the rest.
-name: campos
-
 services:
   campos:
     build:

@@ -8,9 +8,11 @@
 #      arrive on the WebSocket;
 #   4. SIGTERM stops it with exit code 0 after flushing the tracks; restarted on the same volume
 #      it still has the camera, its calibration and every stored point, and streams again;
-#   5. the compose demo's simulated RTSP camera next to a fresh service (one pod): it registers
-#      itself, and positions seen by that camera arrive on the WebSocket.
-# Run as root (rootful podman). Installs podman, runc and debootstrap when missing.
+#   5. the compose demo's simulated RTSP camera next to a fresh service (sharing its network
+#      namespace, as a pod would without needing a pause image): it registers
+#      itself, and positions seen by that camera arrive on the WebSocket;
+# and first, compose.yaml is checked with Debian's docker-compose (`config`, both profiles).
+# Run as root (rootful podman). Installs podman, runc, debootstrap and docker-compose when missing.
 # Environment: DEBIAN_MIRROR (default http://deb.debian.org/debian), CAMPOS_TEST_PORT (18080),
 # CAMPOS_BUILD_CA (the CA bundle the build's npm trusts; /etc/ssl/certs/ca-certificates.crt).
 set -euo pipefail
@@ -38,7 +40,6 @@ fail() {
   exit 1
 }
 cleanup() {
-  podman pod rm -f campos-test-pod > /dev/null 2>&1 || true
   podman rm -f "$name" campos-test-svc campos-test-cam > /dev/null 2>&1 || true
   podman volume rm -f campos-test-data campos-test-demo > /dev/null 2>&1 || true
 }
@@ -46,13 +47,13 @@ trap cleanup EXIT
 
 [ "$(id -u)" -eq 0 ] || fail "run as root (rootful podman)"
 need=()
-for p in podman runc debootstrap curl nodejs; do
+for p in podman runc debootstrap curl docker-compose; do
   dpkg-query -W -f='${Status}' "$p" 2> /dev/null | grep -q 'install ok installed' || need+=("$p")
 done
+command -v node > /dev/null || need+=(nodejs)
 if [ ${#need[@]} -gt 0 ]; then
-  command -v node > /dev/null && need=("${need[@]/nodejs}")
   DEBIAN_FRONTEND=noninteractive apt-get update -q
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends ${need[*]}
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${need[@]}"
 fi
 
 # crun fails on this machine kind's cgroups, and podman's default ulimits cannot be applied.
@@ -65,6 +66,17 @@ runtime = "runc"
 CONF
 export CONTAINERS_CONF="$work/containers.conf"
 cleanup
+
+step "compose file: docker-compose config, with and without the demo profile"
+# docker-compose 1.29 lists every service whatever the profile: check the profiles it read.
+config="$(docker-compose -p campos -f docker/compose.yaml --profile demo config)" ||
+  fail "docker-compose config"
+services="$(docker-compose -p campos -f docker/compose.yaml config --services | sort | tr '\n' ' ')"
+[ "$services" = "campos simcam " ] || fail "compose services: '$services'"
+[ "$(grep -c '^    profiles:' <<< "$config")" = 1 ] &&
+  grep -A1 '^    profiles:' <<< "$config" | grep -q -- '- demo' ||
+  fail "compose: simcam alone should be in the demo profile"
+echo "valid; services: $services"
 
 step "base image $base"
 if podman image exists "$base"; then
@@ -150,7 +162,9 @@ code=$(api -X PUT -H 'Content-Type: application/json' -H "Authorization: Bearer 
   --data-binary @"$work/calibration.json" "$url/api/v1/cameras/$camera_id/calibration")
 [ "$code" = 201 ] || [ "$code" = 200 ] || fail "PUT calibration answered $code: $(cat "$work/body")"
 echo "camera $camera_id registered and calibrated"
-node docker/ws-positions.mjs "ws://127.0.0.1:$port/api/v1/stream" 120 10 ||
+node docker/ws-positions.mjs "ws://127.0.0.1:$port/api/v1/stream" 10 1 > /dev/null &&
+  fail "the stream opened without the token"
+node docker/ws-positions.mjs "ws://127.0.0.1:$port/api/v1/stream?token=$token" 120 10 ||
   fail "no positions on the WebSocket"
 
 step "SIGTERM, then a restart on the same volume"
@@ -160,6 +174,7 @@ before=$(points_stored)
 podman stop --time 30 "$name" > /dev/null
 exit_code=$(podman inspect --format '{{.State.ExitCode}}' "$name")
 logs="$(podman logs "$name" 2>&1)"
+! grep -q -- "$token" <<< "$logs" || fail "the token appears in the log"
 [ "$exit_code" = 0 ] || fail "the service exited with $exit_code on SIGTERM"
 grep -q '"signal":"SIGTERM"' <<< "$logs" || fail "the log names no SIGTERM"
 grep -q '"msg":"tracks_flushed"\|tracks_flushed' <<< "$logs" || fail "the log has no tracks_flushed"
@@ -173,17 +188,18 @@ code=$(api "$url/api/v1/cameras/$camera_id/calibration")
 after=$(points_stored)
 echo "track points stored: $before before the stop, $after after the restart"
 [ "$after" -ge "$before" ] || fail "points were lost: $before before the stop, $after after"
-node docker/ws-positions.mjs "ws://127.0.0.1:$port/api/v1/stream" 120 5 ||
+node docker/ws-positions.mjs "ws://127.0.0.1:$port/api/v1/stream?token=$token" 120 5 ||
   fail "no positions on the WebSocket after the restart"
+! podman logs "$name" 2>&1 | grep -q -- "$token" || fail "the token appears in the log"
 podman stop --time 30 "$name" > /dev/null
 podman rm "$name" > /dev/null
 
-step "the compose demo's simulated RTSP camera beside a fresh service (one pod)"
-podman pod create --name campos-test-pod -p "127.0.0.1:$port:8080" > /dev/null
-podman run -d --pod campos-test-pod --name campos-test-svc -v campos-test-demo:/data \
-  "$image" > /dev/null || fail "podman run the service in the pod"
+step "the compose demo's simulated RTSP camera beside a fresh service (one network namespace)"
+podman run -d --name campos-test-svc -p "127.0.0.1:$port:8080" -v campos-test-demo:/data \
+  "$image" > /dev/null || fail "podman run the service for simcam"
 wait_healthy campos-test-svc
-podman run -d --pod campos-test-pod --name campos-test-cam -e CAMPOS_URL=http://127.0.0.1:8080 \
+podman run -d --network container:campos-test-svc --name campos-test-cam \
+  -e CAMPOS_URL=http://127.0.0.1:8080 \
   -e SIMCAM_URL=rtsp://127.0.0.1:8554/cam "$simcam" > /dev/null || fail "podman run simcam"
 for i in $(seq 1 90); do
   podman logs campos-test-cam 2>&1 | grep -q "registered with campos" && break
