@@ -10,7 +10,7 @@ services:
     build:
       context: ..
       dockerfile: docker/Dockerfile
-    image: campos:latest
+    image: ${CAMPOS_IMAGE:-campos:latest}
     restart: unless-stopped
     ports:
       - "${CAMPOS_PORT:-8080}:8080"
@@ -25,6 +25,7 @@ services:
     stop_grace_period: 30s
     ulimits:
       nofile: 20000
+      nproc: 32768
     # A V4L2 camera on the host: uncomment, and name the device in the camera's URL (v4l2:///dev/video0).
     # devices:
     #   - /dev/video0:/dev/video0
@@ -37,7 +38,7 @@ services:
       context: ..
       dockerfile: docker/Dockerfile
       target: simcam
-    image: campos-simcam:latest
+    image: ${CAMPOS_SIMCAM_IMAGE:-campos-simcam:latest}
     restart: unless-stopped
     depends_on:
       campos:
@@ -46,6 +47,9 @@ services:
       CAMPOS_URL: http://campos:8080
       CAMPOS_API_TOKEN: ${CAMPOS_API_TOKEN:-}
       SIMCAM_URL: rtsp://simcam:8554/cam
+    ulimits:
+      nofile: 20000
+      nproc: 32768
 
 volumes:
   campos-data:

@@ -8,11 +8,11 @@
 #      arrive on the WebSocket;
 #   4. SIGTERM stops it with exit code 0 after flushing the tracks; restarted on the same volume
 #      it still has the camera, its calibration and every stored point, and streams again;
-#   5. the compose demo's simulated RTSP camera next to a fresh service (sharing its network
-#      namespace, as a pod would without needing a pause image): it registers
-#      itself, and positions seen by that camera arrive on the WebSocket;
+#   5. `docker compose --profile demo up` (Debian's docker-compose on podman's Docker API): the
+#      simulated RTSP camera registers itself, and positions it sees arrive on the WebSocket;
 # and first, compose.yaml is checked with Debian's docker-compose (`config`, both profiles).
-# Run as root (rootful podman). Installs podman, runc, debootstrap and docker-compose when missing.
+# Run as root (rootful podman). Installs podman, runc, debootstrap, docker-compose and the dnsname
+# CNI plugin (service names in compose networks) when missing.
 # Environment: DEBIAN_MIRROR (default http://deb.debian.org/debian), CAMPOS_TEST_PORT (18080),
 # CAMPOS_BUILD_CA (the CA bundle the build's npm trusts; /etc/ssl/certs/ca-certificates.crt).
 set -euo pipefail
@@ -31,7 +31,7 @@ started=$(date +%s)
 step() { printf '\n--- docker/test.sh: %s (%d s) ---\n' "$*" "$(( $(date +%s) - started ))"; }
 fail() {
   echo "docker/test.sh: FAILED: $*" >&2
-  for c in campos-test campos-test-svc campos-test-cam; do
+  for c in campos-test campos-test_campos_1 campos-test_simcam_1; do
     if podman container exists "$c" 2> /dev/null; then
       echo "--- log of $c ---" >&2
       podman logs --tail 40 "$c" >&2 || true
@@ -40,14 +40,19 @@ fail() {
   exit 1
 }
 cleanup() {
-  podman rm -f "$name" campos-test-svc campos-test-cam > /dev/null 2>&1 || true
-  podman volume rm -f campos-test-data campos-test-demo > /dev/null 2>&1 || true
+  local c
+  for c in "$name" campos-test_campos_1 campos-test_simcam_1; do
+    podman rm -f "$c" > /dev/null 2>&1 || true
+  done
+  podman volume rm -f campos-test-data campos-test_campos-data > /dev/null 2>&1 || true
+  podman network rm -f campos-test_default > /dev/null 2>&1 || true
+  [ -z "${podman_service:-}" ] || kill "$podman_service" 2> /dev/null || true
 }
 trap cleanup EXIT
 
 [ "$(id -u)" -eq 0 ] || fail "run as root (rootful podman)"
 need=()
-for p in podman runc debootstrap curl docker-compose; do
+for p in podman runc debootstrap curl docker-compose golang-github-containernetworking-plugin-dnsname; do
   dpkg-query -W -f='${Status}' "$p" 2> /dev/null | grep -q 'install ok installed' || need+=("$p")
 done
 command -v node > /dev/null || need+=(nodejs)
@@ -194,22 +199,34 @@ node docker/ws-positions.mjs "ws://127.0.0.1:$port/api/v1/stream?token=$token" 1
 podman stop --time 30 "$name" > /dev/null
 podman rm "$name" > /dev/null
 
-step "the compose demo's simulated RTSP camera beside a fresh service (one network namespace)"
-podman run -d --name campos-test-svc -p "127.0.0.1:$port:8080" -v campos-test-demo:/data \
-  "$image" > /dev/null || fail "podman run the service for simcam"
-wait_healthy campos-test-svc
-podman run -d --network container:campos-test-svc --name campos-test-cam \
-  -e CAMPOS_URL=http://127.0.0.1:8080 \
-  -e SIMCAM_URL=rtsp://127.0.0.1:8554/cam "$simcam" > /dev/null || fail "podman run simcam"
+step "docker compose --profile demo up: the service and its simulated RTSP camera"
+# Debian's docker-compose against podman's Docker-compatible API, so that compose.yaml itself,
+# its volume, its health-gated start and its service names (dnsname) are what is tested.
+podman system service --time=0 "unix://$work/podman.sock" > "$work/podman-service.log" 2>&1 &
+podman_service=$!
+for i in $(seq 1 50); do [ -S "$work/podman.sock" ] && break; sleep 0.2; done
+compose=(env DOCKER_HOST="unix://$work/podman.sock" CAMPOS_PORT="$port" CAMPOS_IMAGE="$image"
+  CAMPOS_SIMCAM_IMAGE="$simcam" docker-compose -p campos-test -f docker/compose.yaml --profile demo)
+"${compose[@]}" up -d --no-build > "$work/compose-up.log" 2>&1 &
+compose_up=$!
+# compose waits for the service to be healthy; podman's timed checks need systemd: run them.
 for i in $(seq 1 90); do
-  podman logs campos-test-cam 2>&1 | grep -q "registered with campos" && break
+  podman container exists campos-test_campos_1 && podman healthcheck run campos-test_campos_1 \
+    > /dev/null 2>&1 && break
+  [ "$i" -lt 90 ] || { cat "$work/compose-up.log"; fail "the compose service never turned healthy"; }
+  sleep 1
+done
+wait "$compose_up" || { cat "$work/compose-up.log"; fail "docker-compose up"; }
+for i in $(seq 1 90); do
+  podman logs campos-test_simcam_1 2>&1 | grep -q "registered with campos" && break
   [ "$i" -lt 90 ] || fail "simcam did not register in 90 s"
   sleep 1
 done
 sim_id=$(curl -fsS "$url/api/v1/cameras" | node -e 'let s="";process.stdin.on("data",d=>s+=d).on("end",
-  ()=>console.log(JSON.parse(s).cameras.find(c=>c.url==="rtsp://127.0.0.1:8554/cam").id))')
+  ()=>console.log(JSON.parse(s).cameras.find(c=>c.url==="rtsp://simcam:8554/cam").id))')
 echo "simcam registered as camera $sim_id"
 node docker/ws-positions.mjs "ws://127.0.0.1:$port/api/v1/stream" 120 10 "$sim_id" ||
   fail "no positions from the RTSP camera on the WebSocket"
+"${compose[@]}" down -v > /dev/null 2>&1 || fail "docker-compose down"
 
 step "passed: image ${size_mb} MB (simcam ${simcam_mb} MB); $(( $(date +%s) - started )) s in all"

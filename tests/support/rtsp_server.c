@@ -101,7 +101,8 @@ int main(int argc, char** argv) {
       "x264enc tune=zerolatency speed-preset=ultrafast key-int-max=10 ! rtph264pay name=pay0 pt=96";
   gchar* launch;
   if (raw_form) {
-    launch = g_strdup_printf("( appsrc name=raw ! videoconvert ! %s )", kEncode);
+    launch = g_strdup_printf(
+        "( appsrc name=raw ! videoconvert ! video/x-raw,format=I420 ! %s )", kEncode);
   } else if (argc == 4) {
     gchar* location = g_strescape(argv[3], NULL);
     launch = g_strdup_printf("( filesrc location=\"%s\" ! decodebin ! videoconvert ! %s )",
