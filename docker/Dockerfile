@@ -47,6 +47,7 @@ RUN docker/runtime-libs /out/usr/local/bin/campos /tmp/base-sonames.txt /out
 
 # --- Runtime: the binary and the shared libraries it links, on the slim base. ---
 FROM ${RUNTIME_IMAGE} AS runtime
+ARG RUNTIME_IMAGE
 ARG VERSION=0.1.0
 ARG REVISION=unknown
 ARG SOURCE=unknown

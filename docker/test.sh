@@ -114,6 +114,8 @@ base_mb=$(( $(podman image inspect --format '{{.Size}}' "$base") / 1000000 ))
 echo "image sizes: $image ${size_mb} MB, $simcam ${simcam_mb} MB, the base ${base_mb} MB"
 label="$(podman image inspect --format '{{index .Labels "org.opencontainers.image.version"}}' "$image")"
 [ "$label" = "$version" ] || fail "image label version '$label', expected '$version'"
+label="$(podman image inspect --format '{{index .Labels "org.opencontainers.image.base.name"}}' "$image")"
+[ "$label" = "$base" ] || fail "image label base.name '$label', expected '$base'"
 podman run --rm "$image" --version | grep -q "campos $version" || fail "campos --version"
 
 api() { curl -sS -o "$work/body" -w '%{http_code}' "$@"; }
