@@ -150,6 +150,7 @@ run_service
 [ "$(podman exec "$name" id -u)" != 0 ] || fail "the service runs as root"
 [ "$(podman exec "$name" id -un)" = campos ] || fail "the service's user is not campos"
 url="http://127.0.0.1:$port"
+curl -fsS "$url/" | grep -q 'src="/assets/' || fail "/ does not serve the dashboard"
 code=$(api -X POST -H 'Content-Type: application/json' \
   --data '{"name":"yard","url":"sim://demo?camera=cam1"}' "$url/api/v1/cameras")
 [ "$code" = 401 ] || fail "POST without the token answered $code, not 401"

@@ -142,14 +142,18 @@ describe("dashboard", () => {
     const { page, errors, context } = await openPage("#/live");
     await page.waitForSelector("#live-map .leaflet-pane", { state: "attached" });
     await until("the stream to open", () => page.evaluate(() => window.campos.stream.status === "open"), 30000);
+    // Targets on the map, then one of them, later, somewhere else (the demo's people walk at
+    // about 1.3 m/s). Any of them: fusion ends a short-lived track now and then.
     const first = await until("a target on the map", () => page.evaluate(() => {
       const t = window.campos.stream.targets;
-      return t.length > 0 ? { id: t[0].id, x: t[0].x, y: t[0].y } : null;
+      return t.length > 0 ? t.map((x) => ({ id: x.id, x: x.x, y: x.y })) : null;
     }));
-    // The same target, later, somewhere else (the demo's people walk at about 1.3 m/s).
-    const moved = await until("the target to move", () => page.evaluate((f) => {
-      const t = window.campos.stream.targets.find((x) => x.id === f.id);
-      return t && Math.hypot(t.x - f.x, t.y - f.y) > 0.5 ? { x: t.x, y: t.y } : null;
+    const moved = await until("a target to move", () => page.evaluate((seen) => {
+      for (const f of seen) {
+        const t = window.campos.stream.targets.find((x) => x.id === f.id);
+        if (t && Math.hypot(t.x - f.x, t.y - f.y) > 0.5) return { id: t.id, x: t.x, y: t.y };
+      }
+      return null;
     }, first), 60000);
     assert.ok(moved);
     await until("the dots drawn", async () => (await page.locator(".target-dot").count()) > 0);
