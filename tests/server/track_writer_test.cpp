@@ -178,7 +178,9 @@ TEST_F(TrackWriterTest, RetentionDeletesOldPointsOnly) {
        Point(2, old_ms + 5, -40, -40), Point(2, recent_ms, 7, 8), Point(3, recent_ms, 1, 1)},
       {{1, old_ms + 1}});
   writer->Flush();
-  ASSERT_EQ(Count("SELECT count(*) FROM track_points"), 6);
+  // Retention may already have run once the batch was written, so count what was written, not
+  // what is left in the table at this moment.
+  ASSERT_EQ(writer->Stats().points_written, 6);
   ASSERT_TRUE(WaitFor([&] { return writer->Stats().points_deleted_by_retention == 4; }))
       << writer->Stats().points_deleted_by_retention;
   EXPECT_EQ(Count("SELECT count(*) FROM track_points"), 2);
