@@ -12,18 +12,16 @@ bool IsMutating(std::string_view method) {
   return method == "POST" || method == "PUT" || method == "PATCH" || method == "DELETE";
 }
 
-bool HasBody(std::string_view method) {
-  return method == "POST" || method == "PUT" || method == "PATCH";
+// GET /api/v1/cameras/{id}/snapshot.jpg (live_resource.cpp): a picture of the site.
+bool IsSnapshotPath(std::string_view path) {
+  constexpr std::string_view kPrefix = "/api/v1/cameras/";
+  constexpr std::string_view kSuffix = "/snapshot.jpg";
+  return path.size() > kPrefix.size() + kSuffix.size() && path.starts_with(kPrefix) &&
+         path.ends_with(kSuffix);
 }
 
-// Equal lengths are not secret; the bytes are compared without an early exit.
-bool ConstantTimeEquals(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  unsigned char diff = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    diff |= static_cast<unsigned char>(a[i] ^ b[i]);
-  }
-  return diff == 0;
+bool HasBody(std::string_view method) {
+  return method == "POST" || method == "PUT" || method == "PATCH";
 }
 
 // "application/json; charset=utf-8" -> true. PATCH also takes JSON merge patch (RFC 7396).
@@ -87,22 +85,18 @@ Api::Api(const ApiServices& services, ApiOptions options) : options_(std::move(o
 }
 
 bool Api::Authorized(const Request& request) const {
-  if (options_.api_token.empty()) return true;
-  std::string_view header = request.Header("Authorization");
-  constexpr std::string_view kBearer = "Bearer ";
-  if (header.size() < kBearer.size() ||
-      !EqualsIgnoreCase(header.substr(0, kBearer.size()), kBearer)) {
-    return false;
-  }
-  return ConstantTimeEquals(header.substr(kBearer.size()), options_.api_token);
+  return options_.api_token.empty() ||
+         BearerMatches(request.Header("Authorization"), options_.api_token);
 }
 
 Response Api::Handle(const Request& request) const {
   Router::Match match = router_.Find(request.method, PathOf(request.target));
   if (match.handler == nullptr) return std::move(match.error);
-  // The stream needs the token as its WebSocket does (stream_messages.cpp), so that a plain GET
-  // of its URL tells a client whether the token is what its refused upgrade lacked.
-  const bool guarded = IsMutating(request.method) || PathOf(request.target) == kStreamPath;
+  // Reads are open, but for what shows the site itself: a camera's picture, and the stream (which
+  // needs the token as its WebSocket does, stream_messages.cpp, so that a plain GET of its URL
+  // tells a client whether the token is what its refused upgrade lacked).
+  const std::string_view path = PathOf(request.target);
+  const bool guarded = IsMutating(request.method) || path == kStreamPath || IsSnapshotPath(path);
   if (guarded && !Authorized(request)) {
     Response r = Problem(ProblemKind::kUnauthorized,
                          request.Header("Authorization").empty()

@@ -15,6 +15,25 @@ bool EqualsIgnoreCase(std::string_view a, std::string_view b) {
   return true;
 }
 
+bool TokenMatches(std::string_view offered, std::string_view token) {
+  // Every byte of the token is visited whatever was offered; a length mismatch is folded in.
+  std::size_t diff = offered.size() ^ token.size();
+  for (std::size_t i = 0; i < token.size(); ++i) {
+    const unsigned char o = i < offered.size() ? static_cast<unsigned char>(offered[i]) : 0;
+    diff |= static_cast<unsigned char>(o ^ static_cast<unsigned char>(token[i]));
+  }
+  return diff == 0 && !token.empty();
+}
+
+bool BearerMatches(std::string_view authorization, std::string_view token) {
+  constexpr std::string_view kBearer = "Bearer ";
+  if (authorization.size() < kBearer.size() ||
+      !EqualsIgnoreCase(authorization.substr(0, kBearer.size()), kBearer)) {
+    return false;
+  }
+  return TokenMatches(authorization.substr(kBearer.size()), token);
+}
+
 std::string_view Request::Header(std::string_view name) const {
   for (const auto& [key, value] : headers) {
     if (EqualsIgnoreCase(key, name)) return value;

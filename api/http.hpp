@@ -29,4 +29,12 @@ struct Response {
 // ASCII case-insensitive comparison, for header names and media types.
 bool EqualsIgnoreCase(std::string_view a, std::string_view b);
 
+// True when `offered` is the secret `token`. Its time depends on the token's length only, never
+// on where the two first differ or on how long the offered one is, so that a client cannot find
+// the token a byte at a time by timing the answers.
+bool TokenMatches(std::string_view offered, std::string_view token);
+
+// True when an Authorization header value is "Bearer <token>" (the scheme in any case).
+bool BearerMatches(std::string_view authorization, std::string_view token);
+
 }  // namespace campos::api

@@ -15,7 +15,7 @@ constexpr const char* kDocument = R"json(
   "info": {
     "title": "campos",
     "summary": "Camera positioning service",
-    "description": "Registers cameras and serves their state. Errors are RFC 9457 problem details (application/problem+json). When the server has an API token, every mutating request needs `Authorization: Bearer <token>`.",
+    "description": "Registers cameras and serves their state. Errors are RFC 9457 problem details (application/problem+json). When the server has an API token, every mutating request, the stream and the camera snapshots need `Authorization: Bearer <token>`. Every answer can also be 429 (TooManyRequests: the client is over its request rate, --rate-limit per client address; wait the Retry-After seconds) and 503 when the server has --max-connections open.",
     "license": {"name": "see the repository"}
   },
   "servers": [{"url": "/"}],
@@ -170,9 +170,11 @@ constexpr const char* kDocument = R"json(
         "parameters": [
           {"name": "overlay", "in": "query", "required": false, "description": "Draw the detections (orange) and the tracks with their ids (green)", "schema": {"type": "boolean", "default": false}}
         ],
+        "security": [{"bearer": []}, {}],
         "responses": {
           "200": {"description": "The frame", "content": {"image/jpeg": {"schema": {"type": "string", "contentMediaType": "image/jpeg"}}}},
           "400": {"$ref": "#/components/responses/BadRequest"},
+          "401": {"$ref": "#/components/responses/Unauthorized"},
           "404": {"$ref": "#/components/responses/NotFound"},
           "503": {"$ref": "#/components/responses/Unavailable"}
         }
@@ -645,6 +647,7 @@ constexpr const char* kDocument = R"json(
       "Unauthorized": {"description": "The API token is missing or wrong", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "NotFound": {"description": "No such resource", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "Conflict": {"description": "The name is taken", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
+      "TooManyRequests": {"description": "The client is over its request rate; the Retry-After header says in how many seconds to try again", "headers": {"Retry-After": {"schema": {"type": "integer", "minimum": 1}}}, "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "PayloadTooLarge": {"description": "The body is over 1 MiB", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "UnsupportedMediaType": {"description": "The body is not application/json", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "Unprocessable": {"description": "Understood, but not usable: an invalid calibration, an image size other than the camera's, a solve that fails; the problem names the field", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},

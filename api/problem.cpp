@@ -26,6 +26,7 @@ constexpr ProblemInfo kProblems[] = {
     {ProblemKind::kConflict, 409, "conflict", "Conflict"},
     {ProblemKind::kPayloadTooLarge, 413, "payload-too-large", "Payload too large"},
     {ProblemKind::kUnsupportedMedia, 415, "unsupported-media-type", "Unsupported media type"},
+    {ProblemKind::kTooManyRequests, 429, "too-many-requests", "Too many requests"},
     {ProblemKind::kHeaderTooLarge, 431, "header-too-large", "Request header fields too large"},
     {ProblemKind::kInternal, 500, "internal", "Internal error"},
     {ProblemKind::kUnavailable, 503, "unavailable", "Service unavailable"},

@@ -32,6 +32,7 @@ enum class ProblemKind {
   kConflict,          // 409
   kPayloadTooLarge,   // 413
   kUnsupportedMedia,  // 415
+  kTooManyRequests,   // 429
   kHeaderTooLarge,    // 431
   kInternal,          // 500
   kUnavailable,       // 503

@@ -90,14 +90,6 @@ ordered_json FilterJson(const StreamFilter& filter) {
   return j;
 }
 
-// Equal lengths are not secret; the bytes are compared without an early exit.
-bool ConstantTimeEquals(std::string_view a, std::string_view b) {
-  if (a.size() != b.size()) return false;
-  unsigned char diff = 0;
-  for (std::size_t i = 0; i < a.size(); ++i) diff |= static_cast<unsigned char>(a[i] ^ b[i]);
-  return diff == 0;
-}
-
 // The value of the query's `token` parameter, percent-decoded; nothing when absent or malformed.
 std::optional<std::string> QueryToken(std::string_view query) {
   for (std::string_view pair : Split(query, '&')) {
@@ -246,15 +238,10 @@ std::optional<StreamFilter> AcceptStreamRequest(const Request& request, std::str
       question == std::string_view::npos ? std::string_view() : target.substr(question + 1);
   query = query.substr(0, query.find('#'));
   if (!api_token.empty()) {
-    bool authorized = false;
     std::string_view header = request.Header("Authorization");
-    constexpr std::string_view kBearer = "Bearer ";
-    if (header.size() >= kBearer.size() &&
-        EqualsIgnoreCase(header.substr(0, kBearer.size()), kBearer)) {
-      authorized = ConstantTimeEquals(header.substr(kBearer.size()), api_token);
-    }
+    bool authorized = BearerMatches(header, api_token);
     std::optional<std::string> token = QueryToken(query);
-    if (!authorized && token) authorized = ConstantTimeEquals(*token, api_token);
+    if (!authorized && token) authorized = TokenMatches(*token, api_token);
     if (!authorized) {
       bool offered = !header.empty() || token.has_value();
       *rejection = Problem(ProblemKind::kUnauthorized,

@@ -38,3 +38,7 @@ target_link_libraries(service_bench PRIVATE
 target_include_directories(service_bench PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(service_bench PRIVATE CAMPOS_BINARY="$<TARGET_FILE:campos>")
 add_dependencies(service_bench campos)
+
+# The track store's sustained write rate against SQLite alone (scripts/bench-store).
+add_executable(store_bench store_bench.cpp)
+target_link_libraries(store_bench PRIVATE campos::server campos_warnings)

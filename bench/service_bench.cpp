@@ -441,7 +441,8 @@ class Service {
   static std::unique_ptr<Service> Start(const campos::testing::TempDir& dir,
                                         const std::string& name, std::string* error) {
     std::unique_ptr<Service> s(new Service());
-    s->server_ = CamposServer::Start(dir.File(name + ".db"), {}, {}, error);
+    // Every client of the bench is on loopback, one address: no per-client rate limit.
+    s->server_ = CamposServer::Start(dir.File(name + ".db"), {"--rate-limit", "0"}, {}, error);
     if (s->server_ == nullptr) return nullptr;
     s->pid_ = ServerPid();
     if (s->pid_ < 0) {

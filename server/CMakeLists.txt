@@ -65,6 +65,7 @@ add_library(campos_server
   fuse_command.cpp
   health_command.cpp
   http_server.cpp
+  rate_limiter.cpp
   ingest/camera_capture.cpp
   ingest/frame_source.cpp
   ingest/source_url.cpp

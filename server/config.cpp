@@ -27,6 +27,12 @@ const std::vector<OptionSpec> kServeOptions = {
      "positions messages per second on /api/v1/stream, and stored points (0.1-100)", "10"},
     {"retention-days", "CAMPOS_RETENTION_DAYS", "DAYS",
      "delete stored track points older than this (0: keep them all)", "30"},
+    {"max-connections", "CAMPOS_MAX_CONNECTIONS", "N",
+     "open HTTP and WebSocket connections at most (1-1000000); more get 503", "1000"},
+    {"rate-limit", "CAMPOS_RATE_LIMIT", "PER_S",
+     "requests per second per client address, sustained (0: no limit); more get 429", "100"},
+    {"rate-burst", "CAMPOS_RATE_BURST", "N", "requests a client may make at once (1-1000000)",
+     "200"},
     {"demo", "CAMPOS_DEMO", "true|false",
      "when the database has no cameras, register the demo site (simulated cameras, and PETS "
      "2009 View_001 when its video is found)",
@@ -65,13 +71,17 @@ Status Apply(const OptionSpec& option, const std::string& value, const std::stri
   } else if (flag == "db") {
     if (value.empty()) return bad("the database path must not be empty");
     config->db_path = value;
-  } else if (flag == "threads") {
+  } else if (flag == "threads" || flag == "workers" || flag == "max-connections") {
+    const int max = flag == "max-connections" ? 1000000 : 256;
     int n = 0;
     auto [end, ec] = std::from_chars(value.data(), value.data() + value.size(), n);
-    if (ec != std::errc() || end != value.data() + value.size() || n < 1 || n > 256) {
-      return bad("threads must be a number from 1 to 256, not '" + value + "'");
+    if (ec != std::errc() || end != value.data() + value.size() || n < 1 || n > max) {
+      return bad(std::string(flag) + " must be a number from 1 to " + std::to_string(max) +
+                 ", not '" + value + "'");
     }
-    config->threads = n;
+    (flag == "threads"   ? config->threads
+     : flag == "workers" ? config->workers
+                         : config->max_connections) = n;
   } else if (flag == "api-token") {
     for (char c : value) {
       auto u = static_cast<unsigned char>(c);
@@ -79,29 +89,28 @@ Status Apply(const OptionSpec& option, const std::string& value, const std::stri
         return bad("the API token must be printable ASCII without spaces");
     }
     config->api_token = value;
-  } else if (flag == "workers") {
-    int n = 0;
-    auto [end, ec] = std::from_chars(value.data(), value.data() + value.size(), n);
-    if (ec != std::errc() || end != value.data() + value.size() || n < 1 || n > 256) {
-      return bad("workers must be a number from 1 to 256, not '" + value + "'");
-    }
-    config->workers = n;
-  } else if (flag == "stream-rate" || flag == "retention-days") {
+  } else if (flag == "stream-rate" || flag == "retention-days" || flag == "rate-limit" ||
+             flag == "rate-burst") {
+    struct Range {
+      double min, max;
+      const char* unit;
+      double* target;
+    };
+    const Range range = flag == "stream-rate"
+                            ? Range{0.1, 100, " (per second)", &config->stream_rate_hz}
+                        : flag == "retention-days" ? Range{0, 36500, "", &config->retention_days}
+                        : flag == "rate-limit" ? Range{0, 1e6, " (per second)", &config->rate_limit}
+                                               : Range{1, 1e6, "", &config->rate_burst};
     char* end = nullptr;
     double v = std::strtod(value.c_str(), &end);
     bool number = !value.empty() && end == value.c_str() + value.size();
-    if (flag == "stream-rate") {
-      if (!number || !(v >= 0.1 && v <= 100)) {
-        return bad("stream-rate must be a number from 0.1 to 100 (per second), not '" + value +
-                   "'");
-      }
-      config->stream_rate_hz = v;
-    } else {
-      if (!number || !(v >= 0 && v <= 36500)) {
-        return bad("retention-days must be a number from 0 to 36500, not '" + value + "'");
-      }
-      config->retention_days = v;
+    if (!number || !(v >= range.min && v <= range.max)) {
+      std::ostringstream why;
+      why << flag << " must be a number from " << range.min << " to " << range.max << range.unit
+          << ", not '" << value << "'";
+      return bad(why.str());
     }
+    *range.target = v;
   } else if (flag == "demo") {
     if (value == "true" || value == "1" || value == "yes" || value == "on") {
       config->demo = true;

@@ -24,6 +24,9 @@ struct ServeConfig {
   int workers = 0;             // processing threads for the cameras; 0: one per core
   double stream_rate_hz = 10;  // positions messages (and stored points) per second
   double retention_days = 30;  // track points older than this are deleted; 0: kept
+  int max_connections = 1000;  // open HTTP and WebSocket connections at most
+  double rate_limit = 100;     // requests per second per client address; 0: no limit
+  double rate_burst = 200;     // requests a client may make at once
   bool demo = false;           // register the demo site when the database has no cameras
   std::string demo_video;      // PETS 2009 View_001 for the demo; empty: look in build/data
 

@@ -50,9 +50,12 @@ class Connection {
 
 // What every session shares with the server. Lives as long as the longest session.
 struct Shared {
+  explicit Shared(const HttpServerOptions& o) : options(o), limiter(o.rate_limit) {}
+
   HttpServerOptions options;
   RequestHandler handler;
-  const Logger* logger;
+  const Logger* logger = nullptr;
+  RateLimiter limiter;
   std::atomic<int> active{0};
   std::function<void()> on_idle;  // called (from any thread) when `active` drops to zero
 
@@ -266,6 +269,28 @@ class WsSession : public Connection, public std::enable_shared_from_this<WsSessi
   bool shutting_down_ = false;
 };
 
+// 429 for a client over its rate; Retry-After in whole seconds (RFC 9110 10.2.3), at least 1.
+api::Response TooManyRequests(Clock::duration wait) {
+  auto seconds = std::max<long long>(1, std::chrono::ceil<std::chrono::seconds>(wait).count());
+  api::Response r = api::Problem(
+      api::ProblemKind::kTooManyRequests,
+      "this client is over its request rate; retry in " + std::to_string(seconds) + " s");
+  r.headers.emplace_back("Retry-After", std::to_string(seconds));
+  return r;
+}
+
+// The answer to a connection beyond max_connections, written before it is closed.
+const std::string& TooManyConnections() {
+  static const std::string answer = [] {
+    api::Response r =
+        api::Problem(api::ProblemKind::kUnavailable, "too many open connections; retry later");
+    return "HTTP/1.1 503 Service Unavailable\r\nContent-Type: " + r.content_type +
+           "\r\nRetry-After: 1\r\nConnection: close\r\nContent-Length: " +
+           std::to_string(r.body.size()) + "\r\n\r\n" + r.body;
+  }();
+  return answer;
+}
+
 class Session : public Connection, public std::enable_shared_from_this<Session> {
  public:
   Session(tcp::socket&& socket, std::shared_ptr<Shared> shared)
@@ -273,7 +298,10 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
     ++shared_->active;
     beast::error_code ec;
     auto endpoint = stream_.socket().remote_endpoint(ec);
-    if (!ec) remote_ = endpoint.address().to_string() + ":" + std::to_string(endpoint.port());
+    if (!ec) {
+      client_ = RateLimitKey(endpoint.address().to_string());
+      remote_ = endpoint.address().to_string() + ":" + std::to_string(endpoint.port());
+    }
   }
 
   ~Session() override {
@@ -379,6 +407,10 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
     request.target = std::string(req.target());
     for (const auto& field : req) {
       request.headers.emplace_back(std::string(field.name_string()), std::string(field.value()));
+    }
+    if (Clock::duration wait{}; !shared_->limiter.Allow(client_, Clock::now(), &wait)) {
+      return Write(TooManyRequests(wait), req.keep_alive() && !closing_, request.method,
+                   request.target);
     }
     if (shared_->options.stream_hub != nullptr && websocket::is_upgrade(req) &&
         api::PathOf(request.target) == api::kStreamPath) {
@@ -487,6 +519,7 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
   std::array<char, 8192> drain_{};
   std::size_t drained_ = 0;
   std::string remote_ = "?";
+  std::string client_ = "?";  // the rate limiter's key
   Clock::time_point started_ = Clock::now();
   bool idle_ = false;      // waiting for the next request's header
   bool closing_ = false;   // the server is stopping
@@ -515,12 +548,34 @@ struct HttpServer::Impl {
         });
         return;
       }
+      if (shared->active.load() >= shared->options.max_connections) {
+        RefuseConnection(std::move(socket));
+        return Accept();
+      }
       auto session = std::make_shared<Session>(std::move(socket), shared);
       bool open = shared->Register(session);
       session->Start();
       if (!open) session->Shutdown();
       Accept();
     });
+  }
+
+  // A connection beyond the limit: a 503 into its empty send buffer (so it never blocks), then
+  // closed. Logged at most once a second while it lasts.
+  void RefuseConnection(tcp::socket socket) {
+    beast::error_code ignored;
+    socket.non_blocking(true, ignored);
+    socket.write_some(net::buffer(TooManyConnections()), ignored);
+    socket.shutdown(tcp::socket::shutdown_both, ignored);
+    socket.close(ignored);
+    ++refused;
+    auto now = Clock::now();
+    if (now - last_refusal_log >= std::chrono::seconds(1)) {
+      shared->logger->Warn(
+          "http_connection_limit",
+          {{"max_connections", shared->options.max_connections}, {"refused", refused}});
+      last_refusal_log = now;
+    }
   }
 
   // Runs on `strand`.
@@ -549,6 +604,8 @@ struct HttpServer::Impl {
   net::steady_timer grace;
   std::shared_ptr<Shared> shared;
   bool stopping = false;  // on `strand` only
+  long refused = 0;       // connections refused over max_connections; on `strand`
+  Clock::time_point last_refusal_log{};
   std::uint16_t port = 0;
 };
 
@@ -561,7 +618,11 @@ bool HttpServerOptions::IsValid(std::string* error) const {
     *error = "body and header limits are too small";
     return false;
   }
-  return true;
+  if (max_connections < 1) {
+    *error = "max_connections must be at least 1";
+    return false;
+  }
+  return rate_limit.IsValid(error);
 }
 
 HttpServer::HttpServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -598,8 +659,7 @@ engine::Result<std::unique_ptr<HttpServer>> HttpServer::Create(const HttpServerO
     return engine::Unavailable("cannot listen on " + where + ": " + ec.message());
   }
   impl->port = acceptor.local_endpoint().port();
-  impl->shared = std::make_shared<Shared>();
-  impl->shared->options = options;
+  impl->shared = std::make_shared<Shared>(options);
   impl->shared->handler = std::move(handler);
   impl->shared->logger = logger;
   Impl* raw = impl.get();

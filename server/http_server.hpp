@@ -16,6 +16,7 @@
 #include "api/http.hpp"
 #include "engine/status.hpp"
 #include "server/log.hpp"
+#include "server/rate_limiter.hpp"
 
 namespace campos::server {
 
@@ -27,6 +28,10 @@ struct HttpServerOptions {
   int threads = 1;                          // io threads running the sessions and the handler
   std::size_t max_body_bytes = 1 << 20;     // larger bodies get 413
   std::size_t max_header_bytes = 16 << 10;  // larger headers get 431
+  // Open connections (HTTP and WebSocket) at most; one beyond gets 503 and is closed.
+  int max_connections = 1000;
+  // Requests per client address (WebSocket upgrades included); beyond it 429 with Retry-After.
+  RateLimitOptions rate_limit;
   // A connection that sends nothing for this long is closed (also bounds a slow request).
   std::chrono::milliseconds read_timeout{30000};
   // After a stop, requests in flight get this long to finish before the server exits anyway.

@@ -1,5 +1,8 @@
 #include "server/serve.hpp"
 
+#include <sys/resource.h>
+
+#include <algorithm>
 #include <cstdio>
 #include <mutex>
 
@@ -46,6 +49,30 @@ std::string DemoVideoPath(const ServeConfig& config) {
 
 }  // namespace
 
+// Each connection is a file descriptor; cameras, the database and its WAL need some more. Raises
+// the soft limit toward the hard one when the connection limit needs it, and warns when even the
+// hard limit is too low (connections beyond it would fail to be accepted, not get a 503).
+void EnsureFileDescriptors(const ServeConfig& config, const Logger& logger) {
+  constexpr rlim_t kSpare = 256;
+  rlimit limit{};
+  if (getrlimit(RLIMIT_NOFILE, &limit) != 0) return;
+  const rlim_t wanted = static_cast<rlim_t>(config.max_connections) + kSpare;
+  if (limit.rlim_cur >= wanted) return;
+  rlimit raised = limit;
+  raised.rlim_cur = limit.rlim_max == RLIM_INFINITY ? wanted : std::min(wanted, limit.rlim_max);
+  if (raised.rlim_cur > limit.rlim_cur && setrlimit(RLIMIT_NOFILE, &raised) == 0) {
+    limit = raised;
+  }
+  if (limit.rlim_cur < wanted) {
+    logger.Warn(
+        "file_descriptor_limit",
+        {{"limit", static_cast<long long>(limit.rlim_cur)},
+         {"max_connections", config.max_connections},
+         {"detail", "the open-file limit is below max-connections plus " + std::to_string(kSpare) +
+                        ": raise it (ulimit -n) or lower --max-connections"}});
+  }
+}
+
 int RunServe(const std::vector<std::string>& args) {
   ConfigInputs inputs{args, ProcessEnvironment(), ReadTextFile};
   engine::Result<ServeCommandLine> command = ResolveServeConfig(inputs);
@@ -65,6 +92,8 @@ int RunServe(const std::vector<std::string>& args) {
                {"db", config.db_path},
                {"listen", config.listen_host + ":" + std::to_string(config.listen_port)},
                {"threads", config.threads}});
+
+  EnsureFileDescriptors(config, logger);
 
   auto fail = [&logger](const std::string& event, const engine::Status& status) {
     logger.Error(event,
@@ -143,6 +172,9 @@ int RunServe(const std::vector<std::string>& args) {
   http.host = config.listen_host;
   http.port = config.listen_port;
   http.threads = config.threads;
+  http.max_connections = config.max_connections;
+  http.rate_limit.per_second = config.rate_limit;
+  http.rate_limit.burst = config.rate_burst;
   http.server_header = std::string("campos/") + engine::kVersion;
   http.stream_hub = &hub;
   http.stream_token = config.api_token;

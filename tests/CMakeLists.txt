@@ -54,6 +54,7 @@ add_executable(server_tests
   server/ingest/source_url_test.cpp
   server/live_service_test.cpp
   server/migrations_test.cpp
+  server/rate_limiter_test.cpp
   server/stream_hub_test.cpp
   support/ws_client.cpp
   server/track_store_test.cpp

@@ -160,7 +160,7 @@ TEST_F(ApiTest, WrongContentTypeIs415) {
             201);
 }
 
-TEST_F(ApiTest, TokenGuardsMutatingRequestsAndTheStreamOnly) {
+TEST_F(ApiTest, TokenGuardsMutatingRequestsAndTheStream) {
   UseToken("s3cret-token");
   const std::string body = R"({"name":"a","url":"sim://d"})";
   Response missing = Call("POST", "/api/v1/cameras", body);
@@ -183,6 +183,25 @@ TEST_F(ApiTest, TokenGuardsMutatingRequestsAndTheStreamOnly) {
   ExpectProblem(Call("DELETE", "/api/v1/cameras/1"), 401, "unauthorized");
   ExpectProblem(Call("PATCH", "/api/v1/cameras/1", "{}"), 401, "unauthorized");
   EXPECT_EQ(repo_.List()->size(), 1u);
+}
+
+TEST(TokenMatches, OnlyTheWholeTokenMatches) {
+  EXPECT_TRUE(TokenMatches("abc123", "abc123"));
+  EXPECT_FALSE(TokenMatches("abc12", "abc123"));
+  EXPECT_FALSE(TokenMatches("abc1234", "abc123"));
+  EXPECT_FALSE(TokenMatches("abc124", "abc123"));
+  EXPECT_FALSE(TokenMatches("", "abc123"));
+  EXPECT_FALSE(TokenMatches("", ""));  // no token configured never means "any token"
+  EXPECT_FALSE(TokenMatches(std::string("abc\0"
+                                        "23",
+                                        6),
+                            "abc123"));
+  EXPECT_TRUE(BearerMatches("Bearer abc123", "abc123"));
+  EXPECT_TRUE(BearerMatches("BEARER abc123", "abc123"));
+  EXPECT_FALSE(BearerMatches("Basic abc123", "abc123"));
+  EXPECT_FALSE(BearerMatches("Bearer  abc123", "abc123"));
+  EXPECT_FALSE(BearerMatches("Bearer", "abc123"));
+  EXPECT_FALSE(BearerMatches("abc123", "abc123"));
 }
 
 TEST_F(ApiTest, HealthAndReadiness) {

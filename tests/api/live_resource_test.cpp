@@ -90,6 +90,34 @@ TEST_F(LiveResourceTest, SnapshotIsJpegWithTheOverlayAskedFor) {
   EXPECT_THAT(bad.body, HasSubstr("overlay"));
 }
 
+TEST_F(LiveResourceTest, WithATokenTheSnapshotNeedsIt) {
+  ApiServices services;
+  services.cameras = &cameras_;
+  services.live = &live_;
+  Api guarded(services, ApiOptions{"s3cret"});
+  CameraStatus s;
+  s.id = id_;
+  live_.SetStatus(s);
+  live_.SetSnapshot(id_, "\xFF\xD8jpeg");
+  Request r;
+  r.method = "GET";
+  r.target = "/api/v1/cameras/" + std::to_string(id_) + "/snapshot.jpg?overlay=true";
+  Response refused = guarded.Handle(r);
+  EXPECT_EQ(refused.status, 401);
+  EXPECT_EQ(refused.content_type, "application/problem+json");
+  EXPECT_THAT(refused.body, ::testing::Not(HasSubstr("jpeg")));
+  r.headers.emplace_back("Authorization", "Bearer s3creT");
+  EXPECT_EQ(guarded.Handle(r).status, 401);
+  r.headers.back().second = "bearer s3cret";
+  Response ok = guarded.Handle(r);
+  EXPECT_EQ(ok.status, 200);
+  EXPECT_EQ(ok.body, "\xFF\xD8jpeg");
+  // The camera's status and the metrics stay readable, as every other GET.
+  r.headers.clear();
+  r.target = "/api/v1/cameras/" + std::to_string(id_) + "/status";
+  EXPECT_EQ(guarded.Handle(r).status, 200);
+}
+
 TEST_F(LiveResourceTest, MetricsAreThePrometheusText) {
   live_.SetMetrics("campos_camera_up{camera=\"1\"} 1\n");
   Response r = Get("/metrics");

@@ -182,6 +182,16 @@ TEST_F(ServeTest, TokenFromEnvironmentGuardsMutations) {
   ASSERT_EQ(Http(port(), "POST", kCameras, body, {{"Authorization", "Bearer t0ken"}}).status, 201);
   ExpectProblem(Http(port(), "DELETE", std::string(kCameras) + "/1"), 401, "unauthorized");
   EXPECT_EQ(Http(port(), "GET", std::string(kCameras) + "/1").status, 200);  // reads stay open
+  // ... but for the camera's picture and the stream, which show the site.
+  const std::string snapshot = std::string(kCameras) + "/1/snapshot.jpg";
+  ExpectProblem(Http(port(), "GET", snapshot), 401, "unauthorized");
+  EXPECT_NE(Http(port(), "GET", snapshot, "", {{"Authorization", "Bearer t0ken"}}).status, 401);
+  ExpectProblem(Http(port(), "GET", "/api/v1/stream"), 401, "unauthorized");
+  // The token is never written to the log, not even a wrong one.
+  ExpectProblem(Http(port(), "POST", kCameras, body, {{"Authorization", "Bearer t0kem"}}), 401,
+                "unauthorized");
+  EXPECT_THAT(server_->Log(), Not(HasSubstr("t0ken")));
+  EXPECT_THAT(server_->Log(), Not(HasSubstr("t0kem")));
   EXPECT_EQ(
       Http(port(), "DELETE", std::string(kCameras) + "/1", "", {{"Authorization", "Bearer t0ken"}})
           .status,
@@ -338,6 +348,67 @@ TEST_F(ServeTest, ParallelClients) {
   for (auto& c : clients) c.join();
   EXPECT_EQ(created.load(), 40);
   EXPECT_EQ(CamerasNow().size(), 40u);
+}
+
+TEST_F(ServeTest, AClientOverItsRateGets429AndChangesNothing) {
+  // A burst of 4, then one request per 100 s: the fifth request within the test is over.
+  StartServer({"--rate-limit", "0.01", "--rate-burst", "4"});
+  HttpConnection c(port());
+  for (int i = 0; i < 3; ++i) {
+    auto r = c.Request("GET", "/healthz");
+    ASSERT_TRUE(r.has_value()) << i;
+    EXPECT_EQ(r->status, 200) << i;
+  }
+  auto created = c.Request("POST", kCameras, R"({"name":"first","url":"sim://demo"})");
+  ASSERT_TRUE(created.has_value());
+  EXPECT_EQ(created->status, 201);
+  auto refused = c.Request("POST", kCameras, R"({"name":"second","url":"sim://demo"})");
+  ASSERT_TRUE(refused.has_value());  // answered on the same kept-alive connection
+  ExpectProblem(*refused, 429, "too-many-requests");
+  int retry = std::stoi(refused->Header("retry-after"));
+  EXPECT_GE(retry, 1);
+  EXPECT_LE(retry, 100);
+  ExpectProblem(Http(port(), "GET", kCameras), 429,
+                "too-many-requests");  // per client, not per connection
+  EXPECT_TRUE(server_->WaitForLog("\"status\":429"));
+  // Nothing was stored by the refused request: the restarted server (a fresh bucket) shows one.
+  ASSERT_EQ(server_->Stop(SIGTERM), 0);
+  StartServer({"--rate-limit", "0"});
+  nlohmann::json cameras = CamerasNow();
+  ASSERT_EQ(cameras.size(), 1u);
+  EXPECT_EQ(cameras[0]["name"], "first");
+}
+
+TEST_F(ServeTest, ConnectionsBeyondTheLimitGet503AndTheServerRecovers) {
+  StartServer({"--max-connections", "2"});
+  auto a = std::make_unique<HttpConnection>(port());
+  HttpConnection b(port());
+  ASSERT_TRUE(a->Request("GET", "/healthz").has_value());  // both accepted and counted
+  ASSERT_TRUE(b.Request("GET", "/healthz").has_value());
+  {
+    HttpConnection over(port());
+    ASSERT_TRUE(over.connected());
+    std::optional<HttpReply> r = over.ReadReply();  // answered before it sends anything
+    ASSERT_TRUE(r.has_value());
+    ExpectProblem(*r, 503, "unavailable");
+    EXPECT_THAT(r->body, HasSubstr("too many open connections"));
+    EXPECT_EQ(r->Header("retry-after"), "1");
+    EXPECT_TRUE(over.WaitClosed());
+  }
+  // The open connections still work; once one closes, a new client is served again.
+  auto still = b.Request("GET", kCameras);
+  ASSERT_TRUE(still.has_value());
+  EXPECT_EQ(still->status, 200);
+  a.reset();
+  int status = 0;
+  for (int attempt = 0; attempt < 200 && status != 200; ++attempt) {
+    HttpConnection next(port());
+    auto r = next.Request("GET", "/healthz");
+    status = r ? r->status : 0;
+    if (status != 200) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  EXPECT_EQ(status, 200);
+  EXPECT_TRUE(server_->WaitForLog("\"event\":\"http_connection_limit\""));
 }
 
 TEST_F(ServeTest, StopsCleanlyWithAnIdleConnectionOpen) {

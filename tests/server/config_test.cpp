@@ -31,7 +31,29 @@ TEST(ServeConfig, Defaults) {
   EXPECT_GE(r->config.threads, 1);
   EXPECT_EQ(r->config.api_token, "");
   EXPECT_EQ(r->config.log_level, LogLevel::kInfo);
+  EXPECT_EQ(r->config.max_connections, 1000);
+  EXPECT_EQ(r->config.rate_limit, 100);
+  EXPECT_EQ(r->config.rate_burst, 200);
   EXPECT_FALSE(r->config.ListensOnLoopbackOnly());
+}
+
+TEST(ServeConfig, ConnectionAndRateLimits) {
+  auto r = Resolve({"--max-connections", "50", "--rate-limit=2.5"}, {{"CAMPOS_RATE_BURST", "10"}});
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(r->config.max_connections, 50);
+  EXPECT_EQ(r->config.rate_limit, 2.5);
+  EXPECT_EQ(r->config.rate_burst, 10);
+  EXPECT_EQ(Resolve({"--rate-limit", "0"})->config.rate_limit, 0);  // no limit
+  EXPECT_THAT(Resolve({"--max-connections", "0"}).status().message(),
+              HasSubstr("--max-connections: max-connections must be a number from 1 to 1000000"));
+  EXPECT_THAT(Resolve({"--rate-limit", "-1"}).status().message(), HasSubstr("rate-limit"));
+  EXPECT_THAT(Resolve({"--rate-limit", "fast"}).status().message(), HasSubstr("'fast'"));
+  EXPECT_THAT(Resolve({"--rate-burst", "0.5"}).status().message(),
+              HasSubstr("rate-burst must be a number from 1"));
+  EXPECT_THAT(Resolve({"--workers", "300"}).status().message(),
+              HasSubstr("workers must be a number from 1 to 256"));
+  EXPECT_THAT(Resolve({"--stream-rate", "0"}).status().message(),
+              HasSubstr("stream-rate must be a number from 0.1 to 100 (per second)"));
 }
 
 TEST(ServeConfig, FlagsInBothForms) {
