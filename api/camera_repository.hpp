@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "api/camera.hpp"
@@ -26,6 +27,12 @@ class CameraRepository {
   virtual engine::Result<Camera> Update(std::int64_t id, const CameraPatch& patch) = 0;
   // kNotFound.
   virtual engine::Status Delete(std::int64_t id) = 0;
+
+  // A number that changes whenever the cameras may have changed, and differs between runs of the
+  // process, so that what was built from List() can be kept (and given as an ETag) until it
+  // does. A mutating call moves it on before it changes anything. Nothing: no such number; the
+  // caller then lists the cameras every time.
+  virtual std::optional<std::uint64_t> Revision() const { return std::nullopt; }
 };
 
 }  // namespace campos::api

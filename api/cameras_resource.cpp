@@ -1,5 +1,8 @@
 // /api/v1/cameras and /api/v1/cameras/{id}: create, list, get, update, delete.
 #include <charconv>
+#include <memory>
+#include <mutex>
+#include <optional>
 
 #include <nlohmann/json.hpp>
 
@@ -27,18 +30,81 @@ Response InvalidFields(std::vector<FieldError> errors) {
   return Problem(ProblemKind::kInvalidField, std::move(detail), std::move(errors));
 }
 
+// The camera list's answer for the latest revision seen.
+class ListCache {
+ public:
+  struct Entry {
+    Response response;
+    std::string etag;  // empty: not cacheable
+  };
+  std::shared_ptr<const Entry> Find(std::optional<std::uint64_t> revision) const {
+    if (!revision) return nullptr;
+    std::lock_guard lock(mutex_);
+    return revision_ == revision ? entry_ : nullptr;
+  }
+  void Store(std::uint64_t revision, std::shared_ptr<const Entry> entry) {
+    std::lock_guard lock(mutex_);
+    revision_ = revision;
+    entry_ = std::move(entry);
+  }
+
+ private:
+  mutable std::mutex mutex_;
+  std::optional<std::uint64_t> revision_;  // GUARDED_BY(mutex_)
+  std::shared_ptr<const Entry> entry_;     // GUARDED_BY(mutex_)
+};
+
+// If-None-Match (RFC 9110 13.1.2): "*" or a list of entity tags, compared weakly.
+bool IfNoneMatch(std::string_view header, std::string_view etag) {
+  auto opaque = [](std::string_view tag) {
+    if (tag.starts_with("W/")) tag.remove_prefix(2);
+    return tag;
+  };
+  while (!header.empty()) {
+    std::size_t comma = header.find(',');
+    std::string_view tag = header.substr(0, comma);
+    while (!tag.empty() && (tag.front() == ' ' || tag.front() == '\t')) tag.remove_prefix(1);
+    while (!tag.empty() && (tag.back() == ' ' || tag.back() == '\t')) tag.remove_suffix(1);
+    if (tag == "*" || (!tag.empty() && opaque(tag) == opaque(etag))) return true;
+    if (comma == std::string_view::npos) break;
+    header.remove_prefix(comma + 1);
+  }
+  return false;
+}
+
 }  // namespace
 
 void AddCameraRoutes(Router* router, CameraRepository* cameras) {
   const std::string collection = std::string(kApiPrefix) + "/cameras";
   const std::string item = collection + "/{id}";
 
-  router->Add("GET", collection, [cameras](const Request&, const PathParams&) {
-    engine::Result<std::vector<Camera>> list = cameras->List();
-    if (!list.ok()) return ProblemFromStatus(list.status());
-    nlohmann::ordered_json items = nlohmann::ordered_json::array();
-    for (const Camera& camera : *list) items.push_back(CameraToJson(camera));
-    return JsonResponse(200, {{"cameras", std::move(items)}});
+  // The list is what dashboards poll: its body is built once per revision of the cameras and
+  // served from memory until they change, with the revision as its ETag.
+  auto cache = std::make_shared<ListCache>();
+  router->Add("GET", collection, [cameras, cache](const Request& request, const PathParams&) {
+    const std::optional<std::uint64_t> revision = cameras->Revision();  // before List()
+    std::shared_ptr<const ListCache::Entry> entry = cache->Find(revision);
+    if (entry == nullptr) {
+      engine::Result<std::vector<Camera>> list = cameras->List();
+      if (!list.ok()) return ProblemFromStatus(list.status());
+      nlohmann::ordered_json items = nlohmann::ordered_json::array();
+      for (const Camera& camera : *list) items.push_back(CameraToJson(camera));
+      auto built = std::make_shared<ListCache::Entry>();
+      built->response = JsonResponse(200, {{"cameras", std::move(items)}});
+      if (revision) {
+        built->etag = "W/\"cameras-" + std::to_string(*revision) + "\"";
+        built->response.headers.emplace_back("ETag", built->etag);
+        cache->Store(*revision, built);
+      }
+      entry = std::move(built);
+    }
+    if (!entry->etag.empty() && IfNoneMatch(request.Header("If-None-Match"), entry->etag)) {
+      Response not_modified;
+      not_modified.status = 304;
+      not_modified.headers.emplace_back("ETag", entry->etag);
+      return not_modified;
+    }
+    return entry->response;
   });
 
   router->Add("POST", collection, [cameras, collection](const Request& request, const PathParams&) {

@@ -55,7 +55,12 @@ std::int64_t SqliteCameraStore::SystemNowMs() {
 }
 
 SqliteCameraStore::SqliteCameraStore(Database* db, std::mutex* db_mutex, Clock clock)
-    : db_(db), mutex_(db_mutex), clock_(std::move(clock)) {}
+    : db_(db),
+      mutex_(db_mutex),
+      clock_(std::move(clock)),
+      revision_(static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                               std::chrono::system_clock::now().time_since_epoch())
+                                               .count())) {}
 
 Result<std::vector<Camera>> SqliteCameraStore::List() {
   std::lock_guard lock(*mutex_);
@@ -88,6 +93,7 @@ Result<Camera> SqliteCameraStore::Get(std::int64_t id) {
 
 Result<Camera> SqliteCameraStore::Create(const api::CameraCreate& camera) {
   std::lock_guard lock(*mutex_);
+  ++revision_;
   std::int64_t now = clock_();
   auto stmt = db_->Prepare(
       "INSERT INTO cameras (name, url, enabled, description, created_at_ms, updated_at_ms,"
@@ -106,6 +112,7 @@ Result<Camera> SqliteCameraStore::Create(const api::CameraCreate& camera) {
 
 Result<Camera> SqliteCameraStore::Update(std::int64_t id, const api::CameraPatch& patch) {
   std::lock_guard lock(*mutex_);
+  ++revision_;
   Result<Camera> current = GetLocked(id);
   if (!current.ok() || patch.empty()) return current;
   Camera next = *current;
@@ -133,6 +140,7 @@ Result<Camera> SqliteCameraStore::Update(std::int64_t id, const api::CameraPatch
 
 Status SqliteCameraStore::Delete(std::int64_t id) {
   std::lock_guard lock(*mutex_);
+  ++revision_;
   auto stmt = db_->Prepare("DELETE FROM cameras WHERE id = ?");
   if (!stmt.ok()) return stmt.status();
   stmt->Bind(1, id);

@@ -2,6 +2,7 @@
 // Thread-safe: one connection behind a mutex (camera changes are rare and small).
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <mutex>
@@ -26,6 +27,7 @@ class SqliteCameraStore final : public api::CameraRepository {
   engine::Result<api::Camera> Create(const api::CameraCreate& camera) override;
   engine::Result<api::Camera> Update(std::int64_t id, const api::CameraPatch& patch) override;
   engine::Status Delete(std::int64_t id) override;
+  std::optional<std::uint64_t> Revision() const override { return revision_.load(); }
 
  private:
   engine::Result<api::Camera> GetLocked(std::int64_t id);
@@ -33,6 +35,9 @@ class SqliteCameraStore final : public api::CameraRepository {
   Database* db_;
   std::mutex* mutex_;
   Clock clock_;
+  // Starts at the time the store opened (in microseconds), so that revisions of two runs differ;
+  // moved on, under the mutex, by every mutating call before it writes.
+  std::atomic<std::uint64_t> revision_;
 };
 
 }  // namespace campos::server

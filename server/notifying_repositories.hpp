@@ -38,6 +38,7 @@ class NotifyingCameraRepository final : public api::CameraRepository {
     if (s.ok()) changed_(id);
     return s;
   }
+  std::optional<std::uint64_t> Revision() const override { return inner_->Revision(); }
 
  private:
   api::CameraRepository* inner_;

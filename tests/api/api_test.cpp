@@ -185,6 +185,48 @@ TEST_F(ApiTest, TokenGuardsMutatingRequestsAndTheStream) {
   EXPECT_EQ(repo_.List()->size(), 1u);
 }
 
+TEST_F(ApiTest, TheCameraListIsCachedPerRevisionWithItsETag) {
+  auto header = [](const Response& r, std::string_view name) {
+    for (const auto& [k, v] : r.headers) {
+      if (k == name) return v;
+    }
+    return std::string();
+  };
+  auto list = [&](std::string if_none_match = "") {
+    Request r;
+    r.method = "GET";
+    r.target = "/api/v1/cameras";
+    if (!if_none_match.empty()) r.headers.emplace_back("If-None-Match", if_none_match);
+    return api_->Handle(r);
+  };
+  ASSERT_EQ(Call("POST", "/api/v1/cameras", R"({"name":"a","url":"sim://demo"})").status, 201);
+  Response first = list();
+  ASSERT_EQ(first.status, 200);
+  const std::string etag = header(first, "ETag");
+  EXPECT_THAT(etag, ::testing::MatchesRegex(R"(W/"cameras-[0-9]+")"));
+  EXPECT_EQ(list().body, first.body);
+  Response same = list(etag);
+  EXPECT_EQ(same.status, 304);
+  EXPECT_TRUE(same.body.empty());
+  EXPECT_EQ(header(same, "ETag"), etag);
+  EXPECT_EQ(list("\"other\", " + etag.substr(2)).status, 304);  // a list; weak comparison
+  EXPECT_EQ(list("*").status, 304);
+  EXPECT_EQ(list("\"other\"").status, 200);
+  // Every change moves the revision on: the list is built again, with a new tag.
+  ASSERT_EQ(Call("POST", "/api/v1/cameras", R"({"name":"b","url":"sim://demo"})").status, 201);
+  Response second = list(etag);
+  ASSERT_EQ(second.status, 200);
+  EXPECT_NE(header(second, "ETag"), etag);
+  EXPECT_EQ(Json(second)["cameras"].size(), 2u);
+  ASSERT_EQ(Call("PATCH", "/api/v1/cameras/1", R"({"name":"a2"})").status, 200);
+  EXPECT_EQ(Json(list())["cameras"][0]["name"], "a2");
+  ASSERT_EQ(Call("DELETE", "/api/v1/cameras/2").status, 204);
+  EXPECT_EQ(Json(list())["cameras"].size(), 1u);
+  // A failed change leaves the cameras as they were, and the answer says so.
+  EXPECT_EQ(Call("POST", "/api/v1/cameras", R"({"name":"A2","url":"sim://demo"})").status, 409);
+  EXPECT_EQ(Json(list())["cameras"].size(), 1u);
+}
+
 TEST(TokenMatches, OnlyTheWholeTokenMatches) {
   EXPECT_TRUE(TokenMatches("abc123", "abc123"));
   EXPECT_FALSE(TokenMatches("abc12", "abc123"));

@@ -83,6 +83,24 @@ TEST_P(CameraRepositoryContract, CreateAssignsIdsAndTimestamps) {
   EXPECT_EQ((*list)[1].name, "b");
 }
 
+TEST_P(CameraRepositoryContract, EveryChangeMovesTheRevisionOnAndReadsDoNot) {
+  std::optional<std::uint64_t> r0 = repo().Revision();
+  ASSERT_TRUE(r0.has_value());
+  api::Camera a = CreateOrDie("a");
+  std::optional<std::uint64_t> r1 = repo().Revision();
+  EXPECT_NE(r1, r0);
+  ASSERT_TRUE(repo().List().ok());
+  ASSERT_TRUE(repo().Get(a.id).ok());
+  EXPECT_EQ(repo().Revision(), r1);
+  api::CameraPatch patch;
+  patch.name = "b";
+  ASSERT_TRUE(repo().Update(a.id, patch).ok());
+  std::optional<std::uint64_t> r2 = repo().Revision();
+  EXPECT_NE(r2, r1);
+  ASSERT_TRUE(repo().Delete(a.id).ok());
+  EXPECT_NE(repo().Revision(), r2);
+}
+
 TEST_P(CameraRepositoryContract, OptionsAreKeptAndReplacedByAPatch) {
   api::CameraCreate create{"a", "sim://demo", true, "", {}};
   create.options = {"mog2", "band", false};

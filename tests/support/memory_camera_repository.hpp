@@ -3,6 +3,7 @@
 #pragma once
 
 #include <algorithm>
+#include <atomic>
 #include <map>
 #include <mutex>
 
@@ -27,6 +28,7 @@ class MemoryCameraRepository final : public api::CameraRepository {
   }
   engine::Result<api::Camera> Create(const api::CameraCreate& create) override {
     std::lock_guard lock(mutex_);
+    ++revision_;
     if (NameTaken(create.name, 0)) return Taken(create.name);
     api::Camera c;
     c.id = ++last_id_;
@@ -41,6 +43,7 @@ class MemoryCameraRepository final : public api::CameraRepository {
   }
   engine::Result<api::Camera> Update(std::int64_t id, const api::CameraPatch& patch) override {
     std::lock_guard lock(mutex_);
+    ++revision_;
     auto it = cameras_.find(id);
     if (it == cameras_.end()) return engine::NotFound("no camera with id " + std::to_string(id));
     if (patch.empty()) return it->second;
@@ -56,9 +59,11 @@ class MemoryCameraRepository final : public api::CameraRepository {
   }
   engine::Status Delete(std::int64_t id) override {
     std::lock_guard lock(mutex_);
+    ++revision_;
     if (cameras_.erase(id) == 0) return engine::NotFound("no camera with id " + std::to_string(id));
     return engine::Status::Ok();
   }
+  std::optional<std::uint64_t> Revision() const override { return revision_.load(); }
 
  private:
   bool NameTaken(const std::string& name, std::int64_t except) const {
@@ -71,6 +76,7 @@ class MemoryCameraRepository final : public api::CameraRepository {
   }
 
   std::mutex mutex_;
+  std::atomic<std::uint64_t> revision_{1};
   std::map<std::int64_t, api::Camera> cameras_;
   std::int64_t last_id_ = 0;
   std::int64_t clock_ = 1'700'000'000'000;
