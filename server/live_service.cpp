@@ -942,6 +942,9 @@ std::string LiveService::PrometheusMetrics() const {
            static_cast<double>(w.write_errors));
     single("campos_db_queue_depth", "gauge", "points waiting to be written",
            static_cast<double>(w.queue_depth));
+    single("campos_db_write_failing", "gauge",
+           "1 while the last write of track points failed (disk full, read-only); 0 otherwise",
+           w.last_error.empty() ? 0.0 : 1.0);
     out << "# HELP campos_db_write_ms write transaction time, recent quantiles\n"
         << "# TYPE campos_db_write_ms summary\n"
         << "campos_db_write_ms{quantile=\"0.5\"} " << w.p50_write_ms << '\n'

@@ -151,12 +151,24 @@ int RunServe(const std::vector<std::string>& args) {
   auto changed = [&live](std::int64_t id) { live.CameraChanged(id); };
   NotifyingCameraRepository cameras(&camera_store, changed);
   NotifyingCalibrationRepository calibrations(&calibration_store, changed);
-  api::ReadinessCheck readiness = [database, &db_mutex]() -> engine::Status {
-    std::lock_guard lock(db_mutex);
-    engine::Result<int> version = SchemaVersion(database);
-    if (!version.ok()) return version.status();
-    if (*version != BuiltinMigrations().back().version) {
-      return engine::FailedPrecondition("database schema is at " + std::to_string(*version));
+  // Ready: the database is open and migrated, and the last write of track points succeeded. A
+  // failing write (a full disk, a read-only file) makes it not ready, with the reason, while the
+  // live stream goes on and the points wait in the writer's queue for space to return.
+  TrackWriter* track_writer = writer->get();
+  api::ReadinessCheck readiness = [database, &db_mutex, track_writer]() -> engine::Status {
+    {
+      std::lock_guard lock(db_mutex);
+      engine::Result<int> version = SchemaVersion(database);
+      if (!version.ok()) return version.status();
+      if (*version != BuiltinMigrations().back().version) {
+        return engine::FailedPrecondition("database schema is at " + std::to_string(*version));
+      }
+    }
+    TrackWriterStats w = track_writer->Stats();
+    if (!w.last_error.empty()) {
+      return engine::Unavailable("track points cannot be stored: " + w.last_error + " (" +
+                                 std::to_string(w.queue_depth) +
+                                 " points wait to be written; live positions still stream)");
     }
     return engine::Status::Ok();
   };

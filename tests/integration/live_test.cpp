@@ -2,12 +2,19 @@
 // file, simulated and RTSP cameras (a real gst-rtsp-server on 127.0.0.1), real WebSocket
 // clients. Positions stream, filters filter, a slow client slows nobody, a calibration put over
 // REST moves the positions and a bad one changes nothing, SIGTERM flushes every point sent,
-// kill -9 leaves an intact database, a missing V4L2 device fails alone, and an RTSP camera whose
-// server dies reconnects when it comes back.
+// kill -9 leaves an intact database, a full disk is reported while positions still stream, a
+// missing V4L2 device fails alone, and an RTSP camera whose server dies reconnects when it comes
+// back.
+#include <fcntl.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <sqlite3.h>
+#include <sys/mount.h>
+#include <unistd.h>
 
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <regex>
 #include <set>
@@ -370,6 +377,106 @@ TEST_F(LiveTest, KillNineLeavesAnIntactDatabaseAndIdsStayUnique) {
   for (const json& t : (*m)["targets"]) EXPECT_GT(t["id"].get<std::int64_t>(), max_id);
   HttpReply tracks = Http(port(), "GET", "/api/v1/tracks?limit=5");
   EXPECT_EQ(tracks.status, 200) << tracks.body;
+}
+
+// A size-limited file system of its own (tmpfs), mounted for the test and always unmounted.
+class SmallFileSystem {
+ public:
+  SmallFileSystem(const std::string& path, const std::string& size) : path_(path) {
+    std::filesystem::create_directories(path);
+    if (::mount("tmpfs", path.c_str(), "tmpfs", 0, ("size=" + size).c_str()) == 0) {
+      mounted_ = true;
+    } else {
+      error_ = std::strerror(errno);
+    }
+  }
+  ~SmallFileSystem() {
+    if (mounted_) ::umount2(path_.c_str(), MNT_DETACH);
+  }
+  bool mounted() const { return mounted_; }
+  const std::string& error() const { return error_; }
+
+  // Writes a file until the file system is full; the bytes written.
+  long Fill(const std::string& name) {
+    int fd = ::open((path_ + "/" + name).c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0600);
+    if (fd < 0) return -1;
+    std::vector<char> block(64 << 10, 'x');
+    long total = 0;
+    while (true) {
+      ssize_t n = ::write(fd, block.data(), block.size());
+      if (n <= 0) break;
+      total += n;
+    }
+    ::close(fd);
+    return total;
+  }
+
+ private:
+  std::string path_;
+  bool mounted_ = false;
+  std::string error_;
+};
+
+void ExpectProblem503(const HttpReply& r, const std::string& detail) {
+  EXPECT_EQ(r.status, 503) << r.body;
+  EXPECT_EQ(r.Header("content-type"), "application/problem+json");
+  EXPECT_THAT(r.body, HasSubstr(detail));
+}
+
+double Metric(const std::string& text, const std::string& name) {
+  std::smatch m;
+  if (std::regex_search(text, m, std::regex("\n" + name + " ([0-9.eE+-]+)"))) {
+    return std::stod(m[1]);
+  }
+  return -1;
+}
+
+TEST_F(LiveTest, AFullDiskIsReportedPositionsStillStreamAndWritesResumeWithSpace) {
+  if (::geteuid() != 0) GTEST_SKIP() << "mounting a small tmpfs needs root (CI runs as root)";
+  SmallFileSystem fs(dir_.File("small"), "24m");
+  if (!fs.mounted()) GTEST_SKIP() << "cannot mount a tmpfs here: " << fs.error();
+  db_ = dir_.File("small") + "/campos.db";
+  StartDemo();
+  ASSERT_TRUE(WaitFor([&] { return QueryInt(db_, "SELECT count(*) FROM track_points") > 5; }))
+      << server_->Log();
+  ASSERT_EQ(Http(port(), "GET", "/readyz").status, 200);
+
+  ASSERT_GT(fs.Fill("filler"), 0);
+  // Writes fail (once the WAL needs to grow): /readyz says why, /metrics counts it.
+  HttpReply ready;
+  ASSERT_TRUE(WaitFor([&] {
+    ready = Http(port(), "GET", "/readyz");
+    return ready.status == 503;
+  })) << server_->Log();
+  EXPECT_EQ(ready.Header("content-type"), "application/problem+json");
+  EXPECT_THAT(ready.body, HasSubstr("track points cannot be stored"));
+  EXPECT_THAT(ready.body, HasSubstr("live positions still stream"));
+  std::string metrics = Http(port(), "GET", "/metrics").body;
+  EXPECT_EQ(Metric(metrics, "campos_db_write_failing"), 1) << metrics;
+  EXPECT_GT(Metric(metrics, "campos_db_write_errors_total"), 0) << metrics;
+  EXPECT_THAT(server_->Log(), HasSubstr("full"));
+  // Live positions go on.
+  WsClient ws(port(), "/api/v1/stream");
+  ASSERT_TRUE(ws.connected());
+  for (int i = 0; i < 3; ++i) ASSERT_TRUE(NextMessage(&ws, "positions", HasTargets)) << i;
+  // A change that needs the disk fails clearly and changes nothing.
+  const std::size_t cameras = Http(port(), "GET", "/api/v1/cameras").Json()["cameras"].size();
+  HttpReply create = Http(port(), "POST", "/api/v1/cameras",
+                          R"({"name":"while full","url":"sim://demo?camera=cam1"})");
+  ExpectProblem503(create, "disk is full");
+  EXPECT_EQ(Http(port(), "GET", "/api/v1/cameras").Json()["cameras"].size(), cameras);
+  const std::int64_t stored_while_full = QueryInt(db_, "SELECT count(*) FROM track_points");
+
+  // Space returns: the queued points are written and the service is ready again.
+  std::filesystem::remove(dir_.File("small") + "/filler");
+  ASSERT_TRUE(WaitFor([&] { return Http(port(), "GET", "/readyz").status == 200; }))
+      << server_->Log();
+  ASSERT_TRUE(WaitFor(
+      [&] { return QueryInt(db_, "SELECT count(*) FROM track_points") > stored_while_full; }));
+  metrics = Http(port(), "GET", "/metrics").body;
+  EXPECT_EQ(Metric(metrics, "campos_db_write_failing"), 0) << metrics;
+  ASSERT_EQ(server_->Stop(SIGTERM), 0) << server_->Log();
+  EXPECT_EQ(QueryText(db_, "PRAGMA integrity_check"), "ok");
 }
 
 TEST_F(LiveTest, AMissingV4l2DeviceFailsAloneWithAClearError) {
