@@ -42,3 +42,31 @@ add_dependencies(service_bench campos)
 # The track store's sustained write rate against SQLite alone (scripts/bench-store).
 add_executable(store_bench store_bench.cpp)
 target_link_libraries(store_bench PRIVATE campos::server campos_warnings)
+
+# Fault campaign: the RTSP server under a camera killed and restarted (scripts/fault-rtsp).
+# It needs the tests' RTSP server (CAMPOS_BUILD_TESTS).
+if(TARGET rtsp_server)
+  add_executable(fault_rtsp
+    fault_rtsp.cpp
+    ${PROJECT_SOURCE_DIR}/tests/support/campos_process.cpp
+    ${PROJECT_SOURCE_DIR}/tests/support/http_client.cpp
+    ${PROJECT_SOURCE_DIR}/tests/support/rtsp_fixture.cpp
+  )
+  target_link_libraries(fault_rtsp PRIVATE nlohmann_json::nlohmann_json Threads::Threads campos_warnings)
+  target_include_directories(fault_rtsp PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_definitions(fault_rtsp PRIVATE CAMPOS_BINARY="$<TARGET_FILE:campos>"
+                                                CAMPOS_RTSP_SERVER="$<TARGET_FILE:rtsp_server>")
+  add_dependencies(fault_rtsp campos rtsp_server)
+endif()
+
+# Fault campaign: kill -9 of the service while it ingests and writes (scripts/fault-kill).
+add_executable(fault_kill
+  fault_kill.cpp
+  ${PROJECT_SOURCE_DIR}/tests/support/campos_process.cpp
+  ${PROJECT_SOURCE_DIR}/tests/support/ws_client.cpp
+)
+target_link_libraries(fault_kill PRIVATE
+  nlohmann_json::nlohmann_json SQLite::SQLite3 Threads::Threads Boost::headers campos_warnings)
+target_include_directories(fault_kill PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(fault_kill PRIVATE CAMPOS_BINARY="$<TARGET_FILE:campos>")
+add_dependencies(fault_kill campos)

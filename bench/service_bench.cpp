@@ -273,28 +273,6 @@ double SelfCpuSeconds() {
   return s(u.ru_utime) + s(u.ru_stime);
 }
 
-// The running `campos` child of this process (the server), or -1. CamposServer keeps its pid
-// to itself; the children of this process say which it is.
-pid_t ServerPid() {
-  const pid_t self = getpid();
-  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
-    const std::string name = entry.path().filename();
-    if (name.empty() || !std::all_of(name.begin(), name.end(), ::isdigit)) continue;
-    std::ifstream in(entry.path() / "stat");
-    std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    const std::size_t open = stat.find('(');
-    const std::size_t close = stat.rfind(')');
-    if (open == std::string::npos || close == std::string::npos) continue;
-    if (stat.substr(open + 1, close - open - 1) != "campos") continue;
-    std::istringstream rest(stat.substr(close + 2));
-    std::string state;
-    pid_t parent = 0;
-    rest >> state >> parent;
-    if (parent == self && state != "Z") return static_cast<pid_t>(std::stol(name));
-  }
-  return -1;
-}
-
 // Raises this process's open-file limit to its hard limit (the server, forked from here,
 // inherits it). Returns the soft limit now in force.
 rlim_t RaiseFileLimit() {
@@ -444,11 +422,7 @@ class Service {
     // Every client of the bench is on loopback, one address: no per-client rate limit.
     s->server_ = CamposServer::Start(dir.File(name + ".db"), {"--rate-limit", "0"}, {}, error);
     if (s->server_ == nullptr) return nullptr;
-    s->pid_ = ServerPid();
-    if (s->pid_ < 0) {
-      *error = "cannot find the server's process among this process's children";
-      return nullptr;
-    }
+    s->pid_ = s->server_->pid();
     return s;
   }
   ~Service() {

@@ -43,9 +43,11 @@ namespace campos::server::ingest {
 
 struct CaptureOptions {
   double backoff_initial_s = 0.5;  // the first wait before reopening after a failure, seconds
-  double backoff_max_s = 30;       // the wait doubles up to this
-  double stall_timeout_s = 5;      // an open source that gives no frame this long has stalled
-  SourceOptions source;            // open and read timeouts
+  // The wait doubles up to this. Short, so that a camera is back within seconds of its stream's
+  // return however long it was gone (issue 11: within 5 s); a retry is one failed connect.
+  double backoff_max_s = 3;
+  double stall_timeout_s = 5;  // an open source that gives no frame this long has stalled
+  SourceOptions source;        // open and read timeouts
 
   // backoff_initial_s in (0, 600], backoff_max_s in [backoff_initial_s, 3600],
   // stall_timeout_s in (0, 600], and `source` valid.

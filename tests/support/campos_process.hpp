@@ -37,6 +37,7 @@ class CamposServer {
   ~CamposServer();
 
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }  // the server's process, for /proc
   // Everything the server wrote so far.
   std::string Log() const;
   // Waits until the log contains `text`; false after `limit`.
