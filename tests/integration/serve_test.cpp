@@ -170,6 +170,133 @@ TEST_F(ServeTest, EveryErrorOfTheModelAndNothingChanges) {
   EXPECT_EQ(Http(port(), "GET", "/healthz").status, 200);
 }
 
+// Every operation of the OpenAPI document, given bad input of every kind it can take: bad path
+// ids, bad query values, and bodies that are malformed, truncated, oversized, too deep, of the
+// wrong type, the wrong media type or invalid UTF-8. Each answer is a 4xx problem+json, and
+// nothing is committed: the database's data_version, read by a connection of its own, stays.
+TEST_F(ServeTest, EveryEndpointRefusesBadInputWithAProblemAndChangesNothing) {
+  StartServer({"--rate-limit", "0"});  // hundreds of requests at once: each must be judged
+  const std::string sim = dir_.File("sim");
+  RunResult made = RunCampos({"simulate", "--out", sim, "--cameras", "1", "--targets", "1",
+                              "--seconds", "1", "--fps", "5", "--size", "320x240"});
+  ASSERT_EQ(made.exit_code, 0) << made.output;
+  nlohmann::json site = nlohmann::json::parse(std::ifstream(sim + "/site.json"));
+  ASSERT_EQ(
+      Http(port(), "POST", kCameras, R"({"name":"a","url":"sim://demo","enabled":false})").status,
+      201);
+  HttpReply put = Http(port(), "PUT", std::string(kCameras) + "/1/calibration",
+                       site["cameras"][0]["calibration"].dump());
+  ASSERT_EQ(put.status, 201) << put.body;
+
+  sqlite3* watcher = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(db_.c_str(), &watcher, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  auto data_version = [&] {
+    sqlite3_stmt* st = nullptr;
+    std::int64_t v = -1;
+    if (sqlite3_prepare_v2(watcher, "PRAGMA data_version", -1, &st, nullptr) == SQLITE_OK &&
+        sqlite3_step(st) == SQLITE_ROW) {
+      v = sqlite3_column_int64(st, 0);
+    }
+    sqlite3_finalize(st);
+    return v;
+  };
+  auto state = [&] {
+    return CamerasNow().dump() +
+           Http(port(), "GET", std::string(kCameras) + "/1/calibration/history").body;
+  };
+  const std::string before = state();
+  const std::int64_t version = data_version();
+
+  nlohmann::json doc = Http(port(), "GET", "/api/v1/openapi.json").Json();
+  const std::vector<std::string> bad_ids = {
+      "0", "-1", "abc", "1.5", "99999999999999999999", "%00", "1%20", std::string(300, '9')};
+  const std::vector<std::pair<std::string, std::string>> bad_bodies = {
+      {"malformed", R"({"name":)"},
+      {"truncated", R"({"name":"b","url":"sim://de)"},
+      {"an array", "[]"},
+      {"a number", "42"},
+      {"a string", R"("text")"},
+      {"null", "null"},
+      {"too deep", std::string(5000, '[') + std::string(5000, ']')},
+      {"invalid UTF-8", "{\"name\":\"\xff\xfe\"}"},
+      {"a huge number", R"({"name":1e999})"},
+      {"oversized", R"({"name":")" + std::string(2 << 20, 'x') + "\"}"},
+  };
+  auto expect_problem = [](const HttpReply& r, const std::string& what) {
+    EXPECT_GE(r.status, 400) << what << ": " << r.body.substr(0, 300);
+    EXPECT_LT(r.status, 500) << what << ": " << r.body.substr(0, 300);
+    EXPECT_NE(r.status, 429) << what;
+    EXPECT_EQ(r.Header("content-type"), "application/problem+json") << what;
+    if (r.Header("content-type") != "application/problem+json") return;
+    nlohmann::json p = nlohmann::json::parse(r.body, nullptr, false);
+    EXPECT_TRUE(p.is_object() && p.contains("title") && p.value("status", 0) == r.status)
+        << what << ": " << r.body.substr(0, 300);
+  };
+  int operations = 0;
+  int requests = 0;
+  for (const auto& [path, item] : doc["paths"].items()) {
+    for (const auto& [method, op] : item.items()) {
+      if (method == "parameters") continue;
+      std::string upper = method;
+      for (char& c : upper) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+      auto concrete = [&](const std::string& id, const std::string& ver) {
+        std::string p = path;
+        if (auto at = p.find("{id}"); at != std::string::npos) p.replace(at, 4, id);
+        if (auto at = p.find("{version}"); at != std::string::npos) p.replace(at, 9, ver);
+        return p;
+      };
+      ++operations;
+      const std::string good = concrete("1", "1");
+      const bool has_body = op.contains("requestBody");
+      const std::string filler = has_body ? "{}" : "";
+      // Path parameters.
+      if (path.find('{') != std::string::npos) {
+        for (const std::string& id : bad_ids) {
+          for (const std::string& target :
+               {concrete(id, "1"),
+                path.find("{version}") != std::string::npos ? concrete("1", id) : std::string()}) {
+            if (target.empty()) continue;
+            expect_problem(Http(port(), upper, target, filler), upper + " " + target);
+            ++requests;
+          }
+        }
+      }
+      // Query parameters: a value of the wrong kind, and bad percent-encoding.
+      std::vector<nlohmann::json> params;
+      for (const auto* list : {&item, &op}) {
+        if (list->contains("parameters")) {
+          for (const auto& p : (*list)["parameters"]) params.push_back(p);
+        }
+      }
+      for (const auto& p : params) {
+        if (p["in"] != "query" || p["name"] == "token") continue;
+        for (const char* value : {"not-a-value", "%ZZ", "-99999999999999999999"}) {
+          const std::string target = good + "?" + p["name"].get<std::string>() + "=" + value;
+          expect_problem(Http(port(), upper, target, filler), upper + " " + target);
+          ++requests;
+        }
+      }
+      // Bodies.
+      if (has_body) {
+        for (const auto& [what, body] : bad_bodies) {
+          expect_problem(Http(port(), upper, good, body), upper + " " + good + " " + what);
+          ++requests;
+        }
+        expect_problem(
+            Http(port(), upper, good, R"({"name":"x"})", {{"Content-Type", "text/plain"}}),
+            upper + " " + good + " text/plain");
+        ++requests;
+      }
+    }
+  }
+  EXPECT_GE(operations, 19);
+  EXPECT_GE(requests, 180);
+  EXPECT_EQ(data_version(), version) << "a refused request committed something";
+  EXPECT_EQ(state(), before);
+  EXPECT_EQ(Http(port(), "GET", "/healthz").status, 200);
+  sqlite3_close(watcher);
+}
+
 TEST_F(ServeTest, TokenFromEnvironmentGuardsMutations) {
   StartServer({}, {{"CAMPOS_API_TOKEN", "t0ken"}});
   const std::string body = R"({"name":"a","url":"sim://demo"})";
