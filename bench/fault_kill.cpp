@@ -27,6 +27,7 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/support/campos_process.hpp"
+#include "tests/support/sqlite_query.hpp"
 #include "tests/support/temp_dir.hpp"
 #include "tests/support/ws_client.hpp"
 
@@ -37,22 +38,6 @@ using campos::testing::TempDir;
 using campos::testing::WsClient;
 using Clock = std::chrono::steady_clock;
 using nlohmann::json;
-
-std::string IntegrityCheck(const std::string& path) {
-  sqlite3* db = nullptr;
-  std::string result = "cannot open";
-  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
-    sqlite3_stmt* st = nullptr;
-    if (sqlite3_prepare_v2(db, "PRAGMA integrity_check", -1, &st, nullptr) == SQLITE_OK &&
-        sqlite3_step(st) == SQLITE_ROW) {
-      const unsigned char* t = sqlite3_column_text(st, 0);
-      result = t != nullptr ? reinterpret_cast<const char*>(t) : "";
-    }
-    sqlite3_finalize(st);
-  }
-  sqlite3_close(db);
-  return result;
-}
 
 // Which of `points` (track, t_ms) the database holds.
 std::set<std::pair<std::int64_t, std::int64_t>> Stored(
@@ -162,7 +147,7 @@ int main(int argc, char** argv) {
     // Messages already in this client's socket were sent before the kill: they count too.
     while (auto text = ws.Read(std::chrono::milliseconds(200))) record(json::parse(*text));
 
-    const std::string integrity = IntegrityCheck(db);
+    const std::string integrity = campos::testing::QueryText(db, "PRAGMA integrity_check");
     auto stored = Stored(db, streamed);
     std::int64_t oldest_missing = last_time + 1;
     long missing = 0;

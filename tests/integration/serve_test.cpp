@@ -13,6 +13,7 @@
 
 #include "tests/support/campos_process.hpp"
 #include "tests/support/http_client.hpp"
+#include "tests/support/sqlite_query.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace campos::testing {
@@ -570,23 +571,6 @@ TEST_F(ServeTest, HealthCommandAsksReadyz) {
   EXPECT_THAT(down.output, HasSubstr("campos health: " + base + "/readyz"));
 }
 
-// The number of rows of `table` in the database file at `path` (-1 when it cannot be read).
-int CountRows(const std::string& path, const std::string& table) {
-  sqlite3* handle = nullptr;
-  int count = -1;
-  if (sqlite3_open_v2(path.c_str(), &handle, SQLITE_OPEN_READONLY, nullptr) == SQLITE_OK) {
-    sqlite3_stmt* statement = nullptr;
-    const std::string sql = "SELECT count(*) FROM " + table;
-    if (sqlite3_prepare_v2(handle, sql.c_str(), -1, &statement, nullptr) == SQLITE_OK &&
-        sqlite3_step(statement) == SQLITE_ROW) {
-      count = sqlite3_column_int(statement, 0);
-    }
-    sqlite3_finalize(statement);
-  }
-  sqlite3_close(handle);
-  return count;
-}
-
 TEST_F(ServeTest, BackupCopiesTheDatabaseWhileItServes) {
   StartServer();
   for (const char* name : {"a", "b"}) {
@@ -599,7 +583,7 @@ TEST_F(ServeTest, BackupCopiesTheDatabaseWhileItServes) {
   RunResult backup = RunCampos({"backup", copy}, {{"CAMPOS_DB", db_}});
   ASSERT_EQ(backup.exit_code, 0) << backup.output;
   EXPECT_THAT(backup.output, HasSubstr("integrity ok"));
-  EXPECT_EQ(CountRows(copy, "cameras"), 2);
+  EXPECT_EQ(QueryInt(copy, "SELECT count(*) FROM cameras"), 2);
   EXPECT_FALSE(std::filesystem::exists(copy + ".partial"));
 
   // It never overwrites, and a missing database is an error, not an empty copy.
