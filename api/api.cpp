@@ -96,7 +96,13 @@ Response Api::Handle(const Request& request) const {
   // needs the token as its WebSocket does, stream_messages.cpp, so that a plain GET of its URL
   // tells a client whether the token is what its refused upgrade lacked).
   const std::string_view path = PathOf(request.target);
-  const bool guarded = IsMutating(request.method) || path == kStreamPath || IsSnapshotPath(path);
+  if (path == kStreamPath) {
+    Response rejection;
+    if (!AcceptStreamRequest(request, options_.api_token, &rejection) && rejection.status == 401) {
+      return rejection;
+    }
+  }
+  const bool guarded = IsMutating(request.method) || IsSnapshotPath(path);
   if (guarded && !Authorized(request)) {
     Response r = Problem(ProblemKind::kUnauthorized,
                          request.Header("Authorization").empty()

@@ -25,6 +25,29 @@ bool TokenMatches(std::string_view offered, std::string_view token) {
   return diff == 0 && !token.empty();
 }
 
+std::string RedactTokens(std::string_view target) {
+  std::size_t question = target.find('?');
+  if (question == std::string_view::npos) return std::string(target);
+  std::string out(target.substr(0, question + 1));
+  std::string_view query = target.substr(question + 1);
+  bool first = true;
+  while (true) {
+    std::size_t amp = query.find('&');
+    std::string_view pair = query.substr(0, amp);
+    if (!first) out += '&';
+    first = false;
+    std::size_t eq = pair.find('=');
+    if (pair.substr(0, eq) == "token" && eq != std::string_view::npos) {
+      out += "token=redacted";
+    } else {
+      out += pair;
+    }
+    if (amp == std::string_view::npos) break;
+    query.remove_prefix(amp + 1);
+  }
+  return out;
+}
+
 bool BearerMatches(std::string_view authorization, std::string_view token) {
   constexpr std::string_view kBearer = "Bearer ";
   if (authorization.size() < kBearer.size() ||

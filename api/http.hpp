@@ -34,6 +34,10 @@ bool EqualsIgnoreCase(std::string_view a, std::string_view b);
 // the token a byte at a time by timing the answers.
 bool TokenMatches(std::string_view offered, std::string_view token);
 
+// `target` with the value of every `token` query parameter replaced by "redacted": what may be
+// written to a log (the stream takes the API token as ?token=).
+std::string RedactTokens(std::string_view target);
+
 // True when an Authorization header value is "Bearer <token>" (the scheme in any case).
 bool BearerMatches(std::string_view authorization, std::string_view token);
 

@@ -459,7 +459,7 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
     if (response.status == 204 || response.status == 304) res->erase(http::field::content_length);
     double ms = std::chrono::duration<double, std::milli>(Clock::now() - started_).count();
     shared_->logger->Info("http_request", {{"method", method},
-                                           {"target", target.substr(0, 256)},
+                                           {"target", api::RedactTokens(target).substr(0, 256)},
                                            {"status", response.status},
                                            {"bytes", response.body.size()},
                                            {"ms", std::round(ms * 1000) / 1000},

@@ -227,6 +227,15 @@ TEST_F(ApiTest, TheCameraListIsCachedPerRevisionWithItsETag) {
   EXPECT_EQ(Json(list())["cameras"].size(), 1u);
 }
 
+TEST(RedactTokens, OnlyTheTokensValueGoes) {
+  EXPECT_EQ(RedactTokens("/api/v1/stream"), "/api/v1/stream");
+  EXPECT_EQ(RedactTokens("/api/v1/stream?token=s3cret"), "/api/v1/stream?token=redacted");
+  EXPECT_EQ(RedactTokens("/api/v1/stream?camera=1&token=s3cret&bbox=0,0,1,1"),
+            "/api/v1/stream?camera=1&token=redacted&bbox=0,0,1,1");
+  EXPECT_EQ(RedactTokens("/x?token=a&token=b"), "/x?token=redacted&token=redacted");
+  EXPECT_EQ(RedactTokens("/x?tokens=a&token"), "/x?tokens=a&token");
+}
+
 TEST(TokenMatches, OnlyTheWholeTokenMatches) {
   EXPECT_TRUE(TokenMatches("abc123", "abc123"));
   EXPECT_FALSE(TokenMatches("abc12", "abc123"));

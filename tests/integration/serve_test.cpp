@@ -315,9 +315,12 @@ TEST_F(ServeTest, TokenFromEnvironmentGuardsMutations) {
   ExpectProblem(Http(port(), "GET", snapshot), 401, "unauthorized");
   EXPECT_NE(Http(port(), "GET", snapshot, "", {{"Authorization", "Bearer t0ken"}}).status, 401);
   ExpectProblem(Http(port(), "GET", "/api/v1/stream"), 401, "unauthorized");
+  ExpectProblem(Http(port(), "GET", "/api/v1/stream?token=t0kem"), 401, "unauthorized");
+  EXPECT_NE(Http(port(), "GET", "/api/v1/stream?token=t0ken").status, 401);
   // The token is never written to the log, not even a wrong one.
   ExpectProblem(Http(port(), "POST", kCameras, body, {{"Authorization", "Bearer t0kem"}}), 401,
                 "unauthorized");
+  ASSERT_TRUE(server_->WaitForLog("token=redacted"));
   EXPECT_THAT(server_->Log(), Not(HasSubstr("t0ken")));
   EXPECT_THAT(server_->Log(), Not(HasSubstr("t0kem")));
   EXPECT_EQ(
