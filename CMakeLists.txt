@@ -10,6 +10,15 @@ option(CAMPOS_BUILD_TESTS "Build the tests" ON)
 option(CAMPOS_BUILD_BENCH "Build the benchmarks" OFF)
 option(CAMPOS_BUILD_WEB "Build the dashboard (web/; needs Node.js and npm) and embed it" ON)
 option(CAMPOS_SANITIZE "Sanitizers to build with: address,undefined or thread (empty: none)" "")
+option(CAMPOS_BUILD_FUZZ "Build the libFuzzer fuzz targets (tests/fuzz; needs clang)" OFF)
+
+if(CAMPOS_BUILD_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR
+    "CAMPOS_BUILD_FUZZ needs clang (libFuzzer is clang's -fsanitize=fuzzer), but the C++ compiler "
+    "is ${CMAKE_CXX_COMPILER_ID} (${CMAKE_CXX_COMPILER}). Use the fuzz preset (cmake --preset "
+    "fuzz, which takes clang++-14) or configure a new build folder with "
+    "-DCMAKE_CXX_COMPILER=clang++-14.")
+endif()
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -49,6 +58,12 @@ if(CAMPOS_SANITIZE)
   endif()
 endif()
 
+if(CAMPOS_BUILD_FUZZ)
+  # libFuzzer's coverage feedback comes from every library of ours, not only the fuzz targets'
+  # own files (those link with -fsanitize=fuzzer, which adds libFuzzer's main: tests/fuzz).
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
 # The version, generated once so that the engine, the API and the CLI agree.
 configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/engine/version.hpp @ONLY)
 
@@ -66,6 +81,10 @@ add_subdirectory(server)
 if(CAMPOS_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
+endif()
+if(CAMPOS_BUILD_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
 endif()
 if(CAMPOS_BUILD_BENCH)
   add_subdirectory(bench)

@@ -139,8 +139,11 @@ std::optional<Calibration> ParseCalibration(const json& body, std::vector<FieldE
     for (const char* key : {"width", "height"}) {
       const json* v = rd.Get(*size, key, "/image_size");
       if (v == nullptr) continue;
-      if (!v->is_number_integer() || v->get<long long>() < 1 || v->get<long long>() > 100000) {
-        rd.Fail(std::string("/image_size/") + key, std::string(key) + " must be 1 to 100000");
+      if (!v->is_number_integer() || v->get<long long>() < 1 ||
+          v->get<long long>() > engine::calib::kMaxImageSidePx) {
+        rd.Fail(
+            std::string("/image_size/") + key,
+            std::string(key) + " must be 1 to " + std::to_string(engine::calib::kMaxImageSidePx));
         continue;
       }
       (std::string(key) == "width" ? c.camera.image_size.width : c.camera.image_size.height) =

@@ -11,6 +11,10 @@
 
 namespace campos::engine::calib {
 
+// The largest image side campos takes, pixels: what its calibration JSON reads
+// (api/calibration_json.hpp), and so what an importer may return.
+inline constexpr int kMaxImageSidePx = 100000;
+
 struct Calibration {
   CameraModel camera;
   double ground_z_m = 0;  // height (world Z, metres) of the ground the camera's targets stand on

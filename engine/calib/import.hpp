@@ -66,8 +66,9 @@ struct OpenCvImportOptions {
   // Metres per unit of the extrinsics' tvec (and so of the world frame): 1 for metres, 0.01 for
   // centimetres (WILDTRACK), 0.001 for millimetres. Default 1. Must be positive.
   double translation_unit_m = 1.0;
-  // The image size in pixels. Default 0 x 0: take image_width and image_height from the
-  // intrinsics (an error when they are absent). When set it overrides the file's values.
+  // The image size in pixels, each side at most kMaxImageSidePx (calibration.hpp). Default 0 x 0:
+  // take image_width and image_height from the intrinsics (an error when they are absent). When
+  // set it overrides the file's values.
   cv::Size image_size{0, 0};
   // Names of the two texts for messages and for Calibration::source. Defaults "intrinsics" and
   // "extrinsics".

@@ -400,7 +400,11 @@ Result<PointsSolution> Finish(CameraModel start, const Points& points,
   Refined refined = Refine(start, points, use, free, options.max_iterations);
   std::string why;
   if (!refined.camera.IsValid(&why)) {
-    return Internal("the refined camera is not valid (" + why + ")");
+    // The data's doing (an outlier the refinement followed to a negative focal length, found by
+    // tests/fuzz/fuzz_rest_api), not campos's: the REST API answered it with a 500.
+    return InvalidArgument("no valid camera fits the points (the refinement ended with " + why +
+                           "); check that the pixels and world points are paired correctly, or "
+                           "use RANSAC to leave outliers out");
   }
   // Every point used must end up in front of the camera.
   for (int i : use) {

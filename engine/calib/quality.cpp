@@ -7,6 +7,10 @@
 namespace campos::engine::calib {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+// The error grid's rows at most, per column: square cells down to images 16 times taller than
+// wide. Image sizes come from requests (the API takes 1 x 100000): without a bound such an image
+// asked for 1.6 million rows of 16 cells, minutes of work and gigabytes of report.
+constexpr long kMaxGridRowsPerColumn = 16;
 }  // namespace
 
 Result<double> MeasureSegment(const Calibration& calibration, const KnownSegment& segment) {
@@ -64,7 +68,8 @@ QualityReport Assess(const Calibration& calibration, const std::vector<Correspon
   ErrorGrid& grid = report.grid;
   grid.columns = std::max(1, grid_columns);
   grid.cell_px = static_cast<double>(cam.image_size.width) / grid.columns;
-  grid.rows = std::max(1, static_cast<int>(std::lround(cam.image_size.height / grid.cell_px)));
+  grid.rows = static_cast<int>(std::clamp(std::lround(cam.image_size.height / grid.cell_px), 1L,
+                                          kMaxGridRowsPerColumn * grid.columns));
   const double cell_h = static_cast<double>(cam.image_size.height) / grid.rows;
   grid.metres.reserve(static_cast<std::size_t>(grid.columns) * grid.rows);
   for (int r = 0; r < grid.rows; ++r) {

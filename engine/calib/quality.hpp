@@ -33,7 +33,8 @@ struct SegmentQuality {
 
 // Expected ground position error (metres, RMS over both axes) for 1 px of isotropic pixel noise,
 // sampled at the centres of a grid of square cells over the image; row-major, NaN where the
-// pixel lies on or above the horizon. sqrt(trace(J J^T)), J = d(X, Y)/d(u, v).
+// pixel lies on or above the horizon. sqrt(trace(J J^T)), J = d(X, Y)/d(u, v). At most 16 rows
+// per column: an image more than 16 times taller than wide gets cells taller than cell_px.
 struct ErrorGrid {
   int columns = 0;
   int rows = 0;

@@ -446,6 +446,24 @@ TEST_F(CalibrationResourceTest, ADegenerateSolveIs422AndStoresNothing) {
   EXPECT_EQ(Versions(), 0u);
 }
 
+// Found by tests/fuzz/fuzz_rest_api: a refinement the data leads to a negative focal length was
+// answered 500 (the solver's internal error); it is a 422 like any solve the data cannot give.
+TEST_F(CalibrationResourceTest, ASolveTheDataLeadsAstrayIs422) {
+  const double rows[8][5] = {{384.683, 481.884, 0, 0, 0}, {774.891, 365.561, 0, 0, 2},
+                             {602.246, 417.87, 0, 4, 0},  {600.974, 316.384, 0, 4, 2},
+                             {900.276, 417.87, 4, 0, 0},  {909.18, 316.384, 4, 0, 2},
+                             {7376.04, 369.727, 4, 4, 0}, {740.323, 279.762, 4, 4, 2}};
+  json points = json::array();
+  for (const auto& r : rows) {
+    points.push_back({{"u", r[0]}, {"v", r[1]}, {"x", r[2]}, {"y", r[3]}, {"z", r[4]}});
+  }
+  const json body = {
+      {"method", "points"}, {"image_size", kSize}, {"correspondences", points}, {"apply", true}};
+  json p = Expect422(Solve(body), "/correspondences");
+  EXPECT_THAT(p["detail"].get<std::string>(), HasSubstr("no valid camera fits the points"));
+  EXPECT_EQ(Versions(), 0u);
+}
+
 TEST_F(CalibrationResourceTest, BadSolveRequestsNameTheField) {
   Expect422(Solve({{"image_size", kSize}}), "/method");
   Expect422(Solve({{"method", "magic"}, {"image_size", kSize}}), "/method");

@@ -249,6 +249,31 @@ TEST(TsaiImport, MalformedXmlFailsClearly) {
   }
 }
 
+// Found by tests/fuzz/fuzz_calibration_import: the importers took image sides up to 10^6 pixels,
+// but the calibration JSON campos writes them to reads at most kMaxImageSidePx, so an imported
+// file could not be read back (nor uploaded).
+TEST(TsaiImport, ImageSidesAreThoseTheCalibrationJsonReads) {
+  auto at_limit = ImportTsaiXml(Replace(kMinimalTsai, "width=\"768\"", "width=\"100000\""), "v");
+  ASSERT_TRUE(at_limit.ok()) << at_limit.status().message();
+  EXPECT_EQ(at_limit->camera.image_size.width, kMaxImageSidePx);
+  auto wide = ImportTsaiXml(Replace(kMinimalTsai, "width=\"768\"", "width=\"200000\""), "v");
+  ASSERT_FALSE(wide.ok());
+  EXPECT_THAT(wide.status().message(), HasSubstr("'width'"));
+  EXPECT_THAT(wide.status().message(), HasSubstr("1 to 100000"));
+
+  const std::string yaml =
+      "%YAML:1.0\n---\nimage_width: 200000\nimage_height: 480\n"
+      "camera_matrix: [500, 0, 320, 0, 500, 240, 0, 0, 1]\n";
+  auto opencv = ImportOpenCv(yaml, "");
+  ASSERT_FALSE(opencv.ok());
+  EXPECT_THAT(opencv.status().message(), HasSubstr("1 to 100000"));
+  OpenCvImportOptions options;
+  options.image_size = cv::Size(200000, 480);
+  std::string why;
+  EXPECT_FALSE(options.IsValid(&why));
+  EXPECT_THAT(why, HasSubstr("1 to 100000"));
+}
+
 TEST(TsaiImport, NonPositiveLengthsFail) {
   for (const auto& [from, to] :
        std::vector<std::pair<std::string, std::string>>{{"focal=\"5.5\"", "focal=\"0\""},
@@ -545,14 +570,27 @@ TEST(OpenCvImport, ExtrinsicsAsMatricesAndUnits) {
   EXPECT_EQ(c->source, "opencv intrinsics + extrinsics");
 }
 
+// An intrinsics and extrinsics text ImportOpenCv refuses, and what its message must say.
+struct RefusedCase {
+  std::string intrinsics;
+  std::string extrinsics;
+  std::string message;
+};
+
+template <size_t N>
+void ExpectRefused(const RefusedCase (&cases)[N]) {
+  for (const RefusedCase& c : cases) {
+    auto r = ImportOpenCv(c.intrinsics, c.extrinsics);
+    ASSERT_FALSE(r.ok()) << c.intrinsics << " | " << c.extrinsics;
+    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_THAT(r.status().message(), HasSubstr(c.message))
+        << c.intrinsics << " | " << c.extrinsics;
+  }
+}
+
 TEST(OpenCvImport, ErrorsNameTheProblem) {
-  struct Case {
-    std::string intrinsics;
-    std::string extrinsics;
-    std::string message;
-  };
   const std::string good = YamlIntrinsics("");
-  const Case cases[] = {
+  const RefusedCase cases[] = {
       {"", "", "not a readable OpenCV FileStorage"},
       {"<opencv_storage><camera_matrix>", "", "not a readable OpenCV FileStorage"},
       {"%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n", "", "no camera_matrix"},
@@ -575,13 +613,55 @@ TEST(OpenCvImport, ErrorsNameTheProblem) {
       {good, "%YAML:1.0\n---\nrvec: [1, 2]\ntvec: [1, 2, 3]\n", "rvec must have 3 values"},
       {good, "<opencv_storage><rvec>1 2 3</rvec>", "not a readable"},
   };
-  for (const Case& c : cases) {
-    auto r = ImportOpenCv(c.intrinsics, c.extrinsics);
-    ASSERT_FALSE(r.ok()) << c.intrinsics << " | " << c.extrinsics;
-    EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
-    EXPECT_THAT(r.status().message(), HasSubstr(c.message))
-        << c.intrinsics << " | " << c.extrinsics;
+  ExpectRefused(cases);
+}
+
+// Found by tests/fuzz/fuzz_calibration_import: texts that crashed OpenCV 4.6's reader (a null
+// pointer dereferenced when the XML ends inside a tag), made it allocate gigabytes (a matrix of
+// 2^31 columns) or throw what is not a cv::Exception are refused, saying why.
+TEST(OpenCvImport, RefusesTextsOpenCvCannotReadSafely) {
+  const std::string good = YamlIntrinsics("");
+  const std::string matrix_of =
+      "%YAML:1.0\n---\nimage_width: 640\nimage_height: 480\n"
+      "camera_matrix: !!opencv-matrix\n   rows: 3\n   cols: ";
+  const RefusedCase cases[] = {
+      {"<?xml version=", "", "ends inside a tag"},
+      {"<?xml version=\"1.0\"?>\n<opencv_storage><camera_matrix a=  \n", "", "ends inside a tag"},
+      {good, "<?xml version=\"1.0\"?><opencv_storage><rvec x='1", "ends inside a tag"},
+      {"<?xml version=\"1.0\"?><!-- never closed", "", "ends inside a tag or comment"},
+      {matrix_of + "2147483647\n   dt: d\n   data: [ 1, 2, 3 ]\n", "", "a 3x2147483647 matrix"},
+      {matrix_of + "30\n   dt: d\n   data: [ 1 ]\n", "", "matrices of 1 to 64 values"},
+      {matrix_of + "x\n   dt: d\n   data: [ 1 ]\n", "", "not an opencv-matrix"},
+      // A key OpenCV measures as negative: std::length_error from its YAML reader, which
+      // terminated the process before campos caught more than cv::Exception.
+      {"%YAML:1.0\n---\ncamera_matrix:\n   rows: 3\n   : 2\n", "", "its key is missing"},
+      {"%YAML:1.0\n---\ncamera_matrix: {rows: 3, : 2}\n", "", "not a readable OpenCV"},
+      // A second document starting with '-' made OpenCV loop forever; one mapping at column 0.
+      {good + "...\n-x\n", "", "holds one document"},
+      {"%YAML:1.0\n -x\nd\n-", "", "root must be a mapping of keys at column 0"},
+      {"%YAML:1.0\n--- camera_matrix: [1]\n", "", "its mapping starts on the next line"},
+      // OpenCV ends a line at a CR but reads on from the next LF: this tag was left open.
+      {"<?xml a=\r>", "", "not a readable OpenCV FileStorage"},
+      // OpenCV stops at the first NUL byte: here inside the first tag.
+      {good, std::string("<?xml version=\0\"1.0\"?><opencv_storage></opencv_storage>", 55),
+       "a NUL byte"},
+  };
+  ExpectRefused(cases);
+  // Windows line ends read as any others.
+  std::string crlf = YamlIntrinsics("");
+  for (size_t at = crlf.find('\n'); at != std::string::npos; at = crlf.find('\n', at + 2)) {
+    crlf.replace(at, 1, "\r\n");
   }
+  auto windows = ImportOpenCv(crlf, "rvec: [0, 0, 0.5]\r\ntvec: [1, 2, 3]\r\n");
+  ASSERT_TRUE(windows.ok()) << windows.status().message();
+  EXPECT_DOUBLE_EQ(windows->camera.intrinsics.fy, 510);
+  // Tags in a comment are not tags; a text whose tags are all closed is read.
+  auto ok = ImportOpenCv(
+      "<?xml version=\"1.0\"?>\n<!-- <K> -->\n<opencv_storage><K type_id=\"opencv-matrix\">"
+      "<rows>3</rows><cols>3</cols><dt>d</dt><data>500 0 320 0 500 240 0 0 1</data></K>"
+      "<image_width>640</image_width><image_height>480</image_height></opencv_storage>\n",
+      "");
+  EXPECT_TRUE(ok.ok()) << ok.status().message();
 }
 
 TEST(OpenCvImport, OptionsAreChecked) {

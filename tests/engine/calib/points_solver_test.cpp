@@ -188,6 +188,27 @@ TEST(PointsSolver, TooFewOrNonFinitePointsAreRefused) {
   EXPECT_THAT(why, HasSubstr("ransac_threshold_px"));
 }
 
+// Found by tests/fuzz/fuzz_rest_api: 8 points at two heights, one pixel far off (u 7376), led
+// the DLT's refinement to a negative focal length, which the solver reported as an internal error
+// (the REST API's 500); it is the data's fault, said as such.
+std::vector<Correspondence> OutlierLedPoints() {
+  const double rows[8][5] = {{384.683, 481.884, 0, 0, 0}, {774.891, 365.561, 0, 0, 2},
+                             {602.246, 417.87, 0, 4, 0},  {600.974, 316.384, 0, 4, 2},
+                             {900.276, 417.87, 4, 0, 0},  {909.18, 316.384, 4, 0, 2},
+                             {7376.04, 369.727, 4, 4, 0}, {740.323, 279.762, 4, 4, 2}};
+  std::vector<Correspondence> points;
+  for (const auto& r : rows) points.push_back({{r[0], r[1]}, {r[2], r[3], r[4]}, ""});
+  return points;
+}
+
+TEST(PointsSolver, ARefinementEndingInAnInvalidCameraIsTheDatasFault) {
+  auto solved = SolvePoints({1280, 720}, OutlierLedPoints(), nullptr, {});
+  ASSERT_FALSE(solved.ok());
+  EXPECT_EQ(solved.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(solved.status().message(), HasSubstr("no valid camera fits the points"));
+  EXPECT_THAT(solved.status().message(), HasSubstr("focal lengths"));
+}
+
 TEST(PointsSolver, HomographyImportRecoversTheCamera) {
   const CameraModel truth = TrueCamera(900);
   // The exact image-to-ground homography of the true camera: H_gi = K [r1 r2 t]; invert.

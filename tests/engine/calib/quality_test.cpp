@@ -52,6 +52,21 @@ TEST(Quality, ErrorGridGrowsWithDistanceAndIsNaNAboveTheHorizon) {
   EXPECT_LT(at(5, 4), 0.05);
 }
 
+// Found by fuzz_vanishing_input: a solve for a 1 x 100000 image (the API takes any size up to
+// 100000) asked for 1.6 million rows of cells; square cells stay for portrait cameras.
+TEST(Quality, ErrorGridRowsAreBoundedForExtremelyTallImages) {
+  Calibration c = Camera();
+  c.camera.image_size = {1, 100000};
+  QualityReport q = Assess(c, {}, {});
+  EXPECT_EQ(q.grid.columns, 16);
+  EXPECT_EQ(q.grid.rows, 16 * 16);
+  EXPECT_EQ(q.grid.metres.size(), 16u * 16u * 16u);
+
+  c.camera.image_size = {720, 1280};
+  QualityReport portrait = Assess(c, {}, {});
+  EXPECT_EQ(portrait.grid.rows, 28);  // square cells of 45 px
+}
+
 TEST(Quality, SegmentsAreMeasuredThroughTheCalibration) {
   Calibration c = Camera();
   KnownSegment wall{c.camera.Project({-1, 12, 0}).value(), c.camera.Project({2, 12, 0}).value(),
