@@ -83,8 +83,16 @@ constexpr const char* kDocument = R"json(
         "summary": "List cameras",
         "operationId": "listCameras",
         "tags": ["cameras"],
+        "parameters": [
+          {"name": "If-None-Match", "in": "header", "description": "The ETag of a list the client holds: 304 while no camera has changed since", "schema": {"type": "string"}}
+        ],
         "responses": {
-          "200": {"description": "Every camera, by id", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CameraList"}}}}
+          "200": {
+            "description": "Every camera, by id",
+            "headers": {"ETag": {"description": "A weak entity tag that changes with any camera", "schema": {"type": "string"}}},
+            "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CameraList"}}}
+          },
+          "304": {"description": "Not modified: the list matching If-None-Match is still current"}
         }
       },
       "post": {
