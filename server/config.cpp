@@ -106,6 +106,7 @@ Status Apply(const OptionSpec& option, const std::string& value, const std::stri
     bool number = !value.empty() && end == value.c_str() + value.size();
     if (!number || !(v >= range.min && v <= range.max)) {
       std::ostringstream why;
+      why.precision(12);  // 1000000, not 1e+06
       why << flag << " must be a number from " << range.min << " to " << range.max << range.unit
           << ", not '" << value << "'";
       return bad(why.str());

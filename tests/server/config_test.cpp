@@ -46,7 +46,8 @@ TEST(ServeConfig, ConnectionAndRateLimits) {
   EXPECT_EQ(Resolve({"--rate-limit", "0"})->config.rate_limit, 0);  // no limit
   EXPECT_THAT(Resolve({"--max-connections", "0"}).status().message(),
               HasSubstr("--max-connections: max-connections must be a number from 1 to 1000000"));
-  EXPECT_THAT(Resolve({"--rate-limit", "-1"}).status().message(), HasSubstr("rate-limit"));
+  EXPECT_THAT(Resolve({"--rate-limit", "-1"}).status().message(),
+              HasSubstr("rate-limit must be a number from 0 to 1000000 (per second)"));
   EXPECT_THAT(Resolve({"--rate-limit", "fast"}).status().message(), HasSubstr("'fast'"));
   EXPECT_THAT(Resolve({"--rate-burst", "0.5"}).status().message(),
               HasSubstr("rate-burst must be a number from 1"));
