@@ -18,7 +18,7 @@ constexpr const char* kColumns =
 
 // A row back into a StoredCalibration. The text was written by CalibrationToJson; a row that no
 // longer parses was changed behind campos's back, and says so.
-Result<StoredCalibration> ReadRow(const Statement& row, const std::string& db_path) {
+Result<StoredCalibration> ReadRow(const Statement& row) {
   StoredCalibration c;
   c.camera_id = row.ColumnInt(0);
   c.version = static_cast<int>(row.ColumnInt(1));
@@ -26,8 +26,8 @@ Result<StoredCalibration> ReadRow(const Statement& row, const std::string& db_pa
   c.quality_json = row.ColumnIsNull(4) ? "" : row.ColumnText(4);
   c.active = row.ColumnInt(5) != 0;
   c.created_at_ms = row.ColumnInt(6);
-  const std::string where = "database '" + db_path + "': calibration version " +
-                            std::to_string(c.version) + " of camera " + std::to_string(c.camera_id);
+  const std::string where = "the database's calibration version " + std::to_string(c.version) +
+                            " of camera " + std::to_string(c.camera_id);
   nlohmann::json j = nlohmann::json::parse(row.ColumnText(2), nullptr, false);
   if (j.is_discarded()) return engine::DataLoss(where + " is not valid JSON");
   std::vector<api::FieldError> errors;
@@ -70,7 +70,7 @@ Result<StoredCalibration> SqliteCalibrationStore::GetLocked(std::int64_t camera_
   Result<bool> row = stmt->Step();
   if (!row.ok()) return row.status();
   if (!*row) return engine::NotFound(NoVersion(camera_id, version));
-  return ReadRow(*stmt, db_->path());
+  return ReadRow(*stmt);
 }
 
 Result<StoredCalibration> SqliteCalibrationStore::Add(std::int64_t camera_id,
@@ -125,7 +125,7 @@ Result<StoredCalibration> SqliteCalibrationStore::Active(std::int64_t camera_id)
   stmt->Bind(1, camera_id);
   Result<bool> row = stmt->Step();
   if (!row.ok()) return row.status();
-  if (*row) return ReadRow(*stmt, db_->path());
+  if (*row) return ReadRow(*stmt);
   if (Status s = CheckCameraLocked(camera_id); !s.ok()) return s;
   return engine::NotFound("camera " + std::to_string(camera_id) + " has no active calibration");
 }
@@ -142,7 +142,7 @@ Result<std::vector<StoredCalibration>> SqliteCalibrationStore::History(std::int6
     Result<bool> row = stmt->Step();
     if (!row.ok()) return row.status();
     if (!*row) break;
-    Result<StoredCalibration> c = ReadRow(*stmt, db_->path());
+    Result<StoredCalibration> c = ReadRow(*stmt);
     if (!c.ok()) return c.status();
     out.push_back(std::move(c).value());
   }

@@ -49,12 +49,16 @@ Result<std::unique_ptr<Database>> Database::Open(const std::string& path, Option
   std::unique_ptr<Database> database(new Database(db, path));
   sqlite3_busy_timeout(db, options.busy_timeout_ms);
   // The first statement reads the header: a file that is not a database fails here.
+  // Opening is the operator's business (start-up, the CLI), so its errors name the file.
+  auto named = [&path](const Status& s) {
+    return Status(s.code(), "cannot open database '" + path + "': " + s.message());
+  };
   auto mode = database->Prepare("PRAGMA journal_mode=WAL");
-  if (!mode.ok()) return mode.status();
+  if (!mode.ok()) return named(mode.status());
   auto row = mode->Step();
-  if (!row.ok()) return row.status();
+  if (!row.ok()) return named(row.status());
   if (Status s = database->Exec("PRAGMA foreign_keys=ON; PRAGMA synchronous=NORMAL"); !s.ok()) {
-    return s;
+    return named(s);
   }
   return database;
 }
@@ -63,8 +67,8 @@ Database::~Database() { sqlite3_close_v2(db_); }
 
 Status Database::Error(std::string_view what) const {
   int rc = sqlite3_extended_errcode(db_);
-  return Status(CodeFor(rc),
-                "database '" + path_ + "': " + std::string(what) + ": " + sqlite3_errmsg(db_));
+  // Not the file's path: these messages reach REST clients (a 503 problem's detail).
+  return Status(CodeFor(rc), "the database: " + std::string(what) + ": " + sqlite3_errmsg(db_));
 }
 
 Status Database::Exec(std::string_view sql) {
@@ -74,7 +78,7 @@ Status Database::Exec(std::string_view sql) {
   if (rc == SQLITE_OK) return Status::Ok();
   std::string words = message ? message : sqlite3_errstr(rc);
   sqlite3_free(message);
-  return Status(CodeFor(sqlite3_extended_errcode(db_)), "database '" + path_ + "': " + words);
+  return Status(CodeFor(sqlite3_extended_errcode(db_)), "the database: " + words);
 }
 
 Result<Statement> Database::Prepare(std::string_view sql) {

@@ -45,7 +45,8 @@ class Database {
   const std::string& path() const { return path_; }
   sqlite3* handle() { return db_; }
 
-  // A Status for the connection's last error: "database 'x.db': <sqlite's words>", with a code
+  // A Status for the connection's last error: "the database: WHAT: <sqlite's words>" (without
+  // the file's path, since REST clients see it in a problem's detail), with a code
   // that says whether the file is corrupt (kDataLoss), full (kResourceExhausted), read-only or
   // locked (kUnavailable), or a constraint failed (kAlreadyExists for UNIQUE, else
   // kInvalidArgument).

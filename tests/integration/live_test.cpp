@@ -31,6 +31,7 @@ namespace campos::testing {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 using Clock = std::chrono::steady_clock;
 using nlohmann::json;
 
@@ -433,6 +434,9 @@ TEST_F(LiveTest, AFullDiskIsReportedPositionsStillStreamAndWritesResumeWithSpace
   HttpReply create = Http(port(), "POST", "/api/v1/cameras",
                           R"({"name":"while full","url":"sim://demo?camera=cam1"})");
   ExpectProblem503(create, "disk is full");
+  // The server's file paths stay on the server.
+  EXPECT_THAT(create.body, Not(HasSubstr(dir_.File("small"))));
+  EXPECT_THAT(ready.body, Not(HasSubstr(dir_.File("small"))));
   EXPECT_EQ(Http(port(), "GET", "/api/v1/cameras").Json()["cameras"].size(), cameras);
   const std::int64_t stored_while_full = QueryInt(db_, "SELECT count(*) FROM track_points");
 
