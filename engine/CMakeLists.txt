@@ -38,6 +38,15 @@ if(CMAKE_BUILD_TYPE MATCHES "Rel")
   set_source_files_properties(detect/vibe.cpp detect/blobs.cpp detect/shadow.cpp
                               PROPERTIES COMPILE_OPTIONS "-O3")
 endif()
+# Under ThreadSanitizer every byte those loops and the simulator's renderer touch went through
+# its shadow memory: four simulated 768x576 cameras processed about 8 frames a minute each, too
+# few for the live tests. Their data belongs to one camera's thread for the whole frame (the
+# hand-offs between threads, in server/, stay instrumented), so they are left uninstrumented
+# there, as OpenCV's own kernels are.
+if(CAMPOS_SANITIZE MATCHES "thread")
+  set_property(SOURCE detect/vibe.cpp detect/blobs.cpp detect/shadow.cpp sim/renderer.cpp
+               APPEND PROPERTY COMPILE_OPTIONS "-fno-sanitize=thread")
+endif()
 add_library(campos::engine ALIAS campos_engine)
 target_include_directories(campos_engine PUBLIC
   ${PROJECT_SOURCE_DIR}

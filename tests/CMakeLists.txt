@@ -75,6 +75,13 @@ pkg_check_modules(GST_RTSP REQUIRED IMPORTED_TARGET gstreamer-rtsp-server-1.0)
 add_executable(rtsp_server support/rtsp_server.c)
 target_link_libraries(rtsp_server PRIVATE PkgConfig::GST_RTSP)
 target_compile_options(rtsp_server PRIVATE -Wall -Wextra -Werror)
+# The fixture stands in for a camera; it is not campos's code under test, so it is built without
+# the sanitizers (CAMPOS_SANITIZE) in every build. Under ThreadSanitizer the instrumented server,
+# its GStreamer threads uninstrumented, stalled when killed and started again under a camera.
+if(CAMPOS_SANITIZE)
+  target_compile_options(rtsp_server PRIVATE -fno-sanitize=all)
+  target_link_options(rtsp_server PRIVATE -fno-sanitize=all)
+endif()
 target_sources(server_tests PRIVATE support/rtsp_fixture.cpp)
 target_compile_definitions(server_tests PRIVATE CAMPOS_RTSP_SERVER="$<TARGET_FILE:rtsp_server>")
 add_dependencies(server_tests rtsp_server)
