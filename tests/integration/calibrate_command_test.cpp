@@ -11,7 +11,9 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/support/campos_process.hpp"
+#include "tests/support/read_file.hpp"
 #include "tests/support/temp_dir.hpp"
+#include "tests/support/test_paths.hpp"
 
 namespace campos::testing {
 namespace {
@@ -19,18 +21,11 @@ namespace {
 using nlohmann::json;
 using ::testing::HasSubstr;
 
-const std::string kData = CAMPOS_TEST_DATA "/calib/";
-
-std::string Slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+const std::string kCalibData = TestDataDir() + "/calib/";
 
 // View_001's reference ground points as u,v,x,y,z rows in metres (valid ones only).
 std::filesystem::path WritePetsPoints(const TempDir& dir) {
-  std::ifstream in(kData + "pets2009/tsai_reference_world_to_image.csv");
+  std::ifstream in(kCalibData + "pets2009/tsai_reference_world_to_image.csv");
   std::ofstream out(dir.path() / "points.csv");
   out << "u,v,x,y,z\n";
   std::string line;
@@ -53,12 +48,12 @@ TEST(CalibrateCommand, TsaiImportAndPointsSolveAgreeOnPets) {
   const auto points = WritePetsPoints(dir);
   const auto tsai = dir.path() / "tsai.json";
   RunResult imported =
-      RunCampos({"calibration", "import", "--tsai", kData + "pets2009/View_001.xml", "--check",
+      RunCampos({"calibration", "import", "--tsai", kCalibData + "pets2009/View_001.xml", "--check",
                  points.string(), "--out", tsai.string()});
   ASSERT_EQ(imported.exit_code, 0) << imported.output;
   json report = json::parse(imported.output);
   EXPECT_LT(report["quality"]["rms_px"].get<double>(), 0.01);  // the reference, reproduced
-  json cal = json::parse(Slurp(tsai));
+  json cal = json::parse(ReadFile(tsai));
   EXPECT_EQ(cal["version"], 1);
   EXPECT_EQ(cal["distortion"]["model"], "tsai");
 
@@ -67,7 +62,7 @@ TEST(CalibrateCommand, TsaiImportAndPointsSolveAgreeOnPets) {
   RunResult r = RunCampos({"calibrate", "points", "--image-size", "768x576", "--correspondences",
                            points.string(), "--out", solved.string()});
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  json s = json::parse(Slurp(solved));
+  json s = json::parse(ReadFile(solved));
   double d2 = 0;
   for (int i = 0; i < 3; ++i) {
     double d = s["camera_centre_m"][i].get<double>() - cal["camera_centre_m"][i].get<double>();
@@ -91,8 +86,8 @@ TEST(CalibrateCommand, TsaiImportAndPointsSolveAgreeOnPets) {
 TEST(CalibrateCommand, ProjectMapsPixelsToTheGroundAndBack) {
   TempDir dir;
   const auto tsai = dir.path() / "tsai.json";
-  ASSERT_EQ(RunCampos({"calibration", "import", "--tsai", kData + "pets2009/View_001.xml", "--out",
-                       tsai.string()})
+  ASSERT_EQ(RunCampos({"calibration", "import", "--tsai", kCalibData + "pets2009/View_001.xml",
+                       "--out", tsai.string()})
                 .exit_code,
             0);
   // First reference row: (-4212.426, -7431.976, 0) mm <-> (514.7109, 232.8581) px.
@@ -116,7 +111,7 @@ TEST(CalibrateCommand, KnownSegmentsAreMeasured) {
   // Two PETS reference ground points 5.7280 m apart, and a row that is not a segment.
   std::ofstream(dir.path() / "seg.csv") << "u1,v1,u2,v2,length_m,kind,name\n"
                                            "514.7109,232.8581,426.6289,303.9113,5.7280,ground,ab\n";
-  RunResult r = RunCampos({"calibration", "import", "--tsai", kData + "pets2009/View_001.xml",
+  RunResult r = RunCampos({"calibration", "import", "--tsai", kCalibData + "pets2009/View_001.xml",
                            "--segments", (dir.path() / "seg.csv").string()});
   ASSERT_EQ(r.exit_code, 0) << r.output;
   json j = json::parse(r.output);
@@ -124,8 +119,9 @@ TEST(CalibrateCommand, KnownSegmentsAreMeasured) {
   EXPECT_EQ(j["quality"]["segments"][0]["name"], "ab");
   EXPECT_NEAR(j["quality"]["segments"][0]["measured_m"].get<double>(), 5.7280, 1e-3);
   std::ofstream(dir.path() / "bad.csv") << "1,2,3,4,-1\n";
-  RunResult bad = RunCampos({"calibration", "import", "--tsai", kData + "pets2009/View_001.xml",
-                             "--segments", (dir.path() / "bad.csv").string()});
+  RunResult bad =
+      RunCampos({"calibration", "import", "--tsai", kCalibData + "pets2009/View_001.xml",
+                 "--segments", (dir.path() / "bad.csv").string()});
   EXPECT_EQ(bad.exit_code, 1);
   EXPECT_THAT(bad.output, HasSubstr("line 1: the length must be positive"));
 }
@@ -135,11 +131,11 @@ TEST(CalibrateCommand, WildtrackOpenCvImportInCentimetres) {
   const auto out = dir.path() / "cvlab1.json";
   RunResult r =
       RunCampos({"calibration", "import", "--opencv-intrinsics",
-                 kData + "wildtrack/intrinsic_zero/intr_CVLab1.xml", "--opencv-extrinsics",
-                 kData + "wildtrack/extrinsic/extr_CVLab1.xml", "--extrinsics-unit", "cm",
+                 kCalibData + "wildtrack/intrinsic_zero/intr_CVLab1.xml", "--opencv-extrinsics",
+                 kCalibData + "wildtrack/extrinsic/extr_CVLab1.xml", "--extrinsics-unit", "cm",
                  "--image-size", "1920x1080", "--out", out.string()});
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  json c = json::parse(Slurp(out));
+  json c = json::parse(ReadFile(out));
   const double height = c["camera_centre_m"][2].get<double>();
   EXPECT_GT(height, 1.0);  // a camera mounted a few metres up, in metres
   EXPECT_LT(height, 5.0);
@@ -151,11 +147,11 @@ TEST(CalibrateCommand, WildtrackOpenCvImportInCentimetres) {
 TEST(CalibrateCommand, VanishingLinesRecoverTheCameraTheyWereDrawnWith) {
   TempDir dir;
   const auto tsai = dir.path() / "tsai.json";
-  ASSERT_EQ(RunCampos({"calibration", "import", "--tsai", kData + "pets2009/View_001.xml", "--out",
-                       tsai.string()})
+  ASSERT_EQ(RunCampos({"calibration", "import", "--tsai", kCalibData + "pets2009/View_001.xml",
+                       "--out", tsai.string()})
                 .exit_code,
             0);
-  json cam = json::parse(Slurp(tsai));
+  json cam = json::parse(ReadFile(tsai));
   cam["distortion"] = {{"model", "none"}};
   cam["intrinsics"]["fx"] = cam["intrinsics"]["fy"];  // square pixels, as the method assumes
   cam["intrinsics"]["cx"] = 383.5;
@@ -227,13 +223,13 @@ TEST(CalibrateCommand, ChessboardPhotosGiveTheKnownIntrinsics) {
   for (int i : {1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14}) {
     char name[32];
     std::snprintf(name, sizeof name, "left%02d.jpg", i);
-    args.push_back(kData + "chessboard/" + name);
+    args.push_back(kCalibData + "chessboard/" + name);
   }
   args.push_back("--out");
   args.push_back((dir.path() / "cam.json").string());
   RunResult r = RunCampos(args);
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  json c = json::parse(Slurp(dir.path() / "cam.json"));
+  json c = json::parse(ReadFile(dir.path() / "cam.json"));
   EXPECT_NEAR(c["intrinsics"]["fx"].get<double>(), 535.9157, 0.6);  // left_intrinsics.yml
   EXPECT_NEAR(c["summary"]["final_rms_px"].get<double>(), 0.39259, 0.01);
   EXPECT_EQ(c["distortion"]["model"], "opencv");
@@ -248,13 +244,13 @@ TEST(CalibrateCommand, BadInputIsRefusedAndAnExistingOutputIsKept) {
                            (dir.path() / "bad.csv").string(), "--out", out.string()});
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_THAT(r.output, HasSubstr("line 3: field 2 is not a number"));
-  EXPECT_EQ(Slurp(out), "precious");
+  EXPECT_EQ(ReadFile(out), "precious");
   std::ofstream(dir.path() / "few.csv") << "10,20,1,2,0\n30,40,1,3,0\n";
   RunResult few = RunCampos({"calibrate", "points", "--image-size", "768x576", "--correspondences",
                              (dir.path() / "few.csv").string(), "--out", out.string()});
   EXPECT_EQ(few.exit_code, 1);
   EXPECT_THAT(few.output, HasSubstr("at least 4"));
-  EXPECT_EQ(Slurp(out), "precious");
+  EXPECT_EQ(ReadFile(out), "precious");
   EXPECT_EQ(RunCampos({"calibrate", "points", "--image-size", "big"}).exit_code, 2);
   EXPECT_EQ(RunCampos({"calibrate", "sideways"}).exit_code, 2);
   RunResult both = RunCampos({"calibration", "import", "--tsai", "a.xml", "--homography", "h.txt"});

@@ -5,16 +5,18 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/support/campos_process.hpp"
+#include "tests/support/test_paths.hpp"
 
 namespace campos::testing {
 namespace {
 
 using ::testing::HasSubstr;
 
-const std::string kData = CAMPOS_TEST_DATA "/metrics/";
+const std::string kMetricsData = TestDataDir() + "/metrics/";
 
 TEST(EvalCommand, PrintsEveryMetricAsJson) {
-  RunResult r = RunCampos({"eval", "mot", "--gt", kData + "gt.txt", "--pred", kData + "test.txt"});
+  RunResult r = RunCampos(
+      {"eval", "mot", "--gt", kMetricsData + "gt.txt", "--pred", kMetricsData + "test.txt"});
   ASSERT_EQ(r.exit_code, 0) << r.output;
   nlohmann::json j = nlohmann::json::parse(r.output);
   for (const char* key :
@@ -29,10 +31,10 @@ TEST(EvalCommand, PrintsEveryMetricAsJson) {
 }
 
 TEST(EvalCommand, FramesAndThresholdChangeTheScore) {
-  RunResult all =
-      RunCampos({"eval", "mot", "--gt", kData + "gt.txt", "--pred", kData + "test.txt"});
-  RunResult part = RunCampos({"eval", "mot", "--gt", kData + "gt.txt", "--pred", kData + "test.txt",
-                              "--frames", "1-30", "--iou", "0.3"});
+  RunResult all = RunCampos(
+      {"eval", "mot", "--gt", kMetricsData + "gt.txt", "--pred", kMetricsData + "test.txt"});
+  RunResult part = RunCampos({"eval", "mot", "--gt", kMetricsData + "gt.txt", "--pred",
+                              kMetricsData + "test.txt", "--frames", "1-30", "--iou", "0.3"});
   ASSERT_EQ(part.exit_code, 0) << part.output;
   nlohmann::json a = nlohmann::json::parse(all.output);
   nlohmann::json p = nlohmann::json::parse(part.output);
@@ -42,14 +44,14 @@ TEST(EvalCommand, FramesAndThresholdChangeTheScore) {
 
 TEST(EvalCommand, RefusesBadInput) {
   RunResult missing =
-      RunCampos({"eval", "mot", "--gt", "/no/such.txt", "--pred", kData + "test.txt"});
+      RunCampos({"eval", "mot", "--gt", "/no/such.txt", "--pred", kMetricsData + "test.txt"});
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_THAT(missing.output, HasSubstr("cannot read"));
-  RunResult malformed =
-      RunCampos({"eval", "mot", "--gt", kData + "SOURCE.md", "--pred", kData + "test.txt"});
+  RunResult malformed = RunCampos(
+      {"eval", "mot", "--gt", kMetricsData + "SOURCE.md", "--pred", kMetricsData + "test.txt"});
   EXPECT_EQ(malformed.exit_code, 1);
   EXPECT_THAT(malformed.output, HasSubstr("line 1"));
-  EXPECT_EQ(RunCampos({"eval", "mot", "--gt", kData + "gt.txt"}).exit_code, 2);
+  EXPECT_EQ(RunCampos({"eval", "mot", "--gt", kMetricsData + "gt.txt"}).exit_code, 2);
   EXPECT_EQ(RunCampos({"eval", "mot", "--gt", "a", "--pred", "b", "--iou", "2"}).exit_code, 2);
   EXPECT_EQ(RunCampos({"eval", "mot", "--gt", "a", "--pred", "b", "--frames", "9-3"}).exit_code, 2);
   EXPECT_EQ(RunCampos({"eval", "tracks"}).exit_code, 2);

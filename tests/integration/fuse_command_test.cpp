@@ -11,7 +11,9 @@
 #include <nlohmann/json.hpp>
 
 #include "tests/support/campos_process.hpp"
+#include "tests/support/read_file.hpp"
 #include "tests/support/temp_dir.hpp"
+#include "tests/support/test_paths.hpp"
 
 namespace campos::testing {
 namespace {
@@ -19,15 +21,8 @@ namespace {
 using nlohmann::json;
 using ::testing::HasSubstr;
 
-const std::string kData = CAMPOS_TEST_DATA "/calib/wildtrack/";
+const std::string kWildtrackData = TestDataDir() + "/calib/wildtrack/";
 const char* kViews[] = {"CVLab1", "CVLab2", "CVLab3", "CVLab4", "IDIAP1", "IDIAP2", "IDIAP3"};
-
-std::string Slurp(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // site.json (calibrations imported by `campos calibration import`), detections/<view>.txt with
 // frame 0's boxes as frames 1 and 2 (a person standing still for 0.5 s), gt.csv.
@@ -35,16 +30,17 @@ void WriteSite(const TempDir& dir) {
   json site;
   for (const char* v : kViews) {
     const auto cal = dir.path() / (std::string(v) + ".json");
-    RunResult r = RunCampos({"calibration", "import", "--opencv-intrinsics",
-                             kData + "intrinsic_zero/intr_" + v + ".xml", "--opencv-extrinsics",
-                             kData + "extrinsic/extr_" + v + ".xml", "--extrinsics-unit", "cm",
-                             "--image-size", "1920x1080", "--out", cal.string()});
+    RunResult r =
+        RunCampos({"calibration", "import", "--opencv-intrinsics",
+                   kWildtrackData + "intrinsic_zero/intr_" + v + ".xml", "--opencv-extrinsics",
+                   kWildtrackData + "extrinsic/extr_" + v + ".xml", "--extrinsics-unit", "cm",
+                   "--image-size", "1920x1080", "--out", cal.string()});
     ASSERT_EQ(r.exit_code, 0) << r.output;
     site["cameras"].push_back({{"name", v}, {"calibration_file", cal.filename().string()}});
   }
   std::ofstream(dir.path() / "site.json") << site.dump();
   std::filesystem::create_directories(dir.path() / "detections");
-  json people = json::parse(Slurp(kData + "00000000.json"));
+  json people = json::parse(ReadFile(kWildtrackData + "00000000.json"));
   std::vector<std::ofstream> det;
   for (const char* v : kViews)
     det.emplace_back(dir.path() / "detections" / (std::string(v) + ".txt"));
@@ -78,7 +74,7 @@ TEST(FuseCommand, WildtrackFrameZeroLandsWherePeopleStand) {
                  (dir.path() / "detections").string(), "--fps", "2", "--out", world.string()});
   ASSERT_EQ(fused.exit_code, 0) << fused.output;
   EXPECT_THAT(fused.output, HasSubstr("7 cameras"));
-  const std::string rows = Slurp(world);
+  const std::string rows = ReadFile(world);
   EXPECT_THAT(rows, HasSubstr("\n2,"));
   RunResult eval = RunCampos(
       {"eval", "ground", "--gt", (dir.path() / "gt.csv").string(), "--pred", world.string()});

@@ -25,6 +25,7 @@
 #include "tests/support/rtsp_fixture.hpp"
 #include "tests/support/sqlite_query.hpp"
 #include "tests/support/temp_dir.hpp"
+#include "tests/support/wait_for.hpp"
 #include "tests/support/ws_client.hpp"
 
 namespace campos::testing {
@@ -54,14 +55,10 @@ std::optional<json> NextMessage(WsClient* ws, const std::string& type,
 
 bool HasTargets(const json& m) { return !m["targets"].empty(); }
 
-// Polls `fn` until it is true; false after `limit`.
-bool WaitFor(const std::function<bool()>& fn, std::chrono::seconds limit = kLong) {
-  const auto deadline = Clock::now() + limit;
-  while (Clock::now() < deadline) {
-    if (fn()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(200));
-  }
-  return false;
+// Polls `fn` every 200 ms (each poll may be a request to the service) until it is true; false
+// after `limit`.
+bool WaitForService(const std::function<bool()>& fn, std::chrono::seconds limit = kLong) {
+  return WaitFor(fn, limit, std::chrono::milliseconds(200));
 }
 
 class LiveTest : public ::testing::Test {
@@ -331,8 +328,9 @@ TEST_F(LiveTest, SigtermStoresEveryPointItSent) {
 
 TEST_F(LiveTest, KillNineLeavesAnIntactDatabaseAndIdsStayUnique) {
   StartDemo();
-  ASSERT_TRUE(WaitFor([&] { return QueryInt(db_, "SELECT count(*) FROM track_points") > 5; }))
-      << server_->Log();
+  ASSERT_TRUE(WaitForService([&] {
+    return QueryInt(db_, "SELECT count(*) FROM track_points") > 5;
+  })) << server_->Log();
   EXPECT_EQ(server_->Stop(SIGKILL), 128 + SIGKILL);
   EXPECT_EQ(QueryText(db_, "PRAGMA integrity_check"), "ok");
   const std::int64_t points = QueryInt(db_, "SELECT count(*) FROM track_points");
@@ -407,14 +405,15 @@ TEST_F(LiveTest, AFullDiskIsReportedPositionsStillStreamAndWritesResumeWithSpace
   if (!fs.mounted()) GTEST_SKIP() << "cannot mount a tmpfs here: " << fs.error();
   db_ = dir_.File("small") + "/campos.db";
   StartDemo();
-  ASSERT_TRUE(WaitFor([&] { return QueryInt(db_, "SELECT count(*) FROM track_points") > 5; }))
-      << server_->Log();
+  ASSERT_TRUE(WaitForService([&] {
+    return QueryInt(db_, "SELECT count(*) FROM track_points") > 5;
+  })) << server_->Log();
   ASSERT_EQ(Http(port(), "GET", "/readyz").status, 200);
 
   ASSERT_GT(fs.Fill("filler"), 0);
   // Writes fail (once the WAL needs to grow): /readyz says why, /metrics counts it.
   HttpReply ready;
-  ASSERT_TRUE(WaitFor([&] {
+  ASSERT_TRUE(WaitForService([&] {
     ready = Http(port(), "GET", "/readyz");
     return ready.status == 503;
   })) << server_->Log();
@@ -442,9 +441,9 @@ TEST_F(LiveTest, AFullDiskIsReportedPositionsStillStreamAndWritesResumeWithSpace
 
   // Space returns: the queued points are written and the service is ready again.
   std::filesystem::remove(dir_.File("small") + "/filler");
-  ASSERT_TRUE(WaitFor([&] { return Http(port(), "GET", "/readyz").status == 200; }))
+  ASSERT_TRUE(WaitForService([&] { return Http(port(), "GET", "/readyz").status == 200; }))
       << server_->Log();
-  ASSERT_TRUE(WaitFor(
+  ASSERT_TRUE(WaitForService(
       [&] { return QueryInt(db_, "SELECT count(*) FROM track_points") > stored_while_full; }));
   metrics = Http(port(), "GET", "/metrics").body;
   EXPECT_EQ(Metric(metrics, "campos_db_write_failing"), 0) << metrics;
@@ -457,14 +456,15 @@ TEST_F(LiveTest, AMissingV4l2DeviceFailsAloneWithAClearError) {
   const std::int64_t id = CreateCamera("usb", "/dev/video9");
   ASSERT_GT(id, 0);
   json st;
-  ASSERT_TRUE(WaitFor([&] {
+  ASSERT_TRUE(WaitForService([&] {
     st = Status(id);
     return st["state"] == "failed" || st["state"] == "reconnecting";
   })) << st.dump();
   EXPECT_THAT(st["last_error"].get<std::string>(), HasSubstr("/dev/video9"));
   // The other cameras go on.
   const long before = Status(1)["frames_processed"].get<long>();
-  EXPECT_TRUE(WaitFor([&] { return Status(1)["frames_processed"].get<long>() > before + 20; }));
+  EXPECT_TRUE(
+      WaitForService([&] { return Status(1)["frames_processed"].get<long>() > before + 20; }));
   EXPECT_EQ(Status(1)["state"], "streaming");
 }
 

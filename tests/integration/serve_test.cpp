@@ -235,7 +235,9 @@ TEST_F(ServeTest, EveryEndpointRefusesBadInputWithAProblemAndChangesNothing) {
   };
   int operations = 0;
   int requests = 0;
-  for (const auto& [path, item] : doc["paths"].items()) {
+  for (const auto& [path_key, item] : doc["paths"].items()) {
+    // A plain variable: clang 14 does not let a lambda capture a structured binding.
+    const std::string& path = path_key;
     for (const auto& [method, op] : item.items()) {
       if (method == "parameters") continue;
       std::string upper = method;

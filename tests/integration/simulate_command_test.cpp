@@ -20,7 +20,9 @@
 #include <sstream>
 
 #include "tests/support/campos_process.hpp"
+#include "tests/support/read_file.hpp"
 #include "tests/support/temp_dir.hpp"
+#include "tests/support/test_paths.hpp"
 
 namespace campos::testing {
 namespace {
@@ -36,13 +38,6 @@ std::vector<std::string> Args(const std::string& out, std::vector<std::string> e
   a.insert(a.end(), kSmall.begin(), kSmall.end());
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
-}
-
-std::string Read(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 std::vector<std::vector<double>> Rows(const std::string& path, bool header = false) {
@@ -69,7 +64,7 @@ TEST(SimulateCommand, WritesVideosCalibrationsAndGroundTruth) {
   EXPECT_THAT(r.output, HasSubstr("simulate ["));  // the progress bar
 
   // site.json: the bounds and, per camera, its files and a calibration JSON.
-  json site = json::parse(Read(out + "/site.json"), nullptr, false);
+  json site = json::parse(ReadFile(out + "/site.json"), nullptr, false);
   ASSERT_FALSE(site.is_discarded());
   EXPECT_EQ(site["version"], 1);
   EXPECT_EQ(site["site"]["min_m"], json::array({0.0, 0.0}));
@@ -163,7 +158,7 @@ TEST(SimulateCommand, WritesVideosCalibrationsAndGroundTruth) {
 
   // gt/world.csv: a header, then frame,id,x,y,height; 3 people at frame 1, on the site.
   const auto world = Rows(out + "/gt/world.csv", true);
-  EXPECT_THAT(Read(out + "/gt/world.csv"), ::testing::StartsWith("frame,id,x,y,height\n"));
+  EXPECT_THAT(ReadFile(out + "/gt/world.csv"), ::testing::StartsWith("frame,id,x,y,height\n"));
   int at_first = 0;
   std::set<int> ids;
   for (const auto& v : world) {
@@ -197,7 +192,8 @@ TEST(SimulateCommand, SceneFileReproducesTheRun) {
       {"simulate", "--out", dir.File("b"), "--scene", dir.File("a/scene.json"), "--images"});
   ASSERT_EQ(b.exit_code, 0) << b.output;
   for (const char* f : {"gt/cam1.txt", "gt/cam2.txt", "gt/world.csv", "site.json"}) {
-    EXPECT_EQ(Read(dir.File(std::string("a/") + f)), Read(dir.File(std::string("b/") + f))) << f;
+    EXPECT_EQ(ReadFile(dir.File(std::string("a/") + f)), ReadFile(dir.File(std::string("b/") + f)))
+        << f;
   }
   cv::Mat fa = cv::imread(dir.File("a/cam2/000013.png"));
   cv::Mat fb = cv::imread(dir.File("b/cam2/000013.png"));
@@ -205,7 +201,7 @@ TEST(SimulateCommand, SceneFileReproducesTheRun) {
   EXPECT_EQ(cv::norm(fa, fb, cv::NORM_INF), 0) << "the same pixels";
   RunResult c = RunCampos(Args(dir.File("c"), {"--images", "--seed", "8"}));
   ASSERT_EQ(c.exit_code, 0) << c.output;
-  EXPECT_NE(Read(dir.File("a/gt/world.csv")), Read(dir.File("c/gt/world.csv")));
+  EXPECT_NE(ReadFile(dir.File("a/gt/world.csv")), ReadFile(dir.File("c/gt/world.csv")));
 }
 
 // A scene file of our own: explicit cameras (one from a calibration JSON, one placed by position
@@ -214,7 +210,7 @@ TEST(SimulateCommand, ReadsASceneFileAndNamesItsFaults) {
   TempDir dir;
   RunResult first = RunCampos(Args(dir.File("first"), {"--images", "--seconds", "0.3"}));
   ASSERT_EQ(first.exit_code, 0) << first.output;
-  json site = json::parse(Read(dir.File("first/site.json")));
+  json site = json::parse(ReadFile(dir.File("first/site.json")));
   json scene = {
       {"seed", 3},
       {"fps", 5},
@@ -237,7 +233,7 @@ TEST(SimulateCommand, ReadsASceneFileAndNamesItsFaults) {
   RunResult r =
       RunCampos({"simulate", "--out", dir.File("mine"), "--scene", dir.File("scene.json")});
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  json mine = json::parse(Read(dir.File("mine/site.json")));
+  json mine = json::parse(ReadFile(dir.File("mine/site.json")));
   ASSERT_EQ(mine["cameras"].size(), 2u);
   EXPECT_EQ(mine["cameras"][0]["name"], "gate");
   EXPECT_EQ(mine["cameras"][0]["calibration"]["camera_from_world"],
@@ -334,7 +330,7 @@ namespace {
 TEST(SimulateStream, WritesRawFramesUntilTheReaderLeaves) {
   TempDir dir;
   const std::string out = dir.File("live");
-  const std::string command = std::string(CAMPOS_BINARY) + " simulate --out '" + out +
+  const std::string command = CamposBinary() + " simulate --out '" + out +
                               "' --cameras 2 --size 32x24 --fps 20 --seconds 2 --stream cam2";
   FILE* pipe = popen(command.c_str(), "r");
   ASSERT_NE(pipe, nullptr);
@@ -349,7 +345,7 @@ TEST(SimulateStream, WritesRawFramesUntilTheReaderLeaves) {
   const auto [lo, hi] = std::minmax_element(frames.begin(), frames.begin() + frame_bytes);
   EXPECT_GT(*hi - *lo, 20);
 
-  json site = json::parse(Read(out + "/site.json"));
+  json site = json::parse(ReadFile(out + "/site.json"));
   ASSERT_EQ(site["cameras"].size(), 2u);
   EXPECT_EQ(site["cameras"][1]["name"], "cam2");
   EXPECT_EQ(site["cameras"][1]["video"], "-");

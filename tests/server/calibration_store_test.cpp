@@ -11,6 +11,7 @@
 
 #include "server/camera_store.hpp"
 #include "server/migrations.hpp"
+#include "tests/support/database_count.hpp"
 #include "tests/support/memory_calibration_repository.hpp"
 #include "tests/support/memory_camera_repository.hpp"
 #include "tests/support/temp_dir.hpp"
@@ -34,14 +35,14 @@ Calibration MakeCalibration(double focal_px) {
   return c;
 }
 
-class Fixture {
+class CalibrationStoreFixture {
  public:
-  virtual ~Fixture() = default;
+  virtual ~CalibrationStoreFixture() = default;
   virtual api::CameraRepository* cameras() = 0;
   virtual api::CalibrationRepository* repo() = 0;
 };
 
-class MemoryFixture : public Fixture {
+class MemoryCalibrationStoreFixture : public CalibrationStoreFixture {
  public:
   api::CameraRepository* cameras() override { return &cameras_; }
   api::CalibrationRepository* repo() override { return &repo_; }
@@ -51,9 +52,9 @@ class MemoryFixture : public Fixture {
   testing::MemoryCalibrationRepository repo_{&cameras_};
 };
 
-class SqliteFixture : public Fixture {
+class SqliteCalibrationStoreFixture : public CalibrationStoreFixture {
  public:
-  SqliteFixture() {
+  SqliteCalibrationStoreFixture() {
     auto db = Database::Open(dir_.File("calibrations.db"));
     EXPECT_TRUE(db.ok()) << db.status().message();
     db_ = std::move(db).value();
@@ -75,13 +76,13 @@ class SqliteFixture : public Fixture {
   std::unique_ptr<SqliteCalibrationStore> store_;
 };
 
-struct FixtureFactory {
+struct CalibrationStoreFactory {
   std::string name;
-  std::function<std::unique_ptr<Fixture>()> make;
+  std::function<std::unique_ptr<CalibrationStoreFixture>()> make;
 };
-void PrintTo(const FixtureFactory& f, std::ostream* os) { *os << f.name; }
+void PrintTo(const CalibrationStoreFactory& f, std::ostream* os) { *os << f.name; }
 
-class CalibrationRepositoryContract : public ::testing::TestWithParam<FixtureFactory> {
+class CalibrationRepositoryContract : public ::testing::TestWithParam<CalibrationStoreFactory> {
  protected:
   void SetUp() override { fixture_ = GetParam().make(); }
   api::CalibrationRepository& repo() { return *fixture_->repo(); }
@@ -109,7 +110,7 @@ class CalibrationRepositoryContract : public ::testing::TestWithParam<FixtureFac
     return n;
   }
 
-  std::unique_ptr<Fixture> fixture_;
+  std::unique_ptr<CalibrationStoreFixture> fixture_;
 };
 
 TEST_P(CalibrationRepositoryContract, VersionsIncreasePerCameraAndTheNewestIsActive) {
@@ -236,9 +237,14 @@ TEST_P(CalibrationRepositoryContract, ConcurrentAddsGetDistinctVersionsAndOneAct
 
 INSTANTIATE_TEST_SUITE_P(
     Implementations, CalibrationRepositoryContract,
-    ::testing::Values(FixtureFactory{"Memory", [] { return std::make_unique<MemoryFixture>(); }},
-                      FixtureFactory{"Sqlite", [] { return std::make_unique<SqliteFixture>(); }}),
-    [](const ::testing::TestParamInfo<FixtureFactory>& param) { return param.param.name; });
+    ::testing::Values(
+        CalibrationStoreFactory{"Memory",
+                                [] { return std::make_unique<MemoryCalibrationStoreFixture>(); }},
+        CalibrationStoreFactory{"Sqlite",
+                                [] { return std::make_unique<SqliteCalibrationStoreFixture>(); }}),
+    [](const ::testing::TestParamInfo<CalibrationStoreFactory>& param) {
+      return param.param.name;
+    });
 
 // --- SQLite only ---------------------------------------------------------------------------
 
@@ -257,13 +263,7 @@ std::unique_ptr<Opened> OpenMigrated(const std::string& path) {
   return out;
 }
 
-int Count(Database* db, const std::string& sql) {
-  auto stmt = db->Prepare(sql);
-  EXPECT_TRUE(stmt.ok()) << stmt.status().message();
-  auto row = stmt->Step();
-  EXPECT_TRUE(row.ok() && *row);
-  return static_cast<int>(stmt->ColumnInt(0));
-}
+using ::campos::testing::CountRows;
 
 TEST(SqliteCalibrationStore, DeletingTheCameraDeletesItsCalibrations) {
   testing::TempDir dir;
@@ -276,8 +276,8 @@ TEST(SqliteCalibrationStore, DeletingTheCameraDeletesItsCalibrations) {
   ASSERT_TRUE(store.Add(a, MakeCalibration(1100), "upload", "", true).ok());
   ASSERT_TRUE(store.Add(b, MakeCalibration(900), "upload", "", true).ok());
   ASSERT_TRUE(cameras.Delete(a).ok());
-  EXPECT_EQ(Count(o->db.get(),
-                  "SELECT count(*) FROM calibrations WHERE camera_id = " + std::to_string(a)),
+  EXPECT_EQ(CountRows(o->db.get(),
+                      "SELECT count(*) FROM calibrations WHERE camera_id = " + std::to_string(a)),
             0);
   EXPECT_EQ(store.History(a).status().code(), StatusCode::kNotFound);
   EXPECT_EQ(store.Active(b)->version, 1);  // the other camera's are kept

@@ -16,13 +16,13 @@ namespace {
 
 using engine::StatusCode;
 
-class Fixture {
+class CameraStoreFixture {
  public:
-  virtual ~Fixture() = default;
+  virtual ~CameraStoreFixture() = default;
   virtual api::CameraRepository* repo() = 0;
 };
 
-class MemoryFixture : public Fixture {
+class MemoryCameraStoreFixture : public CameraStoreFixture {
  public:
   api::CameraRepository* repo() override { return &repo_; }
 
@@ -30,9 +30,9 @@ class MemoryFixture : public Fixture {
   testing::MemoryCameraRepository repo_;
 };
 
-class SqliteFixture : public Fixture {
+class SqliteCameraStoreFixture : public CameraStoreFixture {
  public:
-  SqliteFixture() {
+  SqliteCameraStoreFixture() {
     auto db = Database::Open(dir_.File("cameras.db"));
     EXPECT_TRUE(db.ok()) << db.status().message();
     db_ = std::move(db).value();
@@ -49,13 +49,13 @@ class SqliteFixture : public Fixture {
   std::unique_ptr<SqliteCameraStore> store_;
 };
 
-struct FixtureFactory {
+struct CameraStoreFactory {
   std::string name;
-  std::function<std::unique_ptr<Fixture>()> make;
+  std::function<std::unique_ptr<CameraStoreFixture>()> make;
 };
-void PrintTo(const FixtureFactory& f, std::ostream* os) { *os << f.name; }
+void PrintTo(const CameraStoreFactory& f, std::ostream* os) { *os << f.name; }
 
-class CameraRepositoryContract : public ::testing::TestWithParam<FixtureFactory> {
+class CameraRepositoryContract : public ::testing::TestWithParam<CameraStoreFactory> {
  protected:
   void SetUp() override { fixture_ = GetParam().make(); }
   api::CameraRepository& repo() { return *fixture_->repo(); }
@@ -66,7 +66,7 @@ class CameraRepositoryContract : public ::testing::TestWithParam<FixtureFactory>
     return c.ok() ? *c : api::Camera{};
   }
 
-  std::unique_ptr<Fixture> fixture_;
+  std::unique_ptr<CameraStoreFixture> fixture_;
 };
 
 TEST_P(CameraRepositoryContract, CreateAssignsIdsAndTimestamps) {
@@ -208,9 +208,10 @@ TEST_P(CameraRepositoryContract, ConcurrentCreatesGetDistinctIds) {
 
 INSTANTIATE_TEST_SUITE_P(
     Implementations, CameraRepositoryContract,
-    ::testing::Values(FixtureFactory{"Memory", [] { return std::make_unique<MemoryFixture>(); }},
-                      FixtureFactory{"Sqlite", [] { return std::make_unique<SqliteFixture>(); }}),
-    [](const ::testing::TestParamInfo<FixtureFactory>& param) { return param.param.name; });
+    ::testing::Values(
+        CameraStoreFactory{"Memory", [] { return std::make_unique<MemoryCameraStoreFixture>(); }},
+        CameraStoreFactory{"Sqlite", [] { return std::make_unique<SqliteCameraStoreFixture>(); }}),
+    [](const ::testing::TestParamInfo<CameraStoreFactory>& param) { return param.param.name; });
 
 TEST(SqliteCameraStore, SurvivesReopening) {
   testing::TempDir dir;

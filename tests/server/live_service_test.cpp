@@ -16,6 +16,7 @@
 #include "tests/support/memory_calibration_repository.hpp"
 #include "tests/support/memory_camera_repository.hpp"
 #include "tests/support/temp_dir.hpp"
+#include "tests/support/wait_for.hpp"
 
 namespace campos::server {
 namespace {
@@ -23,15 +24,7 @@ namespace {
 using ::testing::HasSubstr;
 using Clock = std::chrono::steady_clock;
 
-bool WaitFor(const std::function<bool()>& fn,
-             std::chrono::seconds limit = std::chrono::seconds(180)) {
-  const auto deadline = Clock::now() + limit;
-  while (Clock::now() < deadline) {
-    if (fn()) return true;
-    std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  }
-  return false;
-}
+using ::campos::testing::WaitFor;
 
 class LiveServiceTest : public ::testing::Test {
  protected:

@@ -5,6 +5,7 @@
 
 #include <fstream>
 
+#include "tests/support/database_count.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace campos::server {
@@ -19,17 +20,11 @@ std::unique_ptr<Database> OpenOrDie(const std::string& path) {
   return std::move(db).value();
 }
 
-int Count(Database* db, const std::string& sql) {
-  auto stmt = db->Prepare(sql);
-  EXPECT_TRUE(stmt.ok()) << stmt.status().message();
-  auto row = stmt->Step();
-  EXPECT_TRUE(row.ok() && *row);
-  return static_cast<int>(stmt->ColumnInt(0));
-}
+using ::campos::testing::CountRows;
 
 bool TableExists(Database* db, const std::string& table) {
-  return Count(db, "SELECT count(*) FROM sqlite_master WHERE type='table' AND name='" + table +
-                       "'") == 1;
+  return CountRows(db, "SELECT count(*) FROM sqlite_master WHERE type='table' AND name='" + table +
+                           "'") == 1;
 }
 
 const std::vector<Migration> kTwo = {
@@ -46,7 +41,7 @@ TEST(Migrations, FreshFileGetsEveryMigrationInWalMode) {
   EXPECT_EQ(summary->to_version, 2);
   EXPECT_THAT(summary->applied, ElementsAre("0001_a", "0002_b"));
   EXPECT_TRUE(TableExists(db.get(), "a"));
-  EXPECT_EQ(Count(db.get(), "SELECT count(*) FROM b"), 1);
+  EXPECT_EQ(CountRows(db.get(), "SELECT count(*) FROM b"), 1);
   auto mode = db->Prepare("PRAGMA journal_mode");
   ASSERT_TRUE(mode->Step().ok());
   EXPECT_EQ(mode->ColumnText(0), "wal");
@@ -64,7 +59,8 @@ TEST(Migrations, RerunAppliesNothing) {
   EXPECT_EQ(summary->from_version, 2);
   EXPECT_EQ(summary->to_version, 2);
   EXPECT_TRUE(summary->applied.empty());
-  EXPECT_EQ(Count(db.get(), "SELECT count(*) FROM b"), 1);  // the seed row was not inserted again
+  EXPECT_EQ(CountRows(db.get(), "SELECT count(*) FROM b"),
+            1);  // the seed row was not inserted again
 }
 
 TEST(Migrations, AppliesOnlyTheNewOnes) {
@@ -166,9 +162,9 @@ TEST(Migrations, CamerasFromBeforeTheOptionsGetTheDefaults) {
                        "('old', 'sim://demo', 1, 1)")
                   .ok());
   ASSERT_TRUE(ApplyMigrations(db.get(), builtin).ok());
-  EXPECT_EQ(Count(db.get(),
-                  "SELECT count(*) FROM cameras WHERE options = "
-                  "'{\"model\":\"ours\",\"shadow\":\"both\",\"grey\":false}'"),
+  EXPECT_EQ(CountRows(db.get(),
+                      "SELECT count(*) FROM cameras WHERE options = "
+                      "'{\"model\":\"ours\",\"shadow\":\"both\",\"grey\":false}'"),
             1);
 }
 

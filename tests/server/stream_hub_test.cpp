@@ -13,6 +13,7 @@
 
 #include "server/http_server.hpp"
 #include "server/log.hpp"
+#include "tests/support/wait_for.hpp"
 #include "tests/support/ws_client.hpp"
 
 namespace campos::server {
@@ -56,15 +57,7 @@ std::vector<long> Ids(const json& positions) {
   return ids;
 }
 
-template <typename Predicate>
-bool WaitFor(Predicate predicate, milliseconds deadline = kDeadline) {
-  auto end = std::chrono::steady_clock::now() + deadline;
-  while (!predicate()) {
-    if (std::chrono::steady_clock::now() > end) return false;
-    std::this_thread::sleep_for(milliseconds(2));
-  }
-  return true;
-}
+using ::campos::testing::WaitFor;
 
 // ---- The hub alone, with the transport played by the test ----
 

@@ -63,15 +63,15 @@ struct Q {
   api::TrackQuery q;
 };
 
-class Fixture {
+class TrackStoreFixture {
  public:
-  virtual ~Fixture() = default;
+  virtual ~TrackStoreFixture() = default;
   virtual void Add(std::int64_t id, std::vector<api::TrackSample> points,
                    std::optional<std::int64_t> end_ms) = 0;
   virtual api::TrackRepository* repo() = 0;
 };
 
-class MemoryFixture : public Fixture {
+class MemoryTrackStoreFixture : public TrackStoreFixture {
  public:
   void Add(std::int64_t id, std::vector<api::TrackSample> points,
            std::optional<std::int64_t> end_ms) override {
@@ -83,9 +83,9 @@ class MemoryFixture : public Fixture {
   testing::MemoryTrackRepository repo_;
 };
 
-class SqliteFixture : public Fixture {
+class SqliteTrackStoreFixture : public TrackStoreFixture {
  public:
-  SqliteFixture() {
+  SqliteTrackStoreFixture() {
     auto db = Database::Open(dir_.File("tracks.db"));
     EXPECT_TRUE(db.ok()) << db.status().message();
     db_ = std::move(db).value();
@@ -121,13 +121,13 @@ class SqliteFixture : public Fixture {
   std::unique_ptr<SqliteTrackStore> store_;
 };
 
-struct FixtureFactory {
+struct TrackStoreFactory {
   std::string name;
-  std::function<std::unique_ptr<Fixture>()> make;
+  std::function<std::unique_ptr<TrackStoreFixture>()> make;
 };
-void PrintTo(const FixtureFactory& f, std::ostream* os) { *os << f.name; }
+void PrintTo(const TrackStoreFactory& f, std::ostream* os) { *os << f.name; }
 
-class TrackRepositoryContract : public ::testing::TestWithParam<FixtureFactory> {
+class TrackRepositoryContract : public ::testing::TestWithParam<TrackStoreFactory> {
  protected:
   // Three tracks:
   //   1: t 1000..5000 along y = 0, x = 0..4, camera 1, ended at 5500
@@ -156,7 +156,7 @@ class TrackRepositoryContract : public ::testing::TestWithParam<FixtureFactory> 
     return ids;
   }
 
-  std::unique_ptr<Fixture> fixture_;
+  std::unique_ptr<TrackStoreFixture> fixture_;
 };
 
 TEST_P(TrackRepositoryContract, ListsEveryTrackWithItsSummary) {
@@ -295,8 +295,9 @@ TEST_P(TrackRepositoryContract, UnknownTrackIsNotFound) {
 
 INSTANTIATE_TEST_SUITE_P(
     All, TrackRepositoryContract,
-    ::testing::Values(FixtureFactory{"Memory", [] { return std::make_unique<MemoryFixture>(); }},
-                      FixtureFactory{"Sqlite", [] { return std::make_unique<SqliteFixture>(); }}),
+    ::testing::Values(
+        TrackStoreFactory{"Memory", [] { return std::make_unique<MemoryTrackStoreFixture>(); }},
+        TrackStoreFactory{"Sqlite", [] { return std::make_unique<SqliteTrackStoreFixture>(); }}),
     [](const auto& param_info) { return param_info.param.name; });
 
 }  // namespace

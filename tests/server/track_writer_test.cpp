@@ -13,6 +13,7 @@
 
 #include "server/migrations.hpp"
 #include "tests/support/temp_dir.hpp"
+#include "tests/support/wait_for.hpp"
 
 namespace campos::server {
 namespace {
@@ -31,15 +32,7 @@ TrackPoint Point(std::int64_t track, std::int64_t t, double x = 1, double y = 2)
   return {track, t, x, y, 0.1, 0.0, 0.1, 1.8, {1, 3}};
 }
 
-// Waits for `condition` with a generous deadline: timings never gate these tests.
-bool WaitFor(const std::function<bool()>& condition) {
-  auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
-  while (std::chrono::steady_clock::now() < deadline) {
-    if (condition()) return true;
-    std::this_thread::sleep_for(Ms(5));
-  }
-  return condition();
-}
+using ::campos::testing::WaitFor;
 
 class TrackWriterTest : public ::testing::Test {
  protected:

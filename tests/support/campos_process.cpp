@@ -8,6 +8,8 @@
 #include <cstring>
 #include <regex>
 
+#include "tests/support/test_paths.hpp"
+
 extern char** environ;
 
 namespace campos::testing {
@@ -27,7 +29,7 @@ std::pair<pid_t, int> Spawn(const std::vector<std::string>& args,
   }
   for (const auto& [k, v] : env) env_strings.push_back(k + "=" + v);
   std::vector<char*> argv;
-  std::string binary = CAMPOS_BINARY;
+  std::string binary = CamposBinary();
   argv.push_back(binary.data());
   std::vector<std::string> copy = args;
   for (auto& a : copy) argv.push_back(a.data());
@@ -100,7 +102,7 @@ std::unique_ptr<CamposServer> CamposServer::Start(const std::string& db_path,
   std::unique_ptr<CamposServer> server(new CamposServer());
   auto [pid, fd] = Spawn(args, env);
   if (pid < 0) {
-    if (failure) *failure = "cannot start " + std::string(CAMPOS_BINARY);
+    if (failure) *failure = "cannot start " + CamposBinary();
     return nullptr;
   }
   server->pid_ = pid;

@@ -1,6 +1,6 @@
 // Runs the real `campos` binary for integration tests: a server on a free loopback port with its
 // log captured, or a command run to completion. The binary's path comes from the build
-// (CAMPOS_BINARY). Not thread-safe, except the log capture inside.
+// (test_paths.hpp). Not thread-safe, except the log capture inside.
 #pragma once
 
 #include <sys/types.h>

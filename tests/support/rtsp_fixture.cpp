@@ -11,6 +11,8 @@
 #include <thread>
 #include <vector>
 
+#include "tests/support/test_paths.hpp"
+
 namespace campos::testing {
 namespace {
 
@@ -81,7 +83,7 @@ bool RtspServer::Launch(int port, std::string* failure) {
   };
   int fds[2];
   if (pipe2(fds, O_CLOEXEC) != 0) return fail("pipe failed");
-  std::string binary = CAMPOS_RTSP_SERVER;
+  std::string binary = RtspServerBinary();
   std::vector<std::string> args = {binary, std::to_string(port), path_};
   if (!file_.empty()) args.push_back(file_);
   std::vector<char*> argv;

@@ -1,7 +1,7 @@
 // A real RTSP server for tests: tests/support/rtsp_server (gst-rtsp-server) run as a child
 // process on 127.0.0.1, serving a live test pattern (768x576, 25 fps, H.264) or a file. It can be
 // killed (SIGKILL, as a crashing camera) and restarted on the same port. The binary's path comes
-// from the build (CAMPOS_RTSP_SERVER). Not thread-safe.
+// from the build (test_paths.hpp). Not thread-safe.
 #pragma once
 
 #include <sys/types.h>

@@ -17,17 +17,14 @@
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
 
+#include "tests/support/matchers.hpp"
+
 namespace campos::engine::calib {
 namespace {
 
 using ::testing::HasSubstr;
 
-MATCHER_P2(IsNearPoint, expected, tolerance,
-           "is within " + ::testing::PrintToString(tolerance) + " of the expected point") {
-  const double d = (arg - expected).norm();
-  *result_listener << "distance " << d;
-  return d <= tolerance;
-}
+using ::campos::testing::IsNearPoint;
 
 // A 1280x720 camera 4 m above the ground at (1, -8), looking at the world origin.
 CameraModel MakeCamera(const Distortion& distortion) {

@@ -16,6 +16,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "engine/calib/import.hpp"
+#include "tests/support/test_paths.hpp"
 
 namespace campos::engine::calib {
 namespace {
@@ -24,7 +25,7 @@ using ::testing::ElementsAre;
 using ::testing::HasSubstr;
 using ::testing::IsEmpty;
 
-const std::string kDir = CAMPOS_TEST_DATA "/calib/chessboard/";
+const std::string kDir = campos::testing::TestDataDir() + "/calib/chessboard/";
 const int kPhotoNumbers[] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 11, 12, 13, 14};  // no left10.jpg
 
 std::vector<cv::Mat> LoadPhotos() {

@@ -4,6 +4,7 @@
 // each with a message naming what is wrong. Fixtures: tests/data/calib (see SOURCE.md there).
 #include "engine/calib/import.hpp"
 #include "engine/calib/points_solver.hpp"
+#include "tests/support/test_paths.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -17,20 +18,16 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/read_file.hpp"
+
 namespace campos::engine::calib {
 namespace {
 
+using ::campos::testing::ReadFile;
+
 using ::testing::HasSubstr;
 
-const std::string kData = CAMPOS_TEST_DATA "/calib/";
-
-std::string Read(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  EXPECT_TRUE(in.good()) << "cannot read " << path;
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+const std::string kData = campos::testing::TestDataDir() + "/calib/";
 
 std::string PetsView(int view) {
   char name[32];
@@ -40,7 +37,7 @@ std::string PetsView(int view) {
 
 Calibration ImportPetsOrDie(int view) {
   const std::string name = PetsView(view);
-  auto c = ImportTsaiXml(Read(kData + "pets2009/" + name), name);
+  auto c = ImportTsaiXml(ReadFile(kData + "pets2009/" + name), name);
   EXPECT_TRUE(c.ok()) << c.status().message();
   return c.ok() ? *c : Calibration{};
 }
@@ -48,7 +45,7 @@ Calibration ImportPetsOrDie(int view) {
 // The numeric rows of a CSV whose comment lines start with '#'.
 std::vector<std::vector<double>> ReadCsv(const std::string& path) {
   std::vector<std::vector<double>> rows;
-  std::istringstream in(Read(path));
+  std::istringstream in(ReadFile(path));
   std::string line;
   while (std::getline(in, line)) {
     if (line.empty() || line[0] == '#') continue;
@@ -65,7 +62,7 @@ std::vector<std::vector<double>> ReadCsv(const std::string& path) {
 // Tsai (PETS 2009)
 
 TEST(TsaiImport, ParametersOfView001) {
-  auto p = ParseTsaiXml(Read(kData + "pets2009/View_001.xml"), "View_001.xml");
+  auto p = ParseTsaiXml(ReadFile(kData + "pets2009/View_001.xml"), "View_001.xml");
   ASSERT_TRUE(p.ok()) << p.status().message();
   EXPECT_EQ(p->width, 768);
   EXPECT_EQ(p->height, 576);
@@ -304,8 +301,8 @@ Result<Calibration> ImportWildtrack(int view, const std::string& intrinsic_folde
   options.image_size = cv::Size(1920, 1080);
   options.intrinsics_name = "intr_" + cam + ".xml";
   options.extrinsics_name = "extr_" + cam + ".xml";
-  return ImportOpenCv(Read(kData + "wildtrack/" + intrinsic_folder + "/intr_" + cam + ".xml"),
-                      Read(kData + "wildtrack/extrinsic/extr_" + cam + ".xml"), options);
+  return ImportOpenCv(ReadFile(kData + "wildtrack/" + intrinsic_folder + "/intr_" + cam + ".xml"),
+                      ReadFile(kData + "wildtrack/extrinsic/extr_" + cam + ".xml"), options);
 }
 
 TEST(OpenCvImport, WildtrackSevenCamerasAreSane) {
@@ -384,7 +381,7 @@ std::vector<Person> ReadAnnotations(const std::string& text) {
 // box of frame 0, back-projected to Z = 0, lands near the person's annotated ground position (the
 // dataset README's baseline: 7-12 cm median per view), and the position projects near the foot.
 TEST(OpenCvImport, WildtrackAnnotatedPeopleLandWhereTheyStand) {
-  const auto people = ReadAnnotations(Read(kData + "wildtrack/00000000.json"));
+  const auto people = ReadAnnotations(ReadFile(kData + "wildtrack/00000000.json"));
   ASSERT_GT(people.size(), 10u);
   for (int view = 0; view < 7; ++view) {
     auto c = ImportWildtrack(view, "intrinsic_zero");
@@ -429,7 +426,7 @@ TEST(OpenCvImport, WildtrackAnnotatedPeopleLandWhereTheyStand) {
 // (scripts/bench-calib), so the bounds here are those of this data, not of the solver (which
 // recovers synthetic poses to 1e-6, points_solver_test.cpp).
 TEST(OpenCvImport, WildtrackPnPFromFootPointsRecoversTheGivenPose) {
-  const auto people = ReadAnnotations(Read(kData + "wildtrack/00000000.json"));
+  const auto people = ReadAnnotations(ReadFile(kData + "wildtrack/00000000.json"));
   for (int view = 0; view < 7; ++view) {
     auto c = ImportWildtrack(view, "intrinsic_zero");
     ASSERT_TRUE(c.ok()) << c.status().message();
@@ -462,7 +459,7 @@ TEST(OpenCvImport, WildtrackPnPFromFootPointsRecoversTheGivenPose) {
 TEST(OpenCvImport, OpenCvSampleYaml) {
   OpenCvImportOptions options;
   options.intrinsics_name = "left_intrinsics.yml";
-  auto c = ImportOpenCv(Read(kData + "chessboard/left_intrinsics.yml"), "", options);
+  auto c = ImportOpenCv(ReadFile(kData + "chessboard/left_intrinsics.yml"), "", options);
   ASSERT_TRUE(c.ok()) << c.status().message();
   const CameraModel& cam = c->camera;
   EXPECT_EQ(cam.image_size, cv::Size(640, 480));  // from image_width, image_height
@@ -483,7 +480,7 @@ TEST(OpenCvImport, OpenCvSampleYaml) {
 
   // The image size passed in overrides the file's.
   options.image_size = cv::Size(1280, 960);
-  auto resized = ImportOpenCv(Read(kData + "chessboard/left_intrinsics.yml"), "", options);
+  auto resized = ImportOpenCv(ReadFile(kData + "chessboard/left_intrinsics.yml"), "", options);
   ASSERT_TRUE(resized.ok());
   EXPECT_EQ(resized->camera.image_size, cv::Size(1280, 960));
 }
@@ -547,8 +544,8 @@ TEST(OpenCvImport, AcceptsYamlWithoutHeaderAndSequences) {
   EXPECT_TRUE(c->camera.rotation.isApprox(RotationZ(0.5)));
   EXPECT_TRUE(c->camera.translation.isApprox(Eigen::Vector3d(100, 200, 300)));
   // A byte order mark before an XML text.
-  auto bom = ImportOpenCv("\xEF\xBB\xBF" + Read(kData + "wildtrack/intrinsic_zero/intr_CVLab1.xml"),
-                          "", options);
+  auto bom = ImportOpenCv(
+      "\xEF\xBB\xBF" + ReadFile(kData + "wildtrack/intrinsic_zero/intr_CVLab1.xml"), "", options);
   ASSERT_TRUE(bom.ok()) << bom.status().message();
   EXPECT_DOUBLE_EQ(bom->camera.intrinsics.fx, 1743.4478759765625);
 }

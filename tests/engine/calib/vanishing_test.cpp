@@ -14,6 +14,8 @@
 #include <Eigen/LU>
 #include <Eigen/SVD>
 
+#include "tests/support/matchers.hpp"
+
 namespace campos::engine::calib {
 namespace {
 
@@ -24,12 +26,7 @@ constexpr int kWidth = 1280;
 constexpr int kHeight = 720;
 const Eigen::Vector2d kImageCentre((kWidth - 1) / 2.0, (kHeight - 1) / 2.0);
 
-MATCHER_P2(IsNearPoint, expected, tolerance,
-           "is within " + ::testing::PrintToString(tolerance) + " of the expected point") {
-  const double distance = (arg - expected).norm();
-  *result_listener << "at distance " << distance;
-  return distance <= tolerance;
-}
+using ::campos::testing::IsNearPoint;
 
 // The angle of the rotation between two rotations, degrees, accurate near zero:
 // atan2(|vee(D - D^T)| / 2, (trace(D) - 1) / 2) with D = b a^T. (RotationAngleDegrees takes the

@@ -1,6 +1,7 @@
 // The MOT evaluator reproduces py-motmetrics and TrackEval on real files, and known answers on
 // hand-built cases.
 #include "engine/eval/mot_metrics.hpp"
+#include "tests/support/test_paths.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -8,15 +9,12 @@
 #include <fstream>
 #include <sstream>
 
+#include "tests/support/read_file.hpp"
+
 namespace campos::engine::eval {
 namespace {
 
-std::string Read(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using ::campos::testing::ReadFile;
 
 std::vector<MotBox> ParseOrDie(const std::string& text) {
   auto boxes = ParseMot(text);
@@ -25,9 +23,9 @@ std::vector<MotBox> ParseOrDie(const std::string& text) {
 }
 
 TEST(MotMetrics, TudCampusMatchesPyMotmetricsAndTrackEval) {
-  const std::string dir = CAMPOS_TEST_DATA "/metrics/";
-  auto gt = ParseOrDie(Read(dir + "gt.txt"));
-  auto pred = ParseOrDie(Read(dir + "test.txt"));
+  const std::string dir = campos::testing::TestDataDir() + "/metrics/";
+  auto gt = ParseOrDie(ReadFile(dir + "gt.txt"));
+  auto pred = ParseOrDie(ReadFile(dir + "test.txt"));
   ASSERT_EQ(gt.size(), 359u);
   ASSERT_EQ(pred.size(), 222u);
   MotMetrics m = EvaluateMot(gt, pred, 0.5);

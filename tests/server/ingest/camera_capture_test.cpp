@@ -11,6 +11,7 @@
 
 #include "tests/server/ingest/test_video.hpp"
 #include "tests/support/temp_dir.hpp"
+#include "tests/support/wait_for.hpp"
 
 namespace campos::server::ingest {
 namespace {
@@ -20,16 +21,7 @@ using ::testing::HasSubstr;
 using ::testing::Not;
 using Clock = std::chrono::steady_clock;
 
-// Polls `done` until it holds or `limit` passes (generous: these machines are shared).
-template <typename Predicate>
-bool WaitFor(Predicate done, std::chrono::seconds limit = std::chrono::seconds(30)) {
-  auto deadline = Clock::now() + limit;
-  while (!done()) {
-    if (Clock::now() > deadline) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  return true;
-}
+using ::campos::testing::WaitFor;
 
 // What the fake sources do, shared with the test. Thread-safe.
 struct Script {

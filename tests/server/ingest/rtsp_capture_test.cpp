@@ -7,6 +7,7 @@
 
 #include "server/ingest/camera_capture.hpp"
 #include "tests/support/rtsp_fixture.hpp"
+#include "tests/support/wait_for.hpp"
 
 namespace campos::server::ingest {
 namespace {
@@ -14,15 +15,7 @@ namespace {
 using api::CameraState;
 using Clock = std::chrono::steady_clock;
 
-template <typename Predicate>
-bool WaitFor(Predicate done, std::chrono::seconds limit) {
-  auto deadline = Clock::now() + limit;
-  while (!done()) {
-    if (Clock::now() > deadline) return false;
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-  }
-  return true;
-}
+using ::campos::testing::WaitFor;
 
 TEST(RtspCaptureTest, ReconnectsWhenTheServerIsKilledAndRestarted) {
   std::string failure;
