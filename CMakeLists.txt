@@ -1,4 +1,23 @@
 cmake_minimum_required(VERSION 3.25)
+
+# The compiler cache (Debian's ccache, installed by scripts/setup), when found: a second build of
+# the same sources, in any build folder of any clone, takes its objects from the cache. base_dir
+# makes the compilations' paths relative to the checkout and nohashdir leaves the build folder out
+# of the key, so that clones in other folders share the cache (tests/support/test_paths.cpp is the
+# one file that names absolute paths). Set before project(), so that every language of the build,
+# C included, goes through it.
+option(CAMPOS_CCACHE "Compile through ccache when it is installed" ON)
+if(CAMPOS_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(CAMPOS_CCACHE_PROGRAM ccache)
+  if(CAMPOS_CCACHE_PROGRAM)
+    set(campos_launcher ${CMAKE_COMMAND} -E env
+        CCACHE_BASEDIR=${CMAKE_SOURCE_DIR} CCACHE_NOHASHDIR=1
+        ${CAMPOS_CCACHE_PROGRAM})
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${campos_launcher})
+    set(CMAKE_C_COMPILER_LAUNCHER ${campos_launcher})
+  endif()
+endif()
+
 project(campos VERSION 0.1.0 DESCRIPTION "Camera positioning service" LANGUAGES CXX)
 
 set(CMAKE_CXX_STANDARD 20)
@@ -51,17 +70,20 @@ if(CAMPOS_SANITIZE)
     # <regex> (a known false positive). The release build keeps the warning, as an error.
     add_compile_options(-Wno-maybe-uninitialized)
   endif()
-  if("thread" IN_LIST campos_sanitizers)
+  if("thread" IN_LIST campos_sanitizers AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
     # g++ 12 warns that TSan does not model std::atomic_thread_fence, which Asio uses around
     # handler memory; Asio's mutexes, which order the shared state, are modelled.
     add_compile_options(-Wno-tsan)
   endif()
 endif()
 
+# libFuzzer's coverage feedback comes from the libraries the fuzz targets run, the engine's and
+# the API's, not only from the targets' own files (those link with -fsanitize=fuzzer, which adds
+# libFuzzer's main: tests/fuzz). engine/ and api/ add this to their targets; the server and the
+# tests, which no fuzz target runs, are left without it.
+set(CAMPOS_FUZZ_COVERAGE "")
 if(CAMPOS_BUILD_FUZZ)
-  # libFuzzer's coverage feedback comes from every library of ours, not only the fuzz targets'
-  # own files (those link with -fsanitize=fuzzer, which adds libFuzzer's main: tests/fuzz).
-  add_compile_options(-fsanitize=fuzzer-no-link)
+  set(CAMPOS_FUZZ_COVERAGE -fsanitize=fuzzer-no-link)
 endif()
 
 # The version, generated once so that the engine, the API and the CLI agree.

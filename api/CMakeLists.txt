@@ -18,6 +18,8 @@ add_library(campos_api
   vanishing_json.cpp
 )
 add_library(campos::api ALIAS campos_api)
+# libFuzzer's coverage (the asan preset): every fuzz target runs the API.
+target_compile_options(campos_api PRIVATE ${CAMPOS_FUZZ_COVERAGE})
 target_link_libraries(campos_api
   PUBLIC campos::engine nlohmann_json::nlohmann_json
   PRIVATE campos_warnings)

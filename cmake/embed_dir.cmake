@@ -16,4 +16,4 @@ foreach(file IN LISTS files)
   endif()
 endforeach()
 campos_embed_lookup(OUTPUT "${OUTPUT}" FUNCTION "${FUNCTION}" BASE "${DIR}" FILES ${files}
-                    SOURCE "cmake/embed_dir.cmake from ${DIR}")
+                    SOURCE "cmake/embed_dir.cmake from the built dashboard")

@@ -47,10 +47,20 @@ if(CAMPOS_SANITIZE MATCHES "thread")
   set_property(SOURCE detect/vibe.cpp detect/blobs.cpp detect/shadow.cpp sim/renderer.cpp
                APPEND PROPERTY COMPILE_OPTIONS "-fno-sanitize=thread")
 endif()
+# libFuzzer's coverage (CAMPOS_FUZZ_COVERAGE, the asan preset), but for the per-pixel loops and
+# the renderer, which no fuzz target reaches and the other tests run for many frames.
+target_compile_options(campos_engine PRIVATE ${CAMPOS_FUZZ_COVERAGE})
+if(CAMPOS_FUZZ_COVERAGE)
+  set_property(SOURCE detect/vibe.cpp detect/blobs.cpp detect/shadow.cpp sim/renderer.cpp
+               APPEND PROPERTY COMPILE_OPTIONS "-fno-sanitize=fuzzer-no-link")
+endif()
 add_library(campos::engine ALIAS campos_engine)
 target_include_directories(campos_engine PUBLIC
   ${PROJECT_SOURCE_DIR}
   ${CMAKE_BINARY_DIR}/generated)
+# The OpenCV modules the engine computes with. Not videoio or imgcodecs: the engine reads no files
+# or streams, and those two bring some 240 shared libraries (FFmpeg, GStreamer, GDAL) that every
+# program linking them loads at its start (0.3 s, and 0.5 s under AddressSanitizer, per test).
 target_link_libraries(campos_engine
-  PUBLIC ${OpenCV_LIBS} Eigen3::Eigen
+  PUBLIC opencv_core opencv_imgproc opencv_video opencv_calib3d Eigen3::Eigen
   PRIVATE campos_warnings)

@@ -22,8 +22,18 @@ campos_embed_files(
 
 # The dashboard (web/), built with Vite into the build tree, then embedded: the binary serves it at
 # / and needs no folder beside it. Without CAMPOS_BUILD_WEB a one-line page says so.
+# CAMPOS_WEB_DIST takes a dashboard another build folder has built (scripts/test gives the
+# sanitizer builds the release build's, which then need no Node.js and no second Vite build).
+set(CAMPOS_WEB_DIST "" CACHE PATH
+    "A built dashboard (a Vite output folder with index.html) to embed instead of building web/")
 set(web_dist ${CMAKE_BINARY_DIR}/web/dist)
-if(CAMPOS_BUILD_WEB)
+if(CAMPOS_WEB_DIST)
+  if(NOT EXISTS ${CAMPOS_WEB_DIST}/index.html)
+    message(FATAL_ERROR "CAMPOS_WEB_DIST: ${CAMPOS_WEB_DIST}/index.html does not exist; build the "
+                        "dashboard there first (for example the release preset's build/release/web/dist)")
+  endif()
+  set(web_dist ${CAMPOS_WEB_DIST})
+elseif(CAMPOS_BUILD_WEB)
   set(web_dir ${PROJECT_SOURCE_DIR}/web)
   set(web_inputs
     index.html package.json package-lock.json tsconfig.json vite.config.ts
@@ -87,8 +97,15 @@ add_library(campos_server
   ${CMAKE_BINARY_DIR}/generated/server/web_files.cpp
 )
 add_library(campos::server ALIAS campos_server)
+# The embedded files are string literals longer than the 65536 characters the standard asks
+# compilers to support; g++ and clang take them, and clang's -Wpedantic says so.
+set_source_files_properties(
+  ${CMAKE_BINARY_DIR}/generated/server/migrations_embedded.cpp
+  ${CMAKE_BINARY_DIR}/generated/server/demo_files.cpp
+  ${CMAKE_BINARY_DIR}/generated/server/web_files.cpp
+  PROPERTIES COMPILE_OPTIONS -Wno-overlength-strings)
 target_link_libraries(campos_server
-  PUBLIC campos::api Boost::headers SQLite::SQLite3 Threads::Threads
+  PUBLIC campos::api opencv_videoio opencv_imgcodecs Boost::headers SQLite::SQLite3 Threads::Threads
   PRIVATE campos_warnings)
 # Beast/Asio: no deprecated interfaces, and a header-only build.
 target_compile_definitions(campos_server PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)

@@ -1,10 +1,72 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
+# Unity builds of the test programs: the files of each folder of tests/ compiled as one, so that
+# GoogleTest's, OpenCV's and nlohmann-json's templates are compiled once a folder, not once a file
+# (the test programs were half of each build's time). A folder's files must therefore not define
+# the same name twice in one namespace; a new file recompiles its folder only.
+option(CAMPOS_UNITY_TESTS "Compile each folder of the test programs as one file" ON)
+function(campos_unity_by_folder target)
+  if(NOT CAMPOS_UNITY_TESTS)
+    return()
+  endif()
+  get_target_property(sources ${target} SOURCES)
+  foreach(source IN LISTS sources)
+    get_filename_component(folder "${source}" DIRECTORY)
+    string(MAKE_C_IDENTIFIER "${folder}" group)
+    set_source_files_properties(${source} PROPERTIES UNITY_GROUP "${group}")
+  endforeach()
+  set_target_properties(${target} PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+endfunction()
+
+# A real RTSP server (gst-rtsp-server, in C) for the ingestion tests: tests/support/rtsp_server.c,
+# run by tests/support/rtsp_fixture.cpp.
+enable_language(C)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(GST_RTSP REQUIRED IMPORTED_TARGET gstreamer-rtsp-server-1.0)
+add_executable(rtsp_server support/rtsp_server.c)
+target_link_libraries(rtsp_server PRIVATE PkgConfig::GST_RTSP)
+target_compile_options(rtsp_server PRIVATE -Wall -Wextra -Werror)
+# The fixture stands in for a camera; it is not campos's code under test, so it is built without
+# the sanitizers (CAMPOS_SANITIZE) in every build. Under ThreadSanitizer the instrumented server,
+# its GStreamer threads uninstrumented, stalled when killed and started again under a camera.
+if(CAMPOS_SANITIZE)
+  target_compile_options(rtsp_server PRIVATE -fno-sanitize=all)
+  target_link_options(rtsp_server PRIVATE -fno-sanitize=all)
+endif()
+
+# The paths the build knows (the campos binary, the RTSP server, tests/data), compiled into one
+# small file: no other file's compilation then depends on where the checkout lies, and the
+# compiler cache serves them from one clone to the next.
+add_library(campos_test_paths STATIC support/test_paths.cpp)
+target_include_directories(campos_test_paths PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(campos_test_paths PRIVATE
+  CAMPOS_BINARY="$<TARGET_FILE:campos>"
+  CAMPOS_RTSP_SERVER="$<TARGET_FILE:rtsp_server>"
+  CAMPOS_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+target_link_libraries(campos_test_paths PRIVATE campos_warnings)
+
+# The helpers that drive real processes and sockets (the campos binary, the RTSP server, HTTP and
+# WebSocket clients), compiled once for the tests and the benchmarks that use them.
+add_library(campos_test_support STATIC
+  support/campos_process.cpp
+  support/http_client.cpp
+  support/rtsp_fixture.cpp
+  support/ws_client.cpp
+)
+target_link_libraries(campos_test_support
+  PUBLIC campos_test_paths Threads::Threads
+  PRIVATE nlohmann_json::nlohmann_json Boost::headers campos_warnings)
+# Beast is header-only: every file that includes it must see the same configuration as
+# campos_server's, or the linker mixes two versions of its templates (an ODR violation). PUBLIC:
+# the programs linking these helpers compile their own Beast code the same way.
+target_compile_definitions(campos_test_support PUBLIC BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
+# The programs the helpers run are built before anything that links them.
+add_dependencies(campos_test_support campos rtsp_server)
+
 # Unit tests: one binary per layer, sources listed by name.
 add_executable(engine_tests
   engine/calib/camera_model_test.cpp
-  engine/calib/chessboard_test.cpp
   engine/calib/import_test.cpp
   engine/calib/points_solver_test.cpp
   engine/calib/quality_test.cpp
@@ -26,10 +88,16 @@ add_executable(engine_tests
   engine/status_test.cpp
   engine/track/tracker_test.cpp
 )
-target_link_libraries(engine_tests PRIVATE campos::engine GTest::gmock_main campos_warnings)
-target_include_directories(engine_tests PRIVATE ${PROJECT_SOURCE_DIR})
-target_compile_definitions(engine_tests PRIVATE CAMPOS_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
+target_link_libraries(engine_tests PRIVATE campos::engine campos_test_paths GTest::gmock_main campos_warnings)
+campos_unity_by_folder(engine_tests)
 gtest_discover_tests(engine_tests DISCOVERY_TIMEOUT 60)
+
+# The engine's tests that read images (OpenCV's chessboard photos): apart, since imgcodecs makes
+# every test process of its program load some 140 more shared libraries.
+add_executable(engine_image_tests engine/calib/chessboard_test.cpp)
+target_link_libraries(engine_image_tests PRIVATE
+  campos::engine campos_test_paths opencv_imgcodecs GTest::gmock_main campos_warnings)
+gtest_discover_tests(engine_image_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(api_tests
   api/api_test.cpp
@@ -41,6 +109,7 @@ add_executable(api_tests
   api/tracks_resource_test.cpp
 )
 target_link_libraries(api_tests PRIVATE campos::api GTest::gmock_main campos_warnings)
+campos_unity_by_folder(api_tests)
 gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
 add_executable(server_tests
@@ -56,35 +125,12 @@ add_executable(server_tests
   server/migrations_test.cpp
   server/rate_limiter_test.cpp
   server/stream_hub_test.cpp
-  support/ws_client.cpp
   server/track_store_test.cpp
   server/track_writer_test.cpp
 )
-# Beast is header-only: every file that includes it must see the same configuration as
-# campos_server's, or the linker mixes two versions of its templates (an ODR violation).
-set_source_files_properties(support/ws_client.cpp PROPERTIES
-  COMPILE_DEFINITIONS "BOOST_BEAST_USE_STD_STRING_VIEW;BOOST_ASIO_NO_DEPRECATED")
-target_link_libraries(server_tests PRIVATE campos::server GTest::gmock_main campos_warnings)
+target_link_libraries(server_tests PRIVATE campos::server campos_test_support GTest::gmock_main campos_warnings)
+campos_unity_by_folder(server_tests)
 gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS threaded)
-
-# A real RTSP server (gst-rtsp-server, in C) for the ingestion tests: tests/support/rtsp_server.c,
-# run by tests/support/rtsp_fixture.cpp.
-enable_language(C)
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(GST_RTSP REQUIRED IMPORTED_TARGET gstreamer-rtsp-server-1.0)
-add_executable(rtsp_server support/rtsp_server.c)
-target_link_libraries(rtsp_server PRIVATE PkgConfig::GST_RTSP)
-target_compile_options(rtsp_server PRIVATE -Wall -Wextra -Werror)
-# The fixture stands in for a camera; it is not campos's code under test, so it is built without
-# the sanitizers (CAMPOS_SANITIZE) in every build. Under ThreadSanitizer the instrumented server,
-# its GStreamer threads uninstrumented, stalled when killed and started again under a camera.
-if(CAMPOS_SANITIZE)
-  target_compile_options(rtsp_server PRIVATE -fno-sanitize=all)
-  target_link_options(rtsp_server PRIVATE -fno-sanitize=all)
-endif()
-target_sources(server_tests PRIVATE support/rtsp_fixture.cpp)
-target_compile_definitions(server_tests PRIVATE CAMPOS_RTSP_SERVER="$<TARGET_FILE:rtsp_server>")
-add_dependencies(server_tests rtsp_server)
 
 # Integration tests: the real binary, real sockets, a real SQLite file.
 add_executable(integration_tests
@@ -96,19 +142,28 @@ add_executable(integration_tests
   integration/serve_test.cpp
   integration/simulate_command_test.cpp
   integration/track_command_test.cpp
-  support/campos_process.cpp
-  support/http_client.cpp
-  support/rtsp_fixture.cpp
-  support/ws_client.cpp
 )
 target_link_libraries(integration_tests PRIVATE
-  ${OpenCV_LIBS} nlohmann_json::nlohmann_json SQLite::SQLite3 Threads::Threads Boost::headers GTest::gmock_main campos_warnings)
-target_include_directories(integration_tests PRIVATE ${PROJECT_SOURCE_DIR})
-target_compile_definitions(integration_tests PRIVATE CAMPOS_BINARY="$<TARGET_FILE:campos>"
-                                                     CAMPOS_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data")
-target_compile_definitions(integration_tests PRIVATE CAMPOS_RTSP_SERVER="$<TARGET_FILE:rtsp_server>")
-add_dependencies(integration_tests campos rtsp_server)
-gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "integration;threaded" TIMEOUT 300)
+  campos_test_support opencv_core opencv_imgproc opencv_videoio opencv_imgcodecs
+  nlohmann_json::nlohmann_json SQLite::SQLite3 Boost::headers
+  GTest::gmock_main campos_warnings)
+campos_unity_by_folder(integration_tests)
+gtest_discover_tests(integration_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS integration TIMEOUT 300
+                     COST 100)
+# COST 100: ctest starts these, the longest, first. Their second label is set below, after the
+# discovered tests are defined: gtest_discover_tests passes its properties on as a flat list,
+# which splits a list value (LABELS "integration;threaded" became LABELS integration, and the
+# integration tests were left out of the ThreadSanitizer stage).
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/integration_labels.cmake
+  "if(DEFINED integration_tests_TESTS)\n"
+  "  set_tests_properties(\${integration_tests_TESTS} PROPERTIES LABELS \"integration;threaded\")\n"
+  "endif()\n")
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/integration_labels.cmake)
+
+# What scripts/test builds: every test program (with campos and the RTSP server they run); and
+# what the ThreadSanitizer stage runs (the tests labelled threaded).
+add_custom_target(campos_threaded_tests DEPENDS server_tests integration_tests)
+add_custom_target(campos_tests DEPENDS engine_tests engine_image_tests api_tests campos_threaded_tests)
 
 find_program(CAMPOS_NODE node REQUIRED)
 # The dashboard end to end: headless Chromium against the real binary (tests/web). Not in the
@@ -136,3 +191,8 @@ add_test(NAME check.format COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format)
 add_test(NAME check.layers COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layers ${PROJECT_SOURCE_DIR})
 add_test(NAME check.layers_catches_violations
          COMMAND ${PROJECT_SOURCE_DIR}/tests/scripts/check_layers_test.sh ${PROJECT_SOURCE_DIR}/scripts/check-layers)
+
+# These read the tree, not a build: the same in every build, so scripts/test runs them in the
+# release stage only (ctest -LE static elsewhere).
+set_tests_properties(docker.lint docker.lint_reports_problems check.format check.layers
+                     check.layers_catches_violations PROPERTIES LABELS static)
