@@ -1,4 +1,4 @@
-# libFuzzer targets (clang's -fsanitize=fuzzer), built with CAMPOS_BUILD_FUZZ by the fuzz preset
+# libFuzzer targets (clang's -fsanitize=fuzzer), built with CAMPOS_BUILD_FUZZ by the asan preset
 # together with AddressSanitizer and UndefinedBehaviorSanitizer (CAMPOS_SANITIZE). One executable
 # per input kind, each fuzz_<name>.cpp with its seed corpus in corpus/fuzz_<name>/ and, where it
 # helps, a dictionary <name>.dict. scripts/fuzz runs the long campaign; the ctest tests below are
@@ -8,7 +8,7 @@ if(NOT CAMPOS_SANITIZE MATCHES "address")
                   "will find only crashes and failed invariants, not memory errors")
 endif()
 
-# Every fuzz target; the fuzz build preset builds this (and so only what the targets need).
+# Every fuzz target (scripts/fuzz builds this, and so only what the targets need).
 add_custom_target(fuzzers)
 
 # Options every run takes: a hang (an input taking 10 s) and memory beyond 2 GiB are failures.
