@@ -5,6 +5,11 @@
 # (docker/test.sh makes one with debootstrap). The README's "Deployment" section has the rest.
 ARG BUILD_IMAGE=debian:bookworm
 ARG RUNTIME_IMAGE=debian:bookworm-slim
+# Where the programs come from. "build" (the default) compiles them in the build stages below.
+# "prebuilt" takes them from build/docker-prebuilt/ in the context: campos, stripped, with the
+# libraries it needs that the runtime base lacks (out/), and the simulated camera's RTSP server,
+# as docker/test.sh leaves them there from a release build of the same sources on Debian 12.
+ARG BINARIES=build
 
 # --- The runtime base's own libraries: the build stage copies only what this lacks. ---
 FROM ${RUNTIME_IMAGE} AS runtime-base
@@ -45,6 +50,27 @@ COPY --from=runtime-base /base-sonames.txt /tmp/base-sonames.txt
 COPY docker/runtime-libs docker/
 RUN docker/runtime-libs /out/usr/local/bin/campos /tmp/base-sonames.txt /out
 
+# --- The compose demo's RTSP server (the tests' gst-rtsp-server fixture), compiled. ---
+FROM ${BUILD_IMAGE} AS build-simcam
+ENV DEBIAN_FRONTEND=noninteractive
+RUN apt-get update -q \
+ && apt-get install -y -q --no-install-recommends gcc libc6-dev pkg-config libgstrtspserver-1.0-dev \
+ && rm -rf /var/lib/apt/lists/*
+COPY tests/support/rtsp_server.c /src/rtsp_server.c
+RUN mkdir -p /simcam \
+ && gcc -O2 -Wall -Wextra -Werror -o /simcam/campos-rtsp-server /src/rtsp_server.c \
+      $(pkg-config --cflags --libs gstreamer-rtsp-server-1.0)
+
+# --- BINARIES=prebuilt: the same programs, built outside (docker/test.sh). ---
+FROM ${RUNTIME_IMAGE} AS prebuilt
+COPY build/docker-prebuilt/out/ /out/
+COPY build/docker-prebuilt/simcam/ /simcam/
+FROM prebuilt AS prebuilt-simcam
+
+# The stages the images take their programs from (only the chosen ones are built).
+FROM ${BINARIES} AS binaries
+FROM ${BINARIES}-simcam AS simcam-binaries
+
 # --- Runtime: the binary and the shared libraries it links, on the slim base. ---
 FROM ${RUNTIME_IMAGE} AS runtime
 ARG RUNTIME_IMAGE
@@ -57,7 +83,7 @@ LABEL org.opencontainers.image.title="campos" \
       org.opencontainers.image.revision="${REVISION}" \
       org.opencontainers.image.source="${SOURCE}" \
       org.opencontainers.image.base.name="${RUNTIME_IMAGE}"
-COPY --from=build /out/ /
+COPY --from=binaries /out/ /
 RUN ldconfig \
  && useradd --system --uid 10001 --user-group --home-dir /data --no-create-home \
       --shell /usr/sbin/nologin campos \
@@ -77,15 +103,6 @@ ENTRYPOINT ["campos"]
 CMD ["serve"]
 
 # --- The compose demo's simulated RTSP camera (--target simcam): docker/simcam. ---
-FROM ${BUILD_IMAGE} AS simcam-build
-ENV DEBIAN_FRONTEND=noninteractive
-RUN apt-get update -q \
- && apt-get install -y -q --no-install-recommends gcc libc6-dev pkg-config libgstrtspserver-1.0-dev \
- && rm -rf /var/lib/apt/lists/*
-COPY tests/support/rtsp_server.c /src/rtsp_server.c
-RUN gcc -O2 -Wall -Wextra -Werror -o /campos-rtsp-server /src/rtsp_server.c \
-      $(pkg-config --cflags --libs gstreamer-rtsp-server-1.0)
-
 FROM runtime AS simcam
 USER root
 ENV DEBIAN_FRONTEND=noninteractive
@@ -93,7 +110,7 @@ RUN apt-get update -q \
  && apt-get install -y -q --no-install-recommends libgstrtspserver-1.0-0 \
       gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-plugins-ugly curl jq \
  && rm -rf /var/lib/apt/lists/*
-COPY --from=simcam-build /campos-rtsp-server /usr/local/bin/campos-rtsp-server
+COPY --from=simcam-binaries /simcam/campos-rtsp-server /usr/local/bin/campos-rtsp-server
 COPY docker/simcam /usr/local/bin/campos-simcam
 USER campos
 EXPOSE 8554

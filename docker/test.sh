@@ -1,5 +1,17 @@
 #!/usr/bin/env bash
 # The container image, end to end, on a Debian 12 machine that reaches no image registry:
+#   docker/test.sh [--prebuilt BUILD_DIR]   (the default; BUILD_DIR is build/release)
+#       the images take the programs of a release build of this checkout (campos, stripped, with
+#       the libraries it needs that the base lacks; the RTSP server of simcam): no compilation in
+#       the image, so it checks the Dockerfile's runtime stages and everything below in minutes.
+#       scripts/test --all runs this, on the binary its release stage built and tested.
+#   docker/test.sh --from-source
+#       the Dockerfile's own multi-stage build: the -dev packages and the compilation in the
+#       image, as an operator's `docker build` runs it. When it passes it records what it read
+#       (docker/source-build-stamp --write): scripts/test --all runs it again whenever one of
+#       those files differs from the record, so a change to docker/ or scripts/setup is built
+#       from source once, and the record is committed with it.
+# Either way:
 #   1. a local base image: debootstrap of bookworm (minbase) from Debian's mirror, podman import;
 #   2. podman build (runtime runc, explicit ulimits, --network host) of docker/Dockerfile's
 #      service image and its simcam target, with both base images set to the local one;
@@ -18,6 +30,16 @@
 set -euo pipefail
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$repo"
+mode=prebuilt
+prebuilt_dir="$repo/build/release"
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --from-source) mode=source; shift ;;
+    --prebuilt) mode=prebuilt; prebuilt_dir="$(cd "${2:?--prebuilt needs a build folder}" && pwd)"; shift 2 ;;
+    -h|--help) sed -n '2,/^set -euo/p' "$0" | sed '$d' | sed 's/^# \{0,1\}//'; exit 0 ;;
+    *) echo "docker/test.sh: unknown argument '$1' (see docker/test.sh --help)" >&2; exit 2 ;;
+  esac
+done
 mirror="${DEBIAN_MIRROR:-http://deb.debian.org/debian}"
 port="${CAMPOS_TEST_PORT:-18080}"
 work="$repo/build/docker-test"
@@ -96,11 +118,35 @@ else
   rm -rf "$work/rootfs"
 fi
 
-step "podman build $image and $simcam"
+prebuilt="$repo/build/docker-prebuilt"
+if [ "$mode" = prebuilt ]; then
+  step "the programs of $prebuilt_dir for the image ($prebuilt)"
+  # The libraries are copied from this machine into an image on Debian 12: the same release.
+  codename="$(. /etc/os-release && echo "${VERSION_CODENAME:-}")"
+  [ "$codename" = bookworm ] ||
+    fail "the prebuilt image needs a Debian 12 (bookworm) machine, as its base is; this is '$codename': use --from-source"
+  for program in campos tests/rtsp_server; do
+    [ -x "$prebuilt_dir/$program" ] ||
+      fail "no $prebuilt_dir/$program: build it first (scripts/build release campos_tests), or use --from-source"
+  done
+  rm -rf "$prebuilt"
+  mkdir -p "$prebuilt/out/usr/local/bin" "$prebuilt/simcam"
+  strip --strip-unneeded -o "$prebuilt/out/usr/local/bin/campos" "$prebuilt_dir/campos"
+  strip --strip-unneeded -o "$prebuilt/simcam/campos-rtsp-server" "$prebuilt_dir/tests/rtsp_server"
+  podman run --rm "$base" ldconfig -p > "$work/base-sonames.txt" || fail "ldconfig -p in $base"
+  docker/runtime-libs "$prebuilt/out/usr/local/bin/campos" "$work/base-sonames.txt" "$prebuilt/out"
+  "$prebuilt/out/usr/local/bin/campos" --version
+else
+  # Not part of this build's context.
+  rm -rf "$prebuilt"
+fi
+
+step "podman build $image and $simcam ($mode)"
 version="$(sed -n 's/^project(campos VERSION \([0-9.]*\).*/\1/p' CMakeLists.txt)"
 revision="$(git rev-parse HEAD 2> /dev/null || echo unknown)"
 build_args=(--format docker --network host -f docker/Dockerfile
   --build-arg "BUILD_IMAGE=$base" --build-arg "RUNTIME_IMAGE=$base"
+  --build-arg "BINARIES=$([ "$mode" = prebuilt ] && echo prebuilt || echo build)"
   --build-arg "VERSION=$version" --build-arg "REVISION=$revision"
   --build-arg "SOURCE=$(git remote get-url origin 2> /dev/null || echo local)")
 # npm reaches its registry from the build; this machine's CA bundle covers a TLS-intercepting proxy.
@@ -232,4 +278,7 @@ node docker/ws-positions.mjs "ws://127.0.0.1:$port/api/v1/stream" 120 10 "$sim_i
   fail "no positions from the RTSP camera on the WebSocket"
 "${compose[@]}" down -v > /dev/null 2>&1 || fail "docker-compose down"
 
-step "passed: image ${size_mb} MB (simcam ${simcam_mb} MB); $(( $(date +%s) - started )) s in all"
+if [ "$mode" = source ]; then
+  docker/source-build-stamp --write
+fi
+step "passed ($mode): image ${size_mb} MB (simcam ${simcam_mb} MB); $(( $(date +%s) - started )) s in all"
