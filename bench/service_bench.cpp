@@ -83,7 +83,7 @@ struct BenchOptions {
   double fanout_s = 20;
   std::vector<std::string> only;  // sections to run (decode, service, latency, fanout); all
   // The cameras' detector: "default" (colour + band and colour tests) or "grey" (the grey model
-  // with the band test, the fastest of README's detection table).
+  // with the band test, the fastest of the detection table in docs/benchmarks.md).
   std::string detector = "default";
 
   json CameraOptions() const {

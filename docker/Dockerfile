@@ -2,7 +2,7 @@
 #   podman build --format docker -f docker/Dockerfile -t campos .   (or: docker build ...)
 #   docker run -p 8080:8080 -v campos-data:/data campos
 # The base images are arguments so that a locally made base works without a registry
-# (docker/test.sh makes one with debootstrap). The README's "Deployment" section has the rest.
+# (docker/test.sh makes one with debootstrap). docs/deployment.md has the rest.
 ARG BUILD_IMAGE=debian:bookworm
 ARG RUNTIME_IMAGE=debian:bookworm-slim
 # Where the programs come from. "build" (the default) compiles them in the build stages below.

@@ -4,7 +4,7 @@
 # (-p campos names the project, and so the volume campos_campos-data; the file sets no name so
 # that Debian 12's docker-compose 1.29 reads it as well as Compose v2 does.)
 # Set CAMPOS_API_TOKEN (in the environment or an .env file beside this file) before exposing the
-# port beyond this machine. The README's "Deployment" section has the rest.
+# port beyond this machine. docs/deployment.md has the rest.
 services:
   campos:
     build:

@@ -7,7 +7,7 @@
 // and the blob is a target when N2 / N1 >= min_moving_share, a shadow otherwise. The text lost
 // the fraction's layout ("N1 N2 > T"); N2/N1 (the moving share of the border) is the reading
 // under which a larger value means "more like a target", and the one our measurements on PETS
-// support (README, detection benchmark).
+// support (docs/benchmarks.md, detection).
 //
 // The colour test is the usual per-pixel one (after Horprasert et al. 1999 and Cucchiara et al.
 // 2003): a shadow darkens the background without changing its chromaticity, so a foreground pixel
@@ -54,7 +54,7 @@ struct TextureShadowOptions {
   double min_brightness = 0.25;
   double max_brightness = 0.95;
   int window_px = 7;     // odd, 3 to 31
-  double min_ncc = 0.5;  // chosen on PETS 1-450 (0.4-0.7 within 0.013) and the simulator (README)
+  double min_ncc = 0.5;  // chosen on PETS 1-450 (0.4-0.7 within 0.013) and the simulator (docs/benchmarks.md)
   double min_texture = 2.0;  // grey levels (standard deviation of the background in the window)
 
   bool IsValid(std::string* error) const;

@@ -39,7 +39,7 @@ struct VibeOptions {
   bool colour = true;
   // The colour model's radius: L1 distance over B, G, R, 3..255. 60 is ViBe's published 20 per
   // channel, three times. Of 48-84 it scored best on PETS 1-450 (tied with 72), within 0.003 of
-  // the best (48) on the held-out frames, and best of 60-84 on the simulator (README).
+  // the best (48) on the held-out frames, and best of 60-84 on the simulator (docs/benchmarks.md).
   int colour_radius = 60;
   bool propagate = true;  // spatial propagation into a random neighbour
   // Frames after the initialisation over which the update probability rises from 1 to 1/phi

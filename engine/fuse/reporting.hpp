@@ -25,7 +25,7 @@ namespace campos::engine::fuse {
 
 struct ReportOptions {
   int min_views = 2;  // 1: every track seen now
-  // 0: corroboration does not vouch. Measured (README, fusion benchmark), 2 s against 0: our
+  // 0: corroboration does not vouch. Measured (docs/benchmarks.md, fusion), 2 s against 0: our
   // detector on simulated video 0.644 -> 0.700 MODA, WILDTRACK with 10 % missed boxes 0.941 ->
   // 0.965, from its true boxes 0.983 -> 0.985, from perturbed boxes 0.808 -> 0.797.
   double hold_s = 2.0;

@@ -3,7 +3,7 @@
 // that could cross a process (engine/fuse/observation.hpp). A camera without a calibration still
 // detects and tracks in pixels; it says why it cannot position.
 //
-// The observation of a tracked box is what `campos fuse` measured (README, fusion benchmark):
+// The observation of a tracked box is what `campos fuse` measured (docs/benchmarks.md, fusion):
 // the box's bottom centre as the foot and its top centre as the head, positioned as an upright
 // target of assumed height (GroundPositioner::LocateUpright), the pixel noise a floor or a share
 // of the box. A box cut by the image's bottom edge has no foot in view and gives none.
