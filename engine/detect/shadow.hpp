@@ -53,8 +53,8 @@ struct ColourShadowOptions {
 struct TextureShadowOptions {
   double min_brightness = 0.25;
   double max_brightness = 0.95;
-  int window_px = 7;     // odd, 3 to 31
-  double min_ncc = 0.5;  // chosen on PETS 1-450 (0.4-0.7 within 0.013) and the simulator (docs/benchmarks.md)
+  int window_px = 7;         // odd, 3 to 31
+  double min_ncc = 0.5;      // chosen on PETS 1-450 (0.4-0.7 within 0.013) and the simulator (docs)
   double min_texture = 2.0;  // grey levels (standard deviation of the background in the window)
 
   bool IsValid(std::string* error) const;

@@ -32,7 +32,7 @@ struct TrackerOptions {
   double max_mahalanobis2 = 9.4877;  // ... or its squared Mahalanobis distance is under this
                                      // (chi-square, 4 degrees of freedom, 95%)
   double split_overlap = 0.7;        // share of a spare detection inside a matched confirmed track
-  // Off by default: on PETS it has cost more false positives than it saved misses (docs/benchmarks.md).
+  // Off by default: on PETS it has cost more false positives than it saved misses (docs/).
   bool optical_flow = false;  // needs the frames
   // Appearance: a hue-saturation histogram of each track's box, compared by Bhattacharyya
   // distance (0 alike .. 1 unlike). The assignment cost is
