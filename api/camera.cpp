@@ -313,7 +313,10 @@ nlohmann::ordered_json CameraToJson(const Camera& camera) {
 }
 
 nlohmann::ordered_json CameraOptionsToJson(const CameraOptions& options) {
-  return {{"model", options.model}, {"shadow", options.shadow}, {"grey", options.grey}};
+  return {{"model", options.model},
+          {"shadow", options.shadow},
+          {"grey", options.grey},
+          {"max_range_m", options.max_range_m}};
 }
 
 std::optional<CameraOptions> ParseCameraOptions(const nlohmann::json& value,
@@ -349,12 +352,20 @@ std::optional<CameraOptions> ParseCameraOptions(const nlohmann::json& value,
       } else {
         out.grey = v.get<bool>();
       }
+    } else if (key == "max_range_m") {
+      if (!v.is_number() || !(v.get<double>() >= 0 && v.get<double>() <= kMaxCameraRangeM)) {
+        errors->push_back(
+            {at, "options.max_range_m must be a number of metres from 0 (no limit) to " +
+                     std::to_string(static_cast<int>(kMaxCameraRangeM))});
+      } else {
+        out.max_range_m = v.get<double>();
+      }
     } else {
       nlohmann::json quoted = key;
       errors->push_back(
           {at, "unknown option " +
                    quoted.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) +
-                   " (options are model, shadow and grey)"});
+                   " (options are model, shadow, grey and max_range_m)"});
     }
   }
   if (errors->size() != before) return std::nullopt;

@@ -19,13 +19,19 @@ namespace campos::api {
 inline constexpr std::size_t kMaxCameraNameBytes = 128;
 inline constexpr std::size_t kMaxCameraUrlBytes = 2048;
 inline constexpr std::size_t kMaxCameraDescriptionBytes = 2048;
+inline constexpr double kMaxCameraRangeM = 100000;
 
-// What a camera's pipeline runs, as JSON {"model": "ours", "shadow": "both", "grey": false}.
+// What a camera's pipeline runs, as JSON
+// {"model": "ours", "shadow": "both", "grey": false, "max_range_m": 0}.
 // Every field has its default; a PATCH that sends "options" replaces them all.
 struct CameraOptions {
   std::string model = "ours";   // background model: "ours" or "mog2"
   std::string shadow = "both";  // shadow tests: "none", "both" or names joined by '+'
   bool grey = false;  // force the grey model (ours only): about twice as fast, weaker on shadows
+  // The farthest the camera sees anyone, on the ground from the point under it, in metres (a
+  // wall, a fence, a view past the site): fusion counts it as seeing nothing beyond (0: only the
+  // range its calibration gives, engine/fuse/coverage.hpp).
+  double max_range_m = 0;
 
   friend bool operator==(const CameraOptions&, const CameraOptions&) = default;
 };

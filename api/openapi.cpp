@@ -404,7 +404,8 @@ constexpr const char* kDocument = R"json(
         "properties": {
           "model": {"enum": ["ours", "mog2"], "default": "ours", "description": "Background model: the sample-based model, or OpenCV's MOG2"},
           "shadow": {"type": "string", "default": "both", "description": "Shadow tests: none, both (band + colour), or band, colour, texture joined by +"},
-          "grey": {"type": "boolean", "default": false, "description": "Force the grey model (ours only): about twice as fast, weaker against shadows"}
+          "grey": {"type": "boolean", "default": false, "description": "Force the grey model (ours only): about twice as fast, weaker against shadows"},
+          "max_range_m": {"type": "number", "minimum": 0, "maximum": 100000, "default": 0, "description": "The farthest the camera sees anyone, in metres on the ground from the point under it (a wall, a fence, a view past the site): fusion counts it as seeing nothing beyond. 0: the range its calibration gives, where a person 1.7 m tall is at least 30 pixels tall in its image"}
         }
       },
       "CameraPatch": {

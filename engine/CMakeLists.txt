@@ -18,6 +18,7 @@ add_library(campos_engine
   eval/detection_metrics.cpp
   eval/ground_metrics.cpp
   eval/mot_metrics.cpp
+  fuse/coverage.cpp
   fuse/similarity.cpp
   fuse/reporting.cpp
   fuse/world_tracker.cpp

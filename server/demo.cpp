@@ -15,6 +15,8 @@ std::optional<std::string_view> DemoFile(std::string_view path);
 
 namespace {
 
+constexpr double kDemoSimulatedRangeM = 25;
+
 // Moves a calibration's world frame: a point at X in the old frame is at X + offset in the new.
 // X_c = R X_w + t = R (X_w' - d) + t, so t' = t - R d.
 engine::calib::Calibration Shifted(engine::calib::Calibration c, const Eigen::Vector3d& offset) {
@@ -44,6 +46,9 @@ engine::Result<DemoSummary> SetUpDemo(api::CameraRepository* cameras,
     create.name = "demo-" + name;
     create.url = "sim://demo?camera=" + name;
     create.description = "simulated camera " + name + " of the demo scene (20 m x 15 m)";
+    // The yard's farthest corner is 22.3 m from a camera; past it the simulated cameras look at
+    // ground where the PETS camera's people walk, and which their own world leaves empty.
+    create.options.max_range_m = kDemoSimulatedRangeM;
     auto made = cameras->Create(create);
     if (!made.ok()) return made.status();
     auto cal = calibrations->Add(made->id, (*scene)->calibration(c), "simulator", "", true);

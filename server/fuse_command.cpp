@@ -11,6 +11,7 @@
 
 #include "api/calibration_json.hpp"
 #include "engine/eval/mot_metrics.hpp"
+#include "engine/fuse/coverage.hpp"
 #include "engine/fuse/reporting.hpp"
 #include "engine/fuse/world_tracker.hpp"
 #include "engine/pipeline/camera_pipeline.hpp"
@@ -25,7 +26,7 @@ namespace {
 constexpr const char* kUsage =
     "Usage: campos fuse --site SITE.json --detections DIR [--fps F] [--min-hits N]\n"
     "                   [--foot-sigma PX] [--foot-sigma-rel R] [--upright H] [--min-views N]\n"
-    "                   [--hold S] [--held-sigma M] [--out WORLD.csv]\n\n"
+    "                   [--hold S] [--held-sigma M] [--min-person-px PX] [--out WORLD.csv]\n\n"
     "Each camera's detections (DIR/<camera>.txt, MOT detection rows frame,-1,left,top,width,\n"
     "height,score,...; frames synchronised across cameras) pass the camera's tracker and\n"
     "positioning (the bottom centre of a box is its foot, the top its head), then fusion across\n"
@@ -57,6 +58,8 @@ constexpr const char* kUsage =
     "                       while only one sees it (default 2; 0: not at all); what one\n"
     "                       camera alone reports must have a person's height (1.3-2.2 m)\n"
     "  --held-sigma M       a held track's largest standard deviation (default 0.15 m)\n"
+    "  --min-person-px PX   a camera can see where a person 1.7 m tall is at least PX\n"
+    "                       pixels tall in its image (default 30)\n"
     "  --out WORLD.csv      write the rows there (default: standard output)\n"
     "  --body-sigma M, --acceleration A, --gate-chi2 X, --sticky-chi2 X, --recover-chi2 X,\n"
     "  --merge-chi2 X, --distance-weight W, --world-min-hits N\n"
@@ -164,6 +167,7 @@ int RunFuse(const std::vector<std::string>& args) {
   double& foot_sigma_rel = observation.foot_sigma_rel;
   double& upright_height = observation.upright_height_m;
   engine::fuse::ReportOptions report;
+  engine::fuse::CoverageOptions coverage;
   engine::fuse::FusionOptions fusion;
   for (std::size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
@@ -227,6 +231,12 @@ int RunFuse(const std::vector<std::string>& args) {
           !(report.held_max_sigma_m > 0 && report.held_max_sigma_m <= 100)) {
         return UsageError("--held-sigma must be above 0 and at most 100 metres");
       }
+    } else if (a == "--min-person-px") {
+      coverage.min_person_px = std::strtod(v.c_str(), &end);
+      std::string why;
+      if (end == v.c_str() || *end != '\0' || !coverage.IsValid(&why)) {
+        return UsageError("--min-person-px must be from 1 to 10000 pixels");
+      }
     } else if (a == "--hold") {
       report.hold_s = std::strtod(v.c_str(), &end);
       if (end == v.c_str() || *end != '\0' || !(report.hold_s >= 0 && report.hold_s <= 3600)) {
@@ -276,15 +286,11 @@ int RunFuse(const std::vector<std::string>& args) {
   std::string why;
   if (!fusion.IsValid(&why)) return UsageError(why);
   engine::fuse::WorldTracker world(fusion);
-  // How many cameras see a ground point (a person's middle, 1 m up, inside the image).
+  // How many cameras see a person at a ground point (coverage.hpp).
+  std::vector<engine::fuse::CameraCoverage> views;
+  for (const Camera& c : *cameras) views.emplace_back(c.calibration, 0.0, coverage);
   const engine::fuse::CoverageFn covering = [&](const Eigen::Vector2d& xy) {
-    int n = 0;
-    for (const Camera& c : *cameras) {
-      auto px = c.calibration.camera.Project({xy.x(), xy.y(), 1.0});
-      const cv::Size size = c.calibration.camera.image_size;
-      n += px.ok() && px->x() >= 0 && px->y() >= 0 && px->x() < size.width && px->y() < size.height;
-    }
-    return n;
+    return engine::fuse::CountSeeing(views, xy);
   };
   long refused = 0;
   long clipped = 0;

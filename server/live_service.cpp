@@ -125,7 +125,7 @@ bool LiveServiceOptions::IsValid(std::string* error) const {
     return false;
   }
   return pipeline.IsValid(error) && fusion.IsValid(error) && report.IsValid(error) &&
-         capture.IsValid(error);
+         coverage.IsValid(error) && capture.IsValid(error);
 }
 
 // One camera as it runs now. A restart makes a new Camera; the old one is stopped and dropped
@@ -168,6 +168,7 @@ struct Camera {
   bool positioning = false;                                // GUARDED_BY(state_mutex)
   std::string positioning_error;                           // GUARDED_BY(state_mutex)
   std::optional<engine::calib::Calibration> calibration;   // set before Start, then read-only
+  double max_range_m = 0;  // the camera's own range for fusion's coverage (0: none); read-only
 };
 
 // What a worker hands to fusion: one camera's positioned targets at one capture time.
@@ -190,6 +191,7 @@ struct LiveService::Impl {
     cam->name = record.name;
     cam->url = record.url;
     cam->enabled = record.enabled;
+    cam->max_range_m = record.options.max_range_m;
     cam->since_ms = ToMs(UnixNowS());
     if (!record.enabled) {
       cam->state = api::CameraState::kDisabled;
@@ -432,35 +434,30 @@ struct LiveService::Impl {
   // --- fusion ----------------------------------------------------------------------------------
 
   void UpdateCoverage() {
-    std::vector<engine::calib::Calibration> calibs;
+    std::vector<engine::fuse::CameraCoverage> views;
     {
       std::lock_guard lock(cameras_mutex);
       for (const auto& [id, cam] : running) {
         std::lock_guard state_lock(cam->state_mutex);
-        if (cam->positioning && cam->calibration) calibs.push_back(*cam->calibration);
+        if (cam->positioning && cam->calibration) {
+          views.emplace_back(*cam->calibration, cam->max_range_m, options.coverage);
+        }
       }
     }
     auto shared =
-        std::make_shared<const std::vector<engine::calib::Calibration>>(std::move(calibs));
+        std::make_shared<const std::vector<engine::fuse::CameraCoverage>>(std::move(views));
     std::lock_guard lock(coverage_mutex);
     coverage = std::move(shared);
   }
 
-  // How many running cameras see a ground point (a person's middle, 1 m up, inside the image).
+  // How many running, positioning cameras see a person at a ground point (coverage.hpp).
   int Covering(const Eigen::Vector2d& xy) const {
-    std::shared_ptr<const std::vector<engine::calib::Calibration>> calibs;
+    std::shared_ptr<const std::vector<engine::fuse::CameraCoverage>> views;
     {
       std::lock_guard lock(coverage_mutex);
-      calibs = coverage;
+      views = coverage;
     }
-    int n = 0;
-    if (!calibs) return 0;
-    for (const auto& c : *calibs) {
-      auto px = c.camera.Project({xy.x(), xy.y(), c.ground_z_m + 1.0});
-      const cv::Size size = c.camera.image_size;
-      n += px.ok() && px->x() >= 0 && px->y() >= 0 && px->x() < size.width && px->y() < size.height;
-    }
-    return n;
+    return views ? engine::fuse::CountSeeing(*views, xy) : 0;
   }
 
   void FusionLoop() {
@@ -660,7 +657,7 @@ struct LiveService::Impl {
   std::int64_t last_published_ms = 0;  // fusion thread only
 
   mutable std::mutex coverage_mutex;
-  std::shared_ptr<const std::vector<engine::calib::Calibration>> coverage;  // GUARDED_BY
+  std::shared_ptr<const std::vector<engine::fuse::CameraCoverage>> coverage;  // GUARDED_BY
 
   mutable std::mutex stats_mutex;
   engine::fuse::FusionStats fusion_stats;  // GUARDED_BY(stats_mutex)

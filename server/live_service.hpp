@@ -21,6 +21,7 @@
 #include "api/calibration_repository.hpp"
 #include "api/camera_repository.hpp"
 #include "api/live_view.hpp"
+#include "engine/fuse/coverage.hpp"
 #include "engine/fuse/reporting.hpp"
 #include "engine/fuse/world_tracker.hpp"
 #include "engine/pipeline/camera_pipeline.hpp"
@@ -46,6 +47,7 @@ struct LiveServiceOptions {
   engine::pipeline::PipelineOptions pipeline;
   engine::fuse::FusionOptions fusion;
   engine::fuse::ReportOptions report;
+  engine::fuse::CoverageOptions coverage;  // which cameras can see where, for `report`
   ingest::CaptureOptions capture;
   // World track ids continue after this (the largest stored), so they stay unique across runs.
   std::int64_t first_track_id = 1;

@@ -77,6 +77,7 @@ add_executable(engine_tests
   engine/eval/detection_metrics_test.cpp
   engine/eval/ground_metrics_test.cpp
   engine/eval/mot_metrics_test.cpp
+  engine/fuse/coverage_test.cpp
   engine/fuse/reporting_test.cpp
   engine/fuse/world_tracker_test.cpp
   engine/pipeline/camera_pipeline_test.cpp
@@ -116,6 +117,7 @@ add_executable(server_tests
   server/calibration_store_test.cpp
   server/camera_store_test.cpp
   server/config_test.cpp
+  server/demo_test.cpp
   server/health_command_test.cpp
   server/ingest/camera_capture_test.cpp
   server/ingest/frame_source_test.cpp

@@ -147,7 +147,7 @@ TEST(CameraToJson, HasEveryField) {
   EXPECT_EQ(
       j.dump(),
       R"({"id":5,"name":"gate","url":"rtsp://cam/1","enabled":false,"description":"north gate",)"
-      R"("options":{"model":"ours","shadow":"both","grey":false},)"
+      R"("options":{"model":"ours","shadow":"both","grey":false,"max_range_m":0.0},)"
       R"("created_at":"2025-12-12T05:20:33.120Z","updated_at":"2025-12-12T05:20:34.000Z"})");
 }
 
@@ -155,16 +155,18 @@ TEST(CameraOptions, ParsedNormalisedAndChecked) {
   std::vector<FieldError> errors;
   auto create = ParseCameraCreate(
       nlohmann::json::parse(R"({"name":"a","url":"sim://demo",)"
-                            R"("options":{"model":"mog2","shadow":"colour+band","grey":true}})"),
+                            R"("options":{"model":"mog2","shadow":"colour+band","grey":true,)"
+                            R"("max_range_m":35.5}})"),
       &errors);
   ASSERT_TRUE(create.has_value()) << (errors.empty() ? "" : errors[0].detail);
   EXPECT_EQ(create->options.model, "mog2");
   EXPECT_EQ(create->options.shadow, "both");  // band + colour, by its name
   EXPECT_TRUE(create->options.grey);
+  EXPECT_EQ(create->options.max_range_m, 35.5);
   // Left out: the defaults. A patch with options replaces them all.
   auto patch = ParseCameraPatch(nlohmann::json::parse(R"({"options":{"grey":true}})"), &errors);
   ASSERT_TRUE(patch.has_value());
-  EXPECT_EQ(patch->options, (CameraOptions{"ours", "both", true}));
+  EXPECT_EQ(patch->options, (CameraOptions{"ours", "both", true, 0}));
   EXPECT_FALSE(patch->empty());
 
   struct Case {
@@ -172,11 +174,14 @@ TEST(CameraOptions, ParsedNormalisedAndChecked) {
     const char* field;
     const char* why;
   };
-  for (const Case& c : {Case{R"({"options":{"model":"gmm"}})", "/options/model", "ours"},
-                        Case{R"({"options":{"shadow":"sunlight"}})", "/options/shadow", "shadow"},
-                        Case{R"({"options":{"grey":"yes"}})", "/options/grey", "true or false"},
-                        Case{R"({"options":{"speed":2}})", "/options/speed", "unknown option"},
-                        Case{R"({"options":[1]})", "/options", "object"}}) {
+  for (const Case& c :
+       {Case{R"({"options":{"model":"gmm"}})", "/options/model", "ours"},
+        Case{R"({"options":{"shadow":"sunlight"}})", "/options/shadow", "shadow"},
+        Case{R"({"options":{"grey":"yes"}})", "/options/grey", "true or false"},
+        Case{R"({"options":{"max_range_m":-1}})", "/options/max_range_m", "metres"},
+        Case{R"({"options":{"max_range_m":"far"}})", "/options/max_range_m", "metres"},
+        Case{R"({"options":{"speed":2}})", "/options/speed", "unknown option"},
+        Case{R"({"options":[1]})", "/options", "object"}}) {
     std::vector<FieldError> e;
     EXPECT_FALSE(ParseCameraPatch(nlohmann::json::parse(c.body), &e).has_value()) << c.body;
     ASSERT_EQ(e.size(), 1u) << c.body;

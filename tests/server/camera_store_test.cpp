@@ -110,7 +110,7 @@ TEST_P(CameraRepositoryContract, OptionsAreKeptAndReplacedByAPatch) {
   EXPECT_EQ(repo().Get(a->id)->options, create.options);
   EXPECT_EQ(CreateOrDie("b").options, api::CameraOptions{});
   api::CameraPatch patch;
-  patch.options = api::CameraOptions{"ours", "none", true};
+  patch.options = api::CameraOptions{"ours", "none", true, 0};
   ASSERT_TRUE(repo().Update(a->id, patch).ok());
   EXPECT_EQ(repo().Get(a->id)->options, *patch.options);
   EXPECT_EQ(repo().Get(a->id)->name, "a");

@@ -90,7 +90,7 @@ TEST_F(LiveServiceTest, CamerasFollowTheRepositoryLive) {
   // New options restart it with them.
   const long processed = live_->Status(cam->id)->frames_processed;
   api::CameraPatch grey;
-  grey.options = api::CameraOptions{"mog2", "none", false};
+  grey.options = api::CameraOptions{"mog2", "none", false, 0};
   ASSERT_TRUE(cameras_.Update(cam->id, grey).ok());
   EXPECT_TRUE(WaitFor([&] {
     auto s = live_->Status(cam->id);

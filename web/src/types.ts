@@ -4,7 +4,7 @@
 export type CameraState =
   | "connecting" | "streaming" | "stalled" | "reconnecting" | "failed" | "disabled" | "deleted";
 
-export interface CameraOptions { model?: "ours" | "mog2"; shadow?: string; grey?: boolean }
+export interface CameraOptions { model?: "ours" | "mog2"; shadow?: string; grey?: boolean; max_range_m?: number }
 
 export interface Camera {
   id: number;

@@ -122,7 +122,9 @@ export const camerasView: View = (root) => {
         h("label", { class: "inline" }, h("input", { type: "checkbox", name: "enabled", "data-field": "enabled", checked: camera ? camera.enabled : true }), "Enabled"),
         h("label", { class: "inline" }, "Background model ", model),
         h("label", { class: "inline" }, "Shadows ", h("input", { name: "shadow", "data-field": "shadow", value: o.shadow ?? "both", size: "12" })),
-        h("label", { class: "inline" }, h("input", { type: "checkbox", name: "grey", "data-field": "grey", checked: o.grey ?? false }), "Grey model (faster)")),
+        h("label", { class: "inline" }, h("input", { type: "checkbox", name: "grey", "data-field": "grey", checked: o.grey ?? false }), "Grey model (faster)"),
+        h("label", { class: "inline", title: "The farthest this camera sees anyone, in metres from the point under it (a wall, a fence); 0: what its calibration gives" },
+          "Max range (m) ", h("input", { type: "number", name: "max_range_m", "data-field": "max_range_m", min: "0", max: "100000", step: "any", value: String(o.max_range_m ?? 0), style: "width:6em" }))),
       error,
       h("div", { class: "buttons" },
         h("button", { type: "submit", class: "primary", id: "camera-save" }, camera ? "Save" : "Add"),
@@ -135,7 +137,10 @@ export const camerasView: View = (root) => {
         url: get("url").value.trim(),
         description: get("description").value,
         enabled: get("enabled").checked,
-        options: { model: model.value as "ours" | "mog2", shadow: get("shadow").value.trim() || "both", grey: get("grey").checked },
+        options: {
+          model: model.value as "ours" | "mog2", shadow: get("shadow").value.trim() || "both", grey: get("grey").checked,
+          max_range_m: get("max_range_m").value === "" ? 0 : Number(get("max_range_m").value),
+        },
       };
       try {
         const saved = camera

@@ -1,0 +1,100 @@
+// The demo site as fusion's coverage model sees it: the real PETS 2009 camera, 45 m east and
+// 15 m north of the simulated yard, is the only camera that can see its own area, so that the
+// people only it tracks are reported. The simulated cameras' images reach that far along their
+// ground, just under their horizon; their range (25 m, options.max_range_m) ends past their
+// yard.
+#include "server/demo.hpp"
+
+#include <cstdio>
+#include <fstream>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "engine/fuse/coverage.hpp"
+#include "tests/support/memory_calibration_repository.hpp"
+#include "tests/support/memory_camera_repository.hpp"
+#include "tests/support/temp_dir.hpp"
+
+namespace campos::server {
+namespace {
+
+TEST(DemoSite, OnlyThePetsCameraCoversThePetsArea) {
+  testing::TempDir dir;
+  const std::string video = dir.File("View_001.avi");  // SetUpDemo only checks that it exists
+  std::ofstream(video) << "x";
+  testing::MemoryCameraRepository cameras;
+  testing::MemoryCalibrationRepository calibrations(&cameras);
+  auto demo = SetUpDemo(&cameras, &calibrations, video);
+  ASSERT_TRUE(demo.ok()) << demo.status().ToString();
+  ASSERT_TRUE(demo->pets);
+  auto list = cameras.List();
+  ASSERT_TRUE(list.ok());
+  ASSERT_EQ(list->size(), 5u);
+
+  const engine::fuse::CoverageOptions options;
+  std::vector<engine::fuse::CameraCoverage> simulated;
+  std::optional<engine::fuse::CameraCoverage> pets;
+  for (const api::Camera& c : *list) {
+    auto active = calibrations.Active(c.id);
+    ASSERT_TRUE(active.ok()) << c.name;
+    const engine::fuse::CameraCoverage view(active->calibration, c.options.max_range_m, options);
+    if (c.name == "pets-view001") {
+      pets.emplace(view);
+    } else {
+      simulated.push_back(view);
+    }
+  }
+  ASSERT_TRUE(pets.has_value());
+  ASSERT_EQ(simulated.size(), 4u);
+
+  // Every point of a 0.5 m grid over the PETS area that its camera sees. The yard is
+  // [0, 20] x [0, 15] m and its cameras stand up to a few metres outside it; the PETS view's near
+  // edge reaches to within 3 m of the yard, where both may see.
+  int seen_by_pets = 0;
+  int far_from_yard = 0;
+  for (double x = 20; x <= 110; x += 0.5) {
+    for (double y = -10; y <= 80; y += 0.5) {
+      const Eigen::Vector2d xy(x, y);
+      if (!pets->Sees(xy)) continue;
+      ++seen_by_pets;
+      if (x < 26) continue;
+      ++far_from_yard;
+      EXPECT_EQ(engine::fuse::CountSeeing(simulated, xy), 0)
+          << "a simulated camera counts as seeing (" << x << ", " << y << ")";
+      if (::testing::Test::HasFailure()) return;
+    }
+  }
+  // The PETS view covers some hundreds of square metres, nearly all of it far from the yard.
+  EXPECT_GT(seen_by_pets, 1000);
+  EXPECT_GT(far_from_yard, seen_by_pets * 9 / 10);
+  // With a person's middle inside the image as the only test, as before, the simulated cameras
+  // counted as seeing most of it.
+  engine::fuse::CoverageOptions any_size;
+  any_size.min_person_px = 1;
+  int vetoed_before = 0;
+  for (double x = 26; x <= 110; x += 0.5) {
+    for (double y = -10; y <= 80; y += 0.5) {
+      const Eigen::Vector2d xy(x, y);
+      if (!pets->Sees(xy)) continue;
+      for (const api::Camera& c : *list) {
+        if (c.name == "pets-view001") continue;
+        if (engine::fuse::CameraCoverage(calibrations.Active(c.id)->calibration, 0, any_size)
+                .Sees(xy)) {
+          ++vetoed_before;
+          break;
+        }
+      }
+    }
+  }
+  EXPECT_GT(vetoed_before, far_from_yard / 2);
+  std::printf(
+      "PETS sees %d grid points, %d of them 26 m or more east; without the pixel test "
+      "simulated cameras saw %d of those\n",
+      seen_by_pets, far_from_yard, vetoed_before);
+}
+
+}  // namespace
+}  // namespace campos::server
