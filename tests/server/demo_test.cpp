@@ -35,7 +35,11 @@ TEST(DemoSite, OnlyThePetsCameraCoversThePetsArea) {
   ASSERT_EQ(list->size(), 5u);
 
   const engine::fuse::CoverageOptions options;
+  // With a person's middle inside the image as the only test, and no range, as before.
+  engine::fuse::CoverageOptions any_size;
+  any_size.min_person_px = 1;
   std::vector<engine::fuse::CameraCoverage> simulated;
+  std::vector<engine::fuse::CameraCoverage> simulated_before;
   std::optional<engine::fuse::CameraCoverage> pets;
   for (const api::Camera& c : *list) {
     auto active = calibrations.Active(c.id);
@@ -45,6 +49,7 @@ TEST(DemoSite, OnlyThePetsCameraCoversThePetsArea) {
       pets.emplace(view);
     } else {
       simulated.push_back(view);
+      simulated_before.emplace_back(active->calibration, 0, any_size);
     }
   }
   ASSERT_TRUE(pets.has_value());
@@ -55,6 +60,7 @@ TEST(DemoSite, OnlyThePetsCameraCoversThePetsArea) {
   // edge reaches to within 3 m of the yard, where both may see.
   int seen_by_pets = 0;
   int far_from_yard = 0;
+  int vetoed_before = 0;
   for (double x = 20; x <= 110; x += 0.5) {
     for (double y = -10; y <= 80; y += 0.5) {
       const Eigen::Vector2d xy(x, y);
@@ -62,6 +68,7 @@ TEST(DemoSite, OnlyThePetsCameraCoversThePetsArea) {
       ++seen_by_pets;
       if (x < 26) continue;
       ++far_from_yard;
+      vetoed_before += engine::fuse::CountSeeing(simulated_before, xy) > 0;
       EXPECT_EQ(engine::fuse::CountSeeing(simulated, xy), 0)
           << "a simulated camera counts as seeing (" << x << ", " << y << ")";
       if (::testing::Test::HasFailure()) return;
@@ -70,25 +77,7 @@ TEST(DemoSite, OnlyThePetsCameraCoversThePetsArea) {
   // The PETS view covers some hundreds of square metres, nearly all of it far from the yard.
   EXPECT_GT(seen_by_pets, 1000);
   EXPECT_GT(far_from_yard, seen_by_pets * 9 / 10);
-  // With a person's middle inside the image as the only test, as before, the simulated cameras
-  // counted as seeing most of it.
-  engine::fuse::CoverageOptions any_size;
-  any_size.min_person_px = 1;
-  int vetoed_before = 0;
-  for (double x = 26; x <= 110; x += 0.5) {
-    for (double y = -10; y <= 80; y += 0.5) {
-      const Eigen::Vector2d xy(x, y);
-      if (!pets->Sees(xy)) continue;
-      for (const api::Camera& c : *list) {
-        if (c.name == "pets-view001") continue;
-        if (engine::fuse::CameraCoverage(calibrations.Active(c.id)->calibration, 0, any_size)
-                .Sees(xy)) {
-          ++vetoed_before;
-          break;
-        }
-      }
-    }
-  }
+  // Before, the simulated cameras counted as seeing most of it.
   EXPECT_GT(vetoed_before, far_from_yard / 2);
   std::printf(
       "PETS sees %d grid points, %d of them 26 m or more east; without the pixel test "
