@@ -171,12 +171,17 @@ find_program(CAMPOS_NODE node REQUIRED)
 # The dashboard end to end: headless Chromium against the real binary (tests/web). Not in the
 # sanitizer builds: it tests the browser side, and the server's code runs there in the other tests.
 if(CAMPOS_BUILD_WEB AND NOT CAMPOS_SANITIZE)
-  add_test(NAME web.dashboard
-           COMMAND ${CAMPOS_NODE} --test --test-reporter=spec ${CMAKE_CURRENT_SOURCE_DIR}/web/dashboard.test.mjs)
-  set_tests_properties(web.dashboard PROPERTIES
-    LABELS "integration;web"
-    TIMEOUT 900
-    ENVIRONMENT "CAMPOS_BIN=$<TARGET_FILE:campos>;CAMPOS_WEB_ARTIFACTS=${CMAKE_BINARY_DIR}/web-artifacts;CAMPOS_NODE_MODULES=${PROJECT_SOURCE_DIR}/web/node_modules")
+  # One test a file: tests/web/<name>.test.mjs is web.<name>; support.mjs is what they share.
+  file(GLOB web_tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/web/*.test.mjs)
+  foreach(web_test IN LISTS web_tests)
+    get_filename_component(web_name ${web_test} NAME)
+    string(REPLACE ".test.mjs" "" web_name ${web_name})
+    add_test(NAME web.${web_name} COMMAND ${CAMPOS_NODE} --test --test-reporter=spec ${web_test})
+    set_tests_properties(web.${web_name} PROPERTIES
+      LABELS "integration;web"
+      TIMEOUT 900
+      ENVIRONMENT "CAMPOS_BIN=$<TARGET_FILE:campos>;CAMPOS_WEB_ARTIFACTS=${CMAKE_BINARY_DIR}/web-artifacts;CAMPOS_NODE_MODULES=${PROJECT_SOURCE_DIR}/web/node_modules")
+  endforeach()
 endif()
 
 # The Dockerfile lint (npm's dockerfile-utils and the image's own rules: docker/lint.mjs), and

@@ -1,116 +1,12 @@
-// End-to-end tests of the dashboard (web/) in headless Chromium (Debian's /usr/bin/chromium,
-// driven by playwright-core; no browser download) against the real campos binary serving its
-// demo site of simulated cameras. Each view is photographed into CAMPOS_WEB_ARTIFACTS.
-//
-// Run by ctest (tests/CMakeLists.txt sets CAMPOS_BIN, CAMPOS_WEB_ARTIFACTS and
-// CAMPOS_NODE_MODULES); by hand:
-//   CAMPOS_BIN=build/release/campos node --test tests/web/dashboard.test.mjs
-import { spawn } from "node:child_process";
-import { mkdirSync, mkdtempSync, rmSync } from "node:fs";
-import { createRequire } from "node:module";
+// End-to-end tests of the dashboard (web/) in headless Chromium against the real campos binary
+// serving its demo site of simulated cameras. Each view is photographed into CAMPOS_WEB_ARTIFACTS.
+// What the tests share is in support.mjs.
+import { mkdtempSync, rmSync } from "node:fs";
 import { tmpdir } from "node:os";
 import path from "node:path";
 import { after, before, describe, test } from "node:test";
 import assert from "node:assert/strict";
-import { fileURLToPath } from "node:url";
-
-const here = path.dirname(fileURLToPath(import.meta.url));
-const repo = path.resolve(here, "../..");
-const nodeModules = process.env.CAMPOS_NODE_MODULES ?? path.join(repo, "web/node_modules");
-const { chromium } = createRequire(path.join(nodeModules, "playwright-core/package.json"))("playwright-core");
-const bin = path.resolve(process.env.CAMPOS_BIN ?? path.join(repo, "build/release/campos"));
-const artifacts = process.env.CAMPOS_WEB_ARTIFACTS ?? path.join(repo, "build/web-artifacts");
-const chromiumPath = process.env.CAMPOS_CHROMIUM ?? "/usr/bin/chromium";
-mkdirSync(artifacts, { recursive: true });
-
-// A campos server on a free loopback port; resolves once it logs "listening".
-function startCampos(args, dir) {
-  return new Promise((resolve, reject) => {
-    const child = spawn(bin, ["serve", "--listen", "127.0.0.1:0", "--db", path.join(dir, "campos.db"), "--log-level", "info", ...args],
-      { stdio: ["ignore", "pipe", "pipe"], cwd: dir });
-    let log = "";
-    const onData = (chunk) => {
-      log += chunk.toString();
-      for (const line of log.split("\n")) {
-        if (!line.includes('"listening"')) continue;
-        try {
-          const port = JSON.parse(line).port;
-          if (port) {
-            child.stdout.off("data", onData);
-            child.stderr.off("data", onData);
-            resolve({ child, port, url: `http://127.0.0.1:${port}`, log: () => log });
-            return;
-          }
-        } catch { /* a partial line */ }
-      }
-    };
-    child.stdout.on("data", onData);
-    child.stderr.on("data", onData);
-    child.on("error", (e) => reject(new Error(`cannot start ${bin}: ${e.message}`)));
-    child.on("exit", (code) => reject(new Error(`campos exited (${code}) before listening:\n${log}`)));
-    setTimeout(() => reject(new Error(`campos did not listen within 60 s:\n${log}`)), 60000).unref();
-  });
-}
-
-function stopCampos(server) {
-  return new Promise((resolve) => {
-    if (!server || server.child.exitCode !== null) return resolve();
-    server.child.once("exit", () => resolve());
-    server.child.kill("SIGTERM");
-  });
-}
-
-async function rest(server, method, p, body, token) {
-  const headers = { Accept: "application/json" };
-  if (body !== undefined) headers["Content-Type"] = "application/json";
-  if (token) headers.Authorization = `Bearer ${token}`;
-  const res = await fetch(server.url + p, { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
-  const text = await res.text();
-  return { status: res.status, json: text && res.headers.get("content-type")?.includes("json") ? JSON.parse(text) : null };
-}
-
-// Polls f until it returns something truthy, or fails after timeoutMs with what it last saw.
-async function until(what, f, timeoutMs = 120000, periodMs = 250) {
-  const end = Date.now() + timeoutMs;
-  let last;
-  while (Date.now() < end) {
-    last = await f();
-    if (last) return last;
-    await new Promise((r) => setTimeout(r, periodMs));
-  }
-  throw new Error(`timed out waiting for ${what} (last: ${JSON.stringify(last)})`);
-}
-
-// X_c = R X_w + t, then the pinhole (the demo's simulated cameras have no distortion).
-function project(cal, [x, y, z]) {
-  const R = cal.camera_from_world.rotation, t = cal.camera_from_world.translation_m;
-  const c = [0, 1, 2].map((i) => R[i][0] * x + R[i][1] * y + R[i][2] * z + t[i]);
-  const { fx, fy, cx, cy } = cal.intrinsics;
-  const skew = cal.intrinsics.skew ?? 0;
-  return [fx * (c[0] / c[2]) + skew * (c[1] / c[2]) + cx, fy * (c[1] / c[2]) + cy];
-}
-
-// The ground point (z = 0) seen at pixel (u, v).
-function groundAt(cal, u, v) {
-  const R = cal.camera_from_world.rotation, t = cal.camera_from_world.translation_m;
-  const { fx, fy, cx, cy } = cal.intrinsics;
-  const d = [(u - cx) / fx, (v - cy) / fy, 1];
-  const world = [0, 1, 2].map((j) => R[0][j] * d[0] + R[1][j] * d[1] + R[2][j] * d[2]);
-  const centre = [0, 1, 2].map((j) => -(R[0][j] * t[0] + R[1][j] * t[1] + R[2][j] * t[2]));
-  const s = -centre[2] / world[2];
-  return [centre[0] + s * world[0], centre[1] + s * world[1], 0];
-}
-
-// The console errors that say the page is broken. Chromium also logs every HTTP error answer as
-// "Failed to load resource: ... status of N"; those are answers the page handles (a camera's
-// status before it streams, a refused form), so they are left out here and checked by the
-// assertions on what the page shows.
-function pageErrors(errors) {
-  return errors.filter((e) => !/^Failed to load resource: the server responded with a status of [45]\d\d/.test(e));
-}
-
-const launchArgs = ["--headless", "--no-sandbox", "--disable-gpu", "--use-angle=swiftshader", "--enable-unsafe-swiftshader",
-  "--disable-quic", "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync"];
+import { artifacts, assertClean, groundAt, launchBrowser, openPage as open, project, rest, startCampos, stopCampos, until } from "./support.mjs";
 
 describe("dashboard", () => {
   let dir, server, browser;
@@ -118,7 +14,7 @@ describe("dashboard", () => {
   before(async () => {
     dir = mkdtempSync(path.join(tmpdir(), "campos-web-"));
     server = await startCampos(["--demo", "true", "--demo-video", "none", "--workers", "2"], dir);
-    browser = await chromium.launch({ executablePath: chromiumPath, args: launchArgs });
+    browser = await launchBrowser();
   });
 
   after(async () => {
@@ -127,19 +23,10 @@ describe("dashboard", () => {
     if (dir) rmSync(dir, { recursive: true, force: true });
   });
 
-  // A new page that records console errors and uncaught exceptions.
-  async function openPage(hash, width = 1400, height = 900) {
-    const context = await browser.newContext({ viewport: { width, height } });
-    const page = await context.newPage();
-    const errors = [];
-    page.on("console", (m) => { if (m.type() === "error") errors.push(m.text()); });
-    page.on("pageerror", (e) => errors.push(String(e)));
-    await page.goto(`${server.url}/${hash}`);
-    return { page, errors, context };
-  }
+  const openPage = (hash, size) => open(browser, `${server.url}/${hash}`, size);
 
   test("the live map loads with no console errors, and targets appear and move", async () => {
-    const { page, errors, context } = await openPage("#/live");
+    const { page, context, ...seen } = await openPage("#/live");
     await page.waitForSelector("#live-map .leaflet-pane", { state: "attached" });
     await until("the stream to open", () => page.evaluate(() => window.campos.stream.status === "open"), 30000);
     // Targets on the map, then one of them, later, somewhere else (the demo's people walk at
@@ -148,8 +35,8 @@ describe("dashboard", () => {
       const t = window.campos.stream.targets;
       return t.length > 0 ? t.map((x) => ({ id: x.id, x: x.x, y: x.y })) : null;
     }));
-    const moved = await until("a target to move", () => page.evaluate((seen) => {
-      for (const f of seen) {
+    const moved = await until("a target to move", () => page.evaluate((earlier) => {
+      for (const f of earlier) {
         const t = window.campos.stream.targets.find((x) => x.id === f.id);
         if (t && Math.hypot(t.x - f.x, t.y - f.y) > 0.5) return { id: t.id, x: t.x, y: t.y };
       }
@@ -161,12 +48,12 @@ describe("dashboard", () => {
     // The demo's four cameras are calibrated: their footprints and states are listed.
     await until("the camera list", async () => (await page.locator("#live-cameras li").count()) >= 4);
     await page.screenshot({ path: path.join(artifacts, "live.png") });
-    assert.deepEqual(pageErrors(errors), []);
+    assertClean(seen);
     await context.close();
   });
 
   test("a camera added through the UI shows its snapshot", async () => {
-    const { page, errors, context } = await openPage("#/cameras");
+    const { page, context, ...seen } = await openPage("#/cameras");
     await page.click("#camera-add");
     await page.fill('#camera-form [data-field="name"]', "Entrance (UI)");
     await page.fill('#camera-form [data-field="url"]', "sim://demo?camera=cam2");
@@ -193,7 +80,7 @@ describe("dashboard", () => {
     const after = await rest(server, "GET", "/api/v1/cameras");
     assert.equal(after.json.cameras.length, list.json.cameras.length);
     await page.screenshot({ path: path.join(artifacts, "cameras.png"), fullPage: true });
-    assert.deepEqual(pageErrors(errors), []);
+    assertClean(seen, [{ method: "POST", path: "/api/v1/cameras", status: 400 }]);
     await context.close();
   });
 
@@ -208,7 +95,7 @@ describe("dashboard", () => {
       const w = groundAt(truth, fu * width, fv * height).map((c) => Math.round(c * 100) / 100);
       return { world: w, pixel: project(truth, w) };
     });
-    const { page, errors, context } = await openPage("#/calibrate/1");
+    const { page, context, ...seen } = await openPage("#/calibrate/1");
     await page.click('[data-method="points"]');
     const canvas = page.locator("#calib-canvas");
     await until("the snapshot on the canvas", async () => (await canvas.evaluate((c) => c.width)) === width, 90000);
@@ -239,7 +126,7 @@ describe("dashboard", () => {
     // The solved camera sits where the true one is, to a few centimetres.
     const c0 = before.json.calibration.camera_centre_m, c1 = now.json.calibration.camera_centre_m;
     assert.ok(Math.hypot(c0[0] - c1[0], c0[1] - c1[1], c0[2] - c1[2]) < 0.3, `camera centre moved ${JSON.stringify([c0, c1])}`);
-    assert.deepEqual(pageErrors(errors), []);
+    assertClean(seen);
     await context.close();
   });
 
@@ -248,7 +135,7 @@ describe("dashboard", () => {
       const r = await rest(server, "GET", "/api/v1/tracks?limit=1000");
       return r.json.tracks.find((t) => t.point_count >= 20) ?? null;
     }, 120000, 1000);
-    const { page, errors, context } = await openPage("#/history");
+    const { page, context, ...seen } = await openPage("#/history");
     await page.click("#history-load");
     await until("the loaded tracks", async () => Number(await page.locator("#history-summary").getAttribute("data-tracks")) > 0, 60000);
     // Move the slider into the stored track's life: it is drawn there.
@@ -264,18 +151,18 @@ describe("dashboard", () => {
     }, offset);
     await until("a target at the slider's time", async () => Number(await page.locator("#history-count").textContent()) > 0, 10000);
     await page.screenshot({ path: path.join(artifacts, "history.png") });
-    assert.deepEqual(pageErrors(errors), []);
+    assertClean(seen);
     await context.close();
   });
 
   test("the 3-D view draws the cameras and the live targets", async () => {
-    const { page, errors, context } = await openPage("#/3d");
+    const { page, context, ...seen } = await openPage("#/3d");
     await until("the frusta", async () => Number(await page.locator("#view3d").getAttribute("data-cameras")) >= 4, 30000);
     assert.equal(await page.locator("#view3d-error").count(), 0);
     await until("targets in 3-D", async () => Number(await page.locator("#view3d").getAttribute("data-targets")) > 0, 60000);
     await page.waitForTimeout(500);
     await page.screenshot({ path: path.join(artifacts, "3d.png") });
-    assert.deepEqual(pageErrors(errors).filter((e) => !/GPU stall|swiftshader/i.test(e)), []);
+    assertClean(seen);
     await context.close();
   });
 });
@@ -285,7 +172,7 @@ describe("dashboard against a server with a token", () => {
   before(async () => {
     dir = mkdtempSync(path.join(tmpdir(), "campos-web-token-"));
     server = await startCampos(["--api-token", "s3cret-token"], dir);
-    browser = await chromium.launch({ executablePath: chromiumPath, args: launchArgs });
+    browser = await launchBrowser();
   });
   after(async () => {
     await browser?.close();
