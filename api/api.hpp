@@ -64,7 +64,9 @@ class Api {
 };
 
 // Route registration, one file per resource.
-void AddCameraRoutes(Router* router, CameraRepository* cameras);
+// With `calibrations` (may be null) each camera says its active calibration's version.
+void AddCameraRoutes(Router* router, CameraRepository* cameras,
+                     CalibrationRepository* calibrations);
 void AddHealthRoutes(Router* router, ReadinessCheck readiness);
 void AddOpenApiRoute(Router* router);
 // Each adds the routes of the services it needs, when they are not null.

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -46,6 +47,9 @@ class CalibrationRepository {
   // Makes a stored version the active one (a roll back or forward); activating the active one
   // changes nothing. kNotFound when there is no such camera or version.
   virtual engine::Result<StoredCalibration> Activate(std::int64_t camera_id, int version) = 0;
+  // A number that changes whenever which version is active changes for some camera (an Add that
+  // activates, an Activate): what the camera list caches on. Empty when the store cannot tell.
+  virtual std::optional<std::uint64_t> Revision() const { return std::nullopt; }
 };
 
 }  // namespace campos::api

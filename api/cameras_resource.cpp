@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "api/api.hpp"
+#include "api/calibration_repository.hpp"
 #include "api/problem.hpp"
 
 namespace campos::api {
@@ -30,29 +31,59 @@ Response InvalidFields(std::vector<FieldError> errors) {
   return Problem(ProblemKind::kInvalidField, std::move(detail), std::move(errors));
 }
 
-// The camera list's answer for the latest revision seen.
+// The camera list's answer for the latest revisions seen: the cameras' and the calibrations'
+// (the list says which version is active for each camera).
 class ListCache {
  public:
+  using Key = std::pair<std::uint64_t, std::uint64_t>;
   struct Entry {
     Response response;
     std::string etag;  // empty: not cacheable
   };
-  std::shared_ptr<const Entry> Find(std::optional<std::uint64_t> revision) const {
-    if (!revision) return nullptr;
+  std::shared_ptr<const Entry> Find(std::optional<Key> key) const {
+    if (!key) return nullptr;
     std::lock_guard lock(mutex_);
-    return revision_ == revision ? entry_ : nullptr;
+    return key_ == key ? entry_ : nullptr;
   }
-  void Store(std::uint64_t revision, std::shared_ptr<const Entry> entry) {
+  void Store(Key key, std::shared_ptr<const Entry> entry) {
     std::lock_guard lock(mutex_);
-    revision_ = revision;
+    key_ = key;
     entry_ = std::move(entry);
   }
 
  private:
   mutable std::mutex mutex_;
-  std::optional<std::uint64_t> revision_;  // GUARDED_BY(mutex_)
-  std::shared_ptr<const Entry> entry_;     // GUARDED_BY(mutex_)
+  std::optional<Key> key_;              // GUARDED_BY(mutex_)
+  std::shared_ptr<const Entry> entry_;  // GUARDED_BY(mutex_)
 };
+
+// Both revisions, or nothing when either store cannot tell (then the list is not cached).
+std::optional<ListCache::Key> ListKey(const CameraRepository* cameras,
+                                      const CalibrationRepository* calibrations) {
+  std::optional<std::uint64_t> c = cameras->Revision();
+  std::optional<std::uint64_t> k =
+      calibrations == nullptr ? std::optional<std::uint64_t>(0) : calibrations->Revision();
+  if (!c || !k) return std::nullopt;
+  return ListCache::Key{*c, *k};
+}
+
+// A camera as the API shows it: its fields, and (when the API has the calibrations) the version
+// of its active calibration, null when it has none, so that a client need not ask for a
+// calibration that does not exist.
+engine::Result<nlohmann::ordered_json> CameraJson(const Camera& camera,
+                                                  CalibrationRepository* calibrations) {
+  nlohmann::ordered_json json = CameraToJson(camera);
+  if (calibrations == nullptr) return json;
+  engine::Result<StoredCalibration> active = calibrations->Active(camera.id);
+  if (active.ok()) {
+    json["calibration_version"] = active->version;
+  } else if (active.status().code() == engine::StatusCode::kNotFound) {
+    json["calibration_version"] = nullptr;
+  } else {
+    return active.status();
+  }
+  return json;
+}
 
 // If-None-Match (RFC 9110 13.1.2): "*" or a list of entity tags, compared weakly.
 bool IfNoneMatch(std::string_view header, std::string_view etag) {
@@ -74,27 +105,34 @@ bool IfNoneMatch(std::string_view header, std::string_view etag) {
 
 }  // namespace
 
-void AddCameraRoutes(Router* router, CameraRepository* cameras) {
+void AddCameraRoutes(Router* router, CameraRepository* cameras,
+                     CalibrationRepository* calibrations) {
   const std::string collection = std::string(kApiPrefix) + "/cameras";
   const std::string item = collection + "/{id}";
 
   // The list is what dashboards poll: its body is built once per revision of the cameras and
   // served from memory until they change, with the revision as its ETag.
   auto cache = std::make_shared<ListCache>();
-  router->Add("GET", collection, [cameras, cache](const Request& request, const PathParams&) {
-    const std::optional<std::uint64_t> revision = cameras->Revision();  // before List()
-    std::shared_ptr<const ListCache::Entry> entry = cache->Find(revision);
+  router->Add("GET", collection, [cameras, calibrations, cache](const Request& request,
+                                                               const PathParams&) {
+    const std::optional<ListCache::Key> key = ListKey(cameras, calibrations);  // before List()
+    std::shared_ptr<const ListCache::Entry> entry = cache->Find(key);
     if (entry == nullptr) {
       engine::Result<std::vector<Camera>> list = cameras->List();
       if (!list.ok()) return ProblemFromStatus(list.status());
       nlohmann::ordered_json items = nlohmann::ordered_json::array();
-      for (const Camera& camera : *list) items.push_back(CameraToJson(camera));
+      for (const Camera& camera : *list) {
+        engine::Result<nlohmann::ordered_json> json = CameraJson(camera, calibrations);
+        if (!json.ok()) return ProblemFromStatus(json.status());
+        items.push_back(*std::move(json));
+      }
       auto built = std::make_shared<ListCache::Entry>();
       built->response = JsonResponse(200, {{"cameras", std::move(items)}});
-      if (revision) {
-        built->etag = "W/\"cameras-" + std::to_string(*revision) + "\"";
+      if (key) {
+        built->etag = "W/\"cameras-" + std::to_string(key->first) + "-" +
+                      std::to_string(key->second) + "\"";
         built->response.headers.emplace_back("ETag", built->etag);
-        cache->Store(*revision, built);
+        cache->Store(*key, built);
       }
       entry = std::move(built);
     }
@@ -107,7 +145,7 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras) {
     return entry->response;
   });
 
-  router->Add("POST", collection, [cameras, collection](const Request& request, const PathParams&) {
+  router->Add("POST", collection, [cameras, calibrations, collection](const Request& request, const PathParams&) {
     Response error;
     std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
     if (!body) return error;
@@ -116,20 +154,25 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras) {
     if (!create) return InvalidFields(std::move(errors));
     engine::Result<Camera> camera = cameras->Create(*create);
     if (!camera.ok()) return ProblemFromStatus(camera.status());
-    Response response = JsonResponse(201, CameraToJson(*camera));
+    engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
+    if (!json.ok()) return ProblemFromStatus(json.status());
+    Response response = JsonResponse(201, *json);
     response.headers.emplace_back("Location", collection + "/" + std::to_string(camera->id));
     return response;
   });
 
-  router->Add("GET", item, [cameras](const Request&, const PathParams& params) {
+  router->Add("GET", item, [cameras, calibrations](const Request&, const PathParams& params) {
     std::optional<std::int64_t> id = ParseId(params.Get("id"));
     if (!id) return NoSuchCamera(params.Get("id"));
     engine::Result<Camera> camera = cameras->Get(*id);
     if (!camera.ok()) return ProblemFromStatus(camera.status());
-    return JsonResponse(200, CameraToJson(*camera));
+    engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
+    if (!json.ok()) return ProblemFromStatus(json.status());
+    return JsonResponse(200, *json);
   });
 
-  router->Add("PATCH", item, [cameras](const Request& request, const PathParams& params) {
+  router->Add("PATCH", item, [cameras, calibrations](const Request& request,
+                                                     const PathParams& params) {
     std::optional<std::int64_t> id = ParseId(params.Get("id"));
     if (!id) return NoSuchCamera(params.Get("id"));
     Response error;
@@ -140,7 +183,9 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras) {
     if (!patch) return InvalidFields(std::move(errors));
     engine::Result<Camera> camera = cameras->Update(*id, *patch);
     if (!camera.ok()) return ProblemFromStatus(camera.status());
-    return JsonResponse(200, CameraToJson(*camera));
+    engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
+    if (!json.ok()) return ProblemFromStatus(json.status());
+    return JsonResponse(200, *json);
   });
 
   router->Add("DELETE", item, [cameras](const Request&, const PathParams& params) {

@@ -372,7 +372,8 @@ constexpr const char* kDocument = R"json(
           "description": {"type": "string", "maxLength": 2048},
           "options": {"$ref": "#/components/schemas/CameraOptions"},
           "created_at": {"type": "string", "format": "date-time"},
-          "updated_at": {"type": "string", "format": "date-time"}
+          "updated_at": {"type": "string", "format": "date-time"},
+          "calibration_version": {"type": ["integer", "null"], "minimum": 1, "description": "The version of the camera's active calibration; null when it has none (then GET .../calibration answers 404)"}
         }
       },
       "CameraList": {
@@ -461,8 +462,9 @@ constexpr const char* kDocument = R"json(
         }
       },
       "StreamTrackEnd": {
-        "type": "object", "required": ["type", "time", "id", "start"], "additionalProperties": false,
-        "properties": {"type": {"const": "track_end"}, "time": {"type": "integer"}, "id": {"type": "integer"}, "start": {"type": "integer", "description": "Unix ms of the track's start"}}
+        "type": "object", "required": ["type", "time", "id", "start", "cameras"], "additionalProperties": false,
+        "description": "A client with a camera filter gets the ends of the tracks one of its cameras saw",
+        "properties": {"type": {"const": "track_end"}, "time": {"type": "integer"}, "id": {"type": "integer"}, "start": {"type": "integer", "description": "Unix ms of the track's start"}, "cameras": {"type": "array", "items": {"type": "integer"}, "description": "Every camera that saw the track while it was reported, ascending"}}
       },
       "StreamSubscribe": {
         "type": "object", "required": ["type"], "additionalProperties": false,

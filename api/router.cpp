@@ -74,7 +74,11 @@ Router::Match Router::Find(std::string_view method, std::string_view path) const
     auto it = route.handlers.find(std::string(method));
     if (it == route.handlers.end()) {
       std::string allow;
-      for (const auto& [m, h] : route.handlers) allow += (allow.empty() ? "" : ", ") + m;
+      // The transport answers HEAD wherever there is a GET (server/http_server.cpp).
+      for (const auto& [m, h] : route.handlers) {
+        allow += (allow.empty() ? "" : ", ") + m;
+        if (m == "GET") allow += ", HEAD";
+      }
       match.error =
           Problem(ProblemKind::kMethodNotAllowed, std::string(method) + " is not allowed on " +
                                                       route.path_template + "; allowed: " + allow);

@@ -123,6 +123,12 @@ bool StreamFilter::PassesCamera(std::int64_t camera_id) const {
   return !cameras || std::binary_search(cameras->begin(), cameras->end(), camera_id);
 }
 
+bool StreamFilter::PassesTrackEnd(const std::vector<std::int64_t>& track_cameras) const {
+  return !cameras || std::any_of(track_cameras.begin(), track_cameras.end(), [this](std::int64_t c) {
+    return std::binary_search(cameras->begin(), cameras->end(), c);
+  });
+}
+
 engine::Result<StreamFilter> ParseStreamQuery(std::string_view query) {
   StreamFilter filter;
   if (query.empty()) return filter;
@@ -300,6 +306,7 @@ std::string ToJson(const TrackEndMessage& message) {
   j["time"] = message.time_ms;
   j["id"] = message.id;
   j["start"] = message.start_ms;
+  j["cameras"] = message.cameras;
   return Dump(j);
 }
 

@@ -59,6 +59,7 @@ struct TrackEndMessage {
   std::int64_t time_ms = 0;
   long id = 0;
   std::int64_t start_ms = 0;
+  std::vector<std::int64_t> cameras;  // every camera that saw it while reported, ascending
 };
 
 // What one client wants to see. Unset parts let everything through.
@@ -70,6 +71,9 @@ struct StreamFilter {
   bool Passes(const StreamTarget& target) const;
   // A camera message passes when no cameras are listed or this one is.
   bool PassesCamera(std::int64_t camera_id) const;
+  // A track's end passes when no cameras are listed or one of `track_cameras` (ascending) is:
+  // a client sees the end of every track its camera filter let it see.
+  bool PassesTrackEnd(const std::vector<std::int64_t>& track_cameras) const;
   bool PassesAll() const { return !cameras && !bbox; }
 
   friend bool operator==(const StreamFilter&, const StreamFilter&) = default;

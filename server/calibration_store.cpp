@@ -114,6 +114,7 @@ Result<StoredCalibration> SqliteCalibrationStore::Add(std::int64_t camera_id,
   Result<StoredCalibration> stored = GetLocked(camera_id, static_cast<int>(version));
   if (!stored.ok()) return stored.status();
   if (Status s = tx.Commit(); !s.ok()) return s;
+  if (activate) ++revision_;
   return stored;
 }
 
@@ -166,6 +167,7 @@ Result<StoredCalibration> SqliteCalibrationStore::Activate(std::int64_t camera_i
   on->Bind(1, camera_id).Bind(2, static_cast<std::int64_t>(version));
   if (Status s = on->Run(); !s.ok()) return s;
   if (Status s = tx.Commit(); !s.ok()) return s;
+  ++revision_;
   target->active = true;
   return target;
 }

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <atomic>
 #include <mutex>
 
 #include "api/calibration_repository.hpp"
@@ -29,6 +30,7 @@ class SqliteCalibrationStore final : public api::CalibrationRepository {
   engine::Result<api::StoredCalibration> Active(std::int64_t camera_id) override;
   engine::Result<std::vector<api::StoredCalibration>> History(std::int64_t camera_id) override;
   engine::Result<api::StoredCalibration> Activate(std::int64_t camera_id, int version) override;
+  std::optional<std::uint64_t> Revision() const override { return revision_.load(); }
 
  private:
   engine::Status CheckCameraLocked(std::int64_t camera_id);
@@ -37,6 +39,7 @@ class SqliteCalibrationStore final : public api::CalibrationRepository {
   Database* db_;
   std::mutex* mutex_;
   Clock clock_;
+  std::atomic<std::uint64_t> revision_{0};  // changed by this store's commits
 };
 
 }  // namespace campos::server

@@ -404,12 +404,17 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
     auto& req = parser_->get();
     api::Request request;
     request.method = std::string(req.method_string());
+    // HEAD is GET without the body (RFC 9110 9.3.2), on every GET route: answered by the GET
+    // handler, then written with the same headers and no body (see Write).
+    const bool head = req.method() == http::verb::head;
+    if (head) request.method = "GET";
+    const std::string logged_method = head ? "HEAD" : request.method;
     request.target = std::string(req.target());
     for (const auto& field : req) {
       request.headers.emplace_back(std::string(field.name_string()), std::string(field.value()));
     }
     if (Clock::duration wait{}; !shared_->limiter.Allow(client_, Clock::now(), &wait)) {
-      return Write(TooManyRequests(wait), req.keep_alive() && !closing_, request.method,
+      return Write(TooManyRequests(wait), req.keep_alive() && !closing_, logged_method,
                    request.target);
     }
     if (shared_->options.stream_hub != nullptr && websocket::is_upgrade(req) &&
@@ -424,7 +429,7 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
       shared_->logger->Error("handler_exception", {{"target", request.target}, {"what", e.what()}});
       response = api::Problem(api::ProblemKind::kInternal, "internal error; see the server log");
     }
-    Write(response, req.keep_alive() && !closing_, request.method, request.target);
+    Write(response, req.keep_alive() && !closing_, logged_method, request.target);
   }
 
   // Checks the token and the query, then hands the connection to a WebSocket session.
@@ -457,6 +462,12 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
     res->prepare_payload();
     // RFC 9110 8.6: no Content-Length on 204 or 304.
     if (response.status == 204 || response.status == 304) res->erase(http::field::content_length);
+    // A HEAD's answer: the GET's headers, its Content-Length included, and no body.
+    if (method == "HEAD") {
+      const std::size_t length = res->body().size();
+      res->body().clear();
+      if (response.status != 204 && response.status != 304) res->content_length(length);
+    }
     double ms = std::chrono::duration<double, std::milli>(Clock::now() - started_).count();
     shared_->logger->Info("http_request", {{"method", method},
                                            {"target", api::RedactTokens(target).substr(0, 256)},

@@ -178,6 +178,13 @@ struct CameraScan {
   std::vector<engine::fuse::WorldObservation> observations;
 };
 
+// A world track once reported: when it was first, and every camera behind it since (ascending),
+// for its track_end message.
+struct Reported {
+  std::int64_t start_ms = 0;
+  std::vector<std::int64_t> cameras;
+};
+
 struct LiveService::Impl {
   Impl(LiveServiceOptions o, api::CameraRepository* c, api::CalibrationRepository* k, StreamHub* h,
        TrackWriter* w, const Logger* l)
@@ -466,7 +473,7 @@ struct LiveService::Impl {
         std::chrono::duration<double>(1.0 / options.positions_rate_hz));
     auto next_tick = SteadyClock::now() + period;
     std::vector<CameraScan> pending;
-    std::map<long, std::int64_t> started;  // reported world id -> its first time, ms
+    std::map<long, Reported> started;      // reported world id -> its first time and cameras
     std::set<long> alive;                  // world ids confirmed at the last tick
     // Per camera: the capture time of its newest scan, and when that arrived (Unix seconds).
     std::map<std::int64_t, std::pair<double, double>> delivered;
@@ -523,7 +530,7 @@ struct LiveService::Impl {
   }
 
   void Publish(engine::fuse::WorldTracker* world, double now_s,
-               const engine::fuse::CoverageFn& covering, std::map<long, std::int64_t>* started,
+               const engine::fuse::CoverageFn& covering, std::map<long, Reported>* started,
                std::set<long>* alive) {
     // No frame fused since the last message, and the clock has not moved on it: nothing new.
     if (ToMs(now_s) == last_published_ms) return;
@@ -541,7 +548,10 @@ struct LiveService::Impl {
       if (it == started->end()) continue;  // never reported: nothing to end
       const std::int64_t global = options.first_track_id - 1 + id;
       ends.push_back({global, now_ms});
-      if (hub != nullptr) hub->PublishTrackEnd({now_ms, static_cast<long>(global), it->second});
+      if (hub != nullptr) {
+        hub->PublishTrackEnd(
+            {now_ms, static_cast<long>(global), it->second.start_ms, it->second.cameras});
+      }
       started->erase(it);
       ++tracks_ended;
     }
@@ -553,7 +563,7 @@ struct LiveService::Impl {
     std::vector<TrackPoint> points;
     for (const auto& w : reported) {
       const std::int64_t global = options.first_track_id - 1 + w.id;
-      started->emplace(w.id, now_ms);
+      Reported& reported_track = started->try_emplace(w.id, Reported{now_ms, {}}).first->second;
       api::StreamTarget t;
       t.id = static_cast<long>(global);
       t.x_m = w.xy_m.x();
@@ -569,6 +579,10 @@ struct LiveService::Impl {
           t.cameras.push_back(std::stoll(name));
         } catch (const std::exception&) {
         }
+      }
+      for (std::int64_t c : t.cameras) {
+        auto at = std::lower_bound(reported_track.cameras.begin(), reported_track.cameras.end(), c);
+        if (at == reported_track.cameras.end() || *at != c) reported_track.cameras.insert(at, c);
       }
       TrackPoint p;
       p.track_id = global;

@@ -71,6 +71,8 @@ class NotifyingCalibrationRepository final : public api::CalibrationRepository {
     return r;
   }
 
+  std::optional<std::uint64_t> Revision() const override { return inner_->Revision(); }
+
  private:
   api::CalibrationRepository* inner_;
   CameraChanged changed_;

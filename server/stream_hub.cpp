@@ -251,7 +251,9 @@ void StreamHub::PublishCamera(const api::CameraMessage& message) {
 
 void StreamHub::PublishTrackEnd(const api::TrackEndMessage& message) {
   auto text = std::make_shared<const std::string>(api::ToJson(message));
-  Publish(false, [&](const api::StreamFilter&) { return text; });
+  Publish(false, [&](const api::StreamFilter& filter) {
+    return filter.PassesTrackEnd(message.cameras) ? text : nullptr;
+  });
 }
 
 StreamHubStats StreamHub::Stats() const {

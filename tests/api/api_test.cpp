@@ -144,7 +144,7 @@ TEST_F(ApiTest, WrongMethodIs405WithAllow) {
   Response r = Call("PUT", "/api/v1/cameras", "{}");
   ExpectProblem(r, 405, "method-not-allowed");
   EXPECT_THAT(r.headers,
-              ::testing::Contains(std::pair<std::string, std::string>("Allow", "GET, POST")));
+              ::testing::Contains(std::pair<std::string, std::string>("Allow", "GET, HEAD, POST")));
   ExpectProblem(Call("POST", "/healthz", "{}"), 405, "method-not-allowed");
 }
 
@@ -203,7 +203,7 @@ TEST_F(ApiTest, TheCameraListIsCachedPerRevisionWithItsETag) {
   Response first = list();
   ASSERT_EQ(first.status, 200);
   const std::string etag = header(first, "ETag");
-  EXPECT_THAT(etag, ::testing::MatchesRegex(R"(W/"cameras-[0-9]+")"));
+  EXPECT_THAT(etag, ::testing::MatchesRegex(R"(W/"cameras-[0-9]+-[0-9]+")"));
   EXPECT_EQ(list().body, first.body);
   Response same = list(etag);
   EXPECT_EQ(same.status, 304);

@@ -329,6 +329,43 @@ TEST_F(CalibrationResourceTest, HistoryIsNewestFirstAndActivateRollsBack) {
   EXPECT_EQ(Json(Call("GET", Base() + "/calibration"))["version"], 1);
 }
 
+// The camera list says which calibration is active, so that a client asks only for those that
+// exist; its cached answer changes with every activation.
+TEST_F(CalibrationResourceTest, TheCameraListSaysWhichCalibrationIsActive) {
+  auto list = [&] { return Call("GET", "/api/v1/cameras"); };
+  auto etag = [](const Response& r) {
+    for (const auto& [k, v] : r.headers) {
+      if (k == "ETag") return v;
+    }
+    return std::string();
+  };
+  Response none = list();
+  ASSERT_EQ(none.status, 200) << none.body;
+  EXPECT_TRUE(Json(none)["cameras"][0]["calibration_version"].is_null()) << none.body;
+  EXPECT_TRUE(Json(Call("GET", Base()))["calibration_version"].is_null());
+
+  ASSERT_EQ(Put(CalibrationToJson(TrueCalibration())).status, 201);
+  Response one = list();
+  EXPECT_EQ(Json(one)["cameras"][0]["calibration_version"], 1) << one.body;
+  EXPECT_NE(etag(one), etag(none));
+  EXPECT_EQ(Json(Call("GET", Base()))["calibration_version"], 1);
+
+  ASSERT_EQ(Put(CalibrationToJson(TrueCalibration())).status, 201);
+  ASSERT_EQ(Call("POST", Base() + "/calibration/1/activate").status, 200);
+  Response back = list();
+  EXPECT_EQ(Json(back)["cameras"][0]["calibration_version"], 1) << back.body;
+  EXPECT_NE(etag(back), etag(one));
+  // A stored version that is not activated changes nothing in the list.
+  ASSERT_EQ(Call("POST", Base() + "/calibration/solve",
+                 json{{"method", "points"},
+                      {"image_size", kSize},
+                      {"correspondences", GroundCorrespondences()}}
+                     .dump())
+                .status,
+            200);
+  EXPECT_EQ(list().body, back.body);
+}
+
 TEST_F(CalibrationResourceTest, SolvePointsRecoversTheCameraAndAppliesOnlyWhenAsked) {
   json request = {
       {"method", "points"}, {"image_size", kSize}, {"correspondences", GroundCorrespondences()}};

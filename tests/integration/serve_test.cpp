@@ -544,6 +544,47 @@ TEST_F(ServeTest, ConnectionsBeyondTheLimitGet503AndTheServerRecovers) {
   EXPECT_TRUE(server_->WaitForLog("\"event\":\"http_connection_limit\""));
 }
 
+// Uptime probes and caches use HEAD: every GET route of the OpenAPI document, and the dashboard's
+// files, answer it as their GET does, with the same Content-Length and no body.
+TEST_F(ServeTest, HeadAnswersOnEveryGetRoute) {
+  StartServer();
+  ASSERT_EQ(Http(port(), "POST", kCameras, R"({"name":"door","url":"sim://demo?camera=cam1"})")
+                .status,
+            201);
+  nlohmann::json document = Http(port(), "GET", "/api/v1/openapi.json").Json();
+  std::vector<std::string> targets = {"/", "/index.html"};
+  for (const auto& [path, operations] : document["paths"].items()) {
+    if (!operations.contains("get") || path == "/api/v1/stream") continue;
+    std::string target = path;
+    for (const char* parameter : {"{id}", "{version}"}) {
+      for (std::size_t at; (at = target.find(parameter)) != std::string::npos;) {
+        target.replace(at, std::strlen(parameter), "1");
+      }
+    }
+    targets.push_back(target);
+  }
+  ASSERT_GT(targets.size(), 8u);
+  HttpConnection connection(port());  // kept alive: a HEAD's answer must not leave a body behind
+  for (const std::string& target : targets) {
+    std::optional<HttpReply> head = connection.Request("HEAD", target);
+    std::optional<HttpReply> get = connection.Request("GET", target);
+    ASSERT_TRUE(head && get) << target;
+    EXPECT_EQ(head->status, get->status) << target;
+    EXPECT_NE(head->status, 405) << target;
+    EXPECT_TRUE(head->body.empty()) << target;
+    EXPECT_EQ(head->Header("content-type"), get->Header("content-type")) << target;
+    // What does not change from one request to the next has the GET's exact length.
+    if (target == "/" || target == "/api/v1/openapi.json" || target == kCameras ||
+        target == "/healthz") {
+      EXPECT_EQ(head->Header("content-length"), std::to_string(get->body.size())) << target;
+    }
+  }
+  // The 405 of a path without GET names HEAD only where GET is allowed.
+  HttpReply put = Http(port(), "PUT", kCameras, "{}");
+  EXPECT_EQ(put.status, 405);
+  EXPECT_EQ(put.Header("allow"), "GET, HEAD, POST");
+}
+
 TEST_F(ServeTest, StopsCleanlyWithAnIdleConnectionOpen) {
   StartServer();
   HttpConnection idle(port());

@@ -84,7 +84,7 @@ TEST(StreamHubTest, PositionsCoalesceWhileOtherMessagesQueue) {
   hub.PublishCamera(api::CameraMessage{1, 4, "door", "streaming", ""});
   hub.PublishPositions(Positions(2));
   hub.PublishPositions(Positions(3));
-  hub.PublishTrackEnd(api::TrackEndMessage{2, 9, 1});
+  hub.PublishTrackEnd(api::TrackEndMessage{2, 9, 1, {}});
   EXPECT_EQ(hub.Stats().messages_queued, 3u);
   EXPECT_EQ(hub.Stats().positions_coalesced, 2);
 
@@ -111,13 +111,33 @@ TEST(StreamHubTest, AFullQueueDropsTheOldestAndCountsIt) {
   StreamHub hub(options);
   FakeTransport t;
   t.client = hub.Connect({}, [] {});
-  for (int i = 1; i <= 10; ++i) hub.PublishTrackEnd(api::TrackEndMessage{i, i, 0});
+  for (int i = 1; i <= 10; ++i) hub.PublishTrackEnd(api::TrackEndMessage{i, i, 0, {}});
   EXPECT_EQ(hub.Stats().messages_dropped, 6);
   std::vector<std::string> texts = t.Drain();
   ASSERT_EQ(texts.size(), 4u);
   EXPECT_EQ(json::parse(texts.front())["id"], 7);  // the newest four are kept
   EXPECT_EQ(json::parse(texts.back())["id"], 10);
   t.client->Detach();
+}
+
+TEST(StreamHubTest, ACameraFilterAppliesToTrackEnds) {
+  StreamHub hub;
+  api::StreamFilter only_two;
+  only_two.cameras = std::vector<std::int64_t>{2};
+  FakeTransport all, two;
+  all.client = hub.Connect({}, [] {});
+  two.client = hub.Connect(only_two, [] {});
+  hub.PublishTrackEnd(api::TrackEndMessage{1, 5, 0, {1, 3}});  // never seen by camera 2
+  hub.PublishTrackEnd(api::TrackEndMessage{2, 6, 0, {1, 2}});
+  hub.PublishTrackEnd(api::TrackEndMessage{3, 7, 0, {}});  // no camera known: filtered out
+  std::vector<std::string> to_all = all.Drain();
+  std::vector<std::string> to_two = two.Drain();
+  ASSERT_EQ(to_all.size(), 3u);
+  ASSERT_EQ(to_two.size(), 1u);
+  EXPECT_EQ(json::parse(to_two[0])["id"], 6);
+  EXPECT_EQ(json::parse(to_two[0])["cameras"], json::parse("[1, 2]"));
+  all.client->Detach();
+  two.client->Detach();
 }
 
 TEST(StreamHubTest, WelcomeComesFirstAndFiltersApply) {
@@ -264,7 +284,7 @@ TEST_F(StreamServerTest, ClientsReceivePublishedMessages) {
     EXPECT_EQ(welcome["state"], "streaming");
   }
   hub_->PublishPositions(ThreeTargets(1));
-  hub_->PublishTrackEnd(api::TrackEndMessage{5, 2, 1});
+  hub_->PublishTrackEnd(api::TrackEndMessage{5, 2, 1, {}});
   for (WsClient* c : {a.get(), b.get()}) {
     json positions = ReadType(*c, "positions");
     ASSERT_FALSE(positions.is_null());

@@ -60,7 +60,7 @@ bool HttpConnection::Fill() {
   return true;
 }
 
-std::optional<HttpReply> HttpConnection::ReadReply(bool skip_continue) {
+std::optional<HttpReply> HttpConnection::ReadReply(bool skip_continue, bool no_body) {
   std::size_t end;
   while ((end = buffer_.find("\r\n\r\n")) == std::string::npos) {
     if (!Fill()) return std::nullopt;
@@ -85,7 +85,8 @@ std::optional<HttpReply> HttpConnection::ReadReply(bool skip_continue) {
     }
     pos = next + 2;
   }
-  if (reply.status == 100) return skip_continue ? ReadReply() : reply;
+  if (reply.status == 100) return skip_continue ? ReadReply(true, no_body) : reply;
+  if (no_body) return reply;
   auto length = reply.headers.find("content-length");
   if (length != reply.headers.end()) {
     std::size_t want = std::stoul(length->second);
@@ -127,7 +128,7 @@ std::optional<HttpReply> HttpConnection::Request(
   }
   request += "\r\n" + body;
   if (!SendRaw(request)) return std::nullopt;
-  return ReadReply();
+  return ReadReply(true, method == "HEAD");
 }
 
 HttpReply Http(int port, const std::string& method, const std::string& target,

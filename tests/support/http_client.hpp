@@ -36,8 +36,9 @@ class HttpConnection {
   // Sends bytes as they are. False when the peer is gone.
   bool SendRaw(const std::string& bytes);
   // Reads one response (Content-Length framed, or to EOF). Empty when the connection ends first.
-  // Interim 100 Continue answers are skipped unless `skip_continue` is false.
-  std::optional<HttpReply> ReadReply(bool skip_continue = true);
+  // Interim 100 Continue answers are skipped unless `skip_continue` is false. The answer to a
+  // HEAD (`no_body`) has headers only, whatever its Content-Length says.
+  std::optional<HttpReply> ReadReply(bool skip_continue = true, bool no_body = false);
   // True when the server closes the connection (read returns 0 or a reset) within the timeout.
   bool WaitClosed();
 

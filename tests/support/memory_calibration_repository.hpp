@@ -5,6 +5,7 @@
 #pragma once
 
 #include <map>
+#include <atomic>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -39,6 +40,7 @@ class MemoryCalibrationRepository final : public api::CalibrationRepository {
     c.active = activate;
     c.created_at_ms = ++clock_;
     versions.push_back(c);
+    if (activate) ++revision_;
     return c;
   }
 
@@ -67,8 +69,11 @@ class MemoryCalibrationRepository final : public api::CalibrationRepository {
                               " has no calibration version " + std::to_string(version));
     }
     for (auto& v : versions) v.active = v.version == version;
+    ++revision_;
     return versions[static_cast<std::size_t>(version - 1)];
   }
+
+  std::optional<std::uint64_t> Revision() const override { return revision_.load(); }
 
  private:
   engine::Status CheckCamera(std::int64_t camera_id) {
@@ -78,6 +83,7 @@ class MemoryCalibrationRepository final : public api::CalibrationRepository {
 
   api::CameraRepository* cameras_;
   std::mutex mutex_;
+  std::atomic<std::uint64_t> revision_{0};
   std::map<std::int64_t, std::vector<api::StoredCalibration>> by_camera_;
   std::int64_t clock_ = 1'700'000'000'000;
 };

@@ -7,6 +7,7 @@ import type { Calibration, Camera, StoredCalibration } from "./types";
 export class CameraCache {
   cameras: Camera[] = [];
   calibrations = new Map<number, Calibration>();
+  private versions = new Map<number, number>();  // the version of each held calibration
   private loading: Promise<void> | null = null;
 
   async refresh(): Promise<void> {
@@ -15,16 +16,29 @@ export class CameraCache {
       try {
         const list = await api.get<{ cameras: Camera[] }>("/api/v1/cameras");
         this.cameras = list.cameras;
+        // The list says which calibration version is active: only those are fetched, and a
+        // version already held is not fetched again.
         const calibrations = new Map<number, Calibration>();
+        const versions = new Map<number, number>();
         await Promise.all(list.cameras.map(async (c) => {
+          if (c.calibration_version == null) return;
+          versions.set(c.id, c.calibration_version);
+          const held = this.calibrations.get(c.id);
+          if (held && this.versions.get(c.id) === c.calibration_version) {
+            calibrations.set(c.id, held);
+            return;
+          }
           try {
             const stored = await api.get<StoredCalibration>(`/api/v1/cameras/${c.id}/calibration`);
             calibrations.set(c.id, stored.calibration);
+            versions.set(c.id, stored.version);
           } catch (e) {
+            // Deleted or rolled back between the two requests: the next refresh settles it.
             if (!(e instanceof ApiError && e.status === 404)) throw e;
           }
         }));
         this.calibrations = calibrations;
+        this.versions = versions;
       } finally {
         this.loading = null;
       }

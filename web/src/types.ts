@@ -15,6 +15,7 @@ export interface Camera {
   options: CameraOptions;
   created_at: string;
   updated_at: string;
+  calibration_version: number | null;  // the active calibration's version; null: uncalibrated
 }
 
 export interface CameraCreate {
