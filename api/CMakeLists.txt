@@ -13,6 +13,8 @@ add_library(campos_api
   openapi.cpp
   problem.cpp
   router.cpp
+  site.cpp
+  site_resource.cpp
   stream_messages.cpp
   tracks_resource.cpp
   vanishing_json.cpp

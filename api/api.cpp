@@ -72,7 +72,13 @@ bool ApiOptions::IsValid(std::string* error) const {
 }
 
 Api::Api(CameraRepository* cameras, ReadinessCheck readiness, ApiOptions options)
-    : Api(ApiServices{cameras, nullptr, nullptr, nullptr, std::move(readiness)},
+    : Api(
+          [&] {
+            ApiServices services;
+            services.cameras = cameras;
+            services.readiness = std::move(readiness);
+            return services;
+          }(),
           std::move(options)) {}
 
 Api::Api(const ApiServices& services, ApiOptions options) : options_(std::move(options)) {
@@ -82,6 +88,7 @@ Api::Api(const ApiServices& services, ApiOptions options) : options_(std::move(o
   AddCalibrationRoutes(&router_, services);
   AddTrackRoutes(&router_, services);
   AddLiveRoutes(&router_, services);
+  AddSiteRoutes(&router_, services);
 }
 
 bool Api::Authorized(const Request& request) const {

@@ -14,6 +14,7 @@
 #include "api/camera_repository.hpp"
 #include "api/http.hpp"
 #include "api/router.hpp"
+#include "api/site.hpp"
 #include "engine/status.hpp"
 
 namespace campos::api {
@@ -34,6 +35,7 @@ using ReadinessCheck = std::function<engine::Status()>;
 class CalibrationRepository;  // api/calibration_repository.hpp
 class TrackRepository;        // api/track_repository.hpp
 class LiveView;               // api/live_view.hpp
+class SiteRepository;         // api/site.hpp
 
 // What the API reaches behind its resources. Each must outlive the Api and be thread-safe. A null
 // one leaves its routes out (a unit test of one resource needs only that resource's store).
@@ -42,6 +44,8 @@ struct ApiServices {
   CalibrationRepository* calibrations = nullptr;
   TrackRepository* tracks = nullptr;
   LiveView* live = nullptr;  // the running cameras: status, snapshots, metrics
+  SiteRepository* site = nullptr;  // the areas and the plan the map draws
+  SiteCoverage site_coverage;      // what GET /api/v1/site says the footprints follow
   ReadinessCheck readiness;
 };
 
@@ -73,6 +77,7 @@ void AddOpenApiRoute(Router* router);
 void AddCalibrationRoutes(Router* router, const ApiServices& services);  // calibration_resource
 void AddTrackRoutes(Router* router, const ApiServices& services);        // tracks_resource
 void AddLiveRoutes(Router* router, const ApiServices& services);  // live_resource: status, ...
+void AddSiteRoutes(Router* router, const ApiServices& services);  // site_resource
 
 // The OpenAPI 3.1 document of every endpoint above.
 const nlohmann::ordered_json& OpenApiDocument();

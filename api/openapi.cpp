@@ -51,6 +51,39 @@ constexpr const char* kDocument = R"json(
         }
       }
     },
+    "/api/v1/site": {
+      "get": {
+        "summary": "The site the map draws: its named areas (outlines in the world frame), the floor plan's placement, and the rule the cameras' footprints follow",
+        "operationId": "getSite",
+        "tags": ["site"],
+        "responses": {"200": {"description": "The site; no areas and a null plan until one is set", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Site"}}}}}
+      },
+      "put": {
+        "summary": "Replace the site's areas (the plan stays)",
+        "operationId": "putSite",
+        "tags": ["site"],
+        "security": [{"bearer": []}, {}],
+        "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SiteAreas"}}}},
+        "responses": {
+          "200": {"description": "Stored", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Site"}}}},
+          "400": {"$ref": "#/components/responses/BadRequest"},
+          "401": {"$ref": "#/components/responses/Unauthorized"},
+          "413": {"$ref": "#/components/responses/PayloadTooLarge"},
+          "415": {"$ref": "#/components/responses/UnsupportedMediaType"}
+        }
+      }
+    },
+    "/api/v1/site/plan.png": {
+      "get": {
+        "summary": "The site's floor-plan image (placed as GET /api/v1/site's plan says)",
+        "operationId": "getSitePlan",
+        "tags": ["site"],
+        "responses": {
+          "200": {"description": "The plan", "content": {"image/png": {"schema": {"type": "string", "contentEncoding": "binary"}}}},
+          "404": {"$ref": "#/components/responses/NotFound"}
+        }
+      }
+    },
     "/api/v1/openapi.json": {
       "get": {
         "summary": "This document",
@@ -374,6 +407,42 @@ constexpr const char* kDocument = R"json(
           "created_at": {"type": "string", "format": "date-time"},
           "updated_at": {"type": "string", "format": "date-time"},
           "calibration_version": {"type": ["integer", "null"], "minimum": 1, "description": "The version of the camera's active calibration; null when it has none (then GET .../calibration answers 404)"}
+        }
+      },
+      "SiteArea": {
+        "type": "object", "required": ["name", "outline"], "additionalProperties": false,
+        "properties": {
+          "name": {"type": "string", "minLength": 1, "maxLength": 128},
+          "outline": {"type": "array", "minItems": 3, "maxItems": 1000, "description": "The polygon's vertices [x, y], metres in the world frame, not repeating the first",
+                      "items": {"type": "array", "minItems": 2, "maxItems": 2, "items": {"type": "number"}}}
+        }
+      },
+      "SiteAreas": {
+        "type": "object", "required": ["areas"], "additionalProperties": false,
+        "properties": {"areas": {"type": "array", "maxItems": 64, "items": {"$ref": "#/components/schemas/SiteArea"}, "description": "Names unique"}}
+      },
+      "Site": {
+        "type": "object", "required": ["areas", "plan", "coverage", "updated_at"], "additionalProperties": false,
+        "properties": {
+          "areas": {"type": "array", "items": {"$ref": "#/components/schemas/SiteArea"}},
+          "plan": {
+            "type": ["object", "null"],
+            "description": "Pixel anchor_px (x right, y down from the image's top-left corner) shows world point anchor_world; image x runs along world +X, image y along world -Y",
+            "properties": {
+              "image": {"type": "string", "description": "The image's URL"},
+              "metres_per_px": {"type": "number", "exclusiveMinimum": 0},
+              "anchor_px": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2},
+              "anchor_world": {"type": "array", "items": {"type": "number"}, "minItems": 2, "maxItems": 2},
+              "width_px": {"type": "integer", "minimum": 1},
+              "height_px": {"type": "integer", "minimum": 1},
+              "source": {"type": "string", "description": "Who made it"}
+            }
+          },
+          "coverage": {
+            "type": "object", "description": "Fusion's coverage rule: a camera sees a ground point where a person this tall is at least this many pixels tall in its image, their middle inside it, within its options.max_range_m",
+            "properties": {"person_height_m": {"type": "number"}, "min_person_px": {"type": "number"}}
+          },
+          "updated_at": {"type": ["string", "null"], "format": "date-time"}
         }
       },
       "CameraList": {

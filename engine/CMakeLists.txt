@@ -26,6 +26,7 @@ add_library(campos_engine
   position/ground_positioner.cpp
   sim/ground.cpp
   sim/live_scene.cpp
+  sim/plan.cpp
   sim/renderer.cpp
   sim/scene.cpp
   sim/shapes.cpp

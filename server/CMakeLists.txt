@@ -9,6 +9,7 @@ campos_embed_migrations(
     0002_calibrations.sql
     0003_tracks.sql
     0004_camera_options.sql
+    0005_site.sql
 )
 
 include(${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake)
@@ -76,6 +77,7 @@ add_library(campos_server
   health_command.cpp
   http_server.cpp
   rate_limiter.cpp
+  site_store.cpp
   ingest/camera_capture.cpp
   ingest/frame_source.cpp
   ingest/source_url.cpp

@@ -9,6 +9,7 @@
 
 #include "api/calibration_repository.hpp"
 #include "api/camera_repository.hpp"
+#include "api/site.hpp"
 #include "engine/status.hpp"
 #include "server/log.hpp"
 
@@ -20,12 +21,15 @@ struct DemoSummary {
   std::string pets_note;  // why not, when not
 };
 
-// Registers the demo cameras and their calibrations. Does nothing (and says so) when the
+// Registers the demo cameras and their calibrations, and, when `site` (may be null) has no areas
+// yet, the demo's site: the simulated yard's outline and its plan (rendered by the simulator,
+// engine/sim/plan.hpp), and the ground PETS View_001 usefully sees (where a person is at least
+// fusion's minimum height in its image) as a second area. Does nothing (and says so) when the
 // repository already has cameras: a demo never mixes into an operator's site. `pets_video` is
 // the path of View_001 (vtest.avi); when it does not exist the demo has the simulated cameras
 // only.
 engine::Result<DemoSummary> SetUpDemo(api::CameraRepository* cameras,
                                       api::CalibrationRepository* calibrations,
-                                      const std::string& pets_video);
+                                      api::SiteRepository* site, const std::string& pets_video);
 
 }  // namespace campos::server

@@ -22,6 +22,7 @@
 #include "server/log.hpp"
 #include "server/migrations.hpp"
 #include "server/notifying_repositories.hpp"
+#include "server/site_store.hpp"
 #include "server/sqlite.hpp"
 #include "server/stream_hub.hpp"
 #include "server/track_store.hpp"
@@ -115,11 +116,12 @@ int RunServe(const std::vector<std::string>& args) {
   SqliteCameraStore camera_store(db->get(), &db_mutex);
   SqliteCalibrationStore calibration_store(db->get(), &db_mutex);
   SqliteTrackStore track_store(db->get(), &db_mutex);
+  SqliteSiteStore site_store(db->get(), &db_mutex);
   Database* database = db->get();
 
   if (config.demo) {
     std::string video = DemoVideoPath(config);
-    auto demo = SetUpDemo(&camera_store, &calibration_store, video);
+    auto demo = SetUpDemo(&camera_store, &calibration_store, &site_store, video);
     if (!demo.ok()) return fail("demo_failed", demo.status());
     logger.Info("demo", {{"cameras_added", demo->cameras},
                          {"pets_view001", demo->pets},
@@ -177,6 +179,9 @@ int RunServe(const std::vector<std::string>& args) {
   services.calibrations = &calibrations;
   services.tracks = &track_store;
   services.live = &live;
+  services.site = &site_store;
+  services.site_coverage = {live_options.coverage.person_height_m,
+                            live_options.coverage.min_person_px};
   services.readiness = readiness;
   api::Api api(services, api::ApiOptions{config.api_token});
 

@@ -68,6 +68,7 @@ class Statement {
   Statement& Bind(int index, std::int64_t value);
   Statement& Bind(int index, std::string_view value);
   Statement& BindNull(int index);
+  Statement& BindBlob(int index, std::string_view bytes);
 
   // True: a row is ready. False: done. A failure is returned as a Status.
   engine::Result<bool> Step();
@@ -76,6 +77,7 @@ class Statement {
 
   std::int64_t ColumnInt(int index) const;
   std::string ColumnText(int index) const;
+  std::string ColumnBlob(int index) const;
   bool ColumnIsNull(int index) const;
 
  private:

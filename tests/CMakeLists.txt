@@ -83,6 +83,7 @@ add_executable(engine_tests
   engine/pipeline/camera_pipeline_test.cpp
   engine/position/ground_positioner_test.cpp
   engine/sim/live_scene_test.cpp
+  engine/sim/plan_test.cpp
   engine/sim/renderer_test.cpp
   engine/sim/scene_test.cpp
   engine/sim/world_test.cpp
@@ -106,6 +107,7 @@ add_executable(api_tests
   api/calibration_resource_test.cpp
   api/camera_test.cpp
   api/live_resource_test.cpp
+  api/site_resource_test.cpp
   api/stream_messages_test.cpp
   api/tracks_resource_test.cpp
 )
@@ -126,6 +128,7 @@ add_executable(server_tests
   server/live_service_test.cpp
   server/migrations_test.cpp
   server/rate_limiter_test.cpp
+  server/site_store_test.cpp
   server/stream_hub_test.cpp
   server/track_store_test.cpp
   server/track_writer_test.cpp

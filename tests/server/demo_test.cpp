@@ -16,6 +16,7 @@
 #include "engine/fuse/coverage.hpp"
 #include "tests/support/memory_calibration_repository.hpp"
 #include "tests/support/memory_camera_repository.hpp"
+#include "tests/support/memory_site_repository.hpp"
 #include "tests/support/temp_dir.hpp"
 
 namespace campos::server {
@@ -27,7 +28,7 @@ TEST(DemoSite, OnlyThePetsCameraCoversThePetsArea) {
   std::ofstream(video) << "x";
   testing::MemoryCameraRepository cameras;
   testing::MemoryCalibrationRepository calibrations(&cameras);
-  auto demo = SetUpDemo(&cameras, &calibrations, video);
+  auto demo = SetUpDemo(&cameras, &calibrations, nullptr, video);
   ASSERT_TRUE(demo.ok()) << demo.status().ToString();
   ASSERT_TRUE(demo->pets);
   auto list = cameras.List();
@@ -83,6 +84,46 @@ TEST(DemoSite, OnlyThePetsCameraCoversThePetsArea) {
       "PETS sees %d grid points, %d of them 26 m or more east; without the pixel test "
       "simulated cameras saw %d of those\n",
       seen_by_pets, far_from_yard, vetoed_before);
+}
+
+// The demo ships its site: the yard's outline and the simulator's plan of it, and the ground the
+// PETS camera usefully sees as a second area, beside the yard, not over it. An operator's site
+// is never replaced.
+TEST(DemoSite, ShipsTheYardsOutlineAndPlan) {
+  testing::TempDir dir;
+  const std::string video = dir.File("View_001.avi");
+  std::ofstream(video) << "x";
+  testing::MemoryCameraRepository cameras;
+  testing::MemoryCalibrationRepository calibrations(&cameras);
+  testing::MemorySiteRepository site;
+  ASSERT_TRUE(SetUpDemo(&cameras, &calibrations, &site, video).ok());
+  auto got = site.Get();
+  ASSERT_TRUE(got.ok());
+  ASSERT_EQ(got->areas.size(), 2u);
+  const std::vector<std::array<double, 2>> yard = {{0, 0}, {20, 0}, {20, 15}, {0, 15}};
+  EXPECT_EQ(got->areas[0].outline_m, yard);
+  double min_x = 1e9;
+  for (const auto& p : got->areas[1].outline_m) min_x = std::min(min_x, p[0]);
+  EXPECT_GT(min_x, 20) << "the PETS area lies east of the yard";
+  EXPECT_GE(got->areas[1].outline_m.size(), 4u);
+  // The plan covers the yard and its 10 m margin at 20 px a metre; its image is a PNG.
+  ASSERT_TRUE(got->plan);
+  EXPECT_NEAR(got->plan->metres_per_px, 0.05, 1e-3);
+  EXPECT_NEAR(got->plan->anchor_m[0], -10, 0.05);
+  EXPECT_NEAR(got->plan->anchor_m[1], 25, 0.05);
+  EXPECT_NEAR(got->plan->width_px * got->plan->metres_per_px, 40, 0.1);
+  auto png = site.PlanPng();
+  ASSERT_TRUE(png.ok());
+  EXPECT_EQ(png->substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+
+  // A second demo start (cameras exist) and an operator's own site: neither is touched.
+  testing::MemoryCameraRepository other_cameras;
+  testing::MemoryCalibrationRepository other_calibrations(&other_cameras);
+  testing::MemorySiteRepository operators;
+  ASSERT_TRUE(operators.PutAreas({{"car park", {{0, 0}, {5, 0}, {0, 5}}}}).ok());
+  ASSERT_TRUE(SetUpDemo(&other_cameras, &other_calibrations, &operators, "").ok());
+  EXPECT_EQ(operators.Get()->areas.size(), 1u);
+  EXPECT_FALSE(operators.Get()->plan);
 }
 
 }  // namespace
