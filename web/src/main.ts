@@ -2,6 +2,7 @@
 // stream that every view shares.
 import "./style.css";
 import { api } from "./api";
+import { refreshServerSite } from "./site";
 import { stream } from "./stream";
 import { clear, h, prompt } from "./ui";
 import { calibrateView } from "./views/calibrate";
@@ -102,6 +103,7 @@ if (fromUrl) {
 
 window.addEventListener("hashchange", route);
 stream.start();
-route();
 showConnection();
+// The site's areas and plan first: the first map fits the site.
+void refreshServerSite().finally(route);
 document.body.appendChild(h("footer", { class: "sr-only" }, "campos dashboard"));

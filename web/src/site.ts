@@ -1,7 +1,47 @@
 // The site's map settings: an optional floor-plan image placed in the world frame, and an optional
-// geo-reference that puts the world frame on a street map. Kept in this browser's localStorage
-// (campos's API has no site resource yet), so each operator's browser keeps its own.
+// geo-reference that puts the world frame on a street map, kept in this browser's localStorage;
+// and the server's site (GET /api/v1/site): the areas the map outlines and fits, the plan the
+// server keeps (shown unless this browser has its own), and fusion's coverage rule, which the
+// cameras' footprints follow.
+import { api } from "./api";
 import type { GeoReference } from "./geometry";
+
+export interface SiteArea { name: string; outline: [number, number][] }
+export interface Coverage { person_height_m: number; min_person_px: number }
+interface ServerSite {
+  areas: SiteArea[];
+  plan: { image: string; metres_per_px: number; anchor_px: [number, number]; anchor_world: [number, number]; width_px: number; height_px: number; source: string } | null;
+  coverage: Coverage;
+}
+
+let server: ServerSite | null = null;
+export const DEFAULT_COVERAGE: Coverage = { person_height_m: 1.7, min_person_px: 30 };
+
+// Reads the server's site; on failure the map goes on without it (and says nothing more here:
+// the Api reports an unreachable server).
+export async function refreshServerSite(): Promise<void> {
+  try {
+    server = await api.get<ServerSite>("/api/v1/site");
+  } catch {
+    server = null;
+  }
+}
+
+export function siteAreas(): SiteArea[] {
+  return server?.areas ?? [];
+}
+
+export function siteCoverage(): Coverage {
+  return server?.coverage ?? DEFAULT_COVERAGE;
+}
+
+// The server's plan as a FloorPlan, or null.
+function serverFloorPlan(): FloorPlan | null {
+  const p = server?.plan;
+  if (!p) return null;
+  return { image: p.image, metres_per_px: p.metres_per_px, anchor_px: p.anchor_px, anchor_world: p.anchor_world,
+    width_px: p.width_px, height_px: p.height_px, opacity: 0.85, from_server: true };
+}
 
 export interface FloorPlan {
   image: string;           // a data: URL
@@ -11,6 +51,7 @@ export interface FloorPlan {
   width_px: number;
   height_px: number;
   opacity: number;
+  from_server?: boolean;   // the server's plan (GET /api/v1/site), not this browser's
 }
 
 export interface SiteSettings {
@@ -27,17 +68,19 @@ export function loadSite(): SiteSettings {
     const raw = localStorage.getItem(KEY);
     if (raw) {
       const s = JSON.parse(raw) as Partial<SiteSettings>;
-      return { floor_plan: s.floor_plan ?? null, geo: s.geo ?? null, tiles: s.tiles || DEFAULT_TILES };
+      return { floor_plan: s.floor_plan ?? serverFloorPlan(), geo: s.geo ?? null, tiles: s.tiles || DEFAULT_TILES };
     }
   } catch {
     // a damaged entry: start again
   }
-  return { floor_plan: null, geo: null, tiles: DEFAULT_TILES };
+  return { floor_plan: serverFloorPlan(), geo: null, tiles: DEFAULT_TILES };
 }
 
-// Throws when the browser's storage is full (a large plan image).
+// Throws when the browser's storage is full (a large plan image). The server's plan is not kept
+// here: it comes from the server each time.
 export function saveSite(s: SiteSettings): void {
-  localStorage.setItem(KEY, JSON.stringify(s));
+  const own = s.floor_plan?.from_server ? { ...s, floor_plan: null } : s;
+  localStorage.setItem(KEY, JSON.stringify(own));
 }
 
 // The world rectangle the plan covers: [[min_x, min_y], [max_x, max_y]]. Pixel rows grow

@@ -19,6 +19,7 @@ export class LiveStream {
   status: StreamStatus = "closed";
   statusDetail = "";
   lastTime = 0;         // time of the last positions message (Unix ms)
+  lastReceived = 0;     // when it arrived, by this browser's clock (ms)
   messages = 0;         // positions messages received
   trailSeconds = 10;
 
@@ -28,6 +29,16 @@ export class LiveStream {
   private listeners = new Set<Listener>();
   private statusListeners = new Set<Listener>();
   private stopped = true;
+  private forgetTimer: number | undefined;
+
+  // Positions older than this (by arrival), or a stream that is not open, are stale: the views
+  // grey them. After FORGET_MS without the stream they are dropped.
+  static readonly STALE_MS = 3000;
+  static readonly FORGET_MS = 15000;
+
+  get stale(): boolean {
+    return this.status !== "open" || Date.now() - this.lastReceived > LiveStream.STALE_MS;
+  }
 
   // f runs after every positions or camera message.
   subscribe(f: Listener): () => void {
@@ -59,8 +70,27 @@ export class LiveStream {
   }
 
   private setStatus(s: StreamStatus, detail = ""): void {
+    const was = this.status;
     this.status = s;
     this.statusDetail = detail;
+    if (s === "open") {
+      window.clearTimeout(this.forgetTimer);
+      this.forgetTimer = undefined;
+    } else if (was === "open" || this.forgetTimer === undefined) {
+      // Down: what was last seen goes stale now, and is forgotten if the stream stays down.
+      window.clearTimeout(this.forgetTimer);
+      this.forgetTimer = window.setTimeout(() => this.forget(), LiveStream.FORGET_MS);
+    }
+    for (const f of this.statusListeners) f();
+  }
+
+  // Drops the targets and trails of a stream that stayed down; camera states become unknown.
+  private forget(): void {
+    this.forgetTimer = undefined;
+    if (this.status === "open") return;
+    this.targets = [];
+    this.trails.clear();
+    for (const f of this.listeners) f();
     for (const f of this.statusListeners) f();
   }
 
@@ -101,6 +131,7 @@ export class LiveStream {
     if (m.type === "positions") {
       this.messages++;
       this.lastTime = m.time;
+      this.lastReceived = Date.now();
       this.targets = m.targets;
       const horizon = m.time - this.trailSeconds * 1000;
       for (const t of m.targets) {
