@@ -114,6 +114,8 @@ describe("dashboard", () => {
       await row.locator('[data-field="y"]').fill(String(p.world[1]));
       await row.locator('[data-field="z"]').fill("0");
     }
+    // Typed metres put the points on the map beside the snapshot too.
+    await until("the typed points on the map", async () => (await page.locator("#calib-map").getAttribute("data-points")) === String(points.length), 10000);
     await page.click("#calib-solve");
     const rms = Number(await until("the quality report", () => page.locator("#calib-report").getAttribute("data-rms-px"), 30000));
     assert.ok(rms < 2.0, `reprojection rms ${rms} px (clicks on a scaled canvas are within a pixel)`);

@@ -1,19 +1,29 @@
 // The calibration wizard (#/calibrate/<cameraId>): the operator clicks control points or
 // vanishing lines on the camera's snapshot, solves on the server, reviews the quality report drawn
-// over the image, and applies the result as the camera's next calibration version.
+// over the image, and applies the result as the camera's next calibration version. Control points
+// pair a pixel of the snapshot with a point of the site's map beside it (the floor plan, or the
+// metre grid), so their world X and Y come from a click rather than typed metres. The active
+// calibration's ground grid and world axes are drawn over the snapshot.
 //
-// Three frames appear here. "Image pixels" are the API's: u right, v down, (0, 0) the centre of
+// Four frames appear here. "Image pixels" are the API's: u right, v down, (0, 0) the centre of
 // the top-left pixel. "Canvas units" are the canvas's own pixels: the canvas is exactly the
 // image's size, so a canvas unit is an image pixel shifted by +0.5. "Screen pixels" are CSS pixels
-// of the canvas as displayed (scaled to fit the page). World coordinates are metres, Z up.
+// of the canvas as displayed (scaled to fit the page). World coordinates are metres, Z up; the
+// map shows them through WorldMap (worldmap.ts), whose ll() and world() convert both ways.
+import L from "leaflet";
 import { api, ApiError } from "../api";
 import { cameraCache } from "../cameras_cache";
-import { cameraCentre } from "../geometry";
+import { stream, type CameraLive } from "../stream";
+import {
+  cameraCentre, groundFootprint, groundGrid, imageNormalisedBox, projectToImage, worldSegmentToImage, type Vec3,
+} from "../geometry";
+import { floorPlanBounds, loadSite, type SiteSettings } from "../site";
 import type {
   Calibration, Camera, CameraStatus, Correspondence, ImageSize, QualityReport, SolveRequest,
   SolveResult, StoredCalibration, VanishingLines,
 } from "../types";
 import { append, clear, errorText, h, notify } from "../ui";
+import { WorldMap } from "../worldmap";
 import type { View } from "./view";
 
 type Method = "points" | "vanishing";
@@ -42,8 +52,15 @@ interface Draft {
   points: PointDraft[];
   ransac: boolean;
   threshold: string;  // px, as typed
+  // Fields of a points solve that the wizard does not edit (intrinsics, ground_z_m, check,
+  // segments: a solve made through the API may have them), kept from the inputs of the version
+  // being re-edited and sent again with the next solve, so that re-editing does not drop them.
+  carried: Record<string, unknown>;
   vanishing: VanishingDraft;
 }
+
+// The fields of a points solve request that the wizard edits itself.
+const EDITED_POINT_FIELDS = new Set(["method", "image_size", "correspondences", "ransac", "threshold_px", "apply"]);
 
 // Something on the canvas that can be dragged: where it is (image pixels) and how to move it.
 interface Handle { at: Pixel; move: (p: Pixel) => void; pointIndex?: number }
@@ -75,6 +92,9 @@ const OUTLIER_COLOUR = "#ff1744";
 const HEAT_MIN = 0.005;
 const HEAT_MAX = 0.5;
 const HEAT_ALPHA = 0.45;
+const LIVE_MS = 2000;           // the snapshot's refresh period while "Live" is on
+const SNAPSHOT_BACKOFF_MS = 30000;  // the longest wait between failed snapshot fetches
+const MAP_FOOTPRINT_M = 30;     // the map fits this camera's footprint cut this far away
 
 // ---------------------------------------------------------------------------------------------
 // Pure helpers
@@ -86,6 +106,7 @@ function emptyDraft(method: Method = "points"): Draft {
     points: [],
     ransac: false,
     threshold: "4",
+    carried: {},
     vanishing: {
       lines: { x: [], y: [], z: [] }, origin: null, scale: "segment", refAxis: "x", refSegment: null,
       refLength: "", cameraHeight: "",
@@ -144,6 +165,7 @@ function parseDraft(v: unknown): Draft | null {
   }
   d.ransac = v.ransac === true;
   d.threshold = asText(v.threshold, "4");
+  if (isRecord(v.carried)) d.carried = { ...v.carried };
   const van = v.vanishing;
   if (isRecord(van)) {
     const lines = isRecord(van.lines) ? van.lines : {};
@@ -176,6 +198,9 @@ function draftFromInputs(v: unknown): Draft | null {
     });
     d.ransac = v.ransac === true;
     d.threshold = asText(v.threshold_px, "4");
+    for (const [key, value] of Object.entries(v)) {
+      if (!EDITED_POINT_FIELDS.has(key)) d.carried[key] = value;
+    }
     return d;
   }
   if (v.method === "vanishing" && isRecord(v.lines)) {
@@ -232,28 +257,6 @@ function heatColour(metresPerPx: number): [number, number, number] {
   return [0, 1, 2].map((i) => Math.round(a[i] + (b[i] - a[i]) * f)) as [number, number, number];
 }
 
-// The world point X (metres) in image pixels through the calibration: X_c = R X + t, then the
-// pinhole with the OpenCV distortion when the model is "opencv" (the Tsai model is left out: the
-// drawn axes are a visual check only). Null when X is behind the camera.
-function projectWorld(cal: Calibration, X: [number, number, number]): Pixel | null {
-  const R = cal.camera_from_world.rotation, t = cal.camera_from_world.translation_m;
-  const c = [0, 1, 2].map((i) => R[i][0] * X[0] + R[i][1] * X[1] + R[i][2] * X[2] + t[i]);
-  if (c[2] <= 1e-6) return null;
-  let x = c[0] / c[2], y = c[1] / c[2];
-  const d = cal.distortion;
-  if (d.model === "opencv") {
-    const k1 = d.k1 ?? 0, k2 = d.k2 ?? 0, k3 = d.k3 ?? 0, p1 = d.p1 ?? 0, p2 = d.p2 ?? 0;
-    const r2 = x * x + y * y;
-    const radial = 1 + k1 * r2 + k2 * r2 * r2 + k3 * r2 * r2 * r2;
-    const xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x);
-    const yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y;
-    x = xd;
-    y = yd;
-  }
-  const k = cal.intrinsics;
-  return [k.fx * x + (k.skew ?? 0) * y + k.cx, k.fy * y + k.cy];
-}
-
 // The "vanishing" object of a solve result, read defensively (it is typed unknown).
 function readVanishingInfo(v: unknown): VanishingInfo | null {
   if (!isRecord(v) || !Array.isArray(v.vanishing_points)) return null;
@@ -298,6 +301,16 @@ function rejectedText(rejected: unknown, quality: QualityReport): string {
   if (rejected.length === 0) return "none";
   const names = rejected.map((i) => (isFiniteNumber(i) ? quality.points[i]?.name ?? `#${i + 1}` : "?"));
   return `${rejected.length}: ${names.join(", ")}`;
+}
+
+// Metres from a map click as the table shows them: to the millimetre.
+function metresText(v: number): string {
+  return String(Math.round(v * 1000) / 1000);
+}
+
+// The point has its world half: X and Y are numbers.
+function hasWorld(p: PointDraft): boolean {
+  return parseNumber(p.x) !== null && parseNumber(p.y) !== null;
 }
 
 // The next free default name "P<n>" for a control point.
@@ -369,6 +382,24 @@ export const calibrateView: View = (root, params) => {
   let heat: HTMLCanvasElement | null = null;
   let busy = false;
   let missing = false;  // campos has no such camera
+  // The world half of a pair clicked on the map first (metres), waiting for its pixel.
+  let pendingWorld: [number, number] | null = null;
+  let worldMap: WorldMap | null = null;
+  let mapSite: SiteSettings | null = null;  // what the map was built from
+  let mapOpening = false;
+  let mapTouched = false;       // the operator moved or zoomed the map: no more automatic fits
+  let mapPoints: L.LayerGroup | null = null;
+  let mapCameras: L.LayerGroup | null = null;
+  const markers = new Map<number, L.Marker>();  // the map's marker of each control point
+  let snapshotDelay = RETRY_MS;  // the wait before the next snapshot fetch (backs off on failure)
+  let snapshotScheduled = false;
+  let snapshotStarted = false;  // the first fetch waits for the camera's first frame
+  // After Apply campos restarts the camera (and has no frame for a moment): snapshots wait for
+  // the stream's next "streaming" message for it (a new message, not the one seen at Apply), or
+  // a deadline.
+  let restartWatch: { before: CameraLive | undefined; deadline: number } | null = null;
+  // Where the draft's inputs came from, for the note above the panel (and its image-size check).
+  let loadedFrom: { version: number; image_size: ImageSize | null } | null = null;
 
   // Runs f after ms unless the view is gone; the timer is cleared at unmount.
   const later = (f: () => void, ms: number) => {
@@ -399,7 +430,16 @@ export const calibrateView: View = (root, params) => {
   const cursorLine = h("span", { class: "muted small calib-cursor" }, "");
   const heatToggle = h("input", { type: "checkbox", id: "calib-heat", checked: true });
   const residualToggle = h("input", { type: "checkbox", id: "calib-residuals", checked: true });
+  const gridToggle = h("input", { type: "checkbox", id: "calib-grid", checked: true });
+  const liveToggle = h("input", { type: "checkbox", id: "calib-live", checked: true });
+  const gridNote = h("span", { class: "muted small", id: "calib-grid-note" });
   const legend = h("div", { class: "calib-legend small", id: "calib-legend" });
+  const pairHint = h("p", { class: "calib-pair-hint small", id: "calib-pair-hint", "aria-live": "polite" });
+  const mapEl = h("div", { class: "calib-map", id: "calib-map", "aria-label": "The site's map: click the point that matches one on the snapshot" });
+  const fitButton = h("button", { type: "button", class: "small", id: "calib-map-fit", title: "Show the ground this camera sees, the control points and the site" }, "Fit map");
+  const mapBox = h("div", { class: "calib-map-box" }, mapEl,
+    h("div", { class: "toolbar small" }, fitButton, h("span", { class: "muted calib-map-cursor", id: "calib-map-cursor" }, "")));
+  const views = h("div", { class: "calib-views" }, h("div", { class: "calib-canvas-box" }, canvas), mapBox);
   const activeCard = h("div", { class: "card small", id: "calib-active" }, "Reading the active calibration…");
   const draftNote = h("p", { class: "muted small", id: "calib-draft-note" });
   const methodRadios: Record<Method, HTMLInputElement> = {
@@ -421,11 +461,14 @@ export const calibrateView: View = (root, params) => {
     h("div", { class: "calib-layout" },
       h("div", { class: "calib-image" },
         h("div", { class: "toolbar" }, refreshButton,
+          h("label", { class: "inline", title: "Fetch a new snapshot every 2 s" }, liveToggle, "Live"),
+          h("label", { class: "inline", title: "The ground grid and world axes of the calibration, drawn over the snapshot" }, gridToggle, "Grid and axes"),
           h("label", { class: "inline" }, heatToggle, "Ground-error map"),
           h("label", { class: "inline" }, residualToggle, "Residuals and solved axes"),
           snapshotMsg),
-        canvas,
-        h("div", { class: "toolbar" }, cursorLine),
+        pairHint,
+        views,
+        h("div", { class: "toolbar" }, cursorLine, gridNote),
         legend),
       h("div", { class: "calib-side" },
         activeCard,
@@ -462,6 +505,7 @@ export const calibrateView: View = (root, params) => {
     renderLegend();
     renderButtons();
     draw();
+    drawMapPoints();
   };
 
   // --- canvas geometry
@@ -566,12 +610,104 @@ export const calibrateView: View = (root, params) => {
       ctx.drawImage(heat, 0, 0, W, H);
       ctx.restore();
     }
+    const grid = gridCalibration();
+    if (grid && gridToggle.checked) drawGrid(ctx, k, grid.cal, grid.what);
+    else {
+      canvas.dataset.gridLines = "0";
+      gridNote.textContent = gridToggle.checked && !grid ? "Grid: no calibration yet." : "";
+    }
+    canvas.dataset.grid = grid && gridToggle.checked ? grid.source : "off";
     if (draft.method === "points") drawPoints(ctx, k);
     else drawVanishing(ctx, k, W + H);
     if (shown && residualToggle.checked) {
       drawResiduals(ctx, k, shown.quality);
-      drawAxes(ctx, k, shown.calibration);
+      // The grid already draws these axes when it is the solved calibration's.
+      if (!(grid?.source === "solved" && gridToggle.checked)) drawAxes(ctx, k, shown.calibration);
     }
+    renderPairHint();
+  };
+
+  // The calibration whose grid is drawn: the last solve's while it is shown and up to date (what
+  // Apply would store), else the active one.
+  const gridCalibration = (): { cal: Calibration; source: "solved" | "active"; what: string } | null => {
+    if (result && !stale && solvedRequest?.method === draft.method) {
+      return { cal: result.calibration, source: "solved", what: appliedVersion !== null ? `this solve (version ${appliedVersion})` : "this solve (not applied)" };
+    }
+    if (active) return { cal: active.calibration, source: "active", what: `the active calibration (version ${active.version})` };
+    return null;
+  };
+
+  // A world segment drawn on the canvas through `cal`: its image polyline, clipped to the view
+  // (geometry.ts worldSegmentToImage), scaled from the calibration's image size to the canvas.
+  // Returns the canvas position of its last point drawn, or null when no part of it is in view.
+  const traceWorld = (ctx: CanvasRenderingContext2D, cal: Calibration, box: ReturnType<typeof imageNormalisedBox>, A: Vec3, B: Vec3): [number, number] | null => {
+    const line = worldSegmentToImage(cal, A, B, box);
+    if (!line) return null;
+    const sx = canvas.width / cal.image_size.width, sy = canvas.height / cal.image_size.height;
+    line.forEach(([u, v], i) => {
+      const x = (u + 0.5) * sx, y = (v + 0.5) * sy;
+      if (i === 0) ctx.moveTo(x, y);
+      else ctx.lineTo(x, y);
+    });
+    const [u, v] = line[line.length - 1];
+    return [(u + 0.5) * sx, (v + 0.5) * sy];
+  };
+
+  // The calibration's ground grid (the plane Z = ground_z_m; spacing from geometry.ts groundGrid,
+  // 1 m unless the view needs coarser or finer) and its world axes from the origin: X red, Y
+  // green along the ground, Z blue up. The canvas says how many grid lines it drew
+  // (data-grid-lines) and their spacing (data-grid-step).
+  const drawGrid = (ctx: CanvasRenderingContext2D, k: number, cal: Calibration, what: string) => {
+    const grid = groundGrid(cal);
+    if (!grid) {
+      canvas.dataset.gridLines = "0";
+      gridNote.textContent = `Grid: ${what} sees no ground.`;
+      return;
+    }
+    const box = imageNormalisedBox(cal);
+    const z = cal.ground_z_m ?? 0;
+    const { step } = grid;
+    const x0 = Math.floor(grid.minX / step) * step, x1 = Math.ceil(grid.maxX / step) * step;
+    const y0 = Math.floor(grid.minY / step) * step, y1 = Math.ceil(grid.maxY / step) * step;
+    let drawn = 0;
+    ctx.save();
+    ctx.beginPath();
+    for (let i = 0; x0 + i * step <= x1 + 1e-9; i++) {
+      const x = x0 + i * step;
+      if (traceWorld(ctx, cal, box, [x, y0, z], [x, y1, z])) drawn++;
+    }
+    for (let i = 0; y0 + i * step <= y1 + 1e-9; i++) {
+      const y = y0 + i * step;
+      if (traceWorld(ctx, cal, box, [x0, y, z], [x1, y, z])) drawn++;
+    }
+    ctx.lineJoin = "round";
+    ctx.lineWidth = 2.5 * k;
+    ctx.strokeStyle = "rgba(0,0,0,0.35)";
+    ctx.stroke();
+    ctx.lineWidth = 1 * k;
+    ctx.strokeStyle = "rgba(255,255,255,0.75)";
+    ctx.stroke();
+    // The axes from the world origin: X and Y to the grid's far edge (at least two cells), Z two
+    // cells up.
+    const reach = (hi: number) => Math.max(2 * step, hi);
+    const axes: [Axis, Vec3][] = [["x", [reach(x1), 0, 0]], ["y", [0, reach(y1), 0]], ["z", [0, 0, 2 * step]]];
+    for (const [a, tip] of axes) {
+      ctx.beginPath();
+      const end = traceWorld(ctx, cal, box, [0, 0, 0], tip);
+      if (!end) continue;
+      ctx.lineCap = "round";
+      ctx.lineWidth = 5 * k;
+      ctx.strokeStyle = "rgba(0,0,0,0.5)";
+      ctx.stroke();
+      ctx.lineWidth = 3 * k;
+      ctx.strokeStyle = AXIS_COLOUR[a];
+      ctx.stroke();
+      label(ctx, k, a.toUpperCase(), end[0] + 5 * k, end[1] - 5 * k, AXIS_COLOUR[a]);
+    }
+    ctx.restore();
+    canvas.dataset.gridLines = String(drawn);
+    canvas.dataset.gridStep = String(step);
+    gridNote.textContent = `Grid: ${step} m squares on the ground of ${what}; X red, Y green, Z blue from the origin.`;
   };
 
   // A label with a dark outline at canvas position (x, y).
@@ -584,13 +720,18 @@ export const calibrateView: View = (root, params) => {
     ctx.fillText(s, x, y);
   };
 
-  // The control points, numbered as in the table; the selected one larger and cyan.
+  // The control points, numbered as in the table and on the map; the selected one larger and
+  // cyan; one still without its world half dashed, with a "?" (its match is to be clicked on the
+  // map). A world half clicked on the map first shows as a dashed cursor ring at the mouse.
   const drawPoints = (ctx: CanvasRenderingContext2D, k: number) => {
     draft.points.forEach((p, i) => {
       const x = p.u + 0.5, y = p.v + 0.5;
       const sel = i === selected;
+      const complete = hasWorld(p);
       const colour = sel ? SELECTED_COLOUR : POINT_COLOUR;
-      const r = (sel ? 6 : 4.5) * k;
+      const r = (sel || !complete ? 6 : 4.5) * k;
+      ctx.save();
+      if (!complete) ctx.setLineDash([3 * k, 2.5 * k]);
       ctx.beginPath();
       ctx.arc(x, y, r, 0, 2 * Math.PI);
       ctx.lineWidth = 3 * k;
@@ -599,10 +740,23 @@ export const calibrateView: View = (root, params) => {
       ctx.lineWidth = 1.5 * k;
       ctx.strokeStyle = colour;
       ctx.stroke();
+      ctx.restore();
       ctx.fillStyle = colour;
       ctx.fillRect(x - 0.75 * k, y - 0.75 * k, 1.5 * k, 1.5 * k);
-      label(ctx, k, String(i + 1), x + r + 2 * k, y - r, colour);
+      label(ctx, k, complete ? String(i + 1) : `${i + 1} ?`, x + r + 2 * k, y - r, colour);
     });
+    if (pendingWorld && hover) {
+      const [x, y] = [hover[0] + 0.5, hover[1] + 0.5];
+      ctx.save();
+      ctx.setLineDash([3 * k, 2.5 * k]);
+      ctx.beginPath();
+      ctx.arc(x, y, 6 * k, 0, 2 * Math.PI);
+      ctx.lineWidth = 1.5 * k;
+      ctx.strokeStyle = SELECTED_COLOUR;
+      ctx.stroke();
+      ctx.restore();
+      label(ctx, k, `${draft.points.length + 1} ?`, x + 8 * k, y - 6 * k, SELECTED_COLOUR);
+    }
   };
 
   // One segment (image pixels) in canvas units: its faint extension across the image, so that
@@ -709,32 +863,35 @@ export const calibrateView: View = (root, params) => {
   };
 
   // The solved world axes from the origin, each a few metres long (a round length that shows
-  // well), projected with the solved calibration: X red, Y green, Z blue, dashed.
+  // well), projected with the solved calibration (clipped to the view): X red, Y green, Z blue,
+  // dashed.
   const drawAxes = (ctx: CanvasRenderingContext2D, k: number, cal: Calibration) => {
-    const o = projectWorld(cal, [0, 0, 0]);
-    if (!o) return;
+    const box = imageNormalisedBox(cal);
+    const sx = canvas.width / cal.image_size.width;
     let length = 50;
-    for (const L of [0.5, 1, 2, 5, 10, 20, 50]) {
-      const tips = [projectWorld(cal, [L, 0, 0]), projectWorld(cal, [0, L, 0])];
-      const longest = Math.max(...tips.map((e) => (e ? Math.hypot(e[0] - o[0], e[1] - o[1]) : 0)));
-      if (longest >= 0.12 * canvas.width) {
-        length = L;
+    for (const len of [0.5, 1, 2, 5, 10, 20, 50]) {
+      const spans = ([[len, 0, 0], [0, len, 0]] as Vec3[]).map((tip) => {
+        const line = worldSegmentToImage(cal, [0, 0, 0], tip, box);
+        if (!line) return 0;
+        const [a, b] = [line[0], line[line.length - 1]];
+        return Math.hypot(b[0] - a[0], b[1] - a[1]) * sx;
+      });
+      if (Math.max(...spans) >= 0.12 * canvas.width) {
+        length = len;
         break;
       }
     }
-    const ends: [Axis, [number, number, number]][] = [["x", [length, 0, 0]], ["y", [0, length, 0]], ["z", [0, 0, length]]];
+    const ends: [Axis, Vec3][] = [["x", [length, 0, 0]], ["y", [0, length, 0]], ["z", [0, 0, length]]];
     ctx.save();
     ctx.setLineDash([8 * k, 4 * k]);
     for (const [a, X] of ends) {
-      const e = projectWorld(cal, X);
+      ctx.beginPath();
+      const e = traceWorld(ctx, cal, box, [0, 0, 0], X);
       if (!e) continue;
       ctx.lineWidth = 2.5 * k;
       ctx.strokeStyle = AXIS_COLOUR[a];
-      ctx.beginPath();
-      ctx.moveTo(o[0] + 0.5, o[1] + 0.5);
-      ctx.lineTo(e[0] + 0.5, e[1] + 0.5);
       ctx.stroke();
-      label(ctx, k, `${a.toUpperCase()} ${length} m`, e[0] + 0.5 + 4 * k, e[1] + 0.5, AXIS_COLOUR[a]);
+      label(ctx, k, `${a.toUpperCase()} ${length} m`, e[0] + 4 * k, e[1], AXIS_COLOUR[a]);
     }
     ctx.restore();
   };
@@ -790,7 +947,7 @@ export const calibrateView: View = (root, params) => {
     if (ev.target !== canvas) return;
     hover = eventToImage(ev);
     cursorLine.textContent = `u ${hover[0].toFixed(1)}, v ${hover[1].toFixed(1)} px`;
-    if (pending) draw();
+    if (pending || pendingWorld) draw();
   };
 
   const onMouseUp = (ev: MouseEvent) => {
@@ -808,7 +965,7 @@ export const calibrateView: View = (root, params) => {
   const onMouseLeave = () => {
     hover = null;
     cursorLine.textContent = "";
-    if (pending) draw();
+    if (pending || pendingWorld) draw();
   };
 
   // A click (no drag) at an image pixel: adds a point or selects the one clicked, or feeds the
@@ -819,11 +976,21 @@ export const calibrateView: View = (root, params) => {
         select(near.pointIndex);
         return;
       }
-      draft.points.push({ name: nextPointName(draft.points), u: p[0], v: p[1], x: "", y: "", z: "0" });
+      // A new point: with the world half clicked on the map first, a whole pair; else its match
+      // is the next map click (or typed).
+      const point: PointDraft = { name: nextPointName(draft.points), u: p[0], v: p[1], x: "", y: "", z: "0" };
+      if (pendingWorld) {
+        point.x = metresText(pendingWorld[0]);
+        point.y = metresText(pendingWorld[1]);
+        pendingWorld = null;
+      }
+      draft.points.push(point);
       selected = draft.points.length - 1;
       changed(true);
-      const row = panel.querySelector<HTMLTableRowElement>(`tr[data-point-index="${selected}"]`);
-      row?.querySelector<HTMLInputElement>('input[data-field="x"]')?.focus();
+      if (!worldMap && !hasWorld(point)) {
+        const row = panel.querySelector<HTMLTableRowElement>(`tr[data-point-index="${selected}"]`);
+        row?.querySelector<HTMLInputElement>('input[data-field="x"]')?.focus();
+      }
       return;
     }
     const van = draft.vanishing;
@@ -845,11 +1012,29 @@ export const calibrateView: View = (root, params) => {
     changed(true);
   };
 
+  // Esc drops the half-drawn line or the map half waiting for its pixel; Delete removes the
+  // selected control point (unless a field has the keyboard).
   const onKey = (ev: KeyboardEvent) => {
-    if (ev.key === "Escape" && pending) {
+    if (ev.key === "Escape" && (pending || pendingWorld)) {
       pending = null;
+      pendingWorld = null;
       draw();
+      drawMapPoints();
+      return;
     }
+    const typing = ev.target instanceof HTMLElement && ev.target.closest("input, textarea, select, [contenteditable]");
+    if ((ev.key === "Delete" || ev.key === "Backspace") && !typing && draft.method === "points" && selected !== null) {
+      ev.preventDefault();
+      removePoint(selected);
+    }
+  };
+
+  // Removes control point i (the later ones are renumbered, on both sides).
+  const removePoint = (i: number) => {
+    draft.points.splice(i, 1);
+    if (selected === i) selected = null;
+    else if (selected !== null && selected > i) selected--;
+    changed(true);
   };
 
   canvas.addEventListener("mousedown", onMouseDown);
@@ -857,7 +1042,12 @@ export const calibrateView: View = (root, params) => {
   window.addEventListener("mousemove", onMouseMove);
   window.addEventListener("mouseup", onMouseUp);
   window.addEventListener("keydown", onKey);
-  const resize = new ResizeObserver(() => draw());
+  const resize = new ResizeObserver(() => {
+    draw();
+    fitMapHeight();
+    // The map's top-left stays where it is (no animated pan): what is under the mouse stays.
+    worldMap?.map.invalidateSize({ pan: false });
+  });
   resize.observe(canvas);
 
   // --- the method panels
@@ -869,10 +1059,12 @@ export const calibrateView: View = (root, params) => {
       tr.classList.toggle("selected", Number(tr.dataset.pointIndex) === i);
     }
     if (i !== null) panel.querySelector(`tr[data-point-index="${i}"]`)?.scrollIntoView({ block: "nearest" });
+    // The markers change class in place: one may be being dragged.
+    for (const [j, m] of markers) m.getElement()?.classList.toggle("selected", j === i);
     draw();
   };
 
-  // Shows a dragged point's new pixel in its row.
+  // Shows a dragged point's new pixel or world position in its row.
   const updatePointRow = (i: number) => {
     const tr = panel.querySelector(`tr[data-point-index="${i}"]`);
     const p = draft.points[i];
@@ -880,6 +1072,11 @@ export const calibrateView: View = (root, params) => {
     const u = tr.querySelector('[data-field="u"]'), v = tr.querySelector('[data-field="v"]');
     if (u) u.textContent = p.u.toFixed(1);
     if (v) v.textContent = p.v.toFixed(1);
+    for (const f of ["x", "y"] as const) {
+      const input = tr.querySelector<HTMLInputElement>(`input[data-field="${f}"]`);
+      if (input && input.value !== p[f]) input.value = p[f];
+    }
+    tr.classList.toggle("calib-incomplete", !hasWorld(p));
   };
 
   const renderPanel = () => {
@@ -899,7 +1096,7 @@ export const calibrateView: View = (root, params) => {
         "aria-label": `${field.toUpperCase()} of ${p.name} (m)`, placeholder: field === "z" ? "0" : "m",
         oninput: (ev: Event) => { p[field] = (ev.target as HTMLInputElement).value; changed(false); },
       });
-      const tr = h("tr", { "data-point-index": i, class: i === selected ? "selected" : null },
+      const tr = h("tr", { "data-point-index": i, class: [i === selected ? "selected" : "", hasWorld(p) ? "" : "calib-incomplete"].join(" ").trim() || null },
         h("td", { class: "num" }, String(i + 1)),
         h("td", {}, h("input", {
           type: "text", value: p.name, "data-field": "name", class: "calib-name", "aria-label": `Name of point ${i + 1}`,
@@ -912,10 +1109,7 @@ export const calibrateView: View = (root, params) => {
           type: "button", class: "danger calib-delete", title: `Delete ${p.name}`, "aria-label": `Delete ${p.name}`,
           onclick: (ev: Event) => {
             ev.stopPropagation();
-            draft.points.splice(i, 1);
-            if (selected === i) selected = null;
-            else if (selected !== null && selected > i) selected--;
-            changed(true);
+            removePoint(i);
           },
         }, "×")));
       tr.addEventListener("focusin", () => { if (selected !== i) select(i); });
@@ -935,10 +1129,20 @@ export const calibrateView: View = (root, params) => {
         changed(false);
       },
     });
+    const carried = Object.keys(draft.carried);
     append(panel,
       h("p", { class: "muted small" },
-        "Click the image on a point whose world position you know, then type it (metres, Z up; Z = 0 on the ground). ",
-        "Drag a point to move it. At least 4 points on the ground, or 6 at several heights."),
+        "Click a point on the snapshot, then the same point on the map (or the map first): its X and Y come from the map, Z stays 0 (the ground) unless you type it. ",
+        "Or type X, Y and Z in metres. Drag a number on either side to move it; × or the Delete key removes the selected one. ",
+        "At least 4 points on the ground, or 6 at several heights."),
+      carried.length > 0
+        ? h("p", { class: "small calib-carried", id: "calib-carried" },
+          `Also sent with the next solve, as the version being re-edited was solved with them: ${carried.join(", ")}. `,
+          h("button", {
+            type: "button", class: "small", id: "calib-carried-drop",
+            onclick: () => { draft.carried = {}; changed(true); },
+          }, "Drop them"))
+        : null,
       draft.points.length === 0
         ? h("p", { class: "muted", id: "calib-no-points" }, "No point yet: click the image.")
         : h("table", { class: "calib-points small" },
@@ -1045,10 +1249,223 @@ export const calibrateView: View = (root, params) => {
       if (!methodRadios[m].checked) return;
       draft.method = m;
       pending = null;
+      pendingWorld = null;
       selected = null;
       changed(true);
+      renderViews();
     });
   }
+
+  // --- the map beside the snapshot (method "points")
+
+  // The snapshot alone (vanishing lines) or the snapshot and the map side by side (points).
+  const renderViews = () => {
+    const pair = draft.method === "points";
+    views.classList.toggle("pair", pair);
+    mapBox.hidden = !pair;
+    if (pair) void openMap();
+    fitMapHeight();
+    worldMap?.map.invalidateSize({ pan: false });
+  };
+
+  // The map is as tall as the snapshot beside it.
+  const fitMapHeight = () => {
+    const hgt = canvas.getBoundingClientRect().height;
+    if (hgt > 0) mapEl.style.height = `${Math.max(240, Math.round(hgt))}px`;
+  };
+
+  // Builds the map once, from the site's settings (site.ts: its floor plan when one is set, the
+  // metre grid always), with the cameras, the control points, and map clicks as world halves.
+  const openMap = async () => {
+    if (worldMap || mapOpening) return;
+    mapOpening = true;
+    try {
+      // loadSite() may come to answer from the server: a promise or a value both do.
+      const site = await Promise.resolve(loadSite());
+      if (disposed || worldMap) return;
+      fitMapHeight();
+      mapSite = site;
+      const wm = new WorldMap(mapEl, site);
+      worldMap = wm;
+      wm.map.doubleClickZoom.disable();  // two quick clicks are two points, not a zoom
+      mapCameras = L.layerGroup().addTo(wm.map);
+      mapPoints = L.layerGroup().addTo(wm.map);
+      wm.map.on("click", (e: L.LeafletMouseEvent) => mapClick(wm.world(e.latlng)));
+      wm.map.on("mousemove", (e: L.LeafletMouseEvent) => {
+        const [x, y] = wm.world(e.latlng);
+        mapCursor.textContent = `X ${x.toFixed(2)}, Y ${y.toFixed(2)} m`;
+      });
+      wm.map.on("mouseout", () => { mapCursor.textContent = ""; });
+      for (const ev of ["wheel", "mousedown", "touchstart", "keydown"]) {
+        mapEl.addEventListener(ev, () => { mapTouched = true; }, { passive: true });
+      }
+      drawMapCameras();
+      drawMapPoints();
+      fitMap();
+      cameraCache.refresh().then(() => { if (!disposed) { drawMapCameras(); if (!mapTouched) fitMap(); } },
+        (e) => notify(`Cannot read the other cameras: ${errorText(e)}`, "error"));
+    } finally {
+      mapOpening = false;
+    }
+  };
+  const mapCursor = mapBox.querySelector<HTMLElement>("#calib-map-cursor")!;
+
+  // The map shows the control points (at least 10 m around them) when there are some, else the
+  // ground this camera sees (its active calibration's footprint), else the floor plan, else the
+  // other cameras, else 10 m around the origin.
+  const fitMap = () => {
+    if (!worldMap) return;
+    const pts: [number, number][] = [];
+    for (const p of draft.points) {
+      const x = parseNumber(p.x), y = parseNumber(p.y);
+      if (x !== null && y !== null) pts.push([x, y]);
+    }
+    if (pts.length >= 2) {
+      const xs = pts.map((p) => p[0]), ys = pts.map((p) => p[1]);
+      const cx = (Math.min(...xs) + Math.max(...xs)) / 2, cy = (Math.min(...ys) + Math.max(...ys)) / 2;
+      pts.push([cx - 5, cy - 5], [cx + 5, cy + 5]);
+    } else if (active) pts.push(...groundFootprint(active.calibration, MAP_FOOTPRINT_M));
+    if (pts.length < 2 && mapSite?.floor_plan) pts.push(...floorPlanBounds(mapSite.floor_plan));
+    if (pts.length < 2) {
+      for (const [cid, cal] of cameraCache.calibrations) {
+        if (cid === id) continue;
+        const c = cameraCentre(cal);
+        pts.push([c[0], c[1]]);
+      }
+    }
+    if (pts.length < 2) pts.push([-10, -10], [10, 10]);
+    const xs = pts.map((p) => p[0]), ys = pts.map((p) => p[1]);
+    worldMap.fitWorld(Math.min(...xs), Math.min(...ys), Math.max(...xs), Math.max(...ys));
+  };
+
+  // The other cameras where their calibrations put them; this one where its active calibration
+  // does (and what it sees, faint), and where the last solve puts it.
+  const drawMapCameras = () => {
+    const wm = worldMap, layer = mapCameras;
+    if (!wm || !layer) return;
+    layer.clearLayers();
+    for (const cam of cameraCache.cameras) {
+      const cal = cameraCache.calibrations.get(cam.id);
+      if (!cal || cam.id === id) continue;
+      const c = cameraCentre(cal);
+      L.circleMarker(wm.ll(c[0], c[1]), { radius: 5, color: "#fff", weight: 2, fillColor: "#6b7280", fillOpacity: 1, interactive: false })
+        .bindTooltip(cam.name, { permanent: true, direction: "right", offset: [6, 0], className: "calib-map-label" })
+        .addTo(layer);
+    }
+    const own = (cal: Calibration, text: string, colour: string, footprint: boolean) => {
+      if (footprint) {
+        const fp = groundFootprint(cal, MAP_FOOTPRINT_M);
+        if (fp.length >= 3) L.polygon(fp.map(([x, y]) => wm.ll(x, y)), { color: colour, weight: 1, fillOpacity: 0.06, interactive: false }).addTo(layer);
+      }
+      const c = cameraCentre(cal);
+      L.circleMarker(wm.ll(c[0], c[1]), { radius: 6, color: colour, weight: 3, fillColor: "#fff", fillOpacity: 1, interactive: false })
+        .bindTooltip(text, { permanent: true, direction: "right", offset: [7, 0], className: "calib-map-label" })
+        .addTo(layer);
+    };
+    if (active) own(active.calibration, `this camera (version ${active.version})`, "#1f6feb", true);
+    const solvedIsActive = appliedVersion !== null && appliedVersion === active?.version;
+    if (result && solvedRequest?.method === "points" && !solvedIsActive) own(result.calibration, stale ? "last solve (inputs changed since)" : "this solve", "#00a3bf", false);
+  };
+
+  // The control points with a world half, numbered as in the table and on the snapshot, each
+  // draggable; the world half clicked first waits as a dashed ring.
+  const drawMapPoints = () => {
+    const wm = worldMap, layer = mapPoints;
+    if (!wm || !layer) return;
+    layer.clearLayers();
+    markers.clear();
+    draft.points.forEach((p, i) => {
+      const x = parseNumber(p.x), y = parseNumber(p.y);
+      if (x === null || y === null) return;
+      const m = L.marker(wm.ll(x, y), {
+        icon: L.divIcon({ className: `calib-map-point${i === selected ? " selected" : ""}`, html: `<span class="n">${i + 1}</span>`, iconSize: [16, 16], iconAnchor: [8, 8] }),
+        draggable: true, keyboard: false, title: `${p.name}: X ${x}, Y ${y} m (drag to move, right-click to remove)`,
+      });
+      m.on("mousedown", () => { mapTouched = true; });
+      m.on("click", () => select(i));
+      m.on("dragstart", () => select(i));
+      m.on("drag", () => {
+        const [wx, wy] = wm.world(m.getLatLng());
+        p.x = metresText(wx);
+        p.y = metresText(wy);
+        updatePointRow(i);
+      });
+      m.on("dragend", () => changed(false));
+      m.on("contextmenu", (e: L.LeafletMouseEvent) => {
+        L.DomEvent.preventDefault(e.originalEvent);
+        removePoint(i);
+      });
+      m.addTo(layer);
+      m.getElement()?.setAttribute("data-point-index", String(i));
+      markers.set(i, m);
+    });
+    if (pendingWorld && draft.method === "points") {
+      L.marker(wm.ll(pendingWorld[0], pendingWorld[1]), {
+        icon: L.divIcon({ className: "calib-map-point pending", html: `<span class="n">${draft.points.length + 1} ?</span>`, iconSize: [16, 16], iconAnchor: [8, 8] }),
+        interactive: false, keyboard: false,
+      }).addTo(layer);
+    }
+    mapEl.dataset.points = String(markers.size);
+    mapEl.dataset.pending = pendingWorld ? "world" : "";
+  };
+
+  // The control point whose world half the next map click gives: the selected one when it
+  // lacks it, else the last one that does; null when every point has its world half.
+  const awaitingIndex = (): number | null => {
+    if (selected !== null && draft.points[selected] && !hasWorld(draft.points[selected])) return selected;
+    for (let i = draft.points.length - 1; i >= 0; i--) if (!hasWorld(draft.points[i])) return i;
+    return null;
+  };
+
+  // A click on the map (world metres, not on a marker): the world half of the point waiting for
+  // one, else the first half of a new pair (moved by another map click until its pixel comes).
+  const mapClick = ([x, y]: [number, number]) => {
+    mapTouched = true;
+    if (draft.method !== "points") return;
+    const i = awaitingIndex();
+    if (i !== null) {
+      const p = draft.points[i];
+      p.x = metresText(x);
+      p.y = metresText(y);
+      if (p.z.trim() === "") p.z = "0";
+      pendingWorld = null;
+      selected = i;
+      changed(true);
+      return;
+    }
+    pendingWorld = [x, y];
+    selected = null;
+    select(null);
+    drawMapPoints();
+  };
+
+  // What the next click does, above the pair (and a data-state for the tests: idle, need-map,
+  // need-image).
+  const renderPairHint = () => {
+    if (draft.method !== "points") {
+      pairHint.hidden = true;
+      return;
+    }
+    pairHint.hidden = false;
+    const i = awaitingIndex();
+    let state: string, text: string;
+    if (pendingWorld) {
+      state = "need-image";
+      text = `Point ${draft.points.length + 1}: now click the same place on the snapshot (Esc cancels; another map click moves it).`;
+    } else if (i !== null) {
+      state = "need-map";
+      text = `Point ${i + 1}: now click its place on the map, or type its X and Y in the table.`;
+    } else {
+      state = "idle";
+      text = `Click a ground point on the snapshot, then the same point on the map (or the map first). ${draft.points.length} point${draft.points.length === 1 ? "" : "s"} so far.`;
+    }
+    pairHint.dataset.state = state;
+    pairHint.textContent = text;
+    canvas.classList.toggle("calib-await", state === "need-image");
+    mapEl.classList.toggle("calib-await", state === "need-map");
+  };
+
+  fitButton.addEventListener("click", () => fitMap());
 
   // --- solve and apply
 
@@ -1071,7 +1488,7 @@ export const calibrateView: View = (root, params) => {
         if (p.name.trim()) c.name = p.name.trim();
         correspondences.push(c);
       }
-      const request: SolveRequest = { method: "points", image_size, correspondences, ransac: draft.ransac };
+      const request: SolveRequest = { ...(draft.carried as Partial<SolveRequest>), method: "points", image_size, correspondences, ransac: draft.ransac };
       if (draft.ransac) {
         const t = parseNumber(draft.threshold);
         if (t === null || t <= 0) return { problem: "The RANSAC threshold must be a positive number of pixels." };
@@ -1116,6 +1533,7 @@ export const calibrateView: View = (root, params) => {
     busy = true;
     errorBox.textContent = "";
     renderButtons(apply ? "Applying…" : "Solving…");
+    const liveBefore = stream.cameras.get(id);  // the camera's last state message before the request
     try {
       const answer = await api.send<SolveResult>("POST", `${base}/calibration/solve`, { ...request, apply });
       if (disposed) return;
@@ -1126,16 +1544,20 @@ export const calibrateView: View = (root, params) => {
       heat = heatImage(answer.quality.error_grid);
       appliedVersion = answer.applied && answer.version !== undefined ? answer.version : null;
       if (apply) {
+        restartWatch = { before: liveBefore, deadline: Date.now() + 20000 };
         notify(`Calibration applied as version ${answer.version ?? "?"}`);
         await loadActive();
         cameraCache.refresh().catch(() => undefined);  // the map's footprints follow
         // The server keeps the inputs with the version: the draft is no longer needed.
         if (active?.inputs) {
           try { localStorage.removeItem(draftKey); } catch { /* ignore */ }
+          loadedFrom = { version: active.version, image_size: request.image_size };
+          updateDraftNote();
         }
       }
       renderReport();
       draw();
+      drawMapCameras();
     } catch (e) {
       if (disposed) return;
       errorBox.textContent = `${apply ? "Apply" : "Solve"} failed: ${errorText(e)}`;
@@ -1247,11 +1669,12 @@ export const calibrateView: View = (root, params) => {
       append(activeCard, " ", h("button", {
         type: "button", class: "small", id: "calib-load-inputs", title: "Replace the inputs on this page with the ones this version was solved from",
         onclick: () => {
-          draft = fromInputs;
-          pending = null;
-          selected = null;
-          draftNote.textContent = `Inputs of version ${active?.version ?? "?"}.`;
+          // Read anew each time: the draft taken last time may have been edited since.
+          const again = active ? draftFromInputs(active.inputs) : null;
+          if (!active || !again) return;
+          takeInputs(again, active);
           changed(true);
+          if (!mapTouched) fitMap();
         },
       }, "Load its inputs"));
     }
@@ -1264,8 +1687,10 @@ export const calibrateView: View = (root, params) => {
       camera = await api.get<Camera>(base);
       if (disposed) return;
       title.textContent = `Calibrate ${camera.name}`;
-      void pollStatus();
-      void loadSnapshot(true);
+      // A server that says the camera has no calibration is not asked for it (that answers 404).
+      if ((camera as { calibrated?: unknown }).calibrated === false) renderActive();
+      else void loadActive();
+      void pollStatus();  // it fetches the first snapshot once the camera has frames
     } catch (e) {
       if (disposed) return;
       if (e instanceof ApiError && e.status === 404) {
@@ -1286,13 +1711,22 @@ export const calibrateView: View = (root, params) => {
       status = await api.get<CameraStatus>(`${base}/status`);
       if (disposed) return;
       const fs = status.frame_size;
+      // The snapshot is the last processed frame: a camera that has none yet (just started, or
+      // restarted by a new calibration) answers it with 503, so it waits for one.
+      const ready = fs !== null && status.frames_processed > 0;
       statusLine.className = "small";
       statusLine.textContent = `${camera?.name ?? `Camera ${id}`} · ${status.state}` +
         (fs ? ` · ${fs.width}×${fs.height} px` : " · no frame yet, waiting…") +
+        (fs && !ready ? " · no frame processed yet, waiting…" : "") +
         (status.last_error ? ` · last error: ${status.last_error}` : "");
       fitCanvas();
+      updateDraftNote();
       draw();
-      if (!fs) later(pollStatus, RETRY_MS);
+      if (!ready) later(pollStatus, RETRY_MS);
+      else if (!snapshotStarted) {
+        snapshotStarted = true;
+        void refreshSnapshot();
+      }
     } catch (e) {
       if (disposed) return;
       statusLine.className = "small err";
@@ -1303,29 +1737,31 @@ export const calibrateView: View = (root, params) => {
     }
   };
 
-  // Fetches the snapshot (with the token header) into an object URL; retries every 2 s when
-  // `retry` and it fails (the camera has no frame yet).
-  const loadSnapshot = async (retry: boolean) => {
-    if (snapshotBusy) return;
+  // Fetches the snapshot (with the token header) into an object URL; true when it came.
+  const loadSnapshot = async (): Promise<boolean> => {
+    if (snapshotBusy) return false;
     snapshotBusy = true;
-    snapshotMsg.className = "muted small";
-    snapshotMsg.textContent = "Loading the snapshot…";
+    if (!image) {
+      snapshotMsg.className = "muted small";
+      snapshotMsg.textContent = "Loading the snapshot…";
+    }
     let url: string | null = null;
     try {
       const blob = await api.blob(`${base}/snapshot.jpg`, "image/jpeg");
-      if (disposed) return;
+      if (disposed) return false;
       url = URL.createObjectURL(blob);
       const img = new Image();
       img.src = url;
       await img.decode();
       if (disposed) {
         URL.revokeObjectURL(url);
-        return;
+        return false;
       }
       if (imageUrl) URL.revokeObjectURL(imageUrl);
       imageUrl = url;
       url = null;
       image = img;
+      snapshotMsg.className = "muted small";
       snapshotMsg.textContent = `Snapshot of ${new Date().toLocaleTimeString([], { hour12: false })}, ${img.naturalWidth}×${img.naturalHeight} px`;
       const fs = status?.frame_size;
       if (fs && (fs.width !== img.naturalWidth || fs.height !== img.naturalHeight)) {
@@ -1334,15 +1770,86 @@ export const calibrateView: View = (root, params) => {
       }
       fitCanvas();
       draw();
+      return true;
     } catch (e) {
       if (url) URL.revokeObjectURL(url);
-      if (disposed) return;
+      if (disposed) return false;
       snapshotMsg.className = "err small";
-      snapshotMsg.textContent = `No snapshot: ${errorText(e)}${retry ? ". Retrying every 2 s…" : ""}`;
-      if (retry) later(() => { void loadSnapshot(true); }, RETRY_MS);
+      snapshotMsg.textContent = `No snapshot: ${errorText(e)}`;
+      return false;
     } finally {
       snapshotBusy = false;
     }
+  };
+
+  // The snapshot is fetched until one comes (after 2 s, backing off to 30 s while the camera
+  // has none), then every LIVE_MS while "Live" is on and the page is shown. One timer at most.
+  const scheduleSnapshot = (ms: number) => {
+    if (snapshotScheduled) return;
+    snapshotScheduled = true;
+    later(() => {
+      snapshotScheduled = false;
+      void refreshSnapshot();
+    }, ms);
+  };
+  const refreshSnapshot = async () => {
+    const wanted = () => liveToggle.checked || !image;
+    if (document.hidden) {
+      if (wanted()) scheduleSnapshot(LIVE_MS);
+      return;
+    }
+    if (restartWatch) {
+      const now = stream.cameras.get(id);
+      const restarted = now !== undefined && now !== restartWatch.before && now.state === "streaming";
+      if (!restarted && stream.status === "open" && Date.now() < restartWatch.deadline) {
+        scheduleSnapshot(500);
+        return;
+      }
+      // Running again: the status says when its first frame is processed, then snapshots go on.
+      restartWatch = null;
+      snapshotStarted = false;
+      void pollStatus();
+      return;
+    }
+    const ok = await loadSnapshot();
+    if (disposed || !wanted()) return;
+    if (ok) {
+      snapshotDelay = RETRY_MS;
+      scheduleSnapshot(LIVE_MS);
+    } else {
+      snapshotMsg.textContent += `. Trying again in ${Math.round(snapshotDelay / 1000)} s…`;
+      scheduleSnapshot(snapshotDelay);
+      snapshotDelay = Math.min(SNAPSHOT_BACKOFF_MS, snapshotDelay * 2);
+    }
+  };
+
+  // The note on where the inputs came from, with a warning when they were clicked on images of
+  // another size than this camera's frames now.
+  const updateDraftNote = () => {
+    if (!loadedFrom) return;
+    const was = loadedFrom.image_size, now = imageSize();
+    draftNote.className = "muted small";
+    draftNote.textContent = `Inputs of the active calibration (version ${loadedFrom.version}).`;
+    if (was && now && (was.width !== now.width || was.height !== now.height)) {
+      draftNote.className = "err small";
+      draftNote.textContent += ` They were clicked on ${was.width}×${was.height} images; this camera's frames are ${now.width}×${now.height} now: check every input.`;
+    }
+  };
+
+  // The inputs of the active calibration become the draft.
+  const takeInputs = (from: Draft, stored: StoredCalibration) => {
+    draft = from;
+    pending = null;
+    pendingWorld = null;
+    selected = null;
+    const size = isRecord(stored.inputs) && isRecord(stored.inputs.image_size) ? stored.inputs.image_size : null;
+    loadedFrom = {
+      version: stored.version,
+      image_size: size && isFiniteNumber(size.width) && isFiniteNumber(size.height) ? { width: size.width, height: size.height } : null,
+    };
+    updateDraftNote();
+    renderPanel();
+    renderViews();
   };
 
   const loadActive = async () => {
@@ -1356,16 +1863,21 @@ export const calibrateView: View = (root, params) => {
       renderActive(e instanceof ApiError && e.status === 404 ? "" : `cannot be read: ${errorText(e)}`);
       return;
     }
-    // Re-editing: with no draft and nothing changed yet, start from the inputs it was solved from.
+    // Re-editing: with no draft and nothing changed yet, start from the inputs it was solved
+    // from, whatever its method; a calibration set otherwise (imported, simulated, PUT) has none.
     if (!touched && !restoredDraft) {
       const fromInputs = draftFromInputs(active.inputs);
       if (fromInputs) {
-        draft = fromInputs;
-        draftNote.textContent = `Inputs of the active calibration (version ${active.version}).`;
-        renderPanel();
-        draw();
+        takeInputs(fromInputs, active);
+      } else {
+        draftNote.className = "muted small";
+        draftNote.textContent = `The active calibration (version ${active.version}, method ${active.method}) was not solved from inputs made here: there are none to re-edit. Its ground grid is drawn over the snapshot.`;
       }
     }
+    draw();
+    drawMapCameras();
+    drawMapPoints();
+    if (!mapTouched) fitMap();
   };
 
   // --- wiring and first render
@@ -1376,6 +1888,8 @@ export const calibrateView: View = (root, params) => {
     try { localStorage.removeItem(draftKey); } catch { /* ignore */ }
     draft = emptyDraft(draft.method);
     pending = null;
+    pendingWorld = null;
+    loadedFrom = null;
     selected = null;
     result = null;
     solvedRequest = null;
@@ -1389,18 +1903,45 @@ export const calibrateView: View = (root, params) => {
     renderReport();
     renderButtons();
     draw();
+    drawMapPoints();
+    drawMapCameras();
   });
-  refreshButton.addEventListener("click", () => { void loadSnapshot(false); });
+  refreshButton.addEventListener("click", () => { void loadSnapshot(); });
+  liveToggle.addEventListener("change", () => { if (liveToggle.checked) scheduleSnapshot(0); });
   heatToggle.addEventListener("change", () => { renderLegend(); draw(); });
   residualToggle.addEventListener("change", () => draw());
+  gridToggle.addEventListener("change", () => draw());
 
   if (restoredDraft) draftNote.textContent = "Restored the unsaved inputs kept in this browser (Clear removes them).";
   renderPanel();
   renderReport();
   renderButtons();
+  renderViews();
   draw();
-  void loadCamera();
-  void loadActive();
+  void loadCamera();  // then the active calibration
+
+  // For the browser tests and the curious: where a world point (metres) or an image pixel is on
+  // the page (client pixels), so that clicks can be aimed; null while the map is not there.
+  const hook = {
+    worldToPage: (x: number, y: number): [number, number] | null => {
+      if (!worldMap) return null;
+      const p = worldMap.map.latLngToContainerPoint(worldMap.ll(x, y));
+      const r = mapEl.getBoundingClientRect();
+      return [r.left + p.x, r.top + p.y];
+    },
+    imageToPage: (u: number, v: number): [number, number] => {
+      const r = canvas.getBoundingClientRect();
+      return [r.left + ((u + 0.5) * r.width) / canvas.width, r.top + ((v + 0.5) * r.height) / canvas.height];
+    },
+    mapReady: () => worldMap !== null,
+    // A world point (metres) in image pixels through the calibration the grid is drawn with.
+    project: (x: number, y: number, z: number): [number, number] | null => {
+      const g = gridCalibration();
+      return g ? projectToImage(g.cal, [x, y, z]) : null;
+    },
+  };
+  const globals = window as unknown as { campos?: Record<string, unknown> };
+  if (globals.campos) globals.campos.calibrate = hook;
 
   return () => {
     disposed = true;
@@ -1412,6 +1953,9 @@ export const calibrateView: View = (root, params) => {
     window.removeEventListener("mouseup", onMouseUp);
     window.removeEventListener("keydown", onKey);
     resize.disconnect();
+    worldMap?.remove();
+    worldMap = null;
+    if (globals.campos?.calibrate === hook) delete globals.campos.calibrate;
     if (imageUrl) URL.revokeObjectURL(imageUrl);
     imageUrl = null;
     image = null;
