@@ -279,6 +279,31 @@ describe("calibration wizard against the map", () => {
     await context.close();
   });
 
+  test("re-editing keeps the solve fields the wizard does not edit", async () => {
+    // A points solve made through the API with ground_z_m: the wizard lists it and sends it again.
+    const truth = (await rest(server, "GET", "/api/v1/cameras/2/calibration")).json.calibration;
+    const correspondences = groundPoints(truth, SPREAD.slice(0, 6)).map((p) => ({ u: p.pixel[0], v: p.pixel[1], x: p.world[0], y: p.world[1], z: 0 }));
+    const applied = Date.now();
+    const solved = await rest(server, "POST", "/api/v1/cameras/2/calibration/solve",
+      { method: "points", image_size: truth.image_size, correspondences, ground_z_m: 0, apply: true });
+    assert.equal(solved.status, 200, JSON.stringify(solved.json));
+    await until("camera 2 restarted and streaming", async () => {
+      const st = await rest(server, "GET", "/api/v1/cameras/2/status");
+      return st.status === 200 && st.json.state === "streaming" && Date.parse(st.json.since) >= applied - 1000;
+    }, 60000);
+    const { page, context, ...seen } = await openWizard(2);
+    await until("the inputs in the table", async () => (await rows(page).count()) === 6, 10000);
+    assert.match(await page.locator("#calib-carried").textContent(), /ground_z_m/);
+    const request = page.waitForRequest((r) => r.method() === "POST" && r.url().endsWith("/api/v1/cameras/2/calibration/solve"));
+    await page.click("#calib-solve");
+    const body = JSON.parse((await request).postData());
+    assert.equal(body.ground_z_m, 0);
+    assert.equal(body.correspondences.length, 6);
+    await until("the quality report", () => page.locator("#calib-report").getAttribute("data-rms-px"), 30000);
+    assertClean(seen);
+    await context.close();
+  });
+
   test("the wizard opens with the active calibration's inputs: vanishing lines", async () => {
     // Lines on the ground along two perpendicular directions 45 degrees either side of camera
     // 3's view, through a ground point in the lower middle of its image (the origin), projected

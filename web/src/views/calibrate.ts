@@ -1324,7 +1324,10 @@ export const calibrateView: View = (root, params) => {
       const xs = pts.map((p) => p[0]), ys = pts.map((p) => p[1]);
       const cx = (Math.min(...xs) + Math.max(...xs)) / 2, cy = (Math.min(...ys) + Math.max(...ys)) / 2;
       pts.push([cx - 5, cy - 5], [cx + 5, cy + 5]);
-    } else if (active) pts.push(...groundFootprint(active.calibration, MAP_FOOTPRINT_M));
+    } else if (active) {
+      const c = cameraCentre(active.calibration);
+      pts.push([c[0], c[1]], ...groundFootprint(active.calibration, MAP_FOOTPRINT_M));
+    }
     if (pts.length < 2 && mapSite?.floor_plan) pts.push(...floorPlanBounds(mapSite.floor_plan));
     if (pts.length < 2) {
       for (const [cid, cal] of cameraCache.calibrations) {
