@@ -120,8 +120,9 @@ describe("calibration wizard against the map", () => {
   };
 
   // Clicks each point as a pair, alternating the order (snapshot then map, map then snapshot),
-  // and checks the pending half between the two clicks and the numbers on both sides after.
-  async function clickPairs(page, points, first = 0) {
+  // and checks the pending half between the two clicks and the numbers on both sides after;
+  // photographs both kinds of pending half when `shot` names the pictures.
+  async function clickPairs(page, points, first = 0, shot = "") {
     for (const [j, p] of points.entries()) {
       const i = first + j;
       if (j % 2 === 0) {
@@ -130,6 +131,7 @@ describe("calibration wizard against the map", () => {
         await until("the map half to be asked for", async () => (await hintState(page)) === "need-map", 10000);
         assert.equal(await rows(page).count(), i + 1);
         assert.equal(await page.locator(`tr[data-point-index="${i}"] [data-field="x"]`).inputValue(), "", "no X before the map click");
+        if (shot && i === 2) await page.screenshot({ path: path.join(artifacts, `${shot}-pending-map.png`) });
         const [mx, my] = await mapSpot(page, p.world);
         await page.mouse.click(mx, my);
       } else {
@@ -139,6 +141,7 @@ describe("calibration wizard against the map", () => {
         assert.equal(await page.locator("#calib-map").getAttribute("data-pending"), "world");
         assert.equal(await page.locator(".calib-map-point.pending").count(), 1, "the waiting map half is drawn");
         assert.equal(await rows(page).count(), i, "no row before the snapshot click");
+        if (shot && i === 3) await page.screenshot({ path: path.join(artifacts, `${shot}-pending-image.png`) });
         const [x, y] = await imageSpot(page, p.pixel);
         await page.mouse.click(x, y);
       }
@@ -176,7 +179,7 @@ describe("calibration wizard against the map", () => {
     assert.ok(table.x >= m.x + m.width - 1, "the table beside the map");
 
     await zoomMapTo(page, [...points, ...extra].map((p) => p.world));
-    await clickPairs(page, points);
+    await clickPairs(page, points, 0, "calibrate");
 
     // Drag marker 1 on the map 40 px right: its X follows; then back onto its true place.
     const before = await rowWorld(page, 0);
