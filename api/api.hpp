@@ -43,7 +43,7 @@ struct ApiServices {
   CameraRepository* cameras = nullptr;
   CalibrationRepository* calibrations = nullptr;
   TrackRepository* tracks = nullptr;
-  LiveView* live = nullptr;  // the running cameras: status, snapshots, metrics
+  LiveView* live = nullptr;        // the running cameras: status, snapshots, metrics
   SiteRepository* site = nullptr;  // the areas and the plan the map draws
   SiteCoverage site_coverage;      // what GET /api/v1/site says the footprints follow
   ReadinessCheck readiness;

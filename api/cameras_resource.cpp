@@ -113,53 +113,55 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras,
   // The list is what dashboards poll: its body is built once per revision of the cameras and
   // served from memory until they change, with the revision as its ETag.
   auto cache = std::make_shared<ListCache>();
-  router->Add("GET", collection, [cameras, calibrations, cache](const Request& request,
-                                                               const PathParams&) {
-    const std::optional<ListCache::Key> key = ListKey(cameras, calibrations);  // before List()
-    std::shared_ptr<const ListCache::Entry> entry = cache->Find(key);
-    if (entry == nullptr) {
-      engine::Result<std::vector<Camera>> list = cameras->List();
-      if (!list.ok()) return ProblemFromStatus(list.status());
-      nlohmann::ordered_json items = nlohmann::ordered_json::array();
-      for (const Camera& camera : *list) {
-        engine::Result<nlohmann::ordered_json> json = CameraJson(camera, calibrations);
-        if (!json.ok()) return ProblemFromStatus(json.status());
-        items.push_back(*std::move(json));
-      }
-      auto built = std::make_shared<ListCache::Entry>();
-      built->response = JsonResponse(200, {{"cameras", std::move(items)}});
-      if (key) {
-        built->etag = "W/\"cameras-" + std::to_string(key->first) + "-" +
-                      std::to_string(key->second) + "\"";
-        built->response.headers.emplace_back("ETag", built->etag);
-        cache->Store(*key, built);
-      }
-      entry = std::move(built);
-    }
-    if (!entry->etag.empty() && IfNoneMatch(request.Header("If-None-Match"), entry->etag)) {
-      Response not_modified;
-      not_modified.status = 304;
-      not_modified.headers.emplace_back("ETag", entry->etag);
-      return not_modified;
-    }
-    return entry->response;
-  });
+  router->Add(
+      "GET", collection, [cameras, calibrations, cache](const Request& request, const PathParams&) {
+        const std::optional<ListCache::Key> key = ListKey(cameras, calibrations);  // before List()
+        std::shared_ptr<const ListCache::Entry> entry = cache->Find(key);
+        if (entry == nullptr) {
+          engine::Result<std::vector<Camera>> list = cameras->List();
+          if (!list.ok()) return ProblemFromStatus(list.status());
+          nlohmann::ordered_json items = nlohmann::ordered_json::array();
+          for (const Camera& camera : *list) {
+            engine::Result<nlohmann::ordered_json> json = CameraJson(camera, calibrations);
+            if (!json.ok()) return ProblemFromStatus(json.status());
+            items.push_back(*std::move(json));
+          }
+          auto built = std::make_shared<ListCache::Entry>();
+          built->response = JsonResponse(200, {{"cameras", std::move(items)}});
+          if (key) {
+            built->etag = "W/\"cameras-" + std::to_string(key->first) + "-" +
+                          std::to_string(key->second) + "\"";
+            built->response.headers.emplace_back("ETag", built->etag);
+            cache->Store(*key, built);
+          }
+          entry = std::move(built);
+        }
+        if (!entry->etag.empty() && IfNoneMatch(request.Header("If-None-Match"), entry->etag)) {
+          Response not_modified;
+          not_modified.status = 304;
+          not_modified.headers.emplace_back("ETag", entry->etag);
+          return not_modified;
+        }
+        return entry->response;
+      });
 
-  router->Add("POST", collection, [cameras, calibrations, collection](const Request& request, const PathParams&) {
-    Response error;
-    std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
-    if (!body) return error;
-    std::vector<FieldError> errors;
-    std::optional<CameraCreate> create = ParseCameraCreate(*body, &errors);
-    if (!create) return InvalidFields(std::move(errors));
-    engine::Result<Camera> camera = cameras->Create(*create);
-    if (!camera.ok()) return ProblemFromStatus(camera.status());
-    engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
-    if (!json.ok()) return ProblemFromStatus(json.status());
-    Response response = JsonResponse(201, *json);
-    response.headers.emplace_back("Location", collection + "/" + std::to_string(camera->id));
-    return response;
-  });
+  router->Add("POST", collection,
+              [cameras, calibrations, collection](const Request& request, const PathParams&) {
+                Response error;
+                std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
+                if (!body) return error;
+                std::vector<FieldError> errors;
+                std::optional<CameraCreate> create = ParseCameraCreate(*body, &errors);
+                if (!create) return InvalidFields(std::move(errors));
+                engine::Result<Camera> camera = cameras->Create(*create);
+                if (!camera.ok()) return ProblemFromStatus(camera.status());
+                engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
+                if (!json.ok()) return ProblemFromStatus(json.status());
+                Response response = JsonResponse(201, *json);
+                response.headers.emplace_back("Location",
+                                              collection + "/" + std::to_string(camera->id));
+                return response;
+              });
 
   router->Add("GET", item, [cameras, calibrations](const Request&, const PathParams& params) {
     std::optional<std::int64_t> id = ParseId(params.Get("id"));
@@ -171,22 +173,22 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras,
     return JsonResponse(200, *json);
   });
 
-  router->Add("PATCH", item, [cameras, calibrations](const Request& request,
-                                                     const PathParams& params) {
-    std::optional<std::int64_t> id = ParseId(params.Get("id"));
-    if (!id) return NoSuchCamera(params.Get("id"));
-    Response error;
-    std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
-    if (!body) return error;
-    std::vector<FieldError> errors;
-    std::optional<CameraPatch> patch = ParseCameraPatch(*body, &errors);
-    if (!patch) return InvalidFields(std::move(errors));
-    engine::Result<Camera> camera = cameras->Update(*id, *patch);
-    if (!camera.ok()) return ProblemFromStatus(camera.status());
-    engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
-    if (!json.ok()) return ProblemFromStatus(json.status());
-    return JsonResponse(200, *json);
-  });
+  router->Add("PATCH", item,
+              [cameras, calibrations](const Request& request, const PathParams& params) {
+                std::optional<std::int64_t> id = ParseId(params.Get("id"));
+                if (!id) return NoSuchCamera(params.Get("id"));
+                Response error;
+                std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
+                if (!body) return error;
+                std::vector<FieldError> errors;
+                std::optional<CameraPatch> patch = ParseCameraPatch(*body, &errors);
+                if (!patch) return InvalidFields(std::move(errors));
+                engine::Result<Camera> camera = cameras->Update(*id, *patch);
+                if (!camera.ok()) return ProblemFromStatus(camera.status());
+                engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
+                if (!json.ok()) return ProblemFromStatus(json.status());
+                return JsonResponse(200, *json);
+              });
 
   router->Add("DELETE", item, [cameras](const Request&, const PathParams& params) {
     std::optional<std::int64_t> id = ParseId(params.Get("id"));

@@ -395,7 +395,7 @@ constexpr const char* kDocument = R"json(
       },
       "Camera": {
         "type": "object",
-        "required": ["id", "name", "url", "enabled", "description", "options", "created_at", "updated_at"],
+        "required": ["id", "name", "url", "enabled", "description", "options", "created_at", "updated_at", "calibration_version"],
         "additionalProperties": false,
         "properties": {
           "id": {"type": "integer", "minimum": 1, "description": "Assigned by the server, never reused"},

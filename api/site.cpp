@@ -162,8 +162,9 @@ nlohmann::ordered_json SiteToJson(const Site& site, const SiteCoverage& coverage
   }
   j["coverage"] = {{"person_height_m", coverage.person_height_m},
                    {"min_person_px", coverage.min_person_px}};
-  j["updated_at"] = site.updated_at_ms > 0 ? nlohmann::ordered_json(FormatTimestamp(site.updated_at_ms))
-                                           : nlohmann::ordered_json(nullptr);
+  j["updated_at"] = site.updated_at_ms > 0
+                        ? nlohmann::ordered_json(FormatTimestamp(site.updated_at_ms))
+                        : nlohmann::ordered_json(nullptr);
   return j;
 }
 

@@ -124,9 +124,10 @@ bool StreamFilter::PassesCamera(std::int64_t camera_id) const {
 }
 
 bool StreamFilter::PassesTrackEnd(const std::vector<std::int64_t>& track_cameras) const {
-  return !cameras || std::any_of(track_cameras.begin(), track_cameras.end(), [this](std::int64_t c) {
-    return std::binary_search(cameras->begin(), cameras->end(), c);
-  });
+  return !cameras ||
+         std::any_of(track_cameras.begin(), track_cameras.end(), [this](std::int64_t c) {
+           return std::binary_search(cameras->begin(), cameras->end(), c);
+         });
 }
 
 engine::Result<StreamFilter> ParseStreamQuery(std::string_view query) {

@@ -4,9 +4,9 @@
 // Thread-safe: one connection behind a mutex shared with the other stores of that connection.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
-#include <atomic>
 #include <mutex>
 
 #include "api/calibration_repository.hpp"

@@ -45,7 +45,8 @@ std::vector<std::array<double, 2>> UsefulGround(const engine::calib::Calibration
   if (seen.size() < 3) return outline;
   std::vector<cv::Point2f> hull;
   cv::convexHull(seen, hull, /*clockwise=*/false);
-  for (const auto& p : hull) outline.push_back({std::round(p.x * 100) / 100, std::round(p.y * 100) / 100});
+  for (const auto& p : hull)
+    outline.push_back({std::round(p.x * 100) / 100, std::round(p.y * 100) / 100});
   return outline;
 }
 
@@ -66,7 +67,8 @@ engine::Status SetUpDemoSite(api::SiteRepository* site, const engine::sim::Scene
   if (auto put = site->PutAreas(areas); !put.ok()) return put.status();
   const engine::sim::PlanImage plan = engine::sim::RenderPlan(scene);
   std::vector<unsigned char> png;
-  if (!cv::imencode(".png", plan.bgr, png)) return engine::Internal("cannot encode the yard's plan");
+  if (!cv::imencode(".png", plan.bgr, png))
+    return engine::Internal("cannot encode the yard's plan");
   api::SitePlan placed;
   placed.metres_per_px = plan.metres_per_px;
   placed.anchor_px = {0, 0};

@@ -473,8 +473,8 @@ struct LiveService::Impl {
         std::chrono::duration<double>(1.0 / options.positions_rate_hz));
     auto next_tick = SteadyClock::now() + period;
     std::vector<CameraScan> pending;
-    std::map<long, Reported> started;      // reported world id -> its first time and cameras
-    std::set<long> alive;                  // world ids confirmed at the last tick
+    std::map<long, Reported> started;  // reported world id -> its first time and cameras
+    std::set<long> alive;              // world ids confirmed at the last tick
     // Per camera: the capture time of its newest scan, and when that arrived (Unix seconds).
     std::map<std::int64_t, std::pair<double, double>> delivered;
     const engine::fuse::CoverageFn covering = [this](const Eigen::Vector2d& xy) {

@@ -10,7 +10,9 @@ using engine::Result;
 using engine::Status;
 
 SqliteSiteStore::SqliteSiteStore(Database* db, std::mutex* db_mutex, Clock clock)
-    : db_(db), mutex_(db_mutex), clock_(clock ? std::move(clock) : SqliteCameraStore::SystemNowMs) {}
+    : db_(db),
+      mutex_(db_mutex),
+      clock_(clock ? std::move(clock) : SqliteCameraStore::SystemNowMs) {}
 
 Result<api::Site> SqliteSiteStore::GetLocked() {
   auto stmt = db_->Prepare("SELECT areas, plan, updated_at_ms FROM site WHERE id = 1");

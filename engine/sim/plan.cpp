@@ -42,9 +42,10 @@ PlanImage RenderPlan(const Scene& scene, double px_per_m) {
   };
 
   // The site's edge.
-  const std::vector<Eigen::Vector2d> corners = {
-      {0, 0}, {scene.site.size_x_m, 0}, {scene.site.size_x_m, scene.site.size_y_m},
-      {0, scene.site.size_y_m}};
+  const std::vector<Eigen::Vector2d> corners = {{0, 0},
+                                                {scene.site.size_x_m, 0},
+                                                {scene.site.size_x_m, scene.site.size_y_m},
+                                                {0, scene.site.size_y_m}};
   std::vector<cv::Point> edge;
   for (const auto& c : corners) edge.push_back(fixed(c));
   cv::polylines(plan.bgr, edge, true, cv::Scalar(40, 40, 40), 2, cv::LINE_AA, kShift);
@@ -59,8 +60,8 @@ PlanImage RenderPlan(const Scene& scene, double px_per_m) {
   for (const StaticBox& box : scene.boxes) draw_box(box, cv::Scalar(70, 70, 70));
   for (const Tree& tree : scene.trees) {
     const cv::Point centre = fixed(tree.position_m);
-    const int radius = static_cast<int>(std::lround(tree.crown_radius_m / plan.metres_per_px *
-                                                    (1 << kShift)));
+    const int radius =
+        static_cast<int>(std::lround(tree.crown_radius_m / plan.metres_per_px * (1 << kShift)));
     cv::Mat crown = plan.bgr.clone();
     cv::circle(crown, centre, radius, tree.crown_colour_bgr, cv::FILLED, cv::LINE_AA, kShift);
     cv::addWeighted(crown, 0.6, plan.bgr, 0.4, 0, plan.bgr);

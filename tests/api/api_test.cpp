@@ -11,6 +11,7 @@
 #include "tests/support/fake_live_view.hpp"
 #include "tests/support/memory_calibration_repository.hpp"
 #include "tests/support/memory_camera_repository.hpp"
+#include "tests/support/memory_site_repository.hpp"
 #include "tests/support/memory_track_repository.hpp"
 
 namespace campos::api {
@@ -293,6 +294,8 @@ TEST_F(ApiTest, OpenApiMatchesRoutes) {
   services.tracks = &tracks;
   testing::FakeLiveView live;
   services.live = &live;
+  testing::MemorySiteRepository site;
+  services.site = &site;
   const Api full(services, ApiOptions{});
   std::set<std::string> served;
   for (const RouteInfo& route : full.Routes()) {
@@ -316,9 +319,15 @@ TEST_F(ApiTest, OpenApiMatchesRoutes) {
   check(doc);
 }
 
-// A camera answer carries exactly the properties its schema lists.
+// A camera answer of a server that has its calibrations (as campos serve does) carries exactly
+// the properties its schema lists.
 TEST_F(ApiTest, CameraAnswersMatchTheSchema) {
   nlohmann::json schema = OpenApiDocument()["components"]["schemas"]["Camera"];
+  testing::MemoryCalibrationRepository calibrations(&repo_);
+  ApiServices services;
+  services.cameras = &repo_;
+  services.calibrations = &calibrations;
+  api_ = std::make_unique<Api>(services, ApiOptions{});
   Response created = Call("POST", "/api/v1/cameras", R"({"name":"a","url":"sim://d"})");
   nlohmann::json camera = Json(created);
   std::set<std::string> got;

@@ -89,7 +89,8 @@ TEST(StreamMessagesTest, CameraAndTrackEndJson) {
   EXPECT_EQ(camera, json::parse(R"({"type":"camera","time":10,"camera":3,"name":"lobby",
                                     "state":"reconnecting","error":"timed out"})"));
   json end = json::parse(ToJson(TrackEndMessage{20, 7, 11, {2, 5}}));
-  EXPECT_EQ(end, json::parse(R"({"type":"track_end","time":20,"id":7,"start":11,"cameras":[2,5]})"));
+  EXPECT_EQ(end,
+            json::parse(R"({"type":"track_end","time":20,"id":7,"start":11,"cameras":[2,5]})"));
   json error = json::parse(ErrorMessageJson(30, "bad \"thing\""));
   EXPECT_EQ(error, json::parse(R"({"type":"error","time":30,"message":"bad \"thing\""})"));
 }

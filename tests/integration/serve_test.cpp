@@ -158,7 +158,7 @@ TEST_F(ServeTest, EveryErrorOfTheModelAndNothingChanges) {
   ExpectProblem(Http(port(), "GET", "/api/v1/elsewhere"), 404, "not-found");
   HttpReply put = Http(port(), "PUT", kCameras, "{}");
   ExpectProblem(put, 405, "method-not-allowed");
-  EXPECT_EQ(put.Header("allow"), "GET, POST");
+  EXPECT_EQ(put.Header("allow"), "GET, HEAD, POST");
   ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"n","url":"sim://d"})",
                      {{"Content-Type", "text/plain"}}),
                 415, "unsupported-media-type");
@@ -548,9 +548,9 @@ TEST_F(ServeTest, ConnectionsBeyondTheLimitGet503AndTheServerRecovers) {
 // files, answer it as their GET does, with the same Content-Length and no body.
 TEST_F(ServeTest, HeadAnswersOnEveryGetRoute) {
   StartServer();
-  ASSERT_EQ(Http(port(), "POST", kCameras, R"({"name":"door","url":"sim://demo?camera=cam1"})")
-                .status,
-            201);
+  ASSERT_EQ(
+      Http(port(), "POST", kCameras, R"({"name":"door","url":"sim://demo?camera=cam1"})").status,
+      201);
   nlohmann::json document = Http(port(), "GET", "/api/v1/openapi.json").Json();
   std::vector<std::string> targets = {"/", "/index.html"};
   for (const auto& [path, operations] : document["paths"].items()) {

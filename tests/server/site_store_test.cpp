@@ -23,9 +23,8 @@ std::unique_ptr<OpenSite> Open(const std::string& path) {
   out->db = std::move(*db);
   auto migrated = ApplyMigrations(out->db.get(), BuiltinMigrations());
   EXPECT_TRUE(migrated.ok()) << migrated.status().ToString();
-  out->store = std::make_unique<SqliteSiteStore>(out->db.get(), &out->mutex, [] {
-    return std::int64_t{1766275200000};
-  });
+  out->store = std::make_unique<SqliteSiteStore>(out->db.get(), &out->mutex,
+                                                 [] { return std::int64_t{1766275200000}; });
   return out;
 }
 

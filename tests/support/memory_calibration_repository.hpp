@@ -4,8 +4,8 @@
 // deletion (the SQLite store's cascade does). Thread-safe.
 #pragma once
 
-#include <map>
 #include <atomic>
+#include <map>
 #include <mutex>
 #include <string>
 #include <vector>
