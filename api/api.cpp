@@ -78,7 +78,9 @@ Api::Api(CameraRepository* cameras, ReadinessCheck readiness, ApiOptions options
 Api::Api(const ApiServices& services, ApiOptions options) : options_(std::move(options)) {
   AddHealthRoutes(&router_, services.readiness);
   AddOpenApiRoute(&router_);
-  if (services.cameras != nullptr) AddCameraRoutes(&router_, services.cameras);
+  if (services.cameras != nullptr) {
+    AddCameraRoutes(&router_, services.cameras, services.sources);
+  }
   AddCalibrationRoutes(&router_, services);
   AddTrackRoutes(&router_, services);
   AddLiveRoutes(&router_, services);

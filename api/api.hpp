@@ -12,6 +12,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "api/camera_repository.hpp"
+#include "api/camera_source_check.hpp"
 #include "api/http.hpp"
 #include "api/router.hpp"
 #include "engine/status.hpp"
@@ -43,6 +44,8 @@ struct ApiServices {
   TrackRepository* tracks = nullptr;
   LiveView* live = nullptr;  // the running cameras: status, snapshots, metrics
   ReadinessCheck readiness;
+  // Asked before a camera's url is stored (POST, PATCH); null: no check beyond the URL's form.
+  const CameraSourceChecker* sources = nullptr;
 };
 
 class Api {
@@ -64,7 +67,9 @@ class Api {
 };
 
 // Route registration, one file per resource.
-void AddCameraRoutes(Router* router, CameraRepository* cameras);
+// `sources` may be null (no check of the source at the door).
+void AddCameraRoutes(Router* router, CameraRepository* cameras,
+                     const CameraSourceChecker* sources = nullptr);
 void AddHealthRoutes(Router* router, ReadinessCheck readiness);
 void AddOpenApiRoute(Router* router);
 // Each adds the routes of the services it needs, when they are not null.

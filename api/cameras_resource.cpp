@@ -72,9 +72,19 @@ bool IfNoneMatch(std::string_view header, std::string_view etag) {
   return false;
 }
 
+// The door: a url whose source is not there is refused before anything is stored.
+std::optional<Response> CheckSource(const CameraSourceChecker* sources,
+                                    const std::optional<std::string>& url) {
+  if (sources == nullptr || !url) return std::nullopt;
+  engine::Status s = sources->Check(*url);
+  if (s.ok()) return std::nullopt;
+  return InvalidFields({{"/url", "url " + s.message()}});
+}
+
 }  // namespace
 
-void AddCameraRoutes(Router* router, CameraRepository* cameras) {
+void AddCameraRoutes(Router* router, CameraRepository* cameras,
+                     const CameraSourceChecker* sources) {
   const std::string collection = std::string(kApiPrefix) + "/cameras";
   const std::string item = collection + "/{id}";
 
@@ -107,19 +117,22 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras) {
     return entry->response;
   });
 
-  router->Add("POST", collection, [cameras, collection](const Request& request, const PathParams&) {
-    Response error;
-    std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
-    if (!body) return error;
-    std::vector<FieldError> errors;
-    std::optional<CameraCreate> create = ParseCameraCreate(*body, &errors);
-    if (!create) return InvalidFields(std::move(errors));
-    engine::Result<Camera> camera = cameras->Create(*create);
-    if (!camera.ok()) return ProblemFromStatus(camera.status());
-    Response response = JsonResponse(201, CameraToJson(*camera));
-    response.headers.emplace_back("Location", collection + "/" + std::to_string(camera->id));
-    return response;
-  });
+  router->Add("POST", collection,
+              [cameras, sources, collection](const Request& request, const PathParams&) {
+                Response error;
+                std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
+                if (!body) return error;
+                std::vector<FieldError> errors;
+                std::optional<CameraCreate> create = ParseCameraCreate(*body, &errors);
+                if (!create) return InvalidFields(std::move(errors));
+                if (auto refused = CheckSource(sources, create->url)) return std::move(*refused);
+                engine::Result<Camera> camera = cameras->Create(*create);
+                if (!camera.ok()) return ProblemFromStatus(camera.status());
+                Response response = JsonResponse(201, CameraToJson(*camera));
+                response.headers.emplace_back("Location",
+                                              collection + "/" + std::to_string(camera->id));
+                return response;
+              });
 
   router->Add("GET", item, [cameras](const Request&, const PathParams& params) {
     std::optional<std::int64_t> id = ParseId(params.Get("id"));
@@ -129,7 +142,7 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras) {
     return JsonResponse(200, CameraToJson(*camera));
   });
 
-  router->Add("PATCH", item, [cameras](const Request& request, const PathParams& params) {
+  router->Add("PATCH", item, [cameras, sources](const Request& request, const PathParams& params) {
     std::optional<std::int64_t> id = ParseId(params.Get("id"));
     if (!id) return NoSuchCamera(params.Get("id"));
     Response error;
@@ -138,6 +151,14 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras) {
     std::vector<FieldError> errors;
     std::optional<CameraPatch> patch = ParseCameraPatch(*body, &errors);
     if (!patch) return InvalidFields(std::move(errors));
+    // A url sent again unchanged (the edit form sends every field) is not what comes in at the
+    // door: a camera whose file went away can still be renamed or disabled.
+    if (sources != nullptr && patch->url) {
+      engine::Result<Camera> stored = cameras->Get(*id);
+      if (stored.ok() && stored->url != *patch->url) {
+        if (auto refused = CheckSource(sources, patch->url)) return std::move(*refused);
+      }
+    }
     engine::Result<Camera> camera = cameras->Update(*id, *patch);
     if (!camera.ok()) return ProblemFromStatus(camera.status());
     return JsonResponse(200, CameraToJson(*camera));

@@ -65,6 +65,11 @@ nlohmann::ordered_json StatusToJson(const CameraStatus& s) {
   j["state"] = CameraStateName(s.state);
   j["since"] = s.since_ms > 0 ? nlohmann::ordered_json(FormatTimestamp(s.since_ms)) : nullptr;
   j["last_error"] = s.last_error;
+  j["failure"] =
+      s.failure.empty() ? nlohmann::ordered_json(nullptr) : nlohmann::ordered_json(s.failure);
+  nlohmann::ordered_json failures = nlohmann::ordered_json::object();
+  for (const auto& [reason, count] : s.failures) failures[reason] = count;
+  j["failures"] = std::move(failures);
   j["positioning"] = s.positioning;
   j["positioning_error"] = s.positioning_error;
   if (s.width > 0) {

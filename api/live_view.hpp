@@ -18,7 +18,12 @@ const char* CameraStateName(CameraState state);  // "connecting", "streaming", .
 struct CameraStatus {
   std::int64_t id = 0;
   CameraState state = CameraState::kConnecting;
-  std::string last_error;     // in words; empty when none yet
+  std::string last_error;  // in words; empty when none yet
+  // The class of last_error: "refused", "no_route", "unauthorized", "not_found", "timeout",
+  // "codec", "closed" or "other" (server/ingest/stream_failure.hpp); empty while there is none.
+  std::string failure;
+  // The stream's failures since the camera (re)started, by class, every class listed.
+  std::vector<std::pair<std::string, std::int64_t>> failures;
   std::int64_t since_ms = 0;  // Unix ms: when it entered `state`
   int width = 0;              // of its frames; 0 before the first
   int height = 0;

@@ -43,7 +43,7 @@ constexpr const char* kDocument = R"json(
     },
     "/metrics": {
       "get": {
-        "summary": "Prometheus metrics: per camera fps, drops, processing and latency, reconnects; fusion; WebSocket clients and drops; database writes",
+        "summary": "Prometheus metrics: per camera fps, drops, processing and latency, reconnects, stream failures by class (campos_camera_stream_failures_total{camera,name,reason}); fusion; WebSocket clients and drops; database writes",
         "operationId": "getMetrics",
         "tags": ["health"],
         "responses": {
@@ -107,7 +107,7 @@ constexpr const char* kDocument = R"json(
             "headers": {"Location": {"description": "The new camera's URL", "schema": {"type": "string"}}},
             "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Camera"}}}
           },
-          "400": {"$ref": "#/components/responses/BadRequest"},
+          "400": {"$ref": "#/components/responses/CameraBadRequest"},
           "401": {"$ref": "#/components/responses/Unauthorized"},
           "409": {"$ref": "#/components/responses/Conflict"},
           "413": {"$ref": "#/components/responses/PayloadTooLarge"},
@@ -136,7 +136,7 @@ constexpr const char* kDocument = R"json(
           "application/merge-patch+json": {"schema": {"$ref": "#/components/schemas/CameraPatch"}}}},
         "responses": {
           "200": {"description": "The camera after the change", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Camera"}}}},
-          "400": {"$ref": "#/components/responses/BadRequest"},
+          "400": {"$ref": "#/components/responses/CameraBadRequest"},
           "401": {"$ref": "#/components/responses/Unauthorized"},
           "404": {"$ref": "#/components/responses/NotFound"},
           "409": {"$ref": "#/components/responses/Conflict"},
@@ -337,6 +337,8 @@ constexpr const char* kDocument = R"json(
           "state": {"enum": ["connecting", "streaming", "stalled", "reconnecting", "failed", "disabled"]},
           "since": {"type": ["string", "null"], "format": "date-time", "description": "When it entered this state"},
           "last_error": {"type": "string", "description": "The last failure in words; kept after it recovers"},
+          "failure": {"enum": ["refused", "no_route", "unauthorized", "not_found", "timeout", "codec", "closed", "other", null], "description": "The class of last_error while there is one (null otherwise): connection refused, no route to the host (or its name does not resolve), credentials refused (401, 403), no such stream (404) or file, no answer within the timeout (or stalled), cannot be decoded, the stream ended or dropped, anything else"},
+          "failures": {"type": "object", "description": "The stream's failed opens and reads (and stalls) since the camera started, by class: every class of failure, each a count", "additionalProperties": {"type": "integer", "minimum": 0}},
           "positioning": {"type": "boolean", "description": "It has a usable calibration: its targets reach the world"},
           "positioning_error": {"type": "string", "description": "Why not, when not"},
           "frame_size": {"type": ["object", "null"], "properties": {"width": {"type": "integer"}, "height": {"type": "integer"}}},
@@ -653,6 +655,7 @@ constexpr const char* kDocument = R"json(
     },
     "responses": {
       "BadRequest": {"description": "Malformed JSON or an invalid field", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
+      "CameraBadRequest": {"description": "Malformed JSON or an invalid field; or, with field /url, a source that is not there: a file that does not exist, is a folder or cannot be read by the server, an image sequence without its folder or any image, a sim:// scene that does not load or lacks the camera named. Checked at POST, and at PATCH for a url other than the camera's; RTSP, HTTP and V4L2 sources are not probed (their failures show in the camera's status)", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "Unauthorized": {"description": "The API token is missing or wrong", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "NotFound": {"description": "No such resource", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "Conflict": {"description": "The name is taken", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},

@@ -77,8 +77,11 @@ add_library(campos_server
   http_server.cpp
   rate_limiter.cpp
   ingest/camera_capture.cpp
+  ingest/ffmpeg_log.cpp
   ingest/frame_source.cpp
+  ingest/source_check.cpp
   ingest/source_url.cpp
+  ingest/stream_failure.cpp
   live_service.cpp
   log.cpp
   migrations.cpp
@@ -104,9 +107,13 @@ set_source_files_properties(
   ${CMAKE_BINARY_DIR}/generated/server/demo_files.cpp
   ${CMAKE_BINARY_DIR}/generated/server/web_files.cpp
   PROPERTIES COMPILE_OPTIONS -Wno-overlength-strings)
+# FFmpeg's log callback (ingest/ffmpeg_log.cpp): libavutil, the one OpenCV's FFmpeg backend is
+# linked with (Debian's libavutil-dev).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBAVUTIL REQUIRED IMPORTED_TARGET libavutil)
 target_link_libraries(campos_server
   PUBLIC campos::api opencv_videoio opencv_imgcodecs Boost::headers SQLite::SQLite3 Threads::Threads
-  PRIVATE campos_warnings)
+  PRIVATE PkgConfig::LIBAVUTIL campos_warnings)
 # Beast/Asio: no deprecated interfaces, and a header-only build.
 target_compile_definitions(campos_server PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
 

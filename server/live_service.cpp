@@ -229,7 +229,7 @@ struct LiveService::Impl {
         [this, weak](api::CameraState state, const std::string& error) {
           if (auto c = weak.lock()) OnState(*c, state, error);
         },
-        logger);
+        logger, ingest::SourceFactory{}, LogCamera{record.id, record.name});
     return cam;
   }
 
@@ -269,7 +269,7 @@ struct LiveService::Impl {
     if (!record.ok()) {
       UpdateCoverage();
       if (old) {
-        logger->Info("camera_removed", {{"camera", id}});
+        logger->Info("camera_removed", {{"camera", id}, {"name", old->name}});
         if (hub != nullptr) {
           api::CameraMessage m = StateMessage(*old);
           m.state = "deleted";
@@ -394,8 +394,10 @@ struct LiveService::Impl {
         cam.last_error = "processing failed: " + out.status().message();
       }
       if (errors == 1 || errors % 1000 == 0) {
-        logger->Warn("camera_processing_failed",
-                     {{"camera", cam.id}, {"error", out.status().message()}, {"count", errors}});
+        logger->Warn("camera_processing_failed", {{"camera", cam.id},
+                                                  {"name", cam.name},
+                                                  {"error", out.status().message()},
+                                                  {"count", errors}});
       }
       return;
     }
@@ -412,7 +414,7 @@ struct LiveService::Impl {
         cam.positioning = false;
         cam.positioning_error = cam.pipeline->positioning_error();
         logger->Warn("camera_cannot_position",
-                     {{"camera", cam.id}, {"reason", cam.positioning_error}});
+                     {{"camera", cam.id}, {"name", cam.name}, {"reason", cam.positioning_error}});
       }
     }
     if (!cam.positioning || cam.stopped) return;
@@ -751,14 +753,20 @@ engine::Result<api::CameraStatus> LiveService::Status(std::int64_t camera_id) co
   api::CameraStatus st;
   st.id = cam->id;
   const auto now = SteadyClock::now();
+  std::optional<ingest::CaptureSnapshot> capture;
   if (cam->capture) {
-    auto snap = cam->capture->Snapshot();
+    capture = cam->capture->Snapshot();
+    const ingest::CaptureSnapshot& snap = *capture;
     st.frames_in = snap.frames_in;
     st.reconnects = snap.reconnects;
     st.fps_in = snap.fps_in;
     st.width = snap.width;
     st.height = snap.height;
     st.last_frame_ms = snap.last_frame_ms;
+    for (ingest::StreamFailure f : ingest::kAllStreamFailures) {
+      st.failures.emplace_back(ingest::StreamFailureName(f),
+                               snap.failures[static_cast<std::size_t>(f)]);
+    }
   }
   {
     std::lock_guard lock(cam->slot_mutex);
@@ -767,6 +775,11 @@ engine::Result<api::CameraStatus> LiveService::Status(std::int64_t camera_id) co
   std::lock_guard lock(cam->state_mutex);
   st.state = cam->state;
   st.last_error = cam->last_error;
+  // The capture's class goes with the capture's error; an error of the pipeline's has none.
+  if (capture && capture->failure && !st.last_error.empty() &&
+      capture->last_error == st.last_error) {
+    st.failure = ingest::StreamFailureName(*capture->failure);
+  }
   st.since_ms = cam->since_ms;
   st.frames_processed = cam->processed;
   st.fps_out = cam->out_rate.PerSecond(now);
@@ -872,6 +885,16 @@ std::string LiveService::PrometheusMetrics() const {
          [](const api::CameraStatus& st) { return st.latency_ms; });
   family("campos_camera_tracks", "gauge", "image tracks the camera follows now",
          [](const api::CameraStatus& st) { return st.tracks; });
+  // One series a class (docs/reliability.md): refused, no_route, unauthorized, not_found,
+  // timeout, codec, closed, other.
+  out << "# HELP campos_camera_stream_failures_total failed opens and reads of the camera's "
+         "stream (and stalls), by class\n# TYPE campos_camera_stream_failures_total counter\n";
+  for (const auto& r : rows) {
+    for (const auto& [reason, count] : r.st.failures) {
+      out << "campos_camera_stream_failures_total{" << r.labels << ",reason=\"" << reason << "\"} "
+          << count << '\n';
+    }
+  }
 
   engine::fuse::FusionStats fs;
   double lat50 = 0;

@@ -6,6 +6,18 @@
 
 namespace campos::server {
 
+namespace {
+thread_local const LogCamera* current_camera = nullptr;
+}  // namespace
+
+ScopedLogCamera::ScopedLogCamera(const LogCamera& camera) : previous_(current_camera) {
+  current_camera = &camera;
+}
+
+ScopedLogCamera::~ScopedLogCamera() { current_camera = previous_; }
+
+const LogCamera* CurrentLogCamera() { return current_camera; }
+
 std::string_view LogLevelName(LogLevel level) {
   switch (level) {
     case LogLevel::kDebug:
@@ -37,6 +49,12 @@ void Logger::Log(LogLevel level, std::string_view event, const nlohmann::json& f
   line["ts"] = api::FormatTimestamp(now);
   line["level"] = LogLevelName(level);
   line["event"] = event;
+  const bool names_camera = fields.is_object() && fields.contains("camera");
+  if (const LogCamera* camera = current_camera;
+      camera != nullptr && camera->id != 0 && !names_camera) {
+    line["camera"] = camera->id;
+    line["name"] = camera->name;
+  }
   if (fields.is_object()) {
     for (const auto& [key, value] : fields.items()) line[key] = value;
   }

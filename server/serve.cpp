@@ -17,7 +17,9 @@
 #include "server/config.hpp"
 #include "server/demo.hpp"
 #include "server/http_server.hpp"
+#include "server/ingest/ffmpeg_log.hpp"
 #include "server/ingest/frame_source.hpp"
+#include "server/ingest/source_check.hpp"
 #include "server/live_service.hpp"
 #include "server/log.hpp"
 #include "server/migrations.hpp"
@@ -87,6 +89,13 @@ int RunServe(const std::vector<std::string>& args) {
   }
   const ServeConfig& config = command->config;
   Logger logger(config.log_level);
+  // FFmpeg's own lines become JSON lines of this log (ingest/ffmpeg_log.hpp) from here on; its
+  // stderr printing comes back once the logger goes.
+  ingest::InstallFfmpegLog();
+  ingest::SetFfmpegLogger(&logger);
+  struct FfmpegLoggerReset {
+    ~FfmpegLoggerReset() { ingest::SetFfmpegLogger(nullptr); }
+  } ffmpeg_logger_reset;
   logger.Info("starting",
               {{"version", engine::kVersion},
                {"db", config.db_path},
@@ -178,6 +187,8 @@ int RunServe(const std::vector<std::string>& args) {
   services.tracks = &track_store;
   services.live = &live;
   services.readiness = readiness;
+  ingest::LocalSourceChecker source_checker;  // the door: files and sim scenes must be there
+  services.sources = &source_checker;
   api::Api api(services, api::ApiOptions{config.api_token});
 
   HttpServerOptions http;

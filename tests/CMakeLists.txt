@@ -104,6 +104,7 @@ add_executable(api_tests
   api/api_test.cpp
   api/calibration_json_test.cpp
   api/calibration_resource_test.cpp
+  api/camera_door_test.cpp
   api/camera_test.cpp
   api/live_resource_test.cpp
   api/stream_messages_test.cpp
@@ -120,9 +121,12 @@ add_executable(server_tests
   server/demo_test.cpp
   server/health_command_test.cpp
   server/ingest/camera_capture_test.cpp
+  server/ingest/ffmpeg_log_test.cpp
   server/ingest/frame_source_test.cpp
   server/ingest/rtsp_capture_test.cpp
+  server/ingest/source_check_test.cpp
   server/ingest/source_url_test.cpp
+  server/ingest/stream_failure_test.cpp
   server/live_service_test.cpp
   server/migrations_test.cpp
   server/rate_limiter_test.cpp
@@ -130,7 +134,10 @@ add_executable(server_tests
   server/track_store_test.cpp
   server/track_writer_test.cpp
 )
-target_link_libraries(server_tests PRIVATE campos::server campos_test_support GTest::gmock_main campos_warnings)
+# libavutil: ffmpeg_log_test calls av_log as FFmpeg does.
+pkg_check_modules(LIBAVUTIL REQUIRED IMPORTED_TARGET libavutil)
+target_link_libraries(server_tests PRIVATE
+  campos::server campos_test_support PkgConfig::LIBAVUTIL GTest::gmock_main campos_warnings)
 campos_unity_by_folder(server_tests)
 gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS threaded)
 
@@ -138,6 +145,7 @@ gtest_discover_tests(server_tests DISCOVERY_TIMEOUT 60 PROPERTIES LABELS threade
 add_executable(integration_tests
   integration/calibrate_command_test.cpp
   integration/detect_command_test.cpp
+  integration/door_test.cpp
   integration/eval_command_test.cpp
   integration/fuse_command_test.cpp
   integration/live_test.cpp

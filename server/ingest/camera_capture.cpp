@@ -25,6 +25,15 @@ std::string Seconds(double s) {
   return text;
 }
 
+// The class of a failed open or read: what the source says, else what the status code says.
+StreamFailure ClassOf(const engine::Status& status, const FrameSource* source) {
+  StreamFailure failure = source != nullptr ? source->failure() : StreamFailure::kOther;
+  if (failure != StreamFailure::kOther) return failure;
+  if (status.code() == StatusCode::kNotFound) return StreamFailure::kNotFound;
+  if (status.code() == StatusCode::kOutOfRange) return StreamFailure::kClosed;
+  return StreamFailure::kOther;
+}
+
 }  // namespace
 
 bool CaptureOptions::IsValid(std::string* error) const {
@@ -54,7 +63,8 @@ engine::Result<std::unique_ptr<FrameSource>> MakeFrameSourceForUrl(const std::st
 }
 
 CameraCapture::CameraCapture(std::string url, CaptureOptions options, FrameSink on_frame,
-                             StateSink on_state, const Logger* logger, SourceFactory factory)
+                             StateSink on_state, const Logger* logger, SourceFactory factory,
+                             LogCamera camera)
     : url_(std::move(url)),
       masked_url_(MaskUrlPassword(url_)),
       options_(std::move(options)),
@@ -62,6 +72,7 @@ CameraCapture::CameraCapture(std::string url, CaptureOptions options, FrameSink 
       on_state_(std::move(on_state)),
       logger_(logger),
       factory_(factory ? std::move(factory) : SourceFactory(MakeFrameSourceForUrl)),
+      camera_(std::move(camera)),
       since_ms_(UnixNowMs()) {}
 
 CameraCapture::~CameraCapture() { Stop(); }
@@ -101,6 +112,8 @@ CaptureSnapshot CameraCapture::Snapshot() const {
   s.width = width_;
   s.height = height_;
   s.last_frame_ms = last_frame_ms_;
+  s.failure = failure_;
+  s.failures = failures_;
   // Frames of the last 5 s: (n - 1) intervals over the time they span.
   Clock::time_point cutoff = Clock::now() - kFpsWindow;
   auto first = std::lower_bound(recent_frames_.begin(), recent_frames_.end(), cutoff);
@@ -118,6 +131,12 @@ void CameraCapture::Log(LogLevel level, std::string_view event, nlohmann::json f
   logger_->Log(level, event, fields);
 }
 
+void CameraCapture::CountFailure(StreamFailure failure) {
+  std::lock_guard lock(mutex_);
+  failure_ = failure;
+  ++failures_[static_cast<std::size_t>(failure)];
+}
+
 void CameraCapture::SetState(CameraState state, const std::string& error) {
   std::lock_guard sink_lock(sink_mutex_);
   {
@@ -130,20 +149,24 @@ void CameraCapture::SetState(CameraState state, const std::string& error) {
   if (on_state_) on_state_(state, error);
 }
 
-void CameraCapture::Fail(const std::string& error) {
+void CameraCapture::Fail(const std::string& error, StreamFailure failure) {
   {
     std::lock_guard lock(mutex_);
     open_ = false;
   }
+  CountFailure(failure);
   SetState(CameraState::kFailed, error);
-  Log(LogLevel::kError, "camera_failed", {{"error", error}});
+  Log(LogLevel::kError, "camera_failed",
+      {{"error", error}, {"failure", StreamFailureName(failure)}});
 }
 
 void CameraCapture::Run() {
+  // This thread's lines, and FFmpeg's while it opens and reads, name the camera.
+  ScopedLogCamera log_camera(camera_);
   {
     std::string error;
     if (!options_.IsValid(&error)) {
-      Fail("capture options: " + error);
+      Fail("capture options: " + error, StreamFailure::kOther);
       return;
     }
   }
@@ -159,23 +182,25 @@ void CameraCapture::Run() {
     if (source == nullptr) {
       auto made = factory_(url_, options_.source);
       if (!made.ok()) {
+        StreamFailure failure = ClassOf(made.status(), nullptr);
         if (made.status().code() == StatusCode::kInvalidArgument) {
-          Fail(made.status().message());
+          Fail(made.status().message(), failure);
           return;
         }
-        if (!Backoff(made.status().message(), &backoff_s)) return;
+        if (!Backoff(made.status().message(), failure, &backoff_s)) return;
         continue;
       }
       source = std::move(made).value();
     }
     engine::Status opened = source->Open();
     if (!opened.ok()) {
+      StreamFailure failure = ClassOf(opened, source.get());
       source->Close();
       if (opened.code() == StatusCode::kInvalidArgument) {
-        Fail(opened.message());
+        Fail(opened.message(), failure);
         return;
       }
-      if (!Backoff(opened.message(), &backoff_s)) return;
+      if (!Backoff(opened.message(), failure, &backoff_s)) return;
       continue;
     }
     {
@@ -184,18 +209,20 @@ void CameraCapture::Run() {
       stalled_ = false;
       last_activity_ = Clock::now();
     }
-    std::optional<std::string> reason = ReadUntilFailure(source.get(), &backoff_s);
+    StreamFailure failure = StreamFailure::kOther;
+    std::optional<std::string> reason = ReadUntilFailure(source.get(), &backoff_s, &failure);
     source->Close();
     {
       std::lock_guard lock(mutex_);
       open_ = false;
     }
     if (!reason) return;
-    if (!Backoff(*reason, &backoff_s)) return;
+    if (!Backoff(*reason, failure, &backoff_s)) return;
   }
 }
 
-std::optional<std::string> CameraCapture::ReadUntilFailure(FrameSource* source, double* backoff_s) {
+std::optional<std::string> CameraCapture::ReadUntilFailure(FrameSource* source, double* backoff_s,
+                                                           StreamFailure* failure) {
   while (true) {
     engine::Result<Frame> read = source->Read();
     bool stalled = false;
@@ -219,13 +246,15 @@ std::optional<std::string> CameraCapture::ReadUntilFailure(FrameSource* source, 
       }
     }
     if (stalled) {
+      *failure = StreamFailure::kTimeout;
       return "stalled: no frame for " + Seconds(options_.stall_timeout_s) +
              (read.ok() ? std::string() : " (" + read.status().message() + ")");
     }
     if (!read.ok()) {
+      *failure = ClassOf(read.status(), source);
       if (read.status().code() == StatusCode::kOutOfRange ||
           read.status().code() == StatusCode::kInvalidArgument) {
-        Fail(read.status().message());
+        Fail(read.status().message(), *failure);
         return std::nullopt;
       }
       return read.status().message();
@@ -240,20 +269,23 @@ std::optional<std::string> CameraCapture::ReadUntilFailure(FrameSource* source, 
   }
 }
 
-bool CameraCapture::Backoff(const std::string& reason, double* backoff_s) {
+bool CameraCapture::Backoff(const std::string& reason, StreamFailure failure, double* backoff_s) {
   double wait_s = *backoff_s;
   {
     std::lock_guard lock(mutex_);
     ++reconnects_;
   }
+  CountFailure(failure);
   SetState(CameraState::kReconnecting, reason + "; next try in " + Seconds(wait_s));
-  Log(LogLevel::kWarn, "camera_reconnecting", {{"error", reason}, {"retry_in_s", wait_s}});
+  Log(LogLevel::kWarn, "camera_reconnecting",
+      {{"error", reason}, {"failure", StreamFailureName(failure)}, {"retry_in_s", wait_s}});
   *backoff_s = std::min(wait_s * 2, options_.backoff_max_s);
   std::unique_lock lock(mutex_);
   return !wake_.wait_for(lock, std::chrono::duration<double>(wait_s), [this] { return stop_; });
 }
 
 void CameraCapture::Watch() {
+  ScopedLogCamera log_camera(camera_);
   // Checks a few times per stall timeout; a stall is noticed within ~1.25 timeouts.
   auto period = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(std::clamp(options_.stall_timeout_s / 4, 0.01, 1.0)));
@@ -274,6 +306,7 @@ void CameraCapture::Watch() {
       state_ = CameraState::kStalled;
       error = "no frame for " + Seconds(options_.stall_timeout_s);
       last_error_ = error;
+      failure_ = StreamFailure::kTimeout;  // counted once, when the capture reconnects
     }
     if (on_state_) on_state_(CameraState::kStalled, error);
     Log(LogLevel::kWarn, "camera_stalled", {{"error", error}});

@@ -23,6 +23,7 @@
 // destructor are thread-safe.
 #pragma once
 
+#include <array>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -37,6 +38,7 @@
 #include "engine/status.hpp"
 #include "server/ingest/frame.hpp"
 #include "server/ingest/frame_source.hpp"
+#include "server/ingest/stream_failure.hpp"
 #include "server/log.hpp"
 
 namespace campos::server::ingest {
@@ -65,6 +67,11 @@ struct CaptureSnapshot {
   int width = 0;              // of the last frame; 0 before the first
   int height = 0;
   std::int64_t last_frame_ms = 0;  // Unix ms of the last frame read; 0: none
+  // The class of last_error (stream_failure.hpp); nothing while last_error is empty.
+  std::optional<StreamFailure> failure;
+  // Failures since Start by class (index: the enum's value): each failed open or read that made
+  // the capture reconnect or fail, and each stall (timeout).
+  std::array<long, kStreamFailureCount> failures{};
 };
 
 // Makes the source of a URL (a seam: tests pass a fake). InvalidArgument is permanent (the
@@ -86,8 +93,10 @@ class CameraCapture {
 
   // `options` must be valid (see IsValid; invalid ones make the capture fail at Start with the
   // reason). `logger` may be null and must outlive the capture. `factory` empty: the default.
+  // `camera`: who the capture's threads log as (ScopedLogCamera), so that its lines and FFmpeg's
+  // carry the camera's id and name; id 0 leaves them unattributed.
   CameraCapture(std::string url, CaptureOptions options, FrameSink on_frame, StateSink on_state,
-                const Logger* logger, SourceFactory factory = {});
+                const Logger* logger, SourceFactory factory = {}, LogCamera camera = {});
   ~CameraCapture();  // Stop()
 
   CameraCapture(const CameraCapture&) = delete;
@@ -104,13 +113,17 @@ class CameraCapture {
  private:
   void Run();
   void Watch();
-  // Reads `source` until it fails, stalls or Stop; returns the reason to reconnect, or nothing
-  // when the capture is over (stopped, or failed for good). Each frame resets `*backoff_s`.
-  std::optional<std::string> ReadUntilFailure(FrameSource* source, double* backoff_s);
+  // Reads `source` until it fails, stalls or Stop; returns the reason to reconnect (and its class
+  // in `*failure`), or nothing when the capture is over (stopped, or failed for good). Each frame
+  // resets `*backoff_s`.
+  std::optional<std::string> ReadUntilFailure(FrameSource* source, double* backoff_s,
+                                              StreamFailure* failure);
   // Counts a reconnect, says why and when, and waits; false when stopped meanwhile.
-  bool Backoff(const std::string& reason, double* backoff_s);
+  bool Backoff(const std::string& reason, StreamFailure failure, double* backoff_s);
   void SetState(api::CameraState state, const std::string& error);
-  void Fail(const std::string& error);
+  void Fail(const std::string& error, StreamFailure failure);
+  // Counts a failure of `failure`'s class and makes it the class of the error to come.
+  void CountFailure(StreamFailure failure);
   bool stopping() const;
   void Log(LogLevel level, std::string_view event, nlohmann::json fields) const;
 
@@ -121,6 +134,7 @@ class CameraCapture {
   const StateSink on_state_;
   const Logger* const logger_;
   const SourceFactory factory_;
+  const LogCamera camera_;
 
   std::mutex stop_mutex_;  // serialises Start and Stop
   bool started_ = false;   // GUARDED_BY(stop_mutex_)
@@ -142,6 +156,8 @@ class CameraCapture {
   int width_ = 0;                                           // GUARDED_BY(mutex_)
   int height_ = 0;                                          // GUARDED_BY(mutex_)
   std::int64_t last_frame_ms_ = 0;                          // GUARDED_BY(mutex_)
+  std::optional<StreamFailure> failure_;                    // GUARDED_BY(mutex_)
+  std::array<long, kStreamFailureCount> failures_{};        // GUARDED_BY(mutex_)
   // The steady times of the frames of the last ~5 s, oldest first.
   std::deque<std::chrono::steady_clock::time_point> recent_frames_;  // GUARDED_BY(mutex_)
   // The source is open; the last frame or the open, whichever is later; the watchdog saw a stall.

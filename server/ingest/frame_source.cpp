@@ -9,6 +9,7 @@
 
 #include <opencv2/videoio.hpp>
 
+#include "server/ingest/ffmpeg_log.hpp"
 #include "server/simulate_command.hpp"
 
 namespace campos::server::ingest {
@@ -84,6 +85,7 @@ class OpenCvSource final : public FrameSource {
 
   Status Open() override {
     Close();
+    failure_ = StreamFailure::kOther;
     Status s = OpenCapture();
     if (!s.ok()) return s;
     fps_ = spec_.kind == SourceKind::kImageSequence ? spec_.fps : kDefaultFileFps;
@@ -103,16 +105,27 @@ class OpenCvSource final : public FrameSource {
                  (spec_.kind == SourceKind::kFile && spec_.realtime);
     if (paced) pacer_.Wait(fps_);
     cv::Mat image;
-    bool ok = capture_.read(image) && !image.empty();
+    bool ok = false;
+    Status failed;
+    {
+      FfmpegLineCapture lines;
+      const Clock::time_point start = Clock::now();
+      ok = capture_.read(image) && !image.empty();
+      if (!ok && !(IsFinite() && spec_.loop && frames_this_pass_ > 0)) {
+        failed = ReadFailure(lines.lines(), Elapsed(start));
+      }
+    }
     if (!ok && IsFinite() && spec_.loop && frames_this_pass_ > 0) {
       // Start again from the first frame. Reopening is the one rewind every backend supports.
       capture_.release();
       Status s = OpenCapture();
       if (!s.ok()) return Unavailable("cannot loop " + Describe() + ": " + s.message());
       frames_this_pass_ = 0;
+      FfmpegLineCapture lines;
       ok = capture_.read(image) && !image.empty();
+      if (!ok) failed = ReadFailure(lines.lines(), 0);
     }
-    if (!ok) return ReadFailure();
+    if (!ok) return failed;
     Frame frame;
     frame.image = Owned(std::move(image));
     frame.seq = seq_++;
@@ -130,7 +143,21 @@ class OpenCvSource final : public FrameSource {
 
   std::string Describe() const override { return MaskUrlPassword(spec_.url); }
 
+  StreamFailure failure() const override { return failure_; }
+
  private:
+  static double Elapsed(Clock::time_point start) {
+    return std::chrono::duration<double>(Clock::now() - start).count();
+  }
+
+  // "...: connection refused: nothing accepts ... (FFmpeg: Connection to tcp://... failed: ...)"
+  static std::string Explain(StreamFailure failure, const std::string& cause,
+                             const std::string& fallback) {
+    std::string text = failure == StreamFailure::kOther ? fallback : StreamFailureAdvice(failure);
+    if (!cause.empty()) text += " (FFmpeg: " + cause + ")";
+    return text;
+  }
+
   bool IsFinite() const {
     return spec_.kind == SourceKind::kFile || spec_.kind == SourceKind::kImageSequence;
   }
@@ -146,27 +173,44 @@ class OpenCvSource final : public FrameSource {
         std::vector<int> params = {
             cv::CAP_PROP_OPEN_TIMEOUT_MSEC, static_cast<int>(options_.open_timeout_s * 1000),
             cv::CAP_PROP_READ_TIMEOUT_MSEC, static_cast<int>(options_.read_timeout_s * 1000)};
+        FfmpegLineCapture lines;
+        const Clock::time_point start = Clock::now();
         if (!capture_.open(where, cv::CAP_FFMPEG, params)) {
-          return Unavailable(
-              "cannot open " + Describe() + ": connection refused or timed out after " +
-              Seconds(options_.open_timeout_s) + ", or not a stream FFmpeg can read");
+          std::string cause;
+          failure_ = ClassifyStreamFailure(lines.lines(), Elapsed(start), options_.open_timeout_s,
+                                           StreamFailure::kOther, &cause);
+          std::string advice =
+              failure_ == StreamFailure::kTimeout && cause.empty()
+                  ? "no answer within " + Seconds(options_.open_timeout_s) + " (timeout)"
+                  : Explain(failure_, cause, "not a stream FFmpeg can read");
+          return Unavailable("cannot open " + Describe() + ": " + advice);
         }
         return Status::Ok();
       }
       case SourceKind::kFile: {
-        if (!fs::exists(where, ec)) return NotFound("file '" + where + "' does not exist");
+        if (!fs::exists(where, ec)) {
+          failure_ = StreamFailure::kNotFound;
+          return NotFound("file '" + where + "' does not exist");
+        }
         if (fs::is_directory(where, ec)) {
           return engine::InvalidArgument("file '" + where + "' is a directory, not a video");
         }
         PrepareFfmpegEnvironment();
+        FfmpegLineCapture lines;
         if (!capture_.open(where, cv::CAP_FFMPEG)) {
-          return Unavailable("cannot open file '" + where +
-                             "': not readable, or not a video FFmpeg can decode");
+          std::string cause;
+          failure_ = ClassifyStreamFailure(lines.lines(), 0, 0, StreamFailure::kOther, &cause);
+          return Unavailable(
+              "cannot open file '" + where +
+              "': " + Explain(failure_, cause, "not readable, or not a video FFmpeg can decode"));
         }
         return Status::Ok();
       }
       case SourceKind::kV4l2: {
-        if (!fs::exists(where, ec)) return NotFound(where + ": no such V4L2 device");
+        if (!fs::exists(where, ec)) {
+          failure_ = StreamFailure::kNotFound;
+          return NotFound(where + ": no such V4L2 device");
+        }
         if (!capture_.open(where, cv::CAP_V4L2)) {
           return Unavailable(where +
                              ": cannot open the V4L2 device (busy, no permission, or not a "
@@ -181,10 +225,12 @@ class OpenCvSource final : public FrameSource {
       case SourceKind::kImageSequence: {
         fs::path dir = fs::path(where).parent_path();
         if (!dir.empty() && !fs::is_directory(dir, ec)) {
+          failure_ = StreamFailure::kNotFound;
           return NotFound("image sequence '" + where + "': directory '" + dir.string() +
                           "' does not exist");
         }
         if (!capture_.open(where, cv::CAP_IMAGES)) {
+          failure_ = StreamFailure::kNotFound;
           return NotFound("image sequence '" + where + "': no readable image matches it");
         }
         return Status::Ok();
@@ -196,24 +242,39 @@ class OpenCvSource final : public FrameSource {
                             std::string(SourceKindName(spec_.kind)) + " source");
   }
 
-  Status ReadFailure() const {
+  // A read that gave no frame, `elapsed_s` after it started, with FFmpeg's `lines` meanwhile.
+  Status ReadFailure(const std::vector<std::string>& lines, double elapsed_s) {
     long n = seq_;
+    std::string cause;
     switch (spec_.kind) {
       case SourceKind::kFile:
         if (frames_this_pass_ == 0) {
-          return Unavailable("file '" + spec_.location + "': no frame could be decoded");
+          failure_ = ClassifyStreamFailure(lines, 0, 0, StreamFailure::kCodec, &cause);
+          return Unavailable("file '" + spec_.location + "': no frame could be decoded" +
+                             (cause.empty() ? "" : " (FFmpeg: " + cause + ")"));
         }
+        failure_ = StreamFailure::kClosed;
         return OutOfRange("end of file after " + std::to_string(n) + " frames");
       case SourceKind::kImageSequence:
         if (frames_this_pass_ == 0) {
+          failure_ = StreamFailure::kCodec;
           return Unavailable("image sequence '" + spec_.location + "': no image could be read");
         }
+        failure_ = StreamFailure::kClosed;
         return OutOfRange("end of image sequence after " + std::to_string(n) + " images");
       case SourceKind::kV4l2:
+        failure_ = StreamFailure::kClosed;
         return Unavailable(spec_.location + ": the device stopped giving frames");
-      default:
-        return Unavailable("lost " + Describe() + ": connection closed, or no data for " +
-                           Seconds(options_.read_timeout_s));
+      default: {
+        // OpenCV's read timeout interrupts FFmpeg without a word; a dropped connection makes the
+        // read fail at once, also without one.
+        failure_ = ClassifyStreamFailure(lines, elapsed_s, options_.read_timeout_s,
+                                         StreamFailure::kClosed, &cause);
+        std::string advice = failure_ == StreamFailure::kTimeout && cause.empty()
+                                 ? "no data for " + Seconds(options_.read_timeout_s) + " (timeout)"
+                                 : Explain(failure_, cause, "the stream failed");
+        return Unavailable("lost " + Describe() + ": " + advice);
+      }
     }
   }
 
@@ -224,6 +285,7 @@ class OpenCvSource final : public FrameSource {
   long seq_ = 0;
   long frames_this_pass_ = 0;
   Pacer pacer_;
+  StreamFailure failure_ = StreamFailure::kOther;
 };
 
 // sim://: frame floor(unix_now x fps) of a shared LiveScene, rendered when its time comes.
@@ -236,7 +298,10 @@ class SimSource final : public FrameSource {
     if (!scene.ok()) return scene.status();
     auto index = SimCameraIndex(**scene, spec_);
     // The scene is there, the camera is not: retrying cannot help.
-    if (!index.ok()) return InvalidArgument(Describe() + ": " + index.status().message());
+    if (!index.ok()) {
+      failure_ = StreamFailure::kNotFound;
+      return InvalidArgument(Describe() + ": " + index.status().message());
+    }
     scene_ = std::move(scene).value();
     camera_ = *index;
     last_frame_ = -1;
@@ -270,7 +335,10 @@ class SimSource final : public FrameSource {
 
   std::string Describe() const override { return spec_.url; }
 
+  StreamFailure failure() const override { return failure_; }
+
  private:
+  StreamFailure failure_ = StreamFailure::kOther;
   const SourceSpec spec_;
   std::shared_ptr<const engine::sim::LiveScene> scene_;
   int camera_ = 0;
@@ -284,18 +352,9 @@ struct SceneCacheEntry {
 };
 
 Result<std::shared_ptr<const engine::sim::LiveScene>> BuildScene(const SourceSpec& spec) {
-  engine::sim::Scene scene;
-  if (spec.location == "demo") {
-    scene = engine::sim::DefaultScene(spec.sim_cameras, spec.sim_targets, kDemoSeconds, kDemoFps,
-                                      cv::Size(kDemoWidth, kDemoHeight), kDemoSeed);
-  } else {
-    auto read = ReadSceneFile(spec.location);
-    if (!read.ok()) {
-      return Status(read.status().code(),
-                    "scene '" + spec.location + "': " + read.status().message());
-    }
-    scene = std::move(read).value();
-  }
+  auto read = SimScene(spec);
+  if (!read.ok()) return read.status();
+  const engine::sim::Scene& scene = *read;
   auto live = engine::sim::LiveScene::Create(scene);
   if (!live.ok()) {
     return Status(live.status().code(),
@@ -331,10 +390,39 @@ Result<std::unique_ptr<FrameSource>> MakeFrameSource(const SourceSpec& spec,
                                                      const SourceOptions& options) {
   std::string error;
   if (!options.IsValid(&error)) return InvalidArgument("source options: " + error);
+  InstallFfmpegLog();  // once per process: FFmpeg's lines explain failures (and reach the log)
   if (spec.kind == SourceKind::kSim) {
     return std::unique_ptr<FrameSource>(std::make_unique<SimSource>(spec));
   }
   return std::unique_ptr<FrameSource>(std::make_unique<OpenCvSource>(spec, options));
+}
+
+Result<engine::sim::Scene> SimScene(const SourceSpec& spec) {
+  if (spec.kind != SourceKind::kSim) {
+    return InvalidArgument("'" + MaskUrlPassword(spec.url) + "' is not a sim:// source");
+  }
+  if (spec.location == "demo") {
+    return engine::sim::DefaultScene(spec.sim_cameras, spec.sim_targets, kDemoSeconds, kDemoFps,
+                                     cv::Size(kDemoWidth, kDemoHeight), kDemoSeed);
+  }
+  auto read = ReadSceneFile(spec.location);
+  if (!read.ok()) {
+    return Status(read.status().code(),
+                  "scene '" + spec.location + "': " + read.status().message());
+  }
+  return read;
+}
+
+Status CheckSimCamera(const engine::sim::Scene& scene, const SourceSpec& spec) {
+  if (scene.cameras.empty()) return NotFound("scene '" + spec.location + "' has no camera");
+  if (spec.sim_camera.empty()) return Status::Ok();
+  std::string names;
+  for (const auto& camera : scene.cameras) {
+    if (camera.name == spec.sim_camera) return Status::Ok();
+    names += (names.empty() ? "" : ", ") + camera.name;
+  }
+  return NotFound("no camera '" + spec.sim_camera + "' in the scene '" + spec.location +
+                  "' (cameras: " + names + ")");
 }
 
 Result<std::shared_ptr<const engine::sim::LiveScene>> SharedLiveScene(const SourceSpec& spec) {

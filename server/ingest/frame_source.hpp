@@ -2,6 +2,9 @@
 // MakeFrameSource. OpenCV's FFmpeg backend reads RTSP, HTTP MJPEG and files; V4L2 reads devices;
 // CAP_IMAGES reads image sequences; sim:// renders the simulator (engine::sim::LiveScene).
 //
+// FFmpeg's lines during an open or a read (ffmpeg_log.hpp, installed by MakeFrameSource) say why
+// it failed: the error message quotes the line that decided, and failure() gives its class.
+//
 // FFmpeg options: RTSP goes over TCP, and stream probing is cut to 0.2 s (an open takes 0.3 s
 // instead of 1.2 s). OpenCV takes those only from the process-wide environment variable
 // OPENCV_FFMPEG_CAPTURE_OPTIONS, so PrepareFfmpegEnvironment() sets it to
@@ -18,6 +21,7 @@
 #include "engine/status.hpp"
 #include "server/ingest/frame.hpp"
 #include "server/ingest/source_url.hpp"
+#include "server/ingest/stream_failure.hpp"
 
 namespace campos::server::ingest {
 
@@ -49,6 +53,9 @@ class FrameSource {
   virtual void Close() = 0;
   // The URL, its password masked, for logs and messages.
   virtual std::string Describe() const = 0;
+  // The class of the last failed Open or Read (stream_failure.hpp); kOther when the source
+  // cannot tell.
+  virtual StreamFailure failure() const { return StreamFailure::kOther; }
 };
 
 // A source for `spec`; does not open it. InvalidArgument for `options` that are not valid.
@@ -67,6 +74,15 @@ void PrepareFfmpegEnvironment();
 // scene file's read error otherwise.
 engine::Result<std::shared_ptr<const engine::sim::LiveScene>> SharedLiveScene(
     const SourceSpec& spec);
+
+// The scene a sim:// `spec` names, read and validated but not simulated (cheap next to
+// SharedLiveScene): sim://demo's generated scene, or the scene file. InvalidArgument for a spec
+// that is not sim:// or a scene that is not valid; the scene file's read error otherwise.
+engine::Result<engine::sim::Scene> SimScene(const SourceSpec& spec);
+
+// Ok when `scene` has the camera `spec` names (spec.sim_camera; empty: its first); NotFound
+// naming the scene's cameras otherwise.
+engine::Status CheckSimCamera(const engine::sim::Scene& scene, const SourceSpec& spec);
 
 // The index in `scene` of the camera `spec` names (spec.sim_camera; empty: 0). NotFound naming
 // the scene's cameras.

@@ -50,6 +50,8 @@ TEST_F(LiveResourceTest, StatusAnswersFromTheLiveView) {
   s.frames_dropped = 10;
   s.reconnects = 3;
   s.processing_ms = 2.5;
+  s.failure = "refused";
+  s.failures = {{"refused", 3}, {"timeout", 0}};
   live_.SetStatus(s);
   Response r = Get("/api/v1/cameras/" + std::to_string(id_) + "/status");
   ASSERT_EQ(r.status, 200) << r.body;
@@ -60,6 +62,15 @@ TEST_F(LiveResourceTest, StatusAnswersFromTheLiveView) {
   EXPECT_EQ(j["frames_dropped"], 10);
   EXPECT_EQ(j["reconnects"], 3);
   EXPECT_DOUBLE_EQ(j["processing_ms"].get<double>(), 2.5);
+  EXPECT_EQ(j["failure"], "refused");
+  EXPECT_EQ(j["failures"], nlohmann::json({{"refused", 3}, {"timeout", 0}}));
+
+  s.last_error.clear();  // streaming again: no error, no class
+  s.failure.clear();
+  live_.SetStatus(s);
+  j = nlohmann::json::parse(Get("/api/v1/cameras/" + std::to_string(id_) + "/status").body);
+  EXPECT_TRUE(j["failure"].is_null());
+  EXPECT_EQ(j["failures"]["refused"], 3);
 }
 
 TEST_F(LiveResourceTest, UnknownCameraIs404AndNotYetRunningIs503) {

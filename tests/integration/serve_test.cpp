@@ -144,26 +144,26 @@ TEST_F(ServeTest, EveryErrorOfTheModelAndNothingChanges) {
 
   ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"gate",)"), 400, "malformed-json");
   ExpectProblem(Http(port(), "POST", kCameras, R"([1,2,3])"), 400, "invalid-field");
-  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":7,"url":"sim://d"})"), 400,
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":7,"url":"sim://demo"})"), 400,
                 "invalid-field");
   ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"n","url":"gopher://x"})"), 400,
                 "invalid-field");
-  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"n","url":"sim://d","extra":true})"), 400,
-                "invalid-field");
-  ExpectProblem(Http(port(), "POST", kCameras, R"({"url":"sim://d"})"), 400, "invalid-field");
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"n","url":"sim://demo","extra":true})"),
+                400, "invalid-field");
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"url":"sim://demo"})"), 400, "invalid-field");
   ExpectProblem(Http(port(), "PATCH", std::string(kCameras) + "/1", R"({"enabled":"no"})"), 400,
                 "invalid-field");
-  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"GATE","url":"sim://d"})"), 409,
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"GATE","url":"sim://demo"})"), 409,
                 "conflict");
   ExpectProblem(Http(port(), "GET", "/api/v1/elsewhere"), 404, "not-found");
   HttpReply put = Http(port(), "PUT", kCameras, "{}");
   ExpectProblem(put, 405, "method-not-allowed");
   EXPECT_EQ(put.Header("allow"), "GET, POST");
-  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"n","url":"sim://d"})",
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"n","url":"sim://demo"})",
                      {{"Content-Type", "text/plain"}}),
                 415, "unsupported-media-type");
   std::string big =
-      R"({"name":"n","url":"sim://d","description":")" + std::string(2 << 20, 'a') + "\"}";
+      R"({"name":"n","url":"sim://demo","description":")" + std::string(2 << 20, 'a') + "\"}";
   ExpectProblem(Http(port(), "POST", kCameras, big), 413, "payload-too-large");
   ExpectProblem(Http(port(), "POST", kCameras, std::string(100000, '[')), 400, "malformed-json");
 
@@ -614,9 +614,9 @@ TEST_F(ServeTest, ConfigFileIsRead) {
   std::string conf = dir_.File("campos.conf");
   std::ofstream(conf) << "# test\napi-token = from-file\nlog-level = debug\n";
   StartServer({"--config", conf});
-  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"a","url":"sim://d"})"), 401,
+  ExpectProblem(Http(port(), "POST", kCameras, R"({"name":"a","url":"sim://demo"})"), 401,
                 "unauthorized");
-  EXPECT_EQ(Http(port(), "POST", kCameras, R"({"name":"a","url":"sim://d"})",
+  EXPECT_EQ(Http(port(), "POST", kCameras, R"({"name":"a","url":"sim://demo"})",
                  {{"Authorization", "Bearer from-file"}})
                 .status,
             201);

@@ -8,6 +8,7 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -33,8 +34,9 @@ bool WaitExit(pid_t pid, std::chrono::milliseconds limit) {
 }  // namespace
 
 std::unique_ptr<RtspServer> RtspServer::Start(const std::string& path, const std::string& file,
-                                              std::string* failure) {
-  std::unique_ptr<RtspServer> server(new RtspServer(path, file));
+                                              std::string* failure,
+                                              const std::string& credentials) {
+  std::unique_ptr<RtspServer> server(new RtspServer(path, file, credentials));
   if (!server->Launch(0, failure)) return nullptr;
   return server;
 }
@@ -89,6 +91,16 @@ bool RtspServer::Launch(int port, std::string* failure) {
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
+  // The environment, made before fork (the child may only exec).
+  std::vector<std::string> env;
+  for (char** e = environ; *e != nullptr; ++e) {
+    if (std::string_view(*e).starts_with("RTSP_AUTH=")) continue;
+    env.emplace_back(*e);
+  }
+  if (!credentials_.empty()) env.push_back("RTSP_AUTH=" + credentials_);
+  std::vector<char*> envp;
+  for (auto& e : env) envp.push_back(e.data());
+  envp.push_back(nullptr);
 
   pid_t pid = fork();
   if (pid < 0) {
@@ -100,7 +112,7 @@ bool RtspServer::Launch(int port, std::string* failure) {
     dup2(fds[1], 1);
     int devnull = open("/dev/null", O_RDONLY);
     dup2(devnull, 0);
-    execv(binary.c_str(), argv.data());
+    execve(binary.c_str(), argv.data(), envp.data());
     _exit(127);
   }
   close(fds[1]);

@@ -15,9 +15,11 @@ class RtspServer {
  public:
   // Serves rtsp://127.0.0.1:PORT/`path` (`file` re-encoded, or the test pattern when empty) on a
   // free port, and waits until it listens. Null, with the reason in `*failure`, when it cannot.
+  // With `credentials` ("user:password") it answers 401 Unauthorized to a client without them.
   static std::unique_ptr<RtspServer> Start(const std::string& path = "test",
                                            const std::string& file = "",
-                                           std::string* failure = nullptr);
+                                           std::string* failure = nullptr,
+                                           const std::string& credentials = "");
   ~RtspServer();  // stops the server (SIGTERM, then SIGKILL after 10 s)
 
   RtspServer(const RtspServer&) = delete;
@@ -34,12 +36,14 @@ class RtspServer {
   bool Restart(std::string* failure = nullptr);
 
  private:
-  RtspServer(std::string path, std::string file) : path_(std::move(path)), file_(std::move(file)) {}
+  RtspServer(std::string path, std::string file, std::string credentials)
+      : path_(std::move(path)), file_(std::move(file)), credentials_(std::move(credentials)) {}
   // Runs the binary on `port` and waits for its "ready PORT" line.
   bool Launch(int port, std::string* failure);
 
   std::string path_;
   std::string file_;
+  std::string credentials_;
   pid_t pid_ = -1;
   int port_ = 0;
   int stdout_fd_ = -1;  // the child's stdout, kept open so that it never writes to a closed pipe

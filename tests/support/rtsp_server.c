@@ -5,7 +5,8 @@
  * test pattern of 768x576 at 25 fps; with --raw, the raw BGR frames (3 x WIDTH x HEIGHT bytes
  * each) read from stdin, such as `campos simulate --stream CAMERA` writes them. PORT 0 picks a
  * free port; the environment variable RTSP_ADDRESS changes the address it listens on (0.0.0.0
- * in a container). Prints "ready PORT" on stdout once it listens; exits 0 on SIGTERM or SIGINT,
+ * in a container), and RTSP_AUTH=USER:PASSWORD makes it ask for those credentials (HTTP Basic: a
+ * client without them gets 401 Unauthorized). Prints "ready PORT" on stdout once it listens; exits 0 on SIGTERM or SIGINT,
  * or when stdin ends with --raw, and 1 when it cannot listen. One pipeline is shared by all
  * clients. */
 #include <glib-unix.h>
@@ -127,6 +128,28 @@ int main(int argc, char** argv) {
   gst_rtsp_media_factory_set_shared(factory, TRUE);
   if (raw_form) {
     g_signal_connect(factory, "media-configure", G_CALLBACK(ConfigureRawMedia), &raw);
+  }
+  const char* credentials = getenv("RTSP_AUTH");
+  if (credentials != NULL && credentials[0] != '\0') {
+    const char* colon = strchr(credentials, ':');
+    if (colon == NULL) {
+      fprintf(stderr, "rtsp_server: RTSP_AUTH must be USER:PASSWORD\n");
+      return 2;
+    }
+    gchar* user = g_strndup(credentials, (gsize)(colon - credentials));
+    GstRTSPAuth* auth = gst_rtsp_auth_new();
+    GstRTSPToken* token =
+        gst_rtsp_token_new(GST_RTSP_TOKEN_MEDIA_FACTORY_ROLE, G_TYPE_STRING, "user", NULL);
+    gchar* basic = gst_rtsp_auth_make_basic(user, colon + 1);
+    gst_rtsp_auth_add_basic(auth, basic, token);
+    g_free(basic);
+    g_free(user);
+    gst_rtsp_token_unref(token);
+    gst_rtsp_server_set_auth(server, auth);
+    g_object_unref(auth);
+    gst_rtsp_media_factory_add_role(factory, "user", GST_RTSP_PERM_MEDIA_FACTORY_ACCESS,
+                                    G_TYPE_BOOLEAN, TRUE, GST_RTSP_PERM_MEDIA_FACTORY_CONSTRUCT,
+                                    G_TYPE_BOOLEAN, TRUE, NULL);
   }
   GstRTSPMountPoints* mounts = gst_rtsp_server_get_mount_points(server);
   gst_rtsp_mount_points_add_factory(mounts, mount, factory);
