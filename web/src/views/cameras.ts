@@ -129,6 +129,46 @@ export const camerasView: View = (root) => {
       h("div", { class: "buttons" },
         h("button", { type: "submit", class: "primary", id: "camera-save" }, camera ? "Save" : "Add"),
         h("button", { type: "button", onclick: () => clear(formBox) }, "Cancel")));
+    // The fields the server found at fault (the problem's errors[].field, JSON pointers such as
+    // "/url" or "/options/max_range_m"): each outlined, aria-invalid, its message beside it, until
+    // it is edited.
+    const unmark = (input: Element) => {
+      input.removeAttribute("aria-invalid");
+      input.removeAttribute("aria-describedby");
+      form.querySelector(`[data-error-for="${input.getAttribute("data-field")}"]`)?.remove();
+    };
+    const markFields = (e: unknown): number => {
+      form.querySelectorAll("[aria-invalid]").forEach(unmark);
+      const faults = e instanceof ApiError ? e.problem.errors ?? [] : [];
+      let first: HTMLElement | null = null;
+      let marked = 0;
+      for (const fault of faults) {
+        const name = (fault.field ?? fault.pointer ?? "").split("/").filter(Boolean).pop();
+        const input = name ? form.querySelector<HTMLElement>(`[data-field="${name}"]`) : null;
+        if (!name || !input) continue;
+        marked += 1;
+        if (input.getAttribute("aria-invalid") === "true") {
+          const note = form.querySelector(`[data-error-for="${name}"]`);
+          if (note) note.textContent += `; ${fault.detail}`;
+          continue;
+        }
+        const id = `camera-form-error-${name}`;
+        input.setAttribute("aria-invalid", "true");
+        input.setAttribute("aria-describedby", id);
+        input.insertAdjacentElement("afterend", h("div", { class: "field-error", id, "data-error-for": name }, fault.detail));
+        first ??= input;
+      }
+      first?.focus();
+      return marked;
+    };
+    form.addEventListener("input", (ev) => {
+      const input = (ev.target as Element).closest("[data-field]");
+      if (input?.getAttribute("aria-invalid") === "true") unmark(input);
+    });
+    form.addEventListener("change", (ev) => {
+      const input = (ev.target as Element).closest("[data-field]");
+      if (input?.getAttribute("aria-invalid") === "true") unmark(input);
+    });
     form.addEventListener("submit", async (ev) => {
       ev.preventDefault();
       const get = (n: string) => form.querySelector<HTMLInputElement>(`[name="${n}"]`)!;
@@ -151,7 +191,12 @@ export const camerasView: View = (root) => {
         await load();
         if (!camera && saved) showSnapshot(saved.id);
       } catch (e) {
-        error.textContent = errorText(e);  // the form stays as it was, to be corrected
+        // The form stays as it was, to be corrected: the fields at fault marked, and the rest of
+        // the problem (or all of it, when no field is named) above the buttons.
+        const marked = markFields(e);
+        error.textContent = marked > 0
+          ? `Not saved: correct the field${marked > 1 ? "s" : ""} marked in red.`
+          : errorText(e);
       }
     });
     append(formBox, form);

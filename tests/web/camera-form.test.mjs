@@ -1,0 +1,99 @@
+// The camera form in headless Chromium against the real campos binary: a camera whose source is
+// not there (a missing file, a simulator camera its scene lacks) is refused at the door, the url
+// field is marked with the server's own words and nothing is stored; editing the field clears
+// the mark; the edit form (PATCH) does the same. Screenshots go into CAMPOS_WEB_ARTIFACTS.
+import { mkdtempSync, rmSync } from "node:fs";
+import { tmpdir } from "node:os";
+import path from "node:path";
+import { after, before, describe, test } from "node:test";
+import assert from "node:assert/strict";
+import { artifacts, assertClean, launchBrowser, openPage as open, rest, startCampos, stopCampos, until } from "./support.mjs";
+
+describe("camera form", () => {
+  let dir, server, browser;
+
+  before(async () => {
+    dir = mkdtempSync(path.join(tmpdir(), "campos-web-form-"));
+    server = await startCampos(["--workers", "1"], dir);
+    browser = await launchBrowser();
+  });
+
+  after(async () => {
+    await browser?.close();
+    await stopCampos(server);
+    if (dir) rmSync(dir, { recursive: true, force: true });
+  });
+
+  // What the url field shows: whether it is marked, its outline, and the words beside it.
+  const urlField = (page) => page.evaluate(() => {
+    const input = document.querySelector('#camera-form [data-field="url"]');
+    const note = document.getElementById(input.getAttribute("aria-describedby") ?? "");
+    const style = getComputedStyle(input);
+    return {
+      invalid: input.getAttribute("aria-invalid"),
+      outline: `${style.outlineStyle} ${style.outlineColor}`,
+      note: note?.textContent ?? null,
+      noteBesideField: note ? note.previousElementSibling === input : false,
+      marks: document.querySelectorAll("#camera-form [aria-invalid]").length,
+    };
+  });
+
+  const tryAdd = async (page, name, url) => {
+    await page.fill('#camera-form [data-field="name"]', name);
+    await page.fill('#camera-form [data-field="url"]', url);
+    await page.click("#camera-save");
+    await until("the url field marked", async () => (await urlField(page)).invalid === "true", 30000);
+    return urlField(page);
+  };
+
+  test("adding a camera whose source is not there marks the url field with the server's words and stores nothing", async () => {
+    const { page, context, ...seen } = await open(browser, `${server.url}/#/cameras`);
+    await page.waitForSelector("#camera-rows");
+    await page.click("#camera-add");
+
+    const missing = await tryAdd(page, "Missing file", "file:///nonexistent.mp4");
+    assert.equal(missing.note, "url file '/nonexistent.mp4' does not exist");
+    assert.ok(missing.noteBesideField, "the message is beside the field");
+    assert.equal(missing.outline, "solid rgb(179, 38, 30)");
+    assert.equal(missing.marks, 1, "only the url field is marked");
+    assert.match(await page.locator("#camera-form-error").textContent(), /correct the field marked in red/);
+    await page.screenshot({ path: path.join(artifacts, "camera-form-missing-file.png"), fullPage: true });
+
+    // Editing the field clears its mark.
+    await page.locator('#camera-form [data-field="url"]').press("End");
+    await page.keyboard.type("x");
+    const edited = await urlField(page);
+    assert.equal(edited.invalid, null);
+    assert.equal(edited.note, null);
+    assert.equal(edited.marks, 0);
+
+    const cam9 = await tryAdd(page, "Camera nine", "sim://demo?camera=cam9");
+    assert.equal(cam9.note, "url no camera 'cam9' in the scene 'demo' (cameras: cam1, cam2, cam3, cam4)");
+    assert.equal(cam9.marks, 1);
+    await page.screenshot({ path: path.join(artifacts, "camera-form-sim-cam9.png"), fullPage: true });
+
+    const stored = await rest(server, "GET", "/api/v1/cameras");
+    assert.deepEqual(stored.json.cameras, [], "nothing is stored");
+    assertClean(seen, [{ method: "POST", path: "/api/v1/cameras", status: 400 }]);
+    await context.close();
+  });
+
+  test("editing a camera to a source that is not there is refused the same way and changes nothing", async () => {
+    const created = await rest(server, "POST", "/api/v1/cameras", { name: "Gate", url: "sim://demo?camera=cam1" });
+    assert.equal(created.status, 201);
+    const { page, context, ...seen } = await open(browser, `${server.url}/#/cameras`);
+    await page.waitForSelector('#camera-rows tr:has-text("Gate")');
+    await page.click('#camera-rows tr:has-text("Gate") [data-action="edit"]');
+    await page.fill('#camera-form [data-field="url"]', "sim://demo?camera=cam9");
+    await page.click("#camera-save");
+    await until("the url field marked", async () => (await urlField(page)).invalid === "true", 30000);
+    const field = await urlField(page);
+    assert.equal(field.note, "url no camera 'cam9' in the scene 'demo' (cameras: cam1, cam2, cam3, cam4)");
+    await page.screenshot({ path: path.join(artifacts, "camera-form-edit-cam9.png"), fullPage: true });
+    const after = await rest(server, "GET", `/api/v1/cameras/${created.json.id}`);
+    assert.equal(after.json.url, "sim://demo?camera=cam1", "the stored camera is unchanged");
+    assert.equal(after.json.updated_at, created.json.updated_at);
+    assertClean(seen, [{ method: "PATCH", path: `/api/v1/cameras/${created.json.id}`, status: 400 }]);
+    await context.close();
+  });
+});
