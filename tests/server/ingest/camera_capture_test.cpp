@@ -232,11 +232,14 @@ TEST(CameraCaptureTest, AStallIsReportedThenTheSourceIsReopened) {
   EXPECT_EQ(stalled.frames_in, 3);
   EXPECT_EQ(stalled.last_error, "no frame for 0.2 s");
   EXPECT_EQ(stalled.reconnects, 0);
+  EXPECT_EQ(stalled.failure, StreamFailure::kTimeout);  // a stall is a timeout, counted once
+  EXPECT_EQ(stalled.failures[static_cast<std::size_t>(StreamFailure::kTimeout)], 0);
   script->Release();  // the frozen read times out
   ASSERT_TRUE(WaitFor([&] { return capture.Snapshot().frames_in >= 10; }));
   CaptureSnapshot resumed = capture.Snapshot();
   EXPECT_EQ(resumed.state, CameraState::kStreaming);
   EXPECT_EQ(resumed.reconnects, 1);
+  EXPECT_EQ(resumed.failures[static_cast<std::size_t>(StreamFailure::kTimeout)], 1);
   capture.Stop();
 
   std::vector<CameraState> states = recorder.states();
