@@ -2,16 +2,19 @@
 // FFmpeg log them on this machine), and each class from a real failure made on 127.0.0.1: a
 // port with nothing listening (refused), the project's RTSP server asked for a path it does not
 // serve (404) or without its credentials (401), a server that accepts and says nothing
-// (timeout), a server killed mid-stream (closed), a file that is not a video (codec). No route
-// cannot be made here deterministically (this sandbox answers or drops every address; a drop is a
-// timeout): its text is tested on the classifier.
+// (timeout), a server killed mid-stream (closed), a file that is not a video (codec), and an
+// address in a network namespace without routes (no route; it needs CAP_SYS_ADMIN and is skipped
+// without it: an unroutable address on the host's own network does not fail deterministically,
+// the test machines' networks answer or drop every address, and a drop is a timeout).
 #include "server/ingest/stream_failure.hpp"
 
 #include <arpa/inet.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <sched.h>
 #include <sys/socket.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -204,6 +207,37 @@ TEST(RealStreamFailureTest, AServerThatSaysNothingIsATimeout) {
   ASSERT_FALSE(o.status.ok());
   EXPECT_EQ(StreamFailureName(o.failure), std::string("timeout"));
   EXPECT_THAT(o.status.message(), HasSubstr("no answer within 1 s (timeout)"));
+}
+
+TEST(RealStreamFailureTest, NoNetworkRouteIsNoRoute) {
+  // In a child in a network namespace of its own (no interface up, no route), a connection to
+  // any address fails at once with ENETUNREACH, as on a host whose network is down.
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    close(fds[0]);
+    if (unshare(CLONE_NEWNET) != 0) _exit(2);
+    Opened o = OpenOnce("rtsp://10.0.0.7/cam");
+    std::string out = std::string(StreamFailureName(o.failure)) + "\n" + o.status.message();
+    ssize_t written = write(fds[1], out.data(), out.size());
+    _exit(written == static_cast<ssize_t>(out.size()) ? 0 : 3);
+  }
+  close(fds[1]);
+  std::string got;
+  char buffer[512];
+  for (ssize_t n; (n = read(fds[0], buffer, sizeof buffer)) > 0;) got.append(buffer, n);
+  close(fds[0]);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  if (WEXITSTATUS(status) == 2) GTEST_SKIP() << "no network namespace here (needs CAP_SYS_ADMIN)";
+  ASSERT_EQ(WEXITSTATUS(status), 0);
+  std::size_t newline = got.find('\n');
+  ASSERT_NE(newline, std::string::npos) << got;
+  EXPECT_EQ(got.substr(0, newline), "no_route") << got;
+  EXPECT_THAT(got, HasSubstr("Network is unreachable"));
 }
 
 TEST(RealStreamFailureTest, AKilledServerIsClosed) {
