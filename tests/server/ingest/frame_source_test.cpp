@@ -117,7 +117,10 @@ TEST_F(FileSourceTest, MissingAndUndecodableFilesSayWhich) {
   ASSERT_NE(bad, nullptr);
   s = bad->Open();
   EXPECT_EQ(s.code(), StatusCode::kUnavailable);
-  EXPECT_THAT(s.message(), HasSubstr("not a video FFmpeg can decode"));
+  // FFmpeg's own words say why (stream_failure.hpp).
+  EXPECT_THAT(s.message(), HasSubstr("the stream cannot be decoded (FFmpeg: moov atom not found)"));
+  EXPECT_EQ(bad->failure(), StreamFailure::kCodec);
+  EXPECT_EQ(missing->failure(), StreamFailure::kNotFound);
 }
 
 TEST(ImageSequenceSourceTest, ReadsTheImagesInOrderAtItsRate) {
