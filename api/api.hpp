@@ -12,6 +12,7 @@
 #include <nlohmann/json_fwd.hpp>
 
 #include "api/camera_repository.hpp"
+#include "api/camera_source_check.hpp"
 #include "api/http.hpp"
 #include "api/router.hpp"
 #include "api/site.hpp"
@@ -47,6 +48,8 @@ struct ApiServices {
   SiteRepository* site = nullptr;  // the areas and the plan the map draws
   SiteCoverage site_coverage;      // what GET /api/v1/site says the footprints follow
   ReadinessCheck readiness;
+  // Asked before a camera's url is stored (POST, PATCH); null: no check beyond the URL's form.
+  const CameraSourceChecker* sources = nullptr;
 };
 
 class Api {
@@ -68,9 +71,11 @@ class Api {
 };
 
 // Route registration, one file per resource.
-// With `calibrations` (may be null) each camera says its active calibration's version.
+// With `calibrations` (may be null) each camera says its active calibration's version;
+// `sources` may be null (no check of the source at the door).
 void AddCameraRoutes(Router* router, CameraRepository* cameras,
-                     CalibrationRepository* calibrations);
+                     CalibrationRepository* calibrations,
+                     const CameraSourceChecker* sources = nullptr);
 void AddHealthRoutes(Router* router, ReadinessCheck readiness);
 void AddOpenApiRoute(Router* router);
 // Each adds the routes of the services it needs, when they are not null.

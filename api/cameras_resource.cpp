@@ -103,10 +103,20 @@ bool IfNoneMatch(std::string_view header, std::string_view etag) {
   return false;
 }
 
+// The door: a url whose source is not there is refused before anything is stored.
+std::optional<Response> CheckSource(const CameraSourceChecker* sources,
+                                    const std::optional<std::string>& url) {
+  if (sources == nullptr || !url) return std::nullopt;
+  engine::Status s = sources->Check(*url);
+  if (s.ok()) return std::nullopt;
+  return InvalidFields({{"/url", "url " + s.message()}});
+}
+
 }  // namespace
 
 void AddCameraRoutes(Router* router, CameraRepository* cameras,
-                     CalibrationRepository* calibrations) {
+                     CalibrationRepository* calibrations,
+                     const CameraSourceChecker* sources) {
   const std::string collection = std::string(kApiPrefix) + "/cameras";
   const std::string item = collection + "/{id}";
 
@@ -146,13 +156,15 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras,
       });
 
   router->Add("POST", collection,
-              [cameras, calibrations, collection](const Request& request, const PathParams&) {
+              [cameras, calibrations, sources, collection](const Request& request,
+                                                           const PathParams&) {
                 Response error;
                 std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
                 if (!body) return error;
                 std::vector<FieldError> errors;
                 std::optional<CameraCreate> create = ParseCameraCreate(*body, &errors);
                 if (!create) return InvalidFields(std::move(errors));
+                if (auto refused = CheckSource(sources, create->url)) return std::move(*refused);
                 engine::Result<Camera> camera = cameras->Create(*create);
                 if (!camera.ok()) return ProblemFromStatus(camera.status());
                 engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
@@ -173,22 +185,30 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras,
     return JsonResponse(200, *json);
   });
 
-  router->Add("PATCH", item,
-              [cameras, calibrations](const Request& request, const PathParams& params) {
-                std::optional<std::int64_t> id = ParseId(params.Get("id"));
-                if (!id) return NoSuchCamera(params.Get("id"));
-                Response error;
-                std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
-                if (!body) return error;
-                std::vector<FieldError> errors;
-                std::optional<CameraPatch> patch = ParseCameraPatch(*body, &errors);
-                if (!patch) return InvalidFields(std::move(errors));
-                engine::Result<Camera> camera = cameras->Update(*id, *patch);
-                if (!camera.ok()) return ProblemFromStatus(camera.status());
-                engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
-                if (!json.ok()) return ProblemFromStatus(json.status());
-                return JsonResponse(200, *json);
-              });
+  router->Add("PATCH", item, [cameras, calibrations, sources](const Request& request,
+                                                              const PathParams& params) {
+    std::optional<std::int64_t> id = ParseId(params.Get("id"));
+    if (!id) return NoSuchCamera(params.Get("id"));
+    Response error;
+    std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
+    if (!body) return error;
+    std::vector<FieldError> errors;
+    std::optional<CameraPatch> patch = ParseCameraPatch(*body, &errors);
+    if (!patch) return InvalidFields(std::move(errors));
+    // A url sent again unchanged (the edit form sends every field) is not what comes in at the
+    // door: a camera whose file went away can still be renamed or disabled.
+    if (sources != nullptr && patch->url) {
+      engine::Result<Camera> stored = cameras->Get(*id);
+      if (stored.ok() && stored->url != *patch->url) {
+        if (auto refused = CheckSource(sources, patch->url)) return std::move(*refused);
+      }
+    }
+    engine::Result<Camera> camera = cameras->Update(*id, *patch);
+    if (!camera.ok()) return ProblemFromStatus(camera.status());
+    engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
+    if (!json.ok()) return ProblemFromStatus(json.status());
+    return JsonResponse(200, *json);
+  });
 
   router->Add("DELETE", item, [cameras](const Request&, const PathParams& params) {
     std::optional<std::int64_t> id = ParseId(params.Get("id"));
