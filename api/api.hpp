@@ -73,8 +73,7 @@ class Api {
 // Route registration, one file per resource.
 // With `calibrations` (may be null) each camera says its active calibration's version;
 // `sources` may be null (no check of the source at the door).
-void AddCameraRoutes(Router* router, CameraRepository* cameras,
-                     CalibrationRepository* calibrations,
+void AddCameraRoutes(Router* router, CameraRepository* cameras, CalibrationRepository* calibrations,
                      const CameraSourceChecker* sources = nullptr);
 void AddHealthRoutes(Router* router, ReadinessCheck readiness);
 void AddOpenApiRoute(Router* router);

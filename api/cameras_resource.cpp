@@ -114,8 +114,7 @@ std::optional<Response> CheckSource(const CameraSourceChecker* sources,
 
 }  // namespace
 
-void AddCameraRoutes(Router* router, CameraRepository* cameras,
-                     CalibrationRepository* calibrations,
+void AddCameraRoutes(Router* router, CameraRepository* cameras, CalibrationRepository* calibrations,
                      const CameraSourceChecker* sources) {
   const std::string collection = std::string(kApiPrefix) + "/cameras";
   const std::string item = collection + "/{id}";
@@ -155,25 +154,24 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras,
         return entry->response;
       });
 
-  router->Add("POST", collection,
-              [cameras, calibrations, sources, collection](const Request& request,
-                                                           const PathParams&) {
-                Response error;
-                std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
-                if (!body) return error;
-                std::vector<FieldError> errors;
-                std::optional<CameraCreate> create = ParseCameraCreate(*body, &errors);
-                if (!create) return InvalidFields(std::move(errors));
-                if (auto refused = CheckSource(sources, create->url)) return std::move(*refused);
-                engine::Result<Camera> camera = cameras->Create(*create);
-                if (!camera.ok()) return ProblemFromStatus(camera.status());
-                engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
-                if (!json.ok()) return ProblemFromStatus(json.status());
-                Response response = JsonResponse(201, *json);
-                response.headers.emplace_back("Location",
-                                              collection + "/" + std::to_string(camera->id));
-                return response;
-              });
+  router->Add(
+      "POST", collection,
+      [cameras, calibrations, sources, collection](const Request& request, const PathParams&) {
+        Response error;
+        std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
+        if (!body) return error;
+        std::vector<FieldError> errors;
+        std::optional<CameraCreate> create = ParseCameraCreate(*body, &errors);
+        if (!create) return InvalidFields(std::move(errors));
+        if (auto refused = CheckSource(sources, create->url)) return std::move(*refused);
+        engine::Result<Camera> camera = cameras->Create(*create);
+        if (!camera.ok()) return ProblemFromStatus(camera.status());
+        engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
+        if (!json.ok()) return ProblemFromStatus(json.status());
+        Response response = JsonResponse(201, *json);
+        response.headers.emplace_back("Location", collection + "/" + std::to_string(camera->id));
+        return response;
+      });
 
   router->Add("GET", item, [cameras, calibrations](const Request&, const PathParams& params) {
     std::optional<std::int64_t> id = ParseId(params.Get("id"));
@@ -185,30 +183,30 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras,
     return JsonResponse(200, *json);
   });
 
-  router->Add("PATCH", item, [cameras, calibrations, sources](const Request& request,
-                                                              const PathParams& params) {
-    std::optional<std::int64_t> id = ParseId(params.Get("id"));
-    if (!id) return NoSuchCamera(params.Get("id"));
-    Response error;
-    std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
-    if (!body) return error;
-    std::vector<FieldError> errors;
-    std::optional<CameraPatch> patch = ParseCameraPatch(*body, &errors);
-    if (!patch) return InvalidFields(std::move(errors));
-    // A url sent again unchanged (the edit form sends every field) is not what comes in at the
-    // door: a camera whose file went away can still be renamed or disabled.
-    if (sources != nullptr && patch->url) {
-      engine::Result<Camera> stored = cameras->Get(*id);
-      if (stored.ok() && stored->url != *patch->url) {
-        if (auto refused = CheckSource(sources, patch->url)) return std::move(*refused);
-      }
-    }
-    engine::Result<Camera> camera = cameras->Update(*id, *patch);
-    if (!camera.ok()) return ProblemFromStatus(camera.status());
-    engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
-    if (!json.ok()) return ProblemFromStatus(json.status());
-    return JsonResponse(200, *json);
-  });
+  router->Add("PATCH", item,
+              [cameras, calibrations, sources](const Request& request, const PathParams& params) {
+                std::optional<std::int64_t> id = ParseId(params.Get("id"));
+                if (!id) return NoSuchCamera(params.Get("id"));
+                Response error;
+                std::optional<nlohmann::json> body = ParseJsonBody(request, &error);
+                if (!body) return error;
+                std::vector<FieldError> errors;
+                std::optional<CameraPatch> patch = ParseCameraPatch(*body, &errors);
+                if (!patch) return InvalidFields(std::move(errors));
+                // A url sent again unchanged (the edit form sends every field) is not what comes in
+                // at the door: a camera whose file went away can still be renamed or disabled.
+                if (sources != nullptr && patch->url) {
+                  engine::Result<Camera> stored = cameras->Get(*id);
+                  if (stored.ok() && stored->url != *patch->url) {
+                    if (auto refused = CheckSource(sources, patch->url)) return std::move(*refused);
+                  }
+                }
+                engine::Result<Camera> camera = cameras->Update(*id, *patch);
+                if (!camera.ok()) return ProblemFromStatus(camera.status());
+                engine::Result<nlohmann::ordered_json> json = CameraJson(*camera, calibrations);
+                if (!json.ok()) return ProblemFromStatus(json.status());
+                return JsonResponse(200, *json);
+              });
 
   router->Add("DELETE", item, [cameras](const Request&, const PathParams& params) {
     std::optional<std::int64_t> id = ParseId(params.Get("id"));
