@@ -20,6 +20,15 @@ bool IsSnapshotPath(std::string_view path) {
          path.ends_with(kSuffix);
 }
 
+// GET /api/v1/cameras/{id}/live.mjpeg (live_resource.cpp): the same picture, live. It also takes
+// the token as ?token=, since a browser's <img> cannot send an Authorization header.
+bool IsLiveMjpegPath(std::string_view path) {
+  constexpr std::string_view kPrefix = "/api/v1/cameras/";
+  constexpr std::string_view kSuffix = "/live.mjpeg";
+  return path.size() > kPrefix.size() + kSuffix.size() && path.starts_with(kPrefix) &&
+         path.ends_with(kSuffix);
+}
+
 bool HasBody(std::string_view method) {
   return method == "POST" || method == "PUT" || method == "PATCH";
 }
@@ -102,11 +111,17 @@ Response Api::Handle(const Request& request) const {
       return rejection;
     }
   }
-  const bool guarded = IsMutating(request.method) || IsSnapshotPath(path);
-  if (guarded && !Authorized(request)) {
+  const bool live = IsLiveMjpegPath(path);
+  const bool guarded = IsMutating(request.method) || IsSnapshotPath(path) || live;
+  const std::optional<std::string> query_token = live ? TargetToken(request.target) : std::nullopt;
+  if (guarded && !Authorized(request) &&
+      !(query_token && TokenMatches(*query_token, options_.api_token))) {
     Response r = Problem(ProblemKind::kUnauthorized,
-                         request.Header("Authorization").empty()
-                             ? "this request needs the API token: Authorization: Bearer <token>"
+                         request.Header("Authorization").empty() && !query_token
+                             ? (live ? "this request needs the API token: ?token=<token> or "
+                                       "Authorization: Bearer <token>"
+                                     : "this request needs the API token: Authorization: Bearer "
+                                       "<token>")
                              : "the API token is wrong");
     r.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"campos\"");
     return r;

@@ -2,6 +2,8 @@
 // gets back. Keeping Beast out of api/ lets the API be tested without sockets (OSRM's split).
 #pragma once
 
+#include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -19,11 +21,39 @@ struct Request {
   std::string_view Header(std::string_view name) const;
 };
 
+// A body sent in parts for as long as the client stays: a live picture as
+// multipart/x-mixed-replace (RFC 2046 5.1, as browsers read it in an <img>). The transport asks
+// for a part parts_per_second() times a second, on the ticks of one clock shared by every client
+// (a tick at each multiple of 1 / parts_per_second), so that clients at the same rate ask at the
+// same moments and share what the source made for that moment. It skips ticks when the client
+// is over its bandwidth or a write is still in flight, and then does not ask. Used by one
+// transport strand at a time; the source behind it must be thread-safe.
+class PartStream {
+ public:
+  // Written as head, body, tail. The body is shared by every client sent the same part.
+  struct Part {
+    std::string head;
+    std::shared_ptr<const std::string> body;
+    std::string tail;
+  };
+  enum class Poll { kPart, kNothingNew, kEnd };
+
+  virtual ~PartStream() = default;
+  virtual double parts_per_second() const = 0;
+  // kPart fills `part`; kNothingNew: nothing since the last part (ask at the next tick); kEnd:
+  // the source is gone (a deleted camera): the body ends.
+  virtual Poll Next(Part* part) = 0;
+};
+
 struct Response {
   int status = 200;
   std::string content_type;  // empty: no body
   std::string body;
   std::vector<std::pair<std::string, std::string>> headers;  // extra headers (Location, Allow, ...)
+  // When set (200 only), the body is this stream, after `body` (which may be empty), sent
+  // without a Content-Length until the client leaves or the stream ends; the connection then
+  // closes. A HEAD request gets the header only.
+  std::shared_ptr<PartStream> stream;
 };
 
 // ASCII case-insensitive comparison, for header names and media types.
@@ -37,6 +67,10 @@ bool TokenMatches(std::string_view offered, std::string_view token);
 // `target` with the value of every `token` query parameter replaced by "redacted": what may be
 // written to a log (the stream takes the API token as ?token=).
 std::string RedactTokens(std::string_view target);
+
+// The value of the target's `token` query parameter, percent-decoded; nothing when absent or
+// malformed. For what a browser fetches without headers (an <img> of the live MJPEG).
+std::optional<std::string> TargetToken(std::string_view target);
 
 // True when an Authorization header value is "Bearer <token>" (the scheme in any case).
 bool BearerMatches(std::string_view authorization, std::string_view token);

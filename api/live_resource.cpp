@@ -1,7 +1,9 @@
-// The running cameras: GET /api/v1/cameras/{id}/status, GET /api/v1/cameras/{id}/snapshot.jpg
-// and GET /metrics (Prometheus).
+// The running cameras: GET /api/v1/cameras/{id}/status, GET /api/v1/cameras/{id}/snapshot.jpg,
+// GET /api/v1/cameras/{id}/live.mjpeg and GET /metrics (Prometheus).
 #include <charconv>
 #include <cmath>
+#include <cstdlib>
+#include <functional>
 
 #include <nlohmann/json.hpp>
 
@@ -31,6 +33,13 @@ const char* CameraStateName(CameraState state) {
   return "unknown";
 }
 
+engine::Result<LiveFrame> LiveView::LiveJpeg(std::int64_t camera_id, bool overlay) const {
+  engine::Result<std::string> jpeg = SnapshotJpeg(camera_id, overlay);
+  if (!jpeg.ok()) return jpeg.status();
+  const std::uint64_t serial = std::hash<std::string>{}(*jpeg) | 1;  // never 0: "none"
+  return LiveFrame{serial, std::make_shared<const std::string>(std::move(*jpeg))};
+}
+
 namespace {
 
 std::optional<std::int64_t> ParseCameraId(std::string_view text) {
@@ -52,6 +61,83 @@ std::optional<std::string> QueryValue(std::string_view target, std::string_view 
     std::size_t eq = pair.find('=');
     if (pair.substr(0, eq) == name) {
       return std::string(eq == std::string_view::npos ? "" : pair.substr(eq + 1));
+    }
+    if (amp == std::string_view::npos) break;
+    query.remove_prefix(amp + 1);
+  }
+  return std::nullopt;
+}
+
+// overlay=true|false|1|0 (bare "overlay" is true); `fallback` when absent.
+std::optional<bool> ParseOverlay(std::string_view target, bool fallback, Response* error) {
+  auto v = QueryValue(target, "overlay");
+  if (!v) return fallback;
+  if (*v == "true" || *v == "1" || v->empty()) return true;
+  if (*v == "false" || *v == "0") return false;
+  *error =
+      Problem(ProblemKind::kBadRequest,
+              "query parameter 'overlay': must be true or false, not '" + v->substr(0, 32) + "'",
+              {{"overlay", "must be true or false"}});
+  return std::nullopt;
+}
+
+// The live MJPEG: each part one JPEG of the camera's latest processed frame, sent when the
+// frame is new at the transport's tick. Parts end with the next boundary line, so that a
+// browser shows each frame as soon as it has it (it shows a part once the next boundary comes).
+class MjpegStream final : public PartStream {
+ public:
+  MjpegStream(const LiveView* live, CameraRepository* cameras, std::int64_t camera_id, bool overlay,
+              double fps)
+      : live_(live), cameras_(cameras), camera_id_(camera_id), overlay_(overlay), fps_(fps) {}
+
+  double parts_per_second() const override { return fps_; }
+
+  Poll Next(Part* part) override {
+    engine::Result<LiveFrame> frame = live_->LiveJpeg(camera_id_, overlay_);
+    if (!frame.ok()) {
+      // Not running: deleted (the body ends), or restarting after a change (a moment without
+      // it). No frame for now (stalled, reconnecting): wait, the picture stays as it was.
+      if (frame.status().code() == engine::StatusCode::kNotFound &&
+          !cameras_->Get(camera_id_).ok()) {
+        return Poll::kEnd;
+      }
+      return Poll::kNothingNew;
+    }
+    if (frame->serial == last_serial_ || !frame->jpeg) return Poll::kNothingNew;
+    last_serial_ = frame->serial;
+    part->head =
+        "Content-Type: image/jpeg\r\nContent-Length: " + std::to_string(frame->jpeg->size()) +
+        "\r\n\r\n";
+    part->body = std::move(frame->jpeg);
+    part->tail = "\r\n--" + std::string(kMjpegBoundary) + "\r\n";
+    return Poll::kPart;
+  }
+
+ private:
+  const LiveView* live_;
+  CameraRepository* cameras_;
+  std::int64_t camera_id_;
+  bool overlay_;
+  double fps_;
+  std::uint64_t last_serial_ = 0;
+};
+
+// Only these parameters: a typo ("fsp=2") is told, not ignored.
+std::optional<Response> CheckLiveQuery(std::string_view target) {
+  std::size_t q = target.find('?');
+  if (q == std::string_view::npos) return std::nullopt;
+  std::string_view query = target.substr(q + 1);
+  while (!query.empty()) {
+    std::size_t amp = query.find('&');
+    std::string_view pair = query.substr(0, amp);
+    std::string_view name = pair.substr(0, pair.find('='));
+    if (!name.empty() && name != "fps" && name != "overlay" && name != "token") {
+      std::string shown(name.substr(0, 32));
+      return Problem(ProblemKind::kBadRequest,
+                     "query parameter '" + shown +
+                         "' is not known; live.mjpeg takes fps, "
+                         "overlay and token",
+                     {{shown, "unknown parameter"}});
     }
     if (amp == std::string_view::npos) break;
     query.remove_prefix(amp + 1);
@@ -120,16 +206,10 @@ void AddLiveRoutes(Router* router, const ApiServices& services) {
               [live, lookup](const Request& request, const PathParams& params) {
                 std::int64_t id = 0;
                 if (auto error = lookup(params, &id)) return *error;
-                bool overlay = false;
-                if (auto v = QueryValue(request.target, "overlay")) {
-                  if (*v == "true" || *v == "1" || v->empty()) {
-                    overlay = true;
-                  } else if (*v != "false" && *v != "0") {
-                    return Problem(ProblemKind::kBadRequest,
-                                   "overlay must be true or false, not '" + v->substr(0, 32) + "'");
-                  }
-                }
-                auto jpeg = live->SnapshotJpeg(id, overlay);
+                Response error;
+                std::optional<bool> overlay = ParseOverlay(request.target, false, &error);
+                if (!overlay) return error;
+                auto jpeg = live->SnapshotJpeg(id, *overlay);
                 if (!jpeg.ok()) {
                   if (jpeg.status().code() == engine::StatusCode::kNotFound) {
                     return Problem(ProblemKind::kUnavailable,
@@ -141,6 +221,48 @@ void AddLiveRoutes(Router* router, const ApiServices& services) {
                 r.content_type = "image/jpeg";
                 r.body = std::move(*jpeg);
                 r.headers.emplace_back("Cache-Control", "no-store");
+                return r;
+              });
+
+  // The token (when one is set) is checked by Api::Handle, from the header or ?token= (an <img>
+  // cannot send a header); the transport caps each client's bandwidth and the number of clients.
+  router->Add("GET", item + "/live.mjpeg",
+              [live, cameras, lookup](const Request& request, const PathParams& params) {
+                std::int64_t id = 0;
+                if (auto error = lookup(params, &id)) return *error;
+                if (auto error = CheckLiveQuery(request.target)) return *error;
+                Response error;
+                std::optional<bool> overlay = ParseOverlay(request.target, false, &error);
+                if (!overlay) return error;
+                double fps = kMjpegDefaultFps;
+                if (auto v = QueryValue(request.target, "fps")) {
+                  char* end = nullptr;
+                  std::string text = v->substr(0, 32);
+                  fps = std::strtod(text.c_str(), &end);
+                  if (text.empty() || end != text.c_str() + text.size() ||
+                      !(fps >= kMjpegMinFps && fps <= kMjpegMaxFps)) {
+                    return Problem(ProblemKind::kBadRequest,
+                                   "query parameter 'fps': must be a number of frames per second "
+                                   "from 0.1 to 10, not '" +
+                                       text + "'",
+                                   {{"fps", "must be from 0.1 to 10"}});
+                  }
+                }
+                // A camera the service does not run is 503 as for the snapshot; one without a
+                // frame yet is streamed: its first part comes with its first frame.
+                auto status = live->Status(id);
+                if (!status.ok()) {
+                  Response r = Problem(ProblemKind::kUnavailable,
+                                       "camera " + std::to_string(id) + " is not running yet");
+                  r.headers.emplace_back("Retry-After", "2");
+                  return r;
+                }
+                Response r;
+                r.content_type =
+                    "multipart/x-mixed-replace; boundary=" + std::string(kMjpegBoundary);
+                r.body = "--" + std::string(kMjpegBoundary) + "\r\n";
+                r.headers.emplace_back("Cache-Control", "no-store");
+                r.stream = std::make_shared<MjpegStream>(live, cameras, id, *overlay, fps);
                 return r;
               });
 

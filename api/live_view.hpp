@@ -3,8 +3,10 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "engine/status.hpp"
@@ -36,6 +38,20 @@ struct CameraStatus {
   int tracks = 0;                  // image tracks it follows now
 };
 
+// GET /api/v1/cameras/{id}/live.mjpeg: multipart/x-mixed-replace with this boundary, at the
+// client's ?fps= (frames per second, from kMjpegMinFps to kMjpegMaxFps).
+inline constexpr std::string_view kMjpegBoundary = "campos-mjpeg-frame";
+inline constexpr double kMjpegMinFps = 0.1;
+inline constexpr double kMjpegMaxFps = 10;
+inline constexpr double kMjpegDefaultFps = 5;
+
+// A camera's latest processed frame as JPEG, shared: every client of the live MJPEG that asks
+// for the same frame (same serial, same overlay) gets the same bytes, encoded once.
+struct LiveFrame {
+  std::uint64_t serial = 0;  // grows with every frame processed (of any camera); 0: none
+  std::shared_ptr<const std::string> jpeg;
+};
+
 class LiveView {
  public:
   virtual ~LiveView() = default;
@@ -45,6 +61,11 @@ class LiveView {
   // The latest frame as JPEG; with `overlay` its detections and tracks are drawn on it.
   // NotFound (no such camera) or Unavailable (no frame yet).
   virtual engine::Result<std::string> SnapshotJpeg(std::int64_t camera_id, bool overlay) const = 0;
+  // The same picture as SnapshotJpeg, for the live MJPEG: encoded at most once per processed
+  // frame and overlay, however many clients ask. NotFound or Unavailable as SnapshotJpeg. The
+  // default encodes on every call (SnapshotJpeg) and numbers a picture by a hash of its bytes, so
+  // that an unchanged one is not sent again; the live service overrides it.
+  virtual engine::Result<LiveFrame> LiveJpeg(std::int64_t camera_id, bool overlay) const;
   // The size of the camera's frames, once one was read (for checking a calibration's image size).
   virtual std::optional<std::pair<int, int>> FrameSize(std::int64_t camera_id) const = 0;
   // The Prometheus text exposition (version 0.0.4) of every metric of the service.

@@ -15,7 +15,7 @@ constexpr const char* kDocument = R"json(
   "info": {
     "title": "campos",
     "summary": "Camera positioning service",
-    "description": "Registers cameras and serves their state. Errors are RFC 9457 problem details (application/problem+json). When the server has an API token, every mutating request, the stream and the camera snapshots need `Authorization: Bearer <token>`. Every answer can also be 429 (TooManyRequests: the client is over its request rate, --rate-limit per client address; wait the Retry-After seconds) and 503 when the server has --max-connections open.",
+    "description": "Registers cameras and serves their state. Errors are RFC 9457 problem details (application/problem+json). When the server has an API token, every mutating request, the stream, the camera snapshots and the live MJPEG need `Authorization: Bearer <token>` (the stream and the live MJPEG also take `?token=`). Every answer can also be 429 (TooManyRequests: the client is over its request rate, --rate-limit per client address; wait the Retry-After seconds) and 503 when the server has --max-connections open.",
     "license": {"name": "see the repository"}
   },
   "servers": [{"url": "/"}],
@@ -188,6 +188,28 @@ constexpr const char* kDocument = R"json(
         }
       }
     },
+    "/api/v1/cameras/{id}/live.mjpeg": {
+      "parameters": [{"name": "id", "in": "path", "required": true, "schema": {"type": "integer", "minimum": 1}}],
+      "get": {
+        "summary": "The camera's live picture as MJPEG (multipart/x-mixed-replace), for an <img>",
+        "description": "Streams for as long as the client stays (no Content-Length, Connection: close). The body starts with the line `--campos-mjpeg-frame`; each part has `Content-Type: image/jpeg` and `Content-Length`, the JPEG of the camera's latest processed frame (drawn as the snapshot), then the boundary line again. A part is sent at each tick of `fps` when the camera has a new frame. Each client gets at most the server's --mjpeg-rate bytes a second (frames beyond are skipped for it); at most --mjpeg-clients stream at once (503 with Retry-After beyond). A camera without frames yet streams nothing until its first; a deleted camera's stream ends. When the server has an API token this needs it, as `Authorization: Bearer <token>` or `?token=` (an <img> cannot send headers).",
+        "operationId": "getCameraLiveMjpeg",
+        "tags": ["cameras"],
+        "parameters": [
+          {"name": "fps", "in": "query", "required": false, "description": "Frames a second at most", "schema": {"type": "number", "minimum": 0.1, "maximum": 10, "default": 5}},
+          {"name": "overlay", "in": "query", "required": false, "description": "Draw the detections (orange) and the tracks with their ids (green)", "schema": {"type": "boolean", "default": false}},
+          {"name": "token", "in": "query", "required": false, "description": "The API token, for clients that cannot set headers", "schema": {"type": "string"}}
+        ],
+        "security": [{"bearer": []}, {"token": []}, {}],
+        "responses": {
+          "200": {"description": "The live picture, one JPEG a part", "content": {"multipart/x-mixed-replace": {"schema": {"type": "string"}, "encoding": {"part": {"contentType": "image/jpeg"}}}}},
+          "400": {"$ref": "#/components/responses/BadRequest"},
+          "401": {"$ref": "#/components/responses/Unauthorized"},
+          "404": {"$ref": "#/components/responses/NotFound"},
+          "503": {"$ref": "#/components/responses/Unavailable"}
+        }
+      }
+    },
     "/api/v1/cameras/{id}/calibration": {
       "parameters": [{"name": "id", "in": "path", "required": true, "schema": {"type": "integer", "minimum": 1}}],
       "get": {
@@ -328,7 +350,7 @@ constexpr const char* kDocument = R"json(
   },
   "components": {
     "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer", "description": "The server's --api-token"},
-      "token": {"type": "apiKey", "in": "query", "name": "token", "description": "The server's --api-token as a query parameter (the stream only)"}},
+      "token": {"type": "apiKey", "in": "query", "name": "token", "description": "The server's --api-token as a query parameter (the stream and the live MJPEG only)"}},
     "schemas": {
       "CameraStatus": {
         "type": "object",

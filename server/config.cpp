@@ -33,6 +33,12 @@ const std::vector<OptionSpec> kServeOptions = {
      "requests per second per client address, sustained (0: no limit); more get 429", "100"},
     {"rate-burst", "CAMPOS_RATE_BURST", "N", "requests a client may make at once (1-1000000)",
      "200"},
+    {"mjpeg-clients", "CAMPOS_MJPEG_CLIENTS", "N",
+     "live MJPEG views streamed at once (1-10000); more get 503", "32"},
+    {"mjpeg-rate", "CAMPOS_MJPEG_RATE", "BYTES_PER_S",
+     "bytes per second at most to each live MJPEG view (1000-1000000000); frames beyond are "
+     "skipped",
+     "2000000"},
     {"demo", "CAMPOS_DEMO", "true|false",
      "when the database has no cameras, register the demo site (simulated cameras, and PETS "
      "2009 View_001 when its video is found)",
@@ -71,17 +77,19 @@ Status Apply(const OptionSpec& option, const std::string& value, const std::stri
   } else if (flag == "db") {
     if (value.empty()) return bad("the database path must not be empty");
     config->db_path = value;
-  } else if (flag == "threads" || flag == "workers" || flag == "max-connections") {
-    const int max = flag == "max-connections" ? 1000000 : 256;
+  } else if (flag == "threads" || flag == "workers" || flag == "max-connections" ||
+             flag == "mjpeg-clients") {
+    const int max = flag == "max-connections" ? 1000000 : flag == "mjpeg-clients" ? 10000 : 256;
     int n = 0;
     auto [end, ec] = std::from_chars(value.data(), value.data() + value.size(), n);
     if (ec != std::errc() || end != value.data() + value.size() || n < 1 || n > max) {
       return bad(std::string(flag) + " must be a number from 1 to " + std::to_string(max) +
                  ", not '" + value + "'");
     }
-    (flag == "threads"   ? config->threads
-     : flag == "workers" ? config->workers
-                         : config->max_connections) = n;
+    (flag == "threads"         ? config->threads
+     : flag == "workers"       ? config->workers
+     : flag == "mjpeg-clients" ? config->mjpeg_clients
+                               : config->max_connections) = n;
   } else if (flag == "api-token") {
     for (char c : value) {
       auto u = static_cast<unsigned char>(c);
@@ -90,17 +98,18 @@ Status Apply(const OptionSpec& option, const std::string& value, const std::stri
     }
     config->api_token = value;
   } else if (flag == "stream-rate" || flag == "retention-days" || flag == "rate-limit" ||
-             flag == "rate-burst") {
+             flag == "rate-burst" || flag == "mjpeg-rate") {
     struct Range {
       double min, max;
       const char* unit;
       double* target;
     };
-    const Range range = flag == "stream-rate"
-                            ? Range{0.1, 100, " (per second)", &config->stream_rate_hz}
-                        : flag == "retention-days" ? Range{0, 36500, "", &config->retention_days}
-                        : flag == "rate-limit" ? Range{0, 1e6, " (per second)", &config->rate_limit}
-                                               : Range{1, 1e6, "", &config->rate_burst};
+    const Range range =
+        flag == "stream-rate"      ? Range{0.1, 100, " (per second)", &config->stream_rate_hz}
+        : flag == "retention-days" ? Range{0, 36500, "", &config->retention_days}
+        : flag == "rate-limit"     ? Range{0, 1e6, " (per second)", &config->rate_limit}
+        : flag == "mjpeg-rate"     ? Range{1000, 1e9, " (bytes per second)", &config->mjpeg_rate}
+                                   : Range{1, 1e6, "", &config->rate_burst};
     char* end = nullptr;
     double v = std::strtod(value.c_str(), &end);
     bool number = !value.empty() && end == value.c_str() + value.size();

@@ -27,6 +27,8 @@ struct ServeConfig {
   int max_connections = 1000;  // open HTTP and WebSocket connections at most
   double rate_limit = 100;     // requests per second per client address; 0: no limit
   double rate_burst = 200;     // requests a client may make at once
+  int mjpeg_clients = 32;      // live MJPEG views streamed at once
+  double mjpeg_rate = 2e6;     // bytes per second at most to each live MJPEG view
   bool demo = false;           // register the demo site when the database has no cameras
   std::string demo_video;      // PETS 2009 View_001 for the demo; empty: look in build/data
 

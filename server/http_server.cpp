@@ -57,6 +57,13 @@ struct Shared {
   const Logger* logger = nullptr;
   RateLimiter limiter;
   std::atomic<int> active{0};
+  // Streamed responses (api::PartStream: the live MJPEG).
+  std::atomic<int> parts_open{0};
+  std::atomic<std::int64_t> parts_total{0};
+  std::atomic<std::int64_t> parts_refused{0};
+  std::atomic<std::int64_t> parts_sent{0};
+  std::atomic<std::int64_t> parts_skipped{0};
+  std::atomic<std::int64_t> parts_bytes{0};
   std::function<void()> on_idle;  // called (from any thread) when `active` drops to zero
 
   // False once the server is stopping: the caller shuts the connection down itself.
@@ -269,6 +276,173 @@ class WsSession : public Connection, public std::enable_shared_from_this<WsSessi
   bool shutting_down_ = false;
 };
 
+// A streamed response (api::Response::stream, the live MJPEG): the header and the prologue, then
+// a part at each tick of the stream's rate while the client is within its byte rate and has
+// taken the previous part; ticks are skipped (counted) otherwise, so a slow client gets fewer
+// frames and never a backlog, and holds nothing but its socket. A read stays pending all along,
+// so that a client that goes away is noticed (end of file, reset) even while no part is due.
+// Ends when the client leaves, a write fails, the stream ends (kEnd) or the server stops.
+constexpr int kPartsSendBufferBytes = 256 << 10;
+
+class PartSession : public Connection, public std::enable_shared_from_this<PartSession> {
+ public:
+  PartSession(beast::tcp_stream&& stream, std::shared_ptr<Shared> shared, std::string remote,
+              std::string target, std::shared_ptr<api::PartStream> parts, std::string header)
+      : stream_(std::move(stream)),
+        shared_(std::move(shared)),
+        remote_(std::move(remote)),
+        target_(std::move(target)),
+        parts_(std::move(parts)),
+        header_(std::move(header)),
+        timer_(stream_.get_executor()),
+        rate_(shared_->options.mjpeg_bytes_per_second),
+        tokens_(rate_) {
+    ++shared_->active;
+    ++shared_->parts_total;
+  }
+
+  ~PartSession() override {
+    double seconds = std::chrono::duration<double>(Clock::now() - opened_).count();
+    shared_->logger->Info("mjpeg_closed", {{"remote", remote_},
+                                           {"target", api::RedactTokens(target_).substr(0, 256)},
+                                           {"parts", sent_},
+                                           {"skipped", skipped_},
+                                           {"bytes", bytes_},
+                                           {"seconds", std::round(seconds * 1000) / 1000},
+                                           {"reason", end_reason_}});
+    --shared_->parts_open;  // taken by the Session that handed the connection over
+    if (--shared_->active == 0 && shared_->on_idle) shared_->on_idle();
+  }
+
+  void Start() {
+    net::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->WriteHeader(); });
+  }
+
+  void Shutdown() override {
+    net::post(stream_.get_executor(),
+              [self = shared_from_this()] { self->End("server stopping"); });
+  }
+
+ private:
+  void WriteHeader() {
+    if (ended_) return;
+    stream_.expires_never();  // the connection lasts as long as the client watches
+    beast::error_code ignored;
+    // Some frames' worth: a client that reads slower than the parts come shows as a write that
+    // does not finish (its next ticks are skipped), not as megabytes buffered for it.
+    stream_.socket().set_option(net::socket_base::send_buffer_size(kPartsSendBufferBytes), ignored);
+    writing_ = true;
+    net::async_write(stream_, net::buffer(header_),
+                     [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                       self->writing_ = false;
+                       if (ec) return self->End("write failed: " + ec.message());
+                       self->last_refill_ = Clock::now();
+                       self->Read();
+                       self->Tick();  // the first picture at once, then on the shared ticks
+                     });
+  }
+
+  // Bytes from the client are not expected (a browser sends none); they are read and dropped.
+  void Read() {
+    stream_.async_read_some(
+        net::buffer(read_buffer_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
+          if (ec) {
+            return self->End(ec == net::error::eof ? "client left" : "read: " + ec.message());
+          }
+          self->Read();
+        });
+  }
+
+  // The next multiple of the period on the steady clock: clients at one rate tick together.
+  void Schedule() {
+    if (ended_) return;
+    const double fps = parts_->parts_per_second();
+    const double now_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+    const double next_s = (std::floor(now_s * fps) + 1) / fps;
+    timer_.expires_at(Clock::time_point(
+        std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(next_s))));
+    timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (ec) return;
+      self->Tick();
+    });
+  }
+
+  void Tick() {
+    if (ended_) return;
+    // A token bucket of one second at the client's byte rate; a part may take it into debt, which
+    // later ticks pay back by being skipped. So over any time T the client gets at most
+    // rate * (T + 1 s) bytes plus one part.
+    const auto now = Clock::now();
+    tokens_ = std::min(rate_,
+                       tokens_ + rate_ * std::chrono::duration<double>(now - last_refill_).count());
+    last_refill_ = now;
+    if (writing_ || tokens_ < 0) {
+      ++skipped_;
+      ++shared_->parts_skipped;
+      return Schedule();
+    }
+    api::PartStream::Part part;
+    api::PartStream::Poll poll = parts_->Next(&part);
+    if (poll == api::PartStream::Poll::kEnd) return End("stream ended");
+    if (poll == api::PartStream::Poll::kPart) Write(std::move(part));
+    Schedule();
+  }
+
+  void Write(api::PartStream::Part&& part) {
+    current_ = std::move(part);
+    const std::size_t size =
+        current_.head.size() + (current_.body ? current_.body->size() : 0) + current_.tail.size();
+    tokens_ -= static_cast<double>(size);
+    writing_ = true;
+    std::array<net::const_buffer, 3> buffers{
+        net::buffer(current_.head),
+        current_.body ? net::buffer(*current_.body) : net::const_buffer(),
+        net::buffer(current_.tail)};
+    net::async_write(stream_, buffers,
+                     [self = shared_from_this(), size](beast::error_code ec, std::size_t) {
+                       self->writing_ = false;
+                       self->current_ = {};
+                       if (ec) return self->End("write failed: " + ec.message());
+                       ++self->sent_;
+                       self->bytes_ += static_cast<std::int64_t>(size);
+                       ++self->shared_->parts_sent;
+                       self->shared_->parts_bytes += static_cast<std::int64_t>(size);
+                     });
+  }
+
+  // Closes the socket: what is pending (the read, a write, the timer) ends with an error and
+  // lets go of the session.
+  void End(std::string reason) {
+    if (ended_) return;
+    ended_ = true;
+    end_reason_ = std::move(reason);
+    timer_.cancel();
+    beast::error_code ignored;
+    stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
+    stream_.socket().close(ignored);
+  }
+
+  beast::tcp_stream stream_;
+  std::shared_ptr<Shared> shared_;
+  std::string remote_;
+  std::string target_;
+  std::shared_ptr<api::PartStream> parts_;
+  std::string header_;  // the response header and the body's prologue
+  net::steady_timer timer_;
+  api::PartStream::Part current_;  // the part being written
+  std::array<char, 512> read_buffer_{};
+  const double rate_;  // bytes per second
+  double tokens_;      // bytes the client may be sent now
+  Clock::time_point last_refill_ = Clock::now();
+  const Clock::time_point opened_ = Clock::now();
+  std::int64_t sent_ = 0;
+  std::int64_t skipped_ = 0;
+  std::int64_t bytes_ = 0;
+  std::string end_reason_;
+  bool writing_ = false;
+  bool ended_ = false;
+};
+
 // 429 for a client over its rate; Retry-After in whole seconds (RFC 9110 10.2.3), at least 1.
 api::Response TooManyRequests(Clock::duration wait) {
   auto seconds = std::max<long long>(1, std::chrono::ceil<std::chrono::seconds>(wait).count());
@@ -424,7 +598,52 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
       shared_->logger->Error("handler_exception", {{"target", request.target}, {"what", e.what()}});
       response = api::Problem(api::ProblemKind::kInternal, "internal error; see the server log");
     }
+    if (response.stream) {
+      // HEAD: the header alone (req's own method: HEAD may be answered as a GET by the handler).
+      if (req.method() == http::verb::head || response.status != 200) {
+        response.stream.reset();
+        response.body.clear();
+      } else {
+        return StreamParts(std::move(response), request.method, request.target);
+      }
+    }
     Write(response, req.keep_alive() && !closing_, request.method, request.target);
+  }
+
+  // A streamed response: within the server's limit of them, the connection goes to a
+  // PartSession; beyond it, 503 with Retry-After.
+  void StreamParts(api::Response response, const std::string& method, const std::string& target) {
+    const int limit = shared_->options.max_mjpeg_clients;
+    int open = shared_->parts_open.load();
+    do {
+      if (open >= limit || closing_) {
+        ++shared_->parts_refused;
+        api::Response busy =
+            api::Problem(api::ProblemKind::kUnavailable,
+                         closing_ ? "the server is stopping"
+                                  : "this server already streams " + std::to_string(limit) +
+                                        " live views, its most; retry later");
+        busy.headers.emplace_back("Retry-After", "5");
+        return Write(busy, parser_->get().keep_alive() && !closing_, method, target);
+      }
+    } while (!shared_->parts_open.compare_exchange_weak(open, open + 1));
+    std::string header = "HTTP/1.1 200 OK\r\nServer: " + shared_->options.server_header +
+                         "\r\nContent-Type: " + response.content_type + "\r\n";
+    for (const auto& [name, value] : response.headers) header += name + ": " + value + "\r\n";
+    header += "Connection: close\r\n\r\n" + response.body;
+    double ms = std::chrono::duration<double, std::milli>(Clock::now() - started_).count();
+    shared_->logger->Info("http_request", {{"method", method},
+                                           {"target", api::RedactTokens(target).substr(0, 256)},
+                                           {"status", 200},
+                                           {"streamed", true},
+                                           {"ms", std::round(ms * 1000) / 1000},
+                                           {"remote", remote_}});
+    upgraded_ = true;
+    auto session = std::make_shared<PartSession>(std::move(stream_), shared_, remote_, target,
+                                                 std::move(response.stream), std::move(header));
+    bool registered = shared_->Register(session);
+    session->Start();
+    if (!registered || closing_) session->Shutdown();
   }
 
   // Checks the token and the query, then hands the connection to a WebSocket session.
@@ -622,6 +841,14 @@ bool HttpServerOptions::IsValid(std::string* error) const {
     *error = "max_connections must be at least 1";
     return false;
   }
+  if (max_mjpeg_clients < 1) {
+    *error = "max_mjpeg_clients must be at least 1";
+    return false;
+  }
+  if (!(mjpeg_bytes_per_second >= 1000)) {
+    *error = "mjpeg_bytes_per_second must be at least 1000";
+    return false;
+  }
   return rate_limit.IsValid(error);
 }
 
@@ -696,6 +923,18 @@ void HttpServer::Run() {
   // No io thread runs now: sessions left over (a forced stop) let go of the hub, so that it
   // never wakes a session of a finished io_context.
   for (auto& connection : impl.shared->Open(/*stop=*/false)) connection->Abandon();
+}
+
+HttpServerStats HttpServer::Stats() const {
+  const Shared& s = *impl_->shared;
+  HttpServerStats stats;
+  stats.mjpeg_clients = s.parts_open.load();
+  stats.mjpeg_clients_total = s.parts_total.load();
+  stats.mjpeg_refused = s.parts_refused.load();
+  stats.mjpeg_parts_sent = s.parts_sent.load();
+  stats.mjpeg_ticks_skipped = s.parts_skipped.load();
+  stats.mjpeg_bytes_sent = s.parts_bytes.load();
+  return stats;
 }
 
 void HttpServer::Stop() {

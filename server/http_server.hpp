@@ -2,7 +2,10 @@
 // and a graceful stop. Each request becomes an api::Request, handed to the RequestHandler; the
 // handler's api::Response is written back. A WebSocket upgrade of /api/v1/stream (when a
 // StreamHub is given) becomes a WebSocket session that drains its client's queue in the hub;
-// Stop() closes those too (1001 going away). Beast stays inside http_server.cpp (it is costly to
+// Stop() closes those too (1001 going away). A response with a stream (api::Response::stream,
+// the live MJPEG) becomes a session of its own that writes a part at each tick of the stream's
+// rate, within a byte rate per client and a number of such clients per server; Stop() ends
+// those at once. Beast stays inside http_server.cpp (it is costly to
 // compile), so this header is plain C++.
 #pragma once
 
@@ -45,8 +48,23 @@ struct HttpServerOptions {
   // When not empty the stream needs it: "Authorization: Bearer <token>" or ?token=<token>;
   // 401 before the upgrade otherwise. Give it the API's token (api::ApiOptions::api_token).
   std::string stream_token;
+  // Streamed responses (the live MJPEG): at most this many at once, beyond which 503 with
+  // Retry-After; and at most this many bytes a second to each, beyond which its frames are
+  // skipped (over any time T a client gets at most this rate times T + 1 s, plus one part).
+  int max_mjpeg_clients = 32;
+  double mjpeg_bytes_per_second = 2e6;
 
   bool IsValid(std::string* error) const;
+};
+
+// The streamed responses (the live MJPEG) so far. Read from any thread.
+struct HttpServerStats {
+  int mjpeg_clients = 0;  // open now
+  std::int64_t mjpeg_clients_total = 0;
+  std::int64_t mjpeg_refused = 0;        // 503: beyond max_mjpeg_clients
+  std::int64_t mjpeg_parts_sent = 0;     // frames written in full
+  std::int64_t mjpeg_ticks_skipped = 0;  // a client over its byte rate, or still taking a frame
+  std::int64_t mjpeg_bytes_sent = 0;
 };
 
 // Called on an io thread; must be thread-safe. Exceptions become a 500 answer.
@@ -72,6 +90,9 @@ class HttpServer {
 
   // Thread-safe; may be called before, during or after Run.
   void Stop();
+
+  // Thread-safe.
+  HttpServerStats Stats() const;
 
  private:
   struct Impl;

@@ -80,6 +80,40 @@ class RateMeter {
   std::deque<SteadyClock::time_point> times_;
 };
 
+// A track's label on the pictures. The hook for classes: once TrackOutput carries a class
+// ("person", "car"), it follows the id here ("12 person").
+std::string TrackLabel(const engine::track::TrackOutput& track) { return std::to_string(track.id); }
+
+// The snapshot's and the live MJPEG's picture: the frame, with the overlay its detections
+// (orange, thin) and its tracks with their labels (green), as JPEG quality 80.
+engine::Result<std::string> EncodePicture(cv::Mat image,
+                                          const std::vector<engine::detect::Detection>& detections,
+                                          const std::vector<engine::track::TrackOutput>& tracks,
+                                          bool overlay) {
+  if (overlay) {
+    // Drawn on a copy: `image` shares its pixels with the camera's last frame.
+    if (image.channels() == 1) {
+      cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
+    } else {
+      image = image.clone();
+    }
+    for (const auto& d : detections) {
+      cv::rectangle(image, cv::Rect(d.box_px), cv::Scalar(0, 200, 255), 1);
+    }
+    for (const auto& t : tracks) {
+      cv::rectangle(image, cv::Rect(t.box_px), cv::Scalar(0, 255, 0), 2);
+      cv::putText(image, TrackLabel(t),
+                  cv::Point(static_cast<int>(t.box_px.x), static_cast<int>(t.box_px.y) - 3),
+                  cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 255, 0), 1);
+    }
+  }
+  std::vector<unsigned char> jpeg;
+  if (!cv::imencode(".jpg", image, jpeg, {cv::IMWRITE_JPEG_QUALITY, 80})) {
+    return engine::Internal("JPEG encoding failed");
+  }
+  return std::string(jpeg.begin(), jpeg.end());
+}
+
 std::string EscapeLabel(const std::string& s) {
   std::string out;
   for (char c : s) {
@@ -163,13 +197,27 @@ struct Camera {
   Window latency_ms{200};                                  // GUARDED_BY(state_mutex)
   RateMeter out_rate;                                      // GUARDED_BY(state_mutex)
   cv::Mat last_frame;                                      // GUARDED_BY(state_mutex)
+  std::uint64_t frame_serial = 0;  // GUARDED_BY(state_mutex): last_frame's, from Impl::serials
   std::vector<engine::detect::Detection> last_detections;  // GUARDED_BY(state_mutex)
   std::vector<engine::track::TrackOutput> last_tracks;     // GUARDED_BY(state_mutex)
   bool positioning = false;                                // GUARDED_BY(state_mutex)
   std::string positioning_error;                           // GUARDED_BY(state_mutex)
   std::optional<engine::calib::Calibration> calibration;   // set before Start, then read-only
   double max_range_m = 0;  // the camera's own range for fusion's coverage (0: none); read-only
+
+  // The live MJPEG's JPEG of the latest frame, without and with the overlay ([0], [1]): encoded
+  // by the first client that asks for a new frame, shared by the others. Held while encoding, so
+  // that a second client asking at the same tick waits for it rather than encoding again.
+  std::mutex jpeg_mutex;
+  api::LiveFrame encoded[2];  // GUARDED_BY(jpeg_mutex)
 };
+
+// Unavailable, in words: the camera runs but has given no frame yet. Holds cam.state_mutex.
+engine::Status NoFrameYet(const Camera& cam) {
+  return engine::Unavailable("camera " + std::to_string(cam.id) + " has no frame yet (state " +
+                             api::CameraStateName(cam.state) +
+                             (cam.last_error.empty() ? "" : ": " + cam.last_error) + ")");
+}
 
 // What a worker hands to fusion: one camera's positioned targets at one capture time.
 struct CameraScan {
@@ -406,6 +454,7 @@ struct LiveService::Impl {
       cam.latency_ms.Add(std::chrono::duration<double, std::milli>(t1 - frame.captured).count());
       cam.out_rate.Tick(t1);
       cam.last_frame = frame.image;  // the frame is ours: no copy
+      cam.frame_serial = ++frame_serials;
       cam.last_detections = out->detections;
       cam.last_tracks = out->tracks;
       if (cam.positioning && !cam.pipeline->positioning()) {
@@ -654,6 +703,8 @@ struct LiveService::Impl {
   std::atomic<double> latest_capture_s{0};
   std::atomic<long> live_targets{0};
   std::atomic<long> tracks_ended{0};
+  std::atomic<std::uint64_t> frame_serials{0};  // the last frame serial given (Camera)
+  std::atomic<std::int64_t> live_encodes{0};
   std::int64_t last_published_ms = 0;  // fusion thread only
 
   mutable std::mutex coverage_mutex;
@@ -786,33 +837,45 @@ engine::Result<std::string> LiveService::SnapshotJpeg(std::int64_t camera_id, bo
   std::vector<engine::track::TrackOutput> tracks;
   {
     std::lock_guard lock(cam->state_mutex);
-    if (cam->last_frame.empty()) {
-      return engine::Unavailable("camera " + std::to_string(camera_id) +
-                                 " has no frame yet (state " + api::CameraStateName(cam->state) +
-                                 (cam->last_error.empty() ? "" : ": " + cam->last_error) + ")");
-    }
-    image = overlay ? cam->last_frame.clone() : cam->last_frame;
-    detections = cam->last_detections;
-    tracks = cam->last_tracks;
-  }
-  if (overlay) {
-    if (image.channels() == 1) cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
-    for (const auto& d : detections) {
-      cv::rectangle(image, cv::Rect(d.box_px), cv::Scalar(0, 200, 255), 1);
-    }
-    for (const auto& t : tracks) {
-      cv::rectangle(image, cv::Rect(t.box_px), cv::Scalar(0, 255, 0), 2);
-      cv::putText(image, std::to_string(t.id),
-                  cv::Point(static_cast<int>(t.box_px.x), static_cast<int>(t.box_px.y) - 3),
-                  cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 255, 0), 1);
+    if (cam->last_frame.empty()) return NoFrameYet(*cam);
+    image = cam->last_frame;
+    if (overlay) {
+      detections = cam->last_detections;
+      tracks = cam->last_tracks;
     }
   }
-  std::vector<unsigned char> jpeg;
-  if (!cv::imencode(".jpg", image, jpeg, {cv::IMWRITE_JPEG_QUALITY, 80})) {
-    return engine::Internal("JPEG encoding failed");
-  }
-  return std::string(jpeg.begin(), jpeg.end());
+  return EncodePicture(image, detections, tracks, overlay);
 }
+
+engine::Result<api::LiveFrame> LiveService::LiveJpeg(std::int64_t camera_id, bool overlay) const {
+  auto cam = impl_->Find(camera_id);
+  if (!cam) return engine::NotFound("camera " + std::to_string(camera_id) + " is not running");
+  api::LiveFrame& cached = cam->encoded[overlay ? 1 : 0];
+  std::lock_guard jpeg_lock(cam->jpeg_mutex);
+  cv::Mat image;
+  std::uint64_t serial = 0;
+  std::vector<engine::detect::Detection> detections;
+  std::vector<engine::track::TrackOutput> tracks;
+  {
+    std::lock_guard lock(cam->state_mutex);
+    if (cam->last_frame.empty()) return NoFrameYet(*cam);
+    serial = cam->frame_serial;
+    if (cached.serial == serial) return cached;
+    image = cam->last_frame;
+    if (overlay) {
+      detections = cam->last_detections;
+      tracks = cam->last_tracks;
+    }
+  }
+  auto jpeg = EncodePicture(image, detections, tracks, overlay);
+  if (!jpeg.ok()) return jpeg.status();
+  ++impl_->live_encodes;
+  cached.serial = serial;
+  cached.jpeg = std::make_shared<const std::string>(std::move(*jpeg));
+  return cached;
+}
+
+std::int64_t LiveService::live_jpeg_encodes() const { return impl_->live_encodes.load(); }
 
 std::optional<std::pair<int, int>> LiveService::FrameSize(std::int64_t camera_id) const {
   auto cam = impl_->Find(camera_id);

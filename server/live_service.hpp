@@ -80,8 +80,13 @@ class LiveService final : public api::LiveView {
   // api::LiveView
   engine::Result<api::CameraStatus> Status(std::int64_t camera_id) const override;
   engine::Result<std::string> SnapshotJpeg(std::int64_t camera_id, bool overlay) const override;
+  // Encoded once per processed frame and overlay (the latest kept per camera), shared by every
+  // client that asks; live_jpeg_encodes() counts the encodings.
+  engine::Result<api::LiveFrame> LiveJpeg(std::int64_t camera_id, bool overlay) const override;
   std::optional<std::pair<int, int>> FrameSize(std::int64_t camera_id) const override;
   std::string PrometheusMetrics() const override;
+
+  std::int64_t live_jpeg_encodes() const;
 
  private:
   struct Impl;

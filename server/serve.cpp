@@ -190,6 +190,8 @@ int RunServe(const std::vector<std::string>& args) {
   http.server_header = std::string("campos/") + engine::kVersion;
   http.stream_hub = &hub;
   http.stream_token = config.api_token;
+  http.max_mjpeg_clients = config.mjpeg_clients;
+  http.mjpeg_bytes_per_second = config.mjpeg_rate;
   auto server = HttpServer::Create(
       http,
       [&api](const api::Request& request) {

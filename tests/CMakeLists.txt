@@ -125,6 +125,7 @@ add_executable(server_tests
   server/ingest/source_url_test.cpp
   server/live_service_test.cpp
   server/migrations_test.cpp
+  server/mjpeg_test.cpp
   server/rate_limiter_test.cpp
   server/stream_hub_test.cpp
   server/track_store_test.cpp

@@ -1,6 +1,7 @@
 // The running cameras' resources without sockets: status, snapshot and /metrics answer from the
 // LiveView, a camera the repository lacks is 404, one it has but the service does not run yet
-// is 503, and bad query values are 400.
+// is 503, and bad query values are 400. The live MJPEG's answer and its parts, polled as the
+// transport would.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -115,6 +116,86 @@ TEST_F(LiveResourceTest, WithATokenTheSnapshotNeedsIt) {
   // The camera's status and the metrics stay readable, as every other GET.
   r.headers.clear();
   r.target = "/api/v1/cameras/" + std::to_string(id_) + "/status";
+  EXPECT_EQ(guarded.Handle(r).status, 200);
+}
+
+TEST_F(LiveResourceTest, LiveMjpegStreamsNewFramesOnly) {
+  CameraStatus s;
+  s.id = id_;
+  live_.SetStatus(s);
+  const std::string base = "/api/v1/cameras/" + std::to_string(id_) + "/live.mjpeg";
+  Response r = Get(base + "?fps=2.5&overlay=true");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.content_type, "multipart/x-mixed-replace; boundary=campos-mjpeg-frame");
+  EXPECT_EQ(r.body, "--campos-mjpeg-frame\r\n");
+  ASSERT_TRUE(r.stream);
+  EXPECT_DOUBLE_EQ(r.stream->parts_per_second(), 2.5);
+  PartStream::Part part;
+  EXPECT_EQ(r.stream->Next(&part), PartStream::Poll::kNothingNew);  // no frame yet
+  live_.SetSnapshot(id_, "\xFF\xD8one");
+  ASSERT_EQ(r.stream->Next(&part), PartStream::Poll::kPart);
+  EXPECT_EQ(part.head, "Content-Type: image/jpeg\r\nContent-Length: 5\r\n\r\n");
+  EXPECT_EQ(*part.body, "\xFF\xD8one");
+  EXPECT_EQ(part.tail, "\r\n--campos-mjpeg-frame\r\n");
+  EXPECT_EQ(live_.last_overlay(), true);
+  EXPECT_EQ(r.stream->Next(&part), PartStream::Poll::kNothingNew);  // the same frame
+  // Not running for a moment (a restart): it waits. Deleted: it ends.
+  live_.Remove(id_);
+  EXPECT_EQ(r.stream->Next(&part), PartStream::Poll::kNothingNew);
+  ASSERT_TRUE(cameras_.Delete(id_).ok());
+  EXPECT_EQ(r.stream->Next(&part), PartStream::Poll::kEnd);
+  // A camera the service does not run yet: 503, as for the snapshot.
+  const std::int64_t hall = cameras_.Create({"hall", "sim://demo", true, "", {}})->id;
+  Response later = Get("/api/v1/cameras/" + std::to_string(hall) + "/live.mjpeg");
+  EXPECT_EQ(later.status, 503);
+  EXPECT_FALSE(later.stream);
+}
+
+TEST_F(LiveResourceTest, LiveMjpegRefusesBadParameters) {
+  CameraStatus s;
+  s.id = id_;
+  live_.SetStatus(s);
+  const std::string base = "/api/v1/cameras/" + std::to_string(id_) + "/live.mjpeg";
+  Response fine = Get(base);
+  ASSERT_TRUE(fine.stream);
+  EXPECT_DOUBLE_EQ(fine.stream->parts_per_second(), 5);
+  for (std::string q : {"?fps=0", "?fps=0.09", "?fps=10.01", "?fps=1e3", "?fps=x", "?fps=inf"}) {
+    Response r = Get(base + q);
+    EXPECT_EQ(r.status, 400) << q;
+    EXPECT_FALSE(r.stream) << q;
+    EXPECT_EQ(nlohmann::json::parse(r.body)["field"], "fps") << q;
+  }
+  EXPECT_EQ(nlohmann::json::parse(Get(base + "?overlay=2").body)["field"], "overlay");
+  EXPECT_EQ(nlohmann::json::parse(Get(base + "?camera=1").body)["field"], "camera");
+  EXPECT_EQ(Get("/api/v1/cameras/999/live.mjpeg").status, 404);
+}
+
+TEST_F(LiveResourceTest, WithATokenTheLiveMjpegTakesItFromTheQuery) {
+  ApiServices services;
+  services.cameras = &cameras_;
+  services.live = &live_;
+  Api guarded(services, ApiOptions{"s3cret"});
+  CameraStatus s;
+  s.id = id_;
+  live_.SetStatus(s);
+  Request r;
+  r.method = "GET";
+  const std::string base = "/api/v1/cameras/" + std::to_string(id_) + "/live.mjpeg";
+  r.target = base;
+  Response refused = guarded.Handle(r);
+  EXPECT_EQ(refused.status, 401);
+  EXPECT_FALSE(refused.stream);
+  EXPECT_THAT(refused.body, HasSubstr("?token="));
+  r.target = base + "?token=s3cre";
+  EXPECT_EQ(guarded.Handle(r).status, 401);
+  r.target = base + "?token=s3cret%";  // a malformed escape is no token
+  EXPECT_EQ(guarded.Handle(r).status, 401);
+  r.target = base + "?fps=1&token=s3cret";
+  EXPECT_EQ(guarded.Handle(r).status, 200);
+  r.target = base + "?token=%733cret";  // percent-encoded
+  EXPECT_EQ(guarded.Handle(r).status, 200);
+  r.target = base;
+  r.headers.emplace_back("Authorization", "Bearer s3cret");
   EXPECT_EQ(guarded.Handle(r).status, 200);
 }
 

@@ -57,6 +57,21 @@ TEST(ServeConfig, ConnectionAndRateLimits) {
               HasSubstr("stream-rate must be a number from 0.1 to 100 (per second)"));
 }
 
+TEST(ServeConfig, LiveMjpegLimits) {
+  auto defaults = Resolve({});
+  ASSERT_TRUE(defaults.ok());
+  EXPECT_EQ(defaults->config.mjpeg_clients, 32);
+  EXPECT_EQ(defaults->config.mjpeg_rate, 2e6);
+  auto r = Resolve({"--mjpeg-clients", "3"}, {{"CAMPOS_MJPEG_RATE", "500000"}});
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(r->config.mjpeg_clients, 3);
+  EXPECT_EQ(r->config.mjpeg_rate, 500000);
+  EXPECT_THAT(Resolve({"--mjpeg-clients", "0"}).status().message(),
+              HasSubstr("mjpeg-clients must be a number from 1 to 10000"));
+  EXPECT_THAT(Resolve({"--mjpeg-rate", "10"}).status().message(),
+              HasSubstr("mjpeg-rate must be a number from 1000 to 1000000000 (bytes per second)"));
+}
+
 TEST(ServeConfig, FlagsInBothForms) {
   auto r = Resolve({"--listen", "127.0.0.1:9000", "--db=/tmp/x.db", "--threads", "3",
                     "--api-token=abc", "--log-level", "debug"});

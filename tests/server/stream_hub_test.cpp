@@ -206,7 +206,9 @@ class StreamServerTest : public ::testing::Test {
     auto server = HttpServer::Create(
         options,
         [](const api::Request&) {
-          return api::Response{404, "", "", {}};
+          api::Response r;
+          r.status = 404;
+          return r;
         },
         &logger_);
     ASSERT_TRUE(server.ok()) << server.status().message();

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <map>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -20,6 +21,22 @@ class FakeLiveView final : public api::LiveView {
   void SetSnapshot(std::int64_t id, std::string jpeg) {
     std::lock_guard lock(mutex_);
     snapshots_[id] = std::move(jpeg);
+    ++serial_;
+  }
+  // Every LiveJpeg call then gives a new frame (a camera faster than any client's rate).
+  void SetEveryLiveFrameNew(bool every) {
+    std::lock_guard lock(mutex_);
+    every_frame_new_ = every;
+  }
+  // Forgets the camera: its status and picture (a deleted camera).
+  void Remove(std::int64_t id) {
+    std::lock_guard lock(mutex_);
+    statuses_.erase(id);
+    snapshots_.erase(id);
+  }
+  int live_calls() const {
+    std::lock_guard lock(mutex_);
+    return live_calls_;
   }
   void SetMetrics(std::string text) {
     std::lock_guard lock(mutex_);
@@ -45,6 +62,16 @@ class FakeLiveView final : public api::LiveView {
     if (it == snapshots_.end()) return engine::Unavailable("camera has no frame yet");
     return it->second;
   }
+  engine::Result<api::LiveFrame> LiveJpeg(std::int64_t id, bool overlay) const override {
+    std::lock_guard lock(mutex_);
+    ++live_calls_;
+    last_overlay_ = overlay;
+    if (statuses_.count(id) == 0) return engine::NotFound("not running");
+    auto it = snapshots_.find(id);
+    if (it == snapshots_.end()) return engine::Unavailable("camera has no frame yet");
+    if (every_frame_new_) ++serial_;
+    return api::LiveFrame{serial_, std::make_shared<const std::string>(it->second)};
+  }
   std::optional<std::pair<int, int>> FrameSize(std::int64_t id) const override {
     std::lock_guard lock(mutex_);
     auto it = statuses_.find(id);
@@ -62,6 +89,9 @@ class FakeLiveView final : public api::LiveView {
   std::map<std::int64_t, std::string> snapshots_;
   std::string metrics_;
   mutable std::optional<bool> last_overlay_;
+  mutable std::uint64_t serial_ = 0;
+  mutable int live_calls_ = 0;
+  bool every_frame_new_ = false;
 };
 
 }  // namespace campos::testing

@@ -52,7 +52,7 @@ describe("dashboard", () => {
     await context.close();
   });
 
-  test("a camera added through the UI shows its snapshot", async () => {
+  test("a camera added through the UI shows its live picture", async () => {
     const { page, context, ...seen } = await openPage("#/cameras");
     await page.click("#camera-add");
     await page.fill('#camera-form [data-field="name"]', "Entrance (UI)");
@@ -63,14 +63,17 @@ describe("dashboard", () => {
     const added = list.json.cameras.find((c) => c.name === "Entrance (UI)");
     assert.ok(added, "the camera is stored");
     assert.equal(added.url, "sim://demo?camera=cam2");
-    // The new camera's snapshot opens by itself and fills in once it streams.
-    await page.waitForSelector(`#snapshot-card[data-camera-id="${added.id}"]`);
-    await page.waitForSelector('#snapshot-image[data-loaded="true"]', { timeout: 90000 });
+    // The new camera's live picture (its MJPEG) opens enlarged by itself and fills in once it
+    // streams; its thumbnail joins the grid.
+    await page.waitForSelector(`#live-view-card[data-camera-id="${added.id}"]`);
+    await page.waitForSelector('#live-view-image[data-loaded="true"]', { timeout: 90000 });
     const size = await page.evaluate(() => {
-      const img = document.getElementById("snapshot-image");
+      const img = document.getElementById("live-view-image");
       return [img.naturalWidth, img.naturalHeight];
     });
     assert.deepEqual(size, [768, 576]);
+    assert.match(await page.locator("#live-view-image").getAttribute("src"), new RegExp(`/cameras/${added.id}/live\\.mjpeg\\?`));
+    await page.waitForSelector(`#camera-grid .camera-tile[data-camera-id="${added.id}"] img[data-loaded="true"]`, { timeout: 90000 });
     // A bad URL is refused with the server's words, and nothing is added.
     await page.click("#camera-add");
     await page.fill('#camera-form [data-field="name"]', "Broken");

@@ -110,9 +110,11 @@ export function launchBrowser() {
 // exception, failed request and HTTP answer of 400 or more. A test ends with
 // assertClean(problems): normal use of the dashboard makes none. A test that provokes a refusal on
 // purpose names the requests it expects to be refused (expectRefused), each of which must then
-// have happened; nothing else is let through.
-export async function openPage(browser, url, { width = 1400, height = 900 } = {}) {
+// have happened; nothing else is let through. With `token`, the dashboard knows the API token
+// from the start (as after a user typed it once).
+export async function openPage(browser, url, { width = 1400, height = 900, token } = {}) {
   const context = await browser.newContext({ viewport: { width, height } });
+  if (token) await context.addInitScript((t) => localStorage.setItem("campos.token", t), token);
   const page = await context.newPage();
   const problems = [];
   const refused = [];  // the answers >= 400: {method, url, status}

@@ -1,5 +1,6 @@
 // The cameras: each with its state, rates, drops and last error; add, edit, enable or disable and
-// delete; the live snapshot with its detections and tracks drawn over it.
+// delete; below them a grid of every camera's live picture (its MJPEG, with its detections and
+// tracks drawn over it), one of which can be enlarged.
 import { api, ApiError } from "../api";
 import { stream } from "../stream";
 import type { Camera, CameraCreate, CameraOptions, CameraStatus } from "../types";
@@ -7,12 +8,150 @@ import { append, clear, errorText, h, notify, stateColour } from "../ui";
 import type { View } from "./view";
 
 const STATUS_PERIOD_MS = 2000;
-const SNAPSHOT_PERIOD_MS = 1000;
+const THUMBNAIL_FPS = 2;  // the grid: enough to see people move, light on a site of many cameras
+const ENLARGED_FPS = 10;  // the most the server streams
+// A live picture that failed (the server refused it or went away) is asked for again after this,
+// doubling each time up to the last, and only while the camera's status says it has frames.
+const RETRY_MS = [2000, 4000, 8000, 16000, 30000];
+
+// A browser opens at most 6 HTTP/1.1 connections to a server, and a live MJPEG holds one for as
+// long as it is shown: at most this many stream at once on the page, so that the dashboard's own
+// requests always find a connection. Pictures beyond them (and a thumbnail whose camera is
+// enlarged) show the camera's snapshot instead, refreshed every SNAPSHOT_MS.
+const MAX_STREAMS = 4;
+const SNAPSHOT_MS = 2000;
+
+class StreamSlots {
+  used = 0;
+  constructor(readonly max: number) {}
+}
+
+// GET /api/v1/cameras/{id}/live.mjpeg, with the token in the query: an <img> sends no header.
+function liveUrl(id: number, fps: number, overlay: boolean): string {
+  const token = api.token ? `&token=${encodeURIComponent(api.token)}` : "";
+  return `/api/v1/cameras/${id}/live.mjpeg?fps=${fps}&overlay=${overlay}${token}`;
+}
+
+// One camera's live picture in an <img>: its MJPEG when a stream slot is free, else its snapshot
+// refreshed; a placeholder saying why while the camera has no frames, and nothing asked of the
+// server then. After a failure it waits (RETRY_MS) before asking again, never in a loop.
+class LivePicture {
+  readonly img: HTMLImageElement;
+  readonly placeholder: HTMLElement;
+  private mode: "none" | "stream" | "snapshot" = "none";
+  private blobUrl: string | null = null;
+  private timer: number | undefined;
+  private cameraId = 0;
+  private hasFrames = false;
+  private failures = 0;
+  private retryAt = 0;
+
+  constructor(box: HTMLElement, alt: string, private readonly fps: number, private overlay: boolean, cls: string,
+    private readonly slots: StreamSlots) {
+    this.img = h("img", { class: cls, alt, hidden: true });
+    this.placeholder = h("div", { class: "live-placeholder muted small" }, "no picture yet");
+    this.img.addEventListener("load", () => {
+      this.failures = 0;
+      this.img.hidden = false;
+      this.placeholder.hidden = true;
+      this.img.dataset.loaded = "true";
+    });
+    this.img.addEventListener("error", () => {
+      if (this.mode === "stream") this.fail("the live picture stopped; trying again shortly");
+    });
+    append(box, this.placeholder, this.img);
+  }
+
+  get streaming(): boolean {
+    return this.mode === "stream";
+  }
+
+  // Called with each status of the camera.
+  update(cameraId: number, hasFrames: boolean, why: string): void {
+    this.cameraId = cameraId;
+    this.hasFrames = hasFrames;
+    if (!hasFrames) {
+      if (this.mode === "none") this.placeholder.textContent = why;
+      return;
+    }
+    if (this.mode === "stream" || Date.now() < this.retryAt) return;
+    if (this.slots.used < this.slots.max) {
+      this.stop();
+      this.startStream();
+    } else if (this.mode === "none") {
+      this.startSnapshots();
+    }
+  }
+
+  setOverlay(overlay: boolean): void {
+    this.overlay = overlay;
+    if (this.mode === "stream") this.img.src = liveUrl(this.cameraId, this.fps, overlay);
+  }
+
+  // Gives up its stream slot (for an enlarged picture), showing snapshots meanwhile.
+  yieldSlot(): void {
+    if (this.mode !== "stream") return;
+    this.stop();
+    if (this.hasFrames) this.startSnapshots();
+  }
+
+  // Ends the stream (the browser closes its connection) or the snapshots; the placeholder shows.
+  stop(): void {
+    if (this.mode === "stream") this.slots.used--;
+    this.mode = "none";
+    window.clearTimeout(this.timer);
+    this.img.removeAttribute("src");
+    if (this.blobUrl) URL.revokeObjectURL(this.blobUrl);
+    this.blobUrl = null;
+    this.img.hidden = true;
+    delete this.img.dataset.loaded;
+    delete this.img.dataset.mode;
+    this.placeholder.hidden = false;
+  }
+
+  private startStream(): void {
+    this.slots.used++;
+    this.mode = "stream";
+    this.img.dataset.mode = "stream";
+    this.img.src = liveUrl(this.cameraId, this.fps, this.overlay);
+  }
+
+  private startSnapshots(): void {
+    this.mode = "snapshot";
+    this.img.dataset.mode = "snapshot";
+    const tick = async () => {
+      if (this.mode !== "snapshot") return;
+      if (this.hasFrames) {
+        try {
+          const blob = await api.blob(`/api/v1/cameras/${this.cameraId}/snapshot.jpg?overlay=${this.overlay}`, "image/jpeg");
+          if (this.mode !== "snapshot") return;
+          const url = URL.createObjectURL(blob);
+          this.img.src = url;
+          if (this.blobUrl) URL.revokeObjectURL(this.blobUrl);
+          this.blobUrl = url;
+        } catch (e) {
+          if (this.mode === "snapshot") this.fail(errorText(e));
+          return;
+        }
+      }
+      this.timer = window.setTimeout(tick, SNAPSHOT_MS);
+    };
+    void tick();
+  }
+
+  private fail(why: string): void {
+    this.stop();
+    this.retryAt = Date.now() + RETRY_MS[Math.min(this.failures, RETRY_MS.length - 1)];
+    this.failures++;
+    this.placeholder.textContent = why;
+  }
+}
 
 export const camerasView: View = (root) => {
   const table = h("tbody", { id: "camera-rows" });
   const formBox = h("div", { id: "camera-form-box" });
   const snapshotBox = h("div", { id: "snapshot-box" });
+  const grid = h("div", { id: "camera-grid", class: "camera-grid" });
   const addButton = h("button", { class: "primary", id: "camera-add", onclick: () => showForm(null) }, "Add camera");
   append(root, h("div", { class: "page" },
     h("div", { class: "toolbar" }, h("h2", { style: "margin:0" }, "Cameras"), addButton),
@@ -23,12 +162,15 @@ export const camerasView: View = (root) => {
         h("th", { class: "num" }, "Dropped"), h("th", { class: "num" }, "Latency"),
         h("th", {}, "Positioning"), h("th", {}, ""))),
       table),
-    snapshotBox));
+    snapshotBox,
+    grid));
 
   let cameras: Camera[] = [];
   const statuses = new Map<number, CameraStatus | string>();
   let snapshotCamera: number | null = null;
-  let snapshotUrl: string | null = null;
+  let enlarged: LivePicture | null = null;
+  const slots = new StreamSlots(MAX_STREAMS);
+  const tiles = new Map<number, { tile: HTMLElement; state: HTMLElement; picture: LivePicture }>();
   let stopped = false;
 
   const load = async () => {
@@ -72,12 +214,62 @@ export const camerasView: View = (root) => {
         h("td", { class: "small" }, st ? (st.positioning ? "yes" : h("span", { class: "muted" }, st.positioning_error || "no calibration")) : "–"),
         h("td", {},
           h("div", { class: "toolbar", style: "margin:0" },
-            h("button", { "data-action": "snapshot", onclick: () => showSnapshot(c.id) }, "Snapshot"),
+            h("button", { "data-action": "live", onclick: () => showSnapshot(c.id) }, "Live"),
             h("a", { href: `#/calibrate/${c.id}` }, h("button", { "data-action": "calibrate" }, "Calibrate")),
             h("button", { "data-action": "edit", onclick: () => showForm(c) }, "Edit"),
             h("button", { "data-action": "toggle", onclick: () => toggle(c) }, c.enabled ? "Disable" : "Enable"),
             h("button", { class: "danger", "data-action": "delete", onclick: () => remove(c) }, "Delete"))));
       append(table, row);
+    }
+    renderGrid();
+  };
+
+  // What a camera's status says about its pictures: whether it has frames, else why not.
+  const pictureState = (c: Camera): { state: string; hasFrames: boolean; why: string } => {
+    const s = statuses.get(c.id);
+    const st = typeof s === "object" ? s : null;
+    const state = st?.state ?? stream.cameras.get(c.id)?.state ?? (c.enabled ? "connecting" : "disabled");
+    // A processed frame, not only one read: the snapshot and the MJPEG show processed frames.
+    const hasFrames = c.enabled && st !== null && st.frames_processed > 0 && state !== "disabled";
+    const why = !c.enabled ? "disabled" : st?.last_error ? `no picture: ${st.last_error}` : `no picture yet (${state})`;
+    return { state, hasFrames, why };
+  };
+
+  // The grid keeps its tiles (and their open streams) across renders; only their states change.
+  const renderGrid = () => {
+    // The enlarged picture first: it has the first free stream slot.
+    const big = cameras.find((c) => c.id === snapshotCamera);
+    if (enlarged && big) {
+      const p = pictureState(big);
+      if (!big.enabled) enlarged.stop();
+      if (p.hasFrames && !enlarged.streaming) freeSlotFor(big.id);
+      enlarged.update(big.id, p.hasFrames, p.why);
+    }
+    const ids = new Set(cameras.map((c) => c.id));
+    for (const [id, t] of tiles) {
+      if (ids.has(id)) continue;
+      t.picture.stop();
+      t.tile.remove();
+      tiles.delete(id);
+    }
+    for (const c of cameras) {
+      let t = tiles.get(c.id);
+      if (!t) {
+        const state = h("span", { class: "state" });
+        const box = h("div", { class: "tile-picture" });
+        const tile = h("figure", { class: "camera-tile", "data-camera-id": c.id, title: "Click to enlarge", onclick: () => showSnapshot(c.id) },
+          box, h("figcaption", {}, h("b", { class: "tile-name" }, c.name), state));
+        t = { tile, state, picture: new LivePicture(box, `Live picture of ${c.name}`, THUMBNAIL_FPS, true, "live-thumb", slots) };
+        tiles.set(c.id, t);
+        append(grid, tile);
+      }
+      const p = pictureState(c);
+      t.tile.dataset.state = p.state;
+      t.state.className = `state ${p.state}`;
+      t.state.textContent = p.state;
+      (t.tile.querySelector(".tile-name") as HTMLElement).textContent = c.name;
+      if (!c.enabled) t.picture.stop();
+      t.picture.update(c.id, p.hasFrames, p.why);
     }
   };
 
@@ -158,45 +350,43 @@ export const camerasView: View = (root) => {
     form.querySelector<HTMLInputElement>("input")?.focus();
   };
 
-  let snapshotTimer: number | undefined;
+  // The enlarged picture streams first: its thumbnail, or else the last streaming one, gives up
+  // its slot.
+  const freeSlotFor = (id: number) => {
+    tiles.get(id)?.picture.yieldSlot();
+    if (slots.used >= slots.max) [...tiles.values()].reverse().find((t) => t.picture.streaming)?.picture.yieldSlot();
+  };
+
   const closeSnapshot = () => {
-    window.clearTimeout(snapshotTimer);
+    enlarged?.stop();
+    enlarged = null;
     snapshotCamera = null;
-    if (snapshotUrl) URL.revokeObjectURL(snapshotUrl);
-    snapshotUrl = null;
     clear(snapshotBox);
   };
 
-  // The camera's latest frame, with its detections and tracks, refreshed every second.
+  // One camera's live picture, large, at the most the server streams; the overlay can be
+  // switched off. (The name stays from the 1 Hz snapshot it replaces: the form opens it.)
   const showSnapshot = (id: number) => {
     closeSnapshot();
     snapshotCamera = id;
     const cam = cameras.find((c) => c.id === id);
-    const img = h("img", { class: "snapshot", id: "snapshot-image", alt: `Latest frame of ${cam?.name ?? id}` });
-    const overlay = h("input", { type: "checkbox", checked: true, id: "snapshot-overlay" });
-    const note = h("div", { class: "muted small", id: "snapshot-note" }, "waiting for a frame…");
-    append(snapshotBox, h("div", { class: "card", id: "snapshot-card", "data-camera-id": id },
-      h("div", { class: "toolbar" }, h("h2", { style: "margin:0" }, `Snapshot: ${cam?.name ?? id}`),
+    const overlay = h("input", { type: "checkbox", checked: true, id: "live-view-overlay" });
+    const box = h("div", { class: "live-view-picture" });
+    freeSlotFor(id);
+    append(snapshotBox, h("div", { class: "card", id: "live-view-card", "data-camera-id": id },
+      h("div", { class: "toolbar" }, h("h2", { style: "margin:0" }, `Live: ${cam?.name ?? id}`),
         h("label", { class: "inline" }, overlay, "Detections (orange) and tracks (green)"),
-        h("button", { onclick: closeSnapshot }, "Close")),
-      note, img));
-    const tick = async () => {
-      if (snapshotCamera !== id || stopped) return;
-      try {
-        const blob = await api.blob(`/api/v1/cameras/${id}/snapshot.jpg?overlay=${overlay.checked}`, "image/jpeg");
-        if (snapshotCamera !== id) return;
-        const url = URL.createObjectURL(blob);
-        img.src = url;
-        if (snapshotUrl) URL.revokeObjectURL(snapshotUrl);
-        snapshotUrl = url;
-        note.textContent = `live, refreshed every ${SNAPSHOT_PERIOD_MS / 1000} s`;
-        img.dataset.loaded = "true";
-      } catch (e) {
-        note.textContent = e instanceof ApiError && e.status === 503 ? "no frame yet: the camera is not streaming" : errorText(e);
-      }
-      snapshotTimer = window.setTimeout(tick, SNAPSHOT_PERIOD_MS);
-    };
-    void tick();
+        h("span", { class: "muted small" }, `${ENLARGED_FPS} frames a second at most`),
+        h("button", { id: "live-view-close", onclick: closeSnapshot }, "Close")),
+      box));
+    enlarged = new LivePicture(box, `Live picture of ${cam?.name ?? id}`, ENLARGED_FPS, true, "snapshot", slots);
+    enlarged.img.id = "live-view-image";
+    overlay.addEventListener("change", () => enlarged?.setOverlay(overlay.checked));
+    if (cam) {
+      const p = pictureState(cam);
+      enlarged.update(id, p.hasFrames, p.why);
+    }
+    snapshotBox.scrollIntoView({ block: "nearest" });
   };
 
   const statusTimer = window.setInterval(() => void refreshStatuses(), STATUS_PERIOD_MS);
@@ -205,5 +395,7 @@ export const camerasView: View = (root) => {
     stopped = true;
     window.clearInterval(statusTimer);
     closeSnapshot();
+    for (const t of tiles.values()) t.picture.stop();
+    tiles.clear();
   };
 };
