@@ -554,6 +554,35 @@ TEST_F(ServeTest, StopsCleanlyWithAnIdleConnectionOpen) {
   EXPECT_TRUE(idle.WaitClosed());
 }
 
+// SIGTERM with a live MJPEG open: the stream ends at once (no forced stop), after the frames it
+// had, and the server exits 0.
+TEST_F(ServeTest, SigtermEndsAnOpenLiveMjpeg) {
+  StartServer({"--workers", "1"});
+  HttpReply created = Http(port(), "POST", kCameras,
+                           R"({"name":"door","url":"sim://demo?camera=cam1&cameras=1&targets=2"})");
+  ASSERT_EQ(created.status, 201) << created.body;
+  const std::string id = std::to_string(created.Json()["id"].get<long>());
+  bool processed = false;
+  for (int i = 0; i < 600 && !processed; ++i) {
+    HttpReply status = Http(port(), "GET", "/api/v1/cameras/" + id + "/status");
+    processed = status.status == 200 && status.Json()["frames_processed"].get<long>() > 0;
+    if (!processed) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(processed) << server_->Log();
+  HttpConnection viewer(port());
+  ASSERT_TRUE(viewer.SendRaw("GET /api/v1/cameras/" + id +
+                             "/live.mjpeg?fps=10 HTTP/1.1\r\nHost: x\r\n\r\n"));
+  ASSERT_TRUE(server_->WaitForLog("\"streamed\":true"));
+  EXPECT_EQ(server_->Stop(SIGTERM), 0);
+  EXPECT_THAT(server_->Log(), Not(HasSubstr("http_stop_forced")));
+  EXPECT_THAT(server_->Log(), HasSubstr("\"reason\":\"server stopping\""));
+  std::optional<HttpReply> reply = viewer.ReadReply();  // no Content-Length: to the close
+  ASSERT_TRUE(reply);
+  EXPECT_EQ(reply->status, 200);
+  EXPECT_THAT(reply->Header("content-type"), HasSubstr("multipart/x-mixed-replace"));
+  EXPECT_THAT(reply->body, HasSubstr("Content-Type: image/jpeg"));
+}
+
 TEST_F(ServeTest, HealthCommandAsksReadyz) {
   StartServer();
   const std::string base = "http://127.0.0.1:" + std::to_string(port());
