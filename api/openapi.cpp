@@ -275,7 +275,7 @@ constexpr const char* kDocument = R"json(
         "summary": "Stored world tracks, filtered, a page at a time",
         "operationId": "listTracks",
         "tags": ["tracks"],
-        "description": "Tracks by ascending id. Coordinates are metres in the site's world frame (not WGS84). format=geojson gives a FeatureCollection (one LineString per track; a Point for a single point; null geometry when no point is in the window), format=csv one row per point; both carry at most 10000 points per track (properties.truncated says when more exist; GET /api/v1/tracks/{id} reads more). The next page is at next_cursor and in the Link header (rel=next).",
+        "description": "Tracks by ascending id. Coordinates are metres in the site's world frame (not WGS84). format=geojson gives a FeatureCollection (one LineString per track; a Point for a single point; null geometry when no point is in the window), format=csv one row per point, format=mot MOTChallenge rows (TrackMot; needs from); all three carry at most 10000 points per track (properties.truncated says when more exist; GET /api/v1/tracks/{id} reads more). The next page is at next_cursor and in the Link header (rel=next).",
         "parameters": [
           {"name": "from", "in": "query", "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "Tracks that lasted until at least this time"},
           {"name": "to", "in": "query", "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "Tracks that started at or before this time"},
@@ -283,7 +283,8 @@ constexpr const char* kDocument = R"json(
           {"name": "camera", "in": "query", "schema": {"type": "integer", "minimum": 1}, "description": "Tracks this camera saw"},
           {"name": "limit", "in": "query", "schema": {"type": "integer", "minimum": 1, "maximum": 1000, "default": 100}},
           {"name": "cursor", "in": "query", "schema": {"type": "string"}, "description": "next_cursor of the previous page, unchanged"},
-          {"name": "format", "in": "query", "schema": {"$ref": "#/components/schemas/TrackFormat"}}
+          {"name": "format", "in": "query", "schema": {"$ref": "#/components/schemas/TrackFormat"}},
+          {"$ref": "#/components/parameters/MotFps"}
         ],
         "responses": {
           "200": {
@@ -292,7 +293,38 @@ constexpr const char* kDocument = R"json(
             "content": {
               "application/json": {"schema": {"$ref": "#/components/schemas/TrackList"}},
               "application/geo+json": {"schema": {"$ref": "#/components/schemas/TrackFeatureCollection"}},
-              "text/csv": {"schema": {"$ref": "#/components/schemas/TrackCsv"}}
+              "text/csv": {"schema": {"oneOf": [{"$ref": "#/components/schemas/TrackCsv"}, {"$ref": "#/components/schemas/TrackMot"}]}}
+            }
+          },
+          "400": {"$ref": "#/components/responses/BadRequest"}
+        }
+      }
+    },
+    "/api/v1/tracks/points": {
+      "get": {
+        "summary": "Every track's points in a time window, decimated, a page at a time",
+        "operationId": "listTrackPoints",
+        "tags": ["tracks"],
+        "description": "The bulk query: the points of every track of the window [from, to] (both required), by ascending track id and, within a track, ascending time. Tracks are selected as by GET /api/v1/tracks (bbox and camera select tracks; a selected track brings all its points in the window). Decimation: the window is cut into buckets of step_ms starting at from; of each track's points in the window the first of every bucket is kept, and its last point in the window too, so every track keeps its start and end in the window and has at most one point per step_ms besides its last. The default step_ms is (to - from) / 3600, rounded down (1 h: 1 s, 24 h: 24 s, 5 min: 83 ms); for format=mot, one frame (1000 / fps ms, rounded down); step_ms=0 gives every stored point. A page holds at most limit points; a track cut by a page boundary continues as the first track of the next page, with the same id. The next page is at next_cursor (JSON) and in the Link header (rel=next) for every format. Coordinates are metres in the site's world frame (not WGS84).",
+        "parameters": [
+          {"name": "from", "in": "query", "required": true, "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "The window's start: only points at or after it"},
+          {"name": "to", "in": "query", "required": true, "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "The window's end: only points at or before it"},
+          {"name": "bbox", "in": "query", "schema": {"type": "string", "examples": ["-10,-10,25.5,40"]}, "description": "min_x,min_y,max_x,max_y in metres: tracks with some point of the window in the box"},
+          {"name": "camera", "in": "query", "schema": {"type": "integer", "minimum": 1}, "description": "Tracks this camera saw"},
+          {"name": "step_ms", "in": "query", "schema": {"type": "integer", "minimum": 0, "maximum": 31622400000}, "description": "Decimation: at most one point per track per step_ms (plus its last); 0 keeps every point. Default: (to - from) / 3600; for format=mot one frame"},
+          {"name": "limit", "in": "query", "schema": {"type": "integer", "minimum": 1, "maximum": 100000, "default": 20000}, "description": "Points per page at most"},
+          {"name": "cursor", "in": "query", "schema": {"type": "string"}, "description": "next_cursor of the previous page, unchanged (the other parameters must stay the same)"},
+          {"name": "format", "in": "query", "schema": {"type": "string", "enum": ["json", "ndjson", "csv", "mot"], "default": "json"}},
+          {"$ref": "#/components/parameters/MotFps"}
+        ],
+        "responses": {
+          "200": {
+            "description": "A page of points",
+            "headers": {"Link": {"description": "<...&cursor=...>; rel=\"next\" when another page follows", "schema": {"type": "string"}}},
+            "content": {
+              "application/json": {"schema": {"$ref": "#/components/schemas/TrackPointsPage"}},
+              "application/x-ndjson": {"schema": {"type": "string", "description": "One TrackPoints object per line (LF), the page's tracks in order; the next page only in the Link header"}},
+              "text/csv": {"schema": {"oneOf": [{"$ref": "#/components/schemas/TrackCsv"}, {"$ref": "#/components/schemas/TrackMot"}]}}
             }
           },
           "400": {"$ref": "#/components/responses/BadRequest"}
@@ -309,7 +341,8 @@ constexpr const char* kDocument = R"json(
           {"name": "from", "in": "query", "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "Only points at or after this time"},
           {"name": "to", "in": "query", "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "Only points at or before this time"},
           {"name": "max_points", "in": "query", "schema": {"type": "integer", "minimum": 1, "maximum": 100000, "default": 10000}, "description": "The earliest this many points; truncated says when more exist"},
-          {"name": "format", "in": "query", "schema": {"$ref": "#/components/schemas/TrackFormat"}}
+          {"name": "format", "in": "query", "schema": {"$ref": "#/components/schemas/TrackFormat"}},
+          {"$ref": "#/components/parameters/MotFps"}
         ],
         "responses": {
           "200": {
@@ -317,7 +350,7 @@ constexpr const char* kDocument = R"json(
             "content": {
               "application/json": {"schema": {"$ref": "#/components/schemas/TrackDetail"}},
               "application/geo+json": {"schema": {"$ref": "#/components/schemas/TrackFeatureCollection"}},
-              "text/csv": {"schema": {"$ref": "#/components/schemas/TrackCsv"}}
+              "text/csv": {"schema": {"oneOf": [{"$ref": "#/components/schemas/TrackCsv"}, {"$ref": "#/components/schemas/TrackMot"}]}}
             }
           },
           "400": {"$ref": "#/components/responses/BadRequest"},
@@ -329,6 +362,9 @@ constexpr const char* kDocument = R"json(
   "components": {
     "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer", "description": "The server's --api-token"},
       "token": {"type": "apiKey", "in": "query", "name": "token", "description": "The server's --api-token as a query parameter (the stream only)"}},
+    "parameters": {
+      "MotFps": {"name": "fps", "in": "query", "schema": {"type": "number", "exclusiveMinimum": 0, "maximum": 1000, "default": 10}, "description": "format=mot only: frames per second of its frame numbers (10: the default stream rate, so one stored point a frame)"}
+    },
     "schemas": {
       "CameraStatus": {
         "type": "object",
@@ -585,7 +621,37 @@ constexpr const char* kDocument = R"json(
         "type": "string", "description": "Unix milliseconds, or RFC 3339 with a zone (Z or +hh:mm)",
         "examples": ["1797052833120", "2026-12-12T05:20:33.120Z"]
       },
-      "TrackFormat": {"type": "string", "enum": ["json", "geojson", "csv"], "default": "json"},
+      "TrackFormat": {"type": "string", "enum": ["json", "geojson", "csv", "mot"], "default": "json", "description": "mot: MOTChallenge rows (TrackMot); it needs from, where its frames start"},
+      "TrackPoints": {
+        "type": "object", "required": ["id", "start_ms", "end_ms", "last_ms", "point_count", "cameras", "t0_ms", "dt_ms", "x", "y"],
+        "description": "One track's points in a page, as columns: point i is at time t0_ms + dt_ms[i], at (x[i], y[i])",
+        "properties": {
+          "id": {"type": "integer", "minimum": 1},
+          "start_ms": {"type": "integer", "description": "The track's first stored point, Unix ms"},
+          "end_ms": {"type": ["integer", "null"], "description": "When the track ended, Unix ms; null while it is live"},
+          "last_ms": {"type": "integer", "description": "The track's last stored point, Unix ms"},
+          "point_count": {"type": "integer", "description": "Points stored for the track (all of them, before the window and decimation)"},
+          "cameras": {"type": "array", "items": {"type": "integer"}, "description": "Every camera that saw it"},
+          "t0_ms": {"type": "integer", "description": "Unix ms of the first point here"},
+          "dt_ms": {"type": "array", "items": {"type": "integer", "minimum": 0}, "description": "Each point's time after t0_ms, ms, ascending"},
+          "x": {"type": "array", "items": {"type": "number"}, "description": "metres, world frame, to the millimetre"},
+          "y": {"type": "array", "items": {"type": "number"}, "description": "metres, world frame, to the millimetre"}
+        }
+      },
+      "TrackPointsPage": {
+        "type": "object", "required": ["from_ms", "to_ms", "step_ms", "points", "tracks", "next_cursor"],
+        "properties": {
+          "from_ms": {"type": "integer"}, "to_ms": {"type": "integer"},
+          "step_ms": {"type": "integer", "description": "The decimation step used (0: none)"},
+          "points": {"type": "integer", "description": "Points in this page"},
+          "tracks": {"type": "array", "items": {"$ref": "#/components/schemas/TrackPoints"}},
+          "next_cursor": {"type": ["string", "null"], "description": "Pass as cursor for the next page; null on the last"}
+        }
+      },
+      "TrackMot": {
+        "type": "string",
+        "description": "MOTChallenge rows in world coordinates, LF lines, no header: frame,id,bb_left,bb_top,bb_width,bb_height,conf,x,y,z. frame = floor((t_ms - from) * fps / 1000) + 1 (1-based, counted from the query's from at fps frames a second); id = the world track id; bb_left, bb_top, bb_width, bb_height = -1 (no image box: fused world positions); conf = 1; x, y = the world position in metres (site frame); z = 0 (on the ground plane). At most one row per frame and track (its first point in the frame). Example: 1,17,-1,-1,-1,-1,1,3.25,-0.5,0"
+      },
       "TrackSummary": {
         "type": "object", "required": ["id", "start", "end", "last", "cameras", "point_count", "bbox"],
         "properties": {

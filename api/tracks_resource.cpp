@@ -1,5 +1,12 @@
-// /api/v1/tracks and /api/v1/tracks/{id}: stored world tracks and their points, as JSON, GeoJSON
-// or CSV. Query parameters are parsed and checked here; a bad one is a 400 problem naming it.
+// /api/v1/tracks, /api/v1/tracks/{id} and /api/v1/tracks/points: stored world tracks and their
+// points, as JSON, GeoJSON, CSV, NDJSON (the bulk points) or MOTChallenge rows. Query parameters
+// are parsed and checked here; a bad one is a 400 problem naming it.
+//
+// MOTChallenge rows (format=mot) are "frame,id,bb_left,bb_top,bb_width,bb_height,conf,x,y,z" in
+// world coordinates: frame = floor((t_ms - from) * fps / 1000) + 1 (1-based, frames of `fps`
+// per second counted from the query's `from`), id = the world track id, the four box columns -1
+// (no image box: these are fused world positions), conf 1, x and y the world position in metres,
+// z 0 (the position is on the ground plane). A track has at most one row per frame (the first).
 //
 // Coordinates are metres in the site's world frame (x, y on the ground plane), never WGS84
 // longitude/latitude. GeoJSON (RFC 7946) assumes WGS84 and allows another CRS only by prior
@@ -27,8 +34,16 @@ using nlohmann::ordered_json;
 constexpr int kExportPointsPerTrack = 10000;
 constexpr int kDefaultMaxPoints = 10000;
 constexpr int kMaxMaxPoints = 100000;
+// The bulk query's default decimation: about this many buckets across the window.
+constexpr std::int64_t kDefaultBucketsPerWindow = 3600;
+// MOT frames per second by default: the service's default stream rate (points stored per second).
+constexpr double kDefaultMotFps = 10;
+constexpr double kMaxMotFps = 1000;
 
-enum class Format { kJson, kGeoJson, kCsv };
+enum class Format { kJson, kGeoJson, kCsv, kNdjson, kMot };
+// The formats of the list and of one track.
+constexpr std::initializer_list<Format> kTrackFormats = {Format::kJson, Format::kGeoJson,
+                                                         Format::kCsv, Format::kMot};
 
 // The query string as name -> value, percent-decoded. Also keeps the raw pairs for Link headers.
 struct Query {
@@ -187,14 +202,62 @@ std::optional<std::int64_t> ParseTime(std::string_view text) {
 constexpr std::string_view kTimeHelp =
     "must be Unix milliseconds or an RFC 3339 time such as 2026-12-12T05:20:33.120Z";
 
-std::optional<Format> ParseFormat(const Query& query, Response* error) {
+std::string_view FormatName(Format f) {
+  switch (f) {
+    case Format::kJson:
+      return "json";
+    case Format::kGeoJson:
+      return "geojson";
+    case Format::kCsv:
+      return "csv";
+    case Format::kNdjson:
+      return "ndjson";
+    case Format::kMot:
+      return "mot";
+  }
+  return "";
+}
+
+std::optional<Format> ParseFormat(const Query& query, std::initializer_list<Format> allowed,
+                                  Response* error) {
   auto it = query.values.find("format");
-  if (it == query.values.end() || it->second == "json") return Format::kJson;
-  if (it->second == "geojson") return Format::kGeoJson;
-  if (it->second == "csv") return Format::kCsv;
-  *error = BadParameter("format",
-                        "must be json, geojson or csv, not '" + it->second.substr(0, 32) + "'");
+  if (it == query.values.end()) return Format::kJson;
+  std::string names;
+  std::size_t i = 0;
+  for (Format f : allowed) {
+    if (it->second == FormatName(f)) return f;
+    names += (i == 0 ? "" : i + 1 == allowed.size() ? " or " : ", ") + std::string(FormatName(f));
+    ++i;
+  }
+  *error = BadParameter("format", "must be " + names + ", not '" + it->second.substr(0, 32) + "'");
   return std::nullopt;
+}
+
+// fps (format=mot only; a number in (0, 1000]) and the frame origin `from`, which mot needs.
+bool ParseMot(const Query& query, Format format, std::optional<std::int64_t> from, double* fps,
+              Response* error) {
+  auto it = query.values.find("fps");
+  if (format != Format::kMot) {
+    if (it != query.values.end()) {
+      *error = BadParameter("fps", "applies to format=mot only");
+      return false;
+    }
+    return true;
+  }
+  if (!from) {
+    *error = BadParameter("from", "is needed by format=mot: frames are counted from it");
+    return false;
+  }
+  *fps = kDefaultMotFps;
+  if (it != query.values.end()) {
+    std::optional<double> v = ParseDouble(it->second);
+    if (!v || !(*v > 0) || *v > kMaxMotFps) {
+      *error = BadParameter("fps", "must be a number of frames per second above 0, at most 1000");
+      return false;
+    }
+    *fps = *v;
+  }
+  return true;
 }
 
 // from and to, checked alone and together.
@@ -217,9 +280,9 @@ bool ParseWindow(const Query& query, std::optional<std::int64_t>* from,
   return true;
 }
 
-std::optional<TrackQuery> ParseTrackQuery(const Query& query, Response* error) {
-  TrackQuery q;
-  if (!ParseWindow(query, &q.from_ms, &q.to_ms, error)) return std::nullopt;
+// bbox and camera, shared by the list and the bulk points.
+bool ParseTrackFilters(const Query& query, std::optional<std::array<double, 4>>* bbox_out,
+                       std::optional<std::int64_t>* camera_out, Response* error) {
   if (auto it = query.values.find("bbox"); it != query.values.end()) {
     std::array<double, 4> box{};
     std::string_view rest = it->second;
@@ -235,21 +298,28 @@ std::optional<TrackQuery> ParseTrackQuery(const Query& query, Response* error) {
     if (!ok) {
       *error =
           BadParameter("bbox", "must be four finite numbers in metres: min_x,min_y,max_x,max_y");
-      return std::nullopt;
+      return false;
     }
     if (box[0] > box[2] || box[1] > box[3]) {
       *error = BadParameter("bbox", "min_x must not exceed max_x, nor min_y max_y");
-      return std::nullopt;
+      return false;
     }
-    q.bbox = box;
+    *bbox_out = box;
   }
   if (auto it = query.values.find("camera"); it != query.values.end()) {
-    q.camera = ParseInt(it->second);
-    if (!q.camera || *q.camera <= 0) {
+    *camera_out = ParseInt(it->second);
+    if (!*camera_out || **camera_out <= 0) {
       *error = BadParameter("camera", "must be a camera id (a positive integer)");
-      return std::nullopt;
+      return false;
     }
   }
+  return true;
+}
+
+std::optional<TrackQuery> ParseTrackQuery(const Query& query, Response* error) {
+  TrackQuery q;
+  if (!ParseWindow(query, &q.from_ms, &q.to_ms, error)) return std::nullopt;
+  if (!ParseTrackFilters(query, &q.bbox, &q.camera, error)) return std::nullopt;
   if (auto it = query.values.find("limit"); it != query.values.end()) {
     std::optional<std::int64_t> limit = ParseInt(it->second);
     if (!limit || *limit < 1 || *limit > kMaxTrackPageSize) {
@@ -350,7 +420,34 @@ void AppendCsv(const TrackDetail& d, std::string* out) {
   }
 }
 
-Response Answer(Format format, const ordered_json& json, const std::vector<TrackDetail>& details) {
+// Metres to the millimetre: the bulk points' JSON (positions are good to centimetres at best).
+std::string Millimetres(double v) { return Number(std::round(v * 1000) / 1000); }
+
+constexpr std::string_view kMotContentType = "text/csv; charset=utf-8; header=absent";
+
+// MOTChallenge rows of one track's points (see the file comment); a point in the frame of the
+// row before (`*last_frame`) is left out.
+void AppendMot(std::int64_t id, const std::vector<TrackSample>& points, std::int64_t from_ms,
+               double fps, std::optional<std::int64_t>* last_frame, std::string* out) {
+  for (const TrackSample& p : points) {
+    auto frame = static_cast<std::int64_t>(
+                     std::floor(static_cast<double>(p.time_ms - from_ms) * fps / 1000.0)) +
+                 1;
+    if (*last_frame && **last_frame == frame) continue;
+    *last_frame = frame;
+    *out += std::to_string(frame) + "," + std::to_string(id) + ",-1,-1,-1,-1,1," + Number(p.x_m) +
+            "," + Number(p.y_m) + ",0\n";
+  }
+}
+
+// How a list or a track is exported as MOT: the origin and rate of its frames.
+struct MotFrames {
+  std::int64_t from_ms = 0;
+  double fps = kDefaultMotFps;
+};
+
+Response Answer(Format format, const ordered_json& json, const std::vector<TrackDetail>& details,
+                const MotFrames& mot = {}) {
   Response r;
   switch (format) {
     case Format::kJson:
@@ -364,8 +461,171 @@ Response Answer(Format format, const ordered_json& json, const std::vector<Track
       r.body = std::string(kCsvHeader);
       for (const TrackDetail& d : details) AppendCsv(d, &r.body);
       return r;
+    case Format::kMot:
+      r.content_type = std::string(kMotContentType);
+      for (const TrackDetail& d : details) {
+        std::optional<std::int64_t> last_frame;
+        AppendMot(d.track.id, d.points, mot.from_ms, mot.fps, &last_frame, &r.body);
+      }
+      return r;
+    case Format::kNdjson:
+      break;  // (the bulk points only)
   }
   return r;
+}
+
+// The bulk query's parameters (see the points route in AddTrackRoutes).
+struct PointsRequest {
+  PointsQuery query;
+  Format format = Format::kJson;
+  double fps = kDefaultMotFps;
+};
+
+std::optional<PointsRequest> ParsePointsRequest(const Query& query, Response* error) {
+  PointsRequest r;
+  std::optional<Format> format =
+      ParseFormat(query, {Format::kJson, Format::kNdjson, Format::kCsv, Format::kMot}, error);
+  if (!format) return std::nullopt;
+  r.format = *format;
+  std::optional<std::int64_t> from, to;
+  if (!ParseWindow(query, &from, &to, error)) return std::nullopt;
+  for (auto [name, value] : {std::pair{"from", &from}, std::pair{"to", &to}}) {
+    if (!*value) {
+      *error = BadParameter(name, "is required: the window of a bulk query has both ends");
+      return std::nullopt;
+    }
+  }
+  r.query.from_ms = *from;
+  r.query.to_ms = *to;
+  if (!ParseTrackFilters(query, &r.query.bbox, &r.query.camera, error)) return std::nullopt;
+  if (!ParseMot(query, r.format, from, &r.fps, error)) return std::nullopt;
+  // The default step: about kDefaultBucketsPerWindow buckets over the window (1 h: 1 s; 24 h:
+  // 24 s); for MOT, one frame (a row per frame and track).
+  r.query.step_ms = r.format == Format::kMot ? static_cast<std::int64_t>(std::floor(1000.0 / r.fps))
+                                             : (*to - *from) / kDefaultBucketsPerWindow;
+  if (auto it = query.values.find("step_ms"); it != query.values.end()) {
+    std::optional<std::int64_t> step = ParseInt(it->second);
+    if (!step || *step < 0 || *step > 366LL * 86'400'000) {
+      *error = BadParameter("step_ms",
+                            "must be an integer of milliseconds from 0 (every point) to "
+                            "31622400000 (366 days)");
+      return std::nullopt;
+    }
+    r.query.step_ms = *step;
+  }
+  if (auto it = query.values.find("limit"); it != query.values.end()) {
+    std::optional<std::int64_t> limit = ParseInt(it->second);
+    if (!limit || *limit < 1 || *limit > kMaxPointsPageSize) {
+      *error = BadParameter(
+          "limit", "must be an integer of points from 1 to " + std::to_string(kMaxPointsPageSize));
+      return std::nullopt;
+    }
+    r.query.limit = static_cast<int>(*limit);
+  }
+  if (auto it = query.values.find("cursor"); it != query.values.end()) {
+    if (!DecodePointsCursor(it->second)) {
+      *error = BadParameter("cursor",
+                            "is not one this server gave; pass the next_cursor of a "
+                            "previous page unchanged");
+      return std::nullopt;
+    }
+    r.query.cursor = it->second;
+  }
+  return r;
+}
+
+// One track of a points page as JSON: its summary (times in Unix ms) and its points as columns.
+void AppendTrackPointsJson(const TrackPoints& tp, std::string* out) {
+  const TrackSummary& t = tp.track;
+  *out += "{\"id\":" + std::to_string(t.id) + ",\"start_ms\":" + std::to_string(t.start_ms) +
+          ",\"end_ms\":" + (t.end_ms ? std::to_string(*t.end_ms) : std::string("null")) +
+          ",\"last_ms\":" + std::to_string(t.last_ms) +
+          ",\"point_count\":" + std::to_string(t.points) + ",\"cameras\":[";
+  for (std::size_t i = 0; i < t.cameras.size(); ++i) {
+    *out += (i ? "," : "") + std::to_string(t.cameras[i]);
+  }
+  const std::int64_t t0 = tp.points.front().time_ms;
+  *out += "],\"t0_ms\":" + std::to_string(t0) + ",\"dt_ms\":[";
+  for (std::size_t i = 0; i < tp.points.size(); ++i) {
+    *out += (i ? "," : "") + std::to_string(tp.points[i].time_ms - t0);
+  }
+  *out += "],\"x\":[";
+  for (std::size_t i = 0; i < tp.points.size(); ++i) {
+    *out += (i ? "," : "") + Millimetres(tp.points[i].x_m);
+  }
+  *out += "],\"y\":[";
+  for (std::size_t i = 0; i < tp.points.size(); ++i) {
+    *out += (i ? "," : "") + Millimetres(tp.points[i].y_m);
+  }
+  *out += "]}";
+}
+
+Response PointsAnswer(const PointsRequest& request, const PointsPage& page) {
+  Response r;
+  switch (request.format) {
+    case Format::kJson: {
+      r.content_type = "application/json";
+      r.body = "{\"from_ms\":" + std::to_string(request.query.from_ms) +
+               ",\"to_ms\":" + std::to_string(request.query.to_ms) +
+               ",\"step_ms\":" + std::to_string(request.query.step_ms) +
+               ",\"points\":" + std::to_string(page.points) + ",\"tracks\":[";
+      for (std::size_t i = 0; i < page.tracks.size(); ++i) {
+        if (i) r.body += ",";
+        AppendTrackPointsJson(page.tracks[i], &r.body);
+      }
+      r.body += "],\"next_cursor\":" +
+                (page.next_cursor ? "\"" + *page.next_cursor + "\"" : std::string("null")) + "}";
+      return r;
+    }
+    case Format::kNdjson:
+      r.content_type = "application/x-ndjson";
+      for (const TrackPoints& tp : page.tracks) {
+        AppendTrackPointsJson(tp, &r.body);
+        r.body += "\n";
+      }
+      return r;
+    case Format::kCsv:
+      r.content_type = "text/csv; charset=utf-8; header=present";
+      r.body = std::string(kCsvHeader);
+      for (const TrackPoints& tp : page.tracks) {
+        TrackDetail d;
+        d.track.id = tp.track.id;
+        d.points = tp.points;
+        AppendCsv(d, &r.body);
+      }
+      return r;
+    case Format::kMot: {
+      r.content_type = std::string(kMotContentType);
+      // A track cut by the page boundary: its row in the cursor's frame was on the page before.
+      std::optional<PointsCursor> cursor;
+      if (request.query.cursor) cursor = DecodePointsCursor(*request.query.cursor);
+      for (const TrackPoints& tp : page.tracks) {
+        std::optional<std::int64_t> last_frame;
+        if (cursor && cursor->track_id == tp.track.id) {
+          last_frame = static_cast<std::int64_t>(
+                           std::floor(static_cast<double>(cursor->time_ms - request.query.from_ms) *
+                                      request.fps / 1000.0)) +
+                       1;
+        }
+        AppendMot(tp.track.id, tp.points, request.query.from_ms, request.fps, &last_frame, &r.body);
+      }
+      return r;
+    }
+    case Format::kGeoJson:
+      break;
+  }
+  return r;
+}
+
+// The Link header of the next page (RFC 8288): the same query with the next cursor.
+void AddNextLink(const std::string& path, const Query& query, const std::string& next_cursor,
+                 Response* response) {
+  std::string link = path + "?";
+  for (const auto& [name, value] : query.raw) {
+    if (name != "cursor") link += name + "=" + value + "&";
+  }
+  link += "cursor=" + next_cursor;
+  response->headers.emplace_back("Link", "<" + link + ">; rel=\"next\"");
 }
 
 std::optional<std::int64_t> ParseId(std::string_view text) {
@@ -381,15 +641,36 @@ void AddTrackRoutes(Router* router, const ApiServices& services) {
   if (tracks == nullptr) return;
   const std::string collection = std::string(kApiPrefix) + "/tracks";
 
-  router->Add("GET", collection, [tracks, collection](const Request& request, const PathParams&) {
+  // Before /tracks/{id}, which would take "points" for an id (routes match in order).
+  const std::string points_path = collection + "/points";
+  router->Add("GET", points_path, [tracks, points_path](const Request& request, const PathParams&) {
     Response error;
     std::optional<Query> query = ParseQuery(
-        request.target, {"from", "to", "bbox", "camera", "limit", "cursor", "format"}, &error);
+        request.target,
+        {"from", "to", "bbox", "camera", "step_ms", "limit", "cursor", "format", "fps"}, &error);
     if (!query) return error;
-    std::optional<Format> format = ParseFormat(*query, &error);
+    std::optional<PointsRequest> points_request = ParsePointsRequest(*query, &error);
+    if (!points_request) return error;
+    engine::Result<PointsPage> page = tracks->Points(points_request->query);
+    if (!page.ok()) return ProblemFromStatus(page.status());
+    Response response = PointsAnswer(*points_request, *page);
+    if (page->next_cursor) AddNextLink(points_path, *query, *page->next_cursor, &response);
+    return response;
+  });
+
+  router->Add("GET", collection, [tracks, collection](const Request& request, const PathParams&) {
+    Response error;
+    std::optional<Query> query =
+        ParseQuery(request.target,
+                   {"from", "to", "bbox", "camera", "limit", "cursor", "format", "fps"}, &error);
+    if (!query) return error;
+    std::optional<Format> format = ParseFormat(*query, kTrackFormats, &error);
     if (!format) return error;
     std::optional<TrackQuery> track_query = ParseTrackQuery(*query, &error);
     if (!track_query) return error;
+    MotFrames mot;
+    if (!ParseMot(*query, *format, track_query->from_ms, &mot.fps, &error)) return error;
+    mot.from_ms = track_query->from_ms.value_or(0);
     engine::Result<TrackPage> page = tracks->List(*track_query);
     if (!page.ok()) return ProblemFromStatus(page.status());
 
@@ -412,16 +693,8 @@ void AddTrackRoutes(Router* router, const ApiServices& services) {
         }
       }
     }
-    Response response = Answer(*format, body, details);
-    if (page->next_cursor) {
-      // The same query with the next cursor (RFC 8288).
-      std::string link = collection + "?";
-      for (const auto& [name, value] : query->raw) {
-        if (name != "cursor") link += name + "=" + value + "&";
-      }
-      link += "cursor=" + *page->next_cursor;
-      response.headers.emplace_back("Link", "<" + link + ">; rel=\"next\"");
-    }
+    Response response = Answer(*format, body, details, mot);
+    if (page->next_cursor) AddNextLink(collection, *query, *page->next_cursor, &response);
     return response;
   });
 
@@ -434,12 +707,15 @@ void AddTrackRoutes(Router* router, const ApiServices& services) {
         }
         Response error;
         std::optional<Query> query =
-            ParseQuery(request.target, {"from", "to", "max_points", "format"}, &error);
+            ParseQuery(request.target, {"from", "to", "max_points", "format", "fps"}, &error);
         if (!query) return error;
-        std::optional<Format> format = ParseFormat(*query, &error);
+        std::optional<Format> format = ParseFormat(*query, kTrackFormats, &error);
         if (!format) return error;
         std::optional<std::int64_t> from, to;
         if (!ParseWindow(*query, &from, &to, &error)) return error;
+        MotFrames mot;
+        if (!ParseMot(*query, *format, from, &mot.fps, &error)) return error;
+        mot.from_ms = from.value_or(0);
         int max_points = kDefaultMaxPoints;
         if (auto it = query->values.find("max_points"); it != query->values.end()) {
           std::optional<std::int64_t> n = ParseInt(it->second);
@@ -459,7 +735,7 @@ void AddTrackRoutes(Router* router, const ApiServices& services) {
           body["points"] = std::move(points);
           body["truncated"] = detail->truncated;
         }
-        return Answer(*format, body, {*detail});
+        return Answer(*format, body, {*detail}, mot);
       });
 }
 

@@ -32,6 +32,11 @@ target_link_libraries(sim_accuracy PRIVATE campos::engine opencv_imgcodecs campo
 add_executable(store_bench store_bench.cpp)
 target_link_libraries(store_bench PRIVATE campos::server campos_warnings)
 
+# The history benchmark's database: tracks at the demo's density through the track writer
+# (scripts/bench-history, bench/history_bench.mjs).
+add_executable(history_fill history_fill.cpp)
+target_link_libraries(history_fill PRIVATE campos::server campos_warnings)
+
 # The programs that drive the real `campos` binary use the tests' process, HTTP, WebSocket and
 # RTSP helpers (tests/CMakeLists.txt: campos_test_support), so they need CAMPOS_BUILD_TESTS.
 if(TARGET campos_test_support)
@@ -56,7 +61,8 @@ if(TARGET campos_test_support)
 endif()
 
 add_dependencies(benchmarks
-  detect_accuracy detect_speed track_speed calib_wildtrack calib_vanishing wildtrack_export sim_render sim_accuracy store_bench)
+  detect_accuracy detect_speed track_speed calib_wildtrack calib_vanishing wildtrack_export sim_render sim_accuracy store_bench
+  history_fill)
 if(TARGET campos_test_support)
   add_dependencies(benchmarks service_bench fault_rtsp fault_kill)
 endif()

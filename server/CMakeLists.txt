@@ -9,6 +9,7 @@ campos_embed_migrations(
     0002_calibrations.sql
     0003_tracks.sql
     0004_camera_options.sql
+    0005_tracks_by_end.sql
 )
 
 include(${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake)

@@ -19,6 +19,7 @@ class SqliteTrackStore final : public api::TrackRepository {
   engine::Result<api::TrackPage> List(const api::TrackQuery& query) override;
   engine::Result<api::TrackDetail> Get(std::int64_t id, std::optional<std::int64_t> from_ms,
                                        std::optional<std::int64_t> to_ms, int max_points) override;
+  engine::Result<api::PointsPage> Points(const api::PointsQuery& query) override;
 
  private:
   Database* db_;

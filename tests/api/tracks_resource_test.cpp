@@ -290,8 +290,175 @@ TEST_F(TracksResourceTest, BadParametersAreNamed) {
   ExpectBadParameter(Get("/api/v1/tracks?limit=1&limit=2"), "limit");
   ExpectBadParameter(Get("/api/v1/tracks?camera=%zz"), "camera");
   ExpectBadParameter(Get("/api/v1/tracks/1?max_points=0"), "max_points");
-  ExpectBadParameter(Get("/api/v1/tracks/1?camera=1"), "camera");  // not a filter of one track
-  ExpectBadParameter(Get("/api/v1/tracks/1?format=mot"), "format");
+  ExpectBadParameter(Get("/api/v1/tracks/1?camera=1"), "camera");       // not a filter of one track
+  ExpectBadParameter(Get("/api/v1/tracks/1?format=ndjson"), "format");  // the bulk points only
+  ExpectBadParameter(Get("/api/v1/tracks/1?format=mot"), "from");       // MOT counts frames from it
+  ExpectBadParameter(Get("/api/v1/tracks?format=csv&fps=10"), "fps");
+}
+
+// The bulk points: /api/v1/tracks/points?from&to...
+std::string Window(std::int64_t from, std::int64_t to) {
+  return "from=" + std::to_string(from) + "&to=" + std::to_string(to);
+}
+
+std::string LinkNext(const Response& r) {
+  for (const auto& [name, value] : r.headers) {
+    if (name == "Link") return value.substr(1, value.find('>') - 1);
+  }
+  return "";
+}
+
+TEST_F(TracksResourceTest, PointsOfAWindowAsColumns) {
+  Response r = Get("/api/v1/tracks/points?" + Window(kT0, kT0 + 3600'000));
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.content_type, "application/json");
+  nlohmann::json body = Json(r);
+  EXPECT_EQ(body["from_ms"], kT0);
+  EXPECT_EQ(body["to_ms"], kT0 + 3600'000);
+  EXPECT_EQ(body["step_ms"], 1000);  // the default: the window over 3600 buckets
+  EXPECT_TRUE(body["next_cursor"].is_null());
+  ASSERT_EQ(body["tracks"].size(), 3u);
+  // Track 1's three points are 100 ms apart: the first and, as its last, the third.
+  EXPECT_EQ(body["points"], 2 + 1 + 2);
+  const nlohmann::json& one = body["tracks"][0];
+  EXPECT_EQ(one["id"], 1);
+  EXPECT_EQ(one["start_ms"], kT0);
+  EXPECT_EQ(one["end_ms"], kT0 + 300);
+  EXPECT_EQ(one["last_ms"], kT0 + 200);
+  EXPECT_EQ(one["point_count"], 3);
+  EXPECT_EQ(one["cameras"], nlohmann::json({1, 3}));
+  EXPECT_EQ(one["t0_ms"], kT0);
+  EXPECT_EQ(one["dt_ms"], nlohmann::json({0, 200}));
+  EXPECT_EQ(one["x"], nlohmann::json({0.5, 2.5}));
+  EXPECT_EQ(one["y"], nlohmann::json({1.25, 1.0}));
+  EXPECT_TRUE(body["tracks"][1]["end_ms"].is_null());
+
+  // step_ms=0: every point. Positions are given to the millimetre.
+  repo_.Add(4, {Sample(kT0 + 10, 1.23456, -7.0004, {1}, std::nullopt)});
+  nlohmann::json all = Json(Get("/api/v1/tracks/points?step_ms=0&" + Window(kT0, kT0 + 10000)));
+  EXPECT_EQ(all["step_ms"], 0);
+  EXPECT_EQ(all["points"], 3 + 1 + 2 + 1);
+  EXPECT_EQ(all["tracks"][0]["dt_ms"], nlohmann::json({0, 100, 200}));
+  EXPECT_EQ(all["tracks"][3]["x"], nlohmann::json({1.235}));
+  EXPECT_EQ(all["tracks"][3]["y"], nlohmann::json({-7}));
+
+  // The filters of the list.
+  nlohmann::json far =
+      Json(Get("/api/v1/tracks/points?camera=2&bbox=99,199,102,202&" + Window(kT0, kT0 + 10000)));
+  ASSERT_EQ(far["tracks"].size(), 1u);
+  EXPECT_EQ(far["tracks"][0]["id"], 3);
+}
+
+TEST_F(TracksResourceTest, PointsPagesFollowTheLink) {
+  std::string target = "/api/v1/tracks/points?step_ms=0&limit=2&" + Window(kT0, kT0 + 10000);
+  std::vector<std::pair<std::int64_t, std::int64_t>> seen;
+  int pages = 0;
+  while (!target.empty() && pages < 10) {
+    Response r = Get(target);
+    ASSERT_EQ(r.status, 200) << r.body;
+    nlohmann::json body = Json(r);
+    EXPECT_LE(body["points"].get<int>(), 2);
+    for (const auto& t : body["tracks"]) {
+      for (const auto& dt : t["dt_ms"]) {
+        seen.emplace_back(t["id"].get<std::int64_t>(),
+                          t["t0_ms"].get<std::int64_t>() + dt.get<std::int64_t>());
+      }
+    }
+    target = LinkNext(r);
+    EXPECT_EQ(target.empty(), body["next_cursor"].is_null());
+    if (!target.empty()) {
+      EXPECT_THAT(target, HasSubstr("cursor=" + body["next_cursor"].get<std::string>()));
+    }
+    ++pages;
+  }
+  EXPECT_EQ(pages, 3);  // 6 points, 2 a page
+  using P = std::pair<std::int64_t, std::int64_t>;
+  EXPECT_THAT(seen, ElementsAre(P{1, kT0}, P{1, kT0 + 100}, P{1, kT0 + 200}, P{2, kT0 + 1000},
+                                P{3, kT0 + 5000}, P{3, kT0 + 6000}));
+}
+
+TEST_F(TracksResourceTest, PointsAsNdjsonAndCsv) {
+  Response nd = Get("/api/v1/tracks/points?format=ndjson&step_ms=0&" + Window(kT0, kT0 + 10000));
+  ASSERT_EQ(nd.status, 200) << nd.body;
+  EXPECT_EQ(nd.content_type, "application/x-ndjson");
+  std::istringstream lines(nd.body);
+  std::vector<std::int64_t> ids;
+  for (std::string line; std::getline(lines, line);) {
+    nlohmann::json t = nlohmann::json::parse(line);
+    ids.push_back(t["id"]);
+    EXPECT_EQ(t["x"].size(), t["dt_ms"].size());
+  }
+  EXPECT_THAT(ids, ElementsAre(1, 2, 3));
+
+  Response csv =
+      Get("/api/v1/tracks/points?format=csv&step_ms=0&camera=2&" + Window(kT0, kT0 + 10000));
+  ASSERT_EQ(csv.status, 200) << csv.body;
+  EXPECT_THAT(csv.content_type, HasSubstr("text/csv"));
+  EXPECT_EQ(csv.body,
+            "track_id,t_ms,x,y,cov_xx,cov_xy,cov_yy,height,cameras\r\n"
+            "2," +
+                std::to_string(kT0 + 1000) +
+                ",-4,-4,0.25,0.0625,0.3333333333333333,,2\r\n"
+                "3," +
+                std::to_string(kT0 + 5000) +
+                ",100,200,0.25,0.0625,0.3333333333333333,1.6,2\r\n"
+                "3," +
+                std::to_string(kT0 + 6000) + ",101,201,0.25,0.0625,0.3333333333333333,1.6,2\r\n");
+}
+
+TEST_F(TracksResourceTest, MotRowsInWorldCoordinates) {
+  // 10 frames a second from `from`: kT0 is frame 1, kT0 + 100 frame 2.
+  Response r = Get("/api/v1/tracks/points?format=mot&camera=3&" + Window(kT0, kT0 + 10000));
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.content_type, "text/csv; charset=utf-8; header=absent");
+  EXPECT_EQ(r.body,
+            "1,1,-1,-1,-1,-1,1,0.5,1.25,0\n"
+            "2,1,-1,-1,-1,-1,1,1.5,1.25,0\n"
+            "3,1,-1,-1,-1,-1,1,2.5,1,0\n");
+  // 5 frames a second from kT0 - 1000: track 1's points fall in frames 6, 6 and 7 (one row per
+  // frame and track: the first).
+  Response slow = Get("/api/v1/tracks/points?format=mot&fps=5&step_ms=0&camera=3&" +
+                      Window(kT0 - 1000, kT0 + 10000));
+  ASSERT_EQ(slow.status, 200) << slow.body;
+  EXPECT_EQ(slow.body,
+            "6,1,-1,-1,-1,-1,1,0.5,1.25,0\n"
+            "7,1,-1,-1,-1,-1,1,2.5,1,0\n");
+  // The list and one track export MOT too.
+  Response list = Get("/api/v1/tracks?format=mot&camera=2&from=" + std::to_string(kT0));
+  ASSERT_EQ(list.status, 200) << list.body;
+  EXPECT_EQ(list.body,
+            "11,2,-1,-1,-1,-1,1,-4,-4,0\n"
+            "51,3,-1,-1,-1,-1,1,100,200,0\n"
+            "61,3,-1,-1,-1,-1,1,101,201,0\n");
+  Response one = Get("/api/v1/tracks/3?format=mot&fps=1&from=" + std::to_string(kT0));
+  ASSERT_EQ(one.status, 200) << one.body;
+  EXPECT_EQ(one.body, "6,3,-1,-1,-1,-1,1,100,200,0\n7,3,-1,-1,-1,-1,1,101,201,0\n");
+}
+
+TEST_F(TracksResourceTest, PointsRefuseBadParametersByName) {
+  const std::string w = Window(kT0, kT0 + 1000);
+  const std::string p = "/api/v1/tracks/points?";
+  ExpectBadParameter(Get(p + "to=" + std::to_string(kT0)), "from");
+  ExpectBadParameter(Get(p + "from=" + std::to_string(kT0)), "to");
+  ExpectBadParameter(Get(p + "from=yesterday&to=1"), "from");
+  ExpectBadParameter(Get(p + Window(kT0 + 1, kT0)), "from");
+  for (std::string step : {"-1", "1.5", "x", "99999999999999"}) {
+    ExpectBadParameter(Get(p + w + "&step_ms=" + step), "step_ms");
+  }
+  for (std::string limit : {"0", "100001", "ten"}) {
+    ExpectBadParameter(Get(p + w + "&limit=" + limit), "limit");
+  }
+  ExpectBadParameter(Get(p + w + "&cursor=t1"), "cursor");  // a list cursor, not a points one
+  ExpectBadParameter(Get(p + w + "&cursor=p1"), "cursor");
+  ExpectBadParameter(Get(p + w + "&format=geojson"), "format");
+  ExpectBadParameter(Get(p + w + "&fps=10"), "fps");  // json has no frames
+  for (std::string fps : {"0", "-5", "1001", "nan"}) {
+    ExpectBadParameter(Get(p + w + "&format=mot&fps=" + fps), "fps");
+  }
+  ExpectBadParameter(Get(p + w + "&bbox=1,2,3"), "bbox");
+  ExpectBadParameter(Get(p + w + "&camera=0"), "camera");
+  ExpectBadParameter(Get(p + w + "&max_points=5"), "max_points");
+  ExpectBadParameter(Get(p + w + "&step_ms=1&step_ms=2"), "step_ms");
 }
 
 TEST_F(TracksResourceTest, UnknownTrackIsNotFound) {
@@ -312,6 +479,7 @@ TEST_F(TracksResourceTest, RoutesAreInTheOpenApiDocument) {
   }
   EXPECT_TRUE(doc["paths"].contains("/api/v1/tracks"));
   EXPECT_TRUE(doc["paths"].contains("/api/v1/tracks/{id}"));
+  EXPECT_TRUE(doc["paths"].contains("/api/v1/tracks/points"));
 }
 
 }  // namespace

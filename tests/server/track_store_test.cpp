@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <functional>
+#include <set>
 
 #include "server/migrations.hpp"
 #include "server/track_writer.hpp"
@@ -291,6 +292,157 @@ TEST_P(TrackRepositoryContract, UnknownTrackIsNotFound) {
   ASSERT_FALSE(missing.ok());
   EXPECT_EQ(missing.status().code(), engine::StatusCode::kNotFound);
   EXPECT_EQ(missing.status().message(), "no track with id 99");
+}
+
+// A points query built field by field.
+api::PointsQuery PQ(std::int64_t from, std::int64_t to, std::int64_t step, int limit = 1000) {
+  api::PointsQuery q;
+  q.from_ms = from;
+  q.to_ms = to;
+  q.step_ms = step;
+  q.limit = limit;
+  return q;
+}
+
+// (track id, time) of every point of every page, following the cursors; the pages' sizes too.
+struct Walk {
+  std::vector<std::pair<std::int64_t, std::int64_t>> points;
+  std::vector<std::int64_t> page_sizes;
+};
+Walk WalkPages(api::TrackRepository& repo, api::PointsQuery query) {
+  Walk walk;
+  for (int guard = 0; guard < 10000; ++guard) {
+    auto page = repo.Points(query);
+    EXPECT_TRUE(page.ok()) << page.status().message();
+    if (!page.ok()) break;
+    std::int64_t n = 0;
+    for (const api::TrackPoints& tp : page->tracks) {
+      EXPECT_FALSE(tp.points.empty());
+      for (const api::TrackSample& p : tp.points) walk.points.emplace_back(tp.track.id, p.time_ms);
+      n += static_cast<std::int64_t>(tp.points.size());
+    }
+    EXPECT_EQ(n, page->points);
+    walk.page_sizes.push_back(n);
+    if (!page->next_cursor) break;
+    EXPECT_EQ(n, query.limit) << "a page before the last is full";
+    query.cursor = page->next_cursor;
+  }
+  return walk;
+}
+
+using Points = std::vector<std::pair<std::int64_t, std::int64_t>>;
+
+TEST_P(TrackRepositoryContract, PointsOfEveryTrackInTheWindow) {
+  auto page = repo().Points(PQ(0, 30000, 0));
+  ASSERT_TRUE(page.ok()) << page.status().message();
+  EXPECT_FALSE(page->next_cursor.has_value());
+  ASSERT_EQ(page->tracks.size(), 3u);
+  EXPECT_EQ(page->points, 14);
+  EXPECT_EQ(page->tracks[0].track.id, 1);
+  EXPECT_EQ(page->tracks[0].track.end_ms, std::optional<std::int64_t>(5500));
+  EXPECT_THAT(page->tracks[1].track.cameras, ElementsAre(2, 3));
+  const api::TrackSample& p = page->tracks[1].points[2];
+  EXPECT_EQ(p.time_ms, 5000);
+  EXPECT_DOUBLE_EQ(p.x_m, 10);
+  EXPECT_DOUBLE_EQ(p.y_m, 12);
+  EXPECT_DOUBLE_EQ(p.cov_yy, 0.09);
+  EXPECT_THAT(p.cameras, ElementsAre(2));
+
+  // The window cuts the tracks' points; a track with no point in it is left out.
+  EXPECT_EQ(WalkPages(repo(), PQ(4000, 6000, 0)).points,
+            (Points{{1, 4000}, {1, 5000}, {2, 4000}, {2, 5000}, {2, 6000}}));
+  EXPECT_EQ(WalkPages(repo(), PQ(5400, 5600, 0)).points, Points{});
+}
+
+TEST_P(TrackRepositoryContract, PointsKeepTheFirstOfEachBucketAndTheLast) {
+  // Buckets of 2500 ms from 0. Track 1 (1000..5000): buckets 0,0,1,1,2 -> 1000, 3000, 5000.
+  // Track 2 (3000..9000): 1,1,2,2,2,3,3 -> 3000, 5000, 8000, and 9000, its last.
+  // Track 3 (20000, 21000): one bucket -> both, the second as its last.
+  EXPECT_EQ(WalkPages(repo(), PQ(0, 30000, 2500)).points, (Points{{1, 1000},
+                                                                  {1, 3000},
+                                                                  {1, 5000},
+                                                                  {2, 3000},
+                                                                  {2, 5000},
+                                                                  {2, 8000},
+                                                                  {2, 9000},
+                                                                  {3, 20000},
+                                                                  {3, 21000}}));
+  // A step longer than the window: each track's first and last point in it.
+  EXPECT_EQ(WalkPages(repo(), PQ(2000, 8000, 1'000'000)).points,
+            (Points{{1, 2000}, {1, 5000}, {2, 3000}, {2, 8000}}));
+}
+
+TEST_P(TrackRepositoryContract, PointsFiltersSelectTracksAsTheListDoes) {
+  // The box selects track 2 and brings all its points in the window, y = 16 too.
+  api::PointsQuery boxed = PQ(0, 30000, 0);
+  boxed.bbox = std::array<double, 4>{9, 9, 11, 11};
+  Walk box = WalkPages(repo(), boxed);
+  ASSERT_EQ(box.points.size(), 7u);
+  EXPECT_EQ(box.points.front(), std::make_pair(std::int64_t{2}, std::int64_t{3000}));
+  api::PointsQuery camera = PQ(0, 30000, 0);
+  camera.camera = 1;
+  Walk by_camera = WalkPages(repo(), camera);
+  std::set<std::int64_t> ids;
+  for (const auto& [id, t] : by_camera.points) ids.insert(id);
+  EXPECT_THAT(ids, ElementsAre(1, 3));
+}
+
+TEST_P(TrackRepositoryContract, PointsPagesJoinToTheWholeAnswer) {
+  for (std::int64_t step : {0, 1, 2500, 3000, 1'000'000}) {
+    Points whole = WalkPages(repo(), PQ(1500, 25000, step, 1000)).points;
+    ASSERT_FALSE(whole.empty());
+    for (int limit = 1; limit <= 15; ++limit) {
+      Walk paged = WalkPages(repo(), PQ(1500, 25000, step, limit));
+      EXPECT_EQ(paged.points, whole) << "step " << step << " limit " << limit;
+    }
+  }
+}
+
+TEST_P(TrackRepositoryContract, PointsRefuseInvalidQueries) {
+  EXPECT_EQ(repo().Points(PQ(0, 10, 0, 0)).status().code(), engine::StatusCode::kInvalidArgument);
+  EXPECT_EQ(repo().Points(PQ(0, 10, 0, api::kMaxPointsPageSize + 1)).status().code(),
+            engine::StatusCode::kInvalidArgument);
+  EXPECT_EQ(repo().Points(PQ(0, 10, -1)).status().code(), engine::StatusCode::kInvalidArgument);
+  EXPECT_EQ(repo().Points(PQ(10, 5, 0)).status().code(), engine::StatusCode::kInvalidArgument);
+  api::PointsQuery cursor = PQ(0, 10, 0);
+  cursor.cursor = "t1";
+  EXPECT_EQ(repo().Points(cursor).status().code(), engine::StatusCode::kInvalidArgument);
+}
+
+// A dense track (100 Hz for 20 s, with a gap), where the SQLite store seeks bucket by bucket,
+// against the in-memory store's plain reading, over many steps, windows and page sizes.
+TEST(TrackPointsTest, SqliteSeeksGiveWhatTheReferenceReads) {
+  MemoryTrackStoreFixture memory;
+  SqliteTrackStoreFixture sqlite;
+  std::vector<api::TrackSample> dense, sparse;
+  for (std::int64_t t = 100'000; t < 120'000; t += 10) {
+    if (t >= 105'000 && t < 107'500) continue;  // unseen for 2.5 s
+    dense.push_back(Sample(t, 0.001 * static_cast<double>(t % 7000), 1, {1}));
+  }
+  for (std::int64_t t = 99'000; t < 125'000; t += 1000) sparse.push_back(Sample(t, 5, 5, {2}));
+  for (TrackStoreFixture* f :
+       {static_cast<TrackStoreFixture*>(&memory), static_cast<TrackStoreFixture*>(&sqlite)}) {
+    f->Add(7, dense, 120'500);
+    f->Add(8, sparse, std::nullopt);
+  }
+  for (std::int64_t step : {0, 7, 100, 333, 1000, 2500, 60'000}) {
+    for (auto [from, to] : {std::pair<std::int64_t, std::int64_t>{0, 200'000},
+                            {100'005, 119'995},
+                            {104'999, 107'501}}) {
+      for (int limit : {1, 3, 50, 100000}) {
+        if (step == 0 && limit < 50) continue;  // (thousands of pages: slow, adds nothing)
+        Walk want = WalkPages(*memory.repo(), PQ(from, to, step, limit));
+        Walk got = WalkPages(*sqlite.repo(), PQ(from, to, step, limit));
+        EXPECT_EQ(got.points, want.points)
+            << "step " << step << " window " << from << ".." << to << " limit " << limit;
+      }
+    }
+  }
+  // 100 Hz with 1 s steps: one point a second plus the last, not the 1750 stored.
+  Walk second = WalkPages(*sqlite.repo(), PQ(100'000, 120'000, 1000, 100000));
+  std::size_t dense_points = 0;
+  for (const auto& [id, t] : second.points) dense_points += id == 7 ? 1 : 0;
+  EXPECT_EQ(dense_points, 20u - 2u + 1u);  // 20 buckets, 2 in the gap (105, 106 s), and the last
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -47,31 +47,52 @@ class MemoryTrackRepository final : public api::TrackRepository {
     std::string error;
     if (!query.IsValid(&error)) return engine::InvalidArgument(error);
     std::int64_t after = query.cursor ? *api::DecodeTrackCursor(*query.cursor) : 0;
-    std::int64_t from = query.from_ms.value_or(std::numeric_limits<std::int64_t>::min());
-    std::int64_t to = query.to_ms.value_or(std::numeric_limits<std::int64_t>::max());
     std::lock_guard lock(mutex_);
     api::TrackPage page;
     for (auto it = tracks_.upper_bound(after); it != tracks_.end(); ++it) {
-      const api::TrackSummary& t = it->second.summary;
-      std::int64_t span_end = std::max(t.end_ms.value_or(t.last_ms), t.last_ms);
-      if (span_end < from || t.start_ms > to) continue;
-      if (query.camera && !std::binary_search(t.cameras.begin(), t.cameras.end(), *query.camera)) {
-        continue;
-      }
-      if (query.bbox) {
-        const auto& b = *query.bbox;
-        bool inside = std::any_of(it->second.points.begin(), it->second.points.end(),
-                                  [&](const api::TrackSample& p) {
-                                    return p.time_ms >= from && p.time_ms <= to && p.x_m >= b[0] &&
-                                           p.x_m <= b[2] && p.y_m >= b[1] && p.y_m <= b[3];
-                                  });
-        if (!inside) continue;
-      }
+      if (!Selected(it->second, query.from_ms, query.to_ms, query.bbox, query.camera)) continue;
       if (page.tracks.size() == static_cast<std::size_t>(query.limit)) {
         page.next_cursor = api::EncodeTrackCursor(page.tracks.back().id);
         break;
       }
-      page.tracks.push_back(t);
+      page.tracks.push_back(it->second.summary);
+    }
+    return page;
+  }
+
+  // The rule of api::PointsQuery written plainly: every point of the window, then the first of
+  // each bucket and the last; the SQLite store's seeks must give the same.
+  engine::Result<api::PointsPage> Points(const api::PointsQuery& query) override {
+    std::string error;
+    if (!query.IsValid(&error)) return engine::InvalidArgument(error);
+    std::optional<api::PointsCursor> cursor;
+    if (query.cursor) cursor = api::DecodePointsCursor(*query.cursor);
+    std::lock_guard lock(mutex_);
+    api::PointsPage page;
+    for (auto it = tracks_.lower_bound(cursor ? cursor->track_id : 0); it != tracks_.end(); ++it) {
+      if (!Selected(it->second, query.from_ms, query.to_ms, query.bbox, query.camera)) continue;
+      std::vector<const api::TrackSample*> window;
+      for (const api::TrackSample& p : it->second.points) {
+        if (p.time_ms >= query.from_ms && p.time_ms <= query.to_ms) window.push_back(&p);
+      }
+      for (std::size_t i = 0; i < window.size(); ++i) {
+        const api::TrackSample& p = *window[i];
+        bool keep = query.step_ms == 0 || i == 0 || i + 1 == window.size() ||
+                    api::DecimationBucket(p.time_ms, query.from_ms, query.step_ms) !=
+                        api::DecimationBucket(window[i - 1]->time_ms, query.from_ms, query.step_ms);
+        if (!keep) continue;
+        if (cursor && it->first == cursor->track_id && p.time_ms <= cursor->time_ms) continue;
+        if (page.points == query.limit) {
+          const api::TrackPoints& last = page.tracks.back();
+          page.next_cursor = api::EncodePointsCursor({last.track.id, last.points.back().time_ms});
+          return page;
+        }
+        if (page.tracks.empty() || page.tracks.back().track.id != it->first) {
+          page.tracks.push_back({it->second.summary, {}});
+        }
+        page.tracks.back().points.push_back(p);
+        ++page.points;
+      }
     }
     return page;
   }
@@ -101,6 +122,27 @@ class MemoryTrackRepository final : public api::TrackRepository {
     api::TrackSummary summary;
     std::vector<api::TrackSample> points;
   };
+
+  // The filters of api::TrackQuery on one track.
+  static bool Selected(const Stored& s, std::optional<std::int64_t> from_ms,
+                       std::optional<std::int64_t> to_ms,
+                       const std::optional<std::array<double, 4>>& bbox,
+                       std::optional<std::int64_t> camera) {
+    std::int64_t from = from_ms.value_or(std::numeric_limits<std::int64_t>::min());
+    std::int64_t to = to_ms.value_or(std::numeric_limits<std::int64_t>::max());
+    const api::TrackSummary& t = s.summary;
+    std::int64_t span_end = std::max(t.end_ms.value_or(t.last_ms), t.last_ms);
+    if (span_end < from || t.start_ms > to) return false;
+    if (camera && !std::binary_search(t.cameras.begin(), t.cameras.end(), *camera)) return false;
+    if (bbox) {
+      const auto& b = *bbox;
+      return std::any_of(s.points.begin(), s.points.end(), [&](const api::TrackSample& p) {
+        return p.time_ms >= from && p.time_ms <= to && p.x_m >= b[0] && p.x_m <= b[2] &&
+               p.y_m >= b[1] && p.y_m <= b[3];
+      });
+    }
+    return true;
+  }
   std::mutex mutex_;
   std::map<std::int64_t, Stored> tracks_;
 };
