@@ -1,52 +1,87 @@
-// The history view: the stored tracks of a time window, read from /api/v1/tracks. Every track is
-// drawn on the map as a faint line in its colour; a replay slider (with play at 1x, 4x or 16x)
-// shows the targets alive at its time as dots with their id and the last 10 s of trail; the side
-// lists the tracks (click one to highlight it and fit the map to it) and exports the window as
-// GeoJSON or CSV. Route: #/history or #/history/<from ms>/<to ms> (the latter loads at once).
+// The history view: every stored track of a time window, read with the bulk query
+// GET /api/v1/tracks/points (pages of points, decimated by the server for long windows), drawn
+// as each page arrives. Every track is a faint line in its colour (lines of one colour are drawn
+// as one canvas path, so a day of tracks stays fast); a heatmap layer shows where targets spent
+// their time; a replay slider (with play at 1x, 4x or 16x) shows the targets alive at its time as
+// dots with their id and the last 10 s of trail; the side lists the tracks (click one, or a line
+// on the map, to highlight it) and exports the window as GeoJSON, CSV or MOTChallenge rows.
+// Route: #/history or #/history/<from ms>/<to ms> (the latter loads at once).
 import L from "leaflet";
-import { api, ApiError } from "../api";
+import { api } from "../api";
 import { cameraCache } from "../cameras_cache";
 import { loadSite } from "../site";
-import type { TrackDetail, TrackList, TrackSummary } from "../types";
 import { append, clear, errorText, h, idColour, notify } from "../ui";
 import { WorldMap } from "../worldmap";
 import type { View } from "./view";
 
-const PAGE_LIMIT = 1000;       // tracks per list page (the server's maximum)
-const MAX_TRACKS = 5000;       // a load (and an export) stops after this many tracks
-const MAX_POINTS = 20000;      // points read per track
-const IN_FLIGHT = 6;           // track requests at once
-const EXPORT_POINTS = 10000;   // the server's points per track in an export
+const PAGE_POINTS = 20000;     // points per page of the bulk query (its default)
+const FIRST_PAGE_POINTS = 5000; // a smaller first page: the first paint comes sooner
+const LIST_MAX = 300;          // tracks listed on the side (all are drawn)
+const EXPORT_PAGE_LIMIT = 1000; // tracks per page of the GeoJSON export (the list's maximum)
+const EXPORT_MAX_TRACKS = 5000; // the GeoJSON export stops after this many tracks
+const EXPORT_POINTS = 10000;   // the server's points per track in a GeoJSON export
 const TRAIL_MS = 10_000;       // the strong trail behind a replayed target
 const TICK_MS = 100;           // the replay's timer period
 const SLIDER_STEP_MS = 100;    // the slider's resolution
 const DEFAULT_WINDOW_MS = 15 * 60_000;
-const MIN_FIT_M = 6;            // the smallest extent the map fits to a track
+const MIN_FIT_M = 6;           // the smallest extent the map fits to a track
+const HUES = 36;               // faint lines are grouped by their colour's hue, 10 degrees a group
+const ALIVE_BUCKET_MS = 60_000; // the replay's index: the tracks alive in each minute
+const PICK_PX = 8;             // a click on the map picks the nearest track this close
+const HEAT_CELL_M = 0.5;       // the heatmap's grid
+const HEAT_MAX_CELLS = 4_000_000; // a larger extent coarsens the grid (cell size doubles)
+const HEAT_REFRESH_MS = 1000;  // while loading, the heatmap is redrawn at most this often
 
-const FAINT: L.PathOptions = { weight: 1.5, opacity: 0.35 };
-const HIGHLIGHT: L.PathOptions = { weight: 4, opacity: 0.95 };
+const FAINT: L.PolylineOptions = { weight: 1.5, opacity: 0.35, interactive: false };
+const HIGHLIGHT: L.PolylineOptions = { weight: 4, opacity: 0.95, interactive: false };
 
-// One track as loaded: its summary and its points in the window, as columns of numbers.
-interface LoadedTrack {
-  summary: TrackSummary;
-  t: Float64Array;  // Unix ms, ascending
-  x: Float64Array;  // metres
-  y: Float64Array;
-  truncated: boolean;
-  bbox: [number, number, number, number] | null;  // of the loaded points; null without points
+// One track of a page of GET /api/v1/tracks/points.
+interface TrackPoints {
+  id: number;
+  start_ms: number;
+  end_ms: number | null;
+  last_ms: number;
+  point_count: number;
+  cameras: number[];
+  t0_ms: number;
+  dt_ms: number[];
+  x: number[];
+  y: number[];
+}
+interface PointsPage {
+  from_ms: number;
+  to_ms: number;
+  step_ms: number;
+  points: number;
+  tracks: TrackPoints[];
+  next_cursor: string | null;
 }
 
-// What a successful load gives: the window asked for and the tracks found in it.
+// One track as loaded: what the server says of it and its points in the window, as columns.
+interface LoadedTrack {
+  id: number;
+  start: number;           // the track's first and last stored point, Unix ms
+  last: number;
+  end: number | null;      // when it ended; null while live
+  stored: number;          // points stored for it (before the window and decimation)
+  cameras: number[];
+  t: number[];             // Unix ms, ascending
+  x: number[];             // metres
+  y: number[];
+  bbox: [number, number, number, number];  // of the loaded points
+}
+
+// What a load gives: the window asked for and the tracks found in it.
 interface LoadResult {
   from: number;
   to: number;
   camera: number | null;
-  tracks: LoadedTrack[];
+  step: number;            // the server's decimation step, ms (0: every point)
+  tracks: LoadedTrack[];   // ascending id
   points: number;
-  capped: boolean;    // more than MAX_TRACKS matched
-  missing: number;    // listed but removed before their points were read
-  first: number;      // the earliest and latest point, NaN when there is none
+  first: number;           // the earliest and latest point, NaN when there is none
   last: number;
+  complete: boolean;       // false while pages are still coming (or when the load failed)
 }
 
 // The window of the inputs, checked.
@@ -57,9 +92,6 @@ interface FeatureCollection { type: string; features: unknown[]; [key: string]: 
 
 // Thrown inside a load that a newer load (or leaving the view) made pointless.
 class Superseded extends Error {}
-
-// One load: its number, and whether one of its requests failed (its other requests then stop).
-interface LoadTicket { gen: number; failed: boolean }
 
 // Two digits, zero-padded.
 function pad2(n: number): string {
@@ -117,7 +149,7 @@ function windowQuery(w: TimeWindow): string {
 }
 
 // The index of the last sample at or before t; -1 when t is before the first.
-function lastAtOrBefore(times: Float64Array, t: number): number {
+function lastAtOrBefore(times: ArrayLike<number>, t: number): number {
   let lo = 0, hi = times.length - 1, found = -1;
   while (lo <= hi) {
     const mid = (lo + hi) >> 1;
@@ -157,26 +189,6 @@ function pathBetween(tr: LoadedTrack, t0: number, t1: number): [number, number][
   return out;
 }
 
-// A track's detail as columns, its points in time order.
-function toLoaded(summary: TrackSummary, detail: TrackDetail): LoadedTrack {
-  const pts = detail.points
-    .map((p) => ({ t: Date.parse(p.t), x: p.x, y: p.y }))
-    .filter((p) => Number.isFinite(p.t) && Number.isFinite(p.x) && Number.isFinite(p.y))
-    .sort((p, q) => p.t - q.t);
-  const t = new Float64Array(pts.length), x = new Float64Array(pts.length), y = new Float64Array(pts.length);
-  let minX = Infinity, minY = Infinity, maxX = -Infinity, maxY = -Infinity;
-  pts.forEach((p, i) => {
-    t[i] = p.t;
-    x[i] = p.x;
-    y[i] = p.y;
-    minX = Math.min(minX, p.x);
-    minY = Math.min(minY, p.y);
-    maxX = Math.max(maxX, p.x);
-    maxY = Math.max(maxY, p.y);
-  });
-  return { summary, t, x, y, truncated: detail.truncated, bbox: pts.length > 0 ? [minX, minY, maxX, maxY] : null };
-}
-
 // The target of a Link header's rel="next", or null.
 function nextLink(header: string | null): string | null {
   if (!header) return null;
@@ -209,6 +221,101 @@ function afterFirstLine(text: string): string {
   return end < 0 ? "" : text.slice(end + 1);
 }
 
+// The hue group of a track's colour (idColour's hue, 360 / HUES degrees a group), and the group's
+// colour: the middle of its hues.
+function hueGroup(id: number): number {
+  return Math.floor(((id * 137.508) % 360) / (360 / HUES));
+}
+function groupColour(g: number): string {
+  return `hsl(${((g + 0.5) * (360 / HUES)).toFixed(0)}, 70%, 45%)`;
+}
+
+// Occupancy: time spent by targets in each cell of a grid over the loaded points.
+interface Heat {
+  x0: number; y0: number;  // the grid's corner (min x, min y), metres
+  cell: number;            // cell size, metres
+  w: number; h: number;    // cells across and up
+  seconds: Float32Array;   // row-major from (x0, y0): index = j * w + i
+  max: number;             // the largest cell, seconds
+  cells: number;           // cells with any time
+}
+
+// The heatmap's rule: between two consecutive loaded points of a track (at most gapMs apart: a
+// longer gap means the track was not seen), the time between them is spread evenly along the
+// straight segment, sampled every quarter cell, each sample adding its share to the cell it falls
+// in. A cell's value is therefore target-seconds: how long targets were in it, added over targets.
+function computeHeat(tracks: LoadedTrack[], gapMs: number): Heat | null {
+  let minX = Infinity, minY = Infinity, maxX = -Infinity, maxY = -Infinity;
+  for (const tr of tracks) {
+    minX = Math.min(minX, tr.bbox[0]);
+    minY = Math.min(minY, tr.bbox[1]);
+    maxX = Math.max(maxX, tr.bbox[2]);
+    maxY = Math.max(maxY, tr.bbox[3]);
+  }
+  if (!Number.isFinite(minX)) return null;
+  let cell = HEAT_CELL_M;
+  const cellsFor = (c: number) => (Math.floor((maxX - minX) / c) + 1) * (Math.floor((maxY - minY) / c) + 1);
+  while (cellsFor(cell) > HEAT_MAX_CELLS) cell *= 2;
+  const x0 = Math.floor(minX / cell) * cell, y0 = Math.floor(minY / cell) * cell;
+  const w = Math.floor((maxX - x0) / cell) + 1, hgt = Math.floor((maxY - y0) / cell) + 1;
+  const seconds = new Float32Array(w * hgt);
+  const add = (x: number, y: number, s: number) => {
+    const i = Math.min(w - 1, Math.floor((x - x0) / cell)), j = Math.min(hgt - 1, Math.floor((y - y0) / cell));
+    seconds[j * w + i] += s;
+  };
+  for (const tr of tracks) {
+    for (let k = 0; k + 1 < tr.t.length; k++) {
+      const dt = tr.t[k + 1] - tr.t[k];
+      if (dt <= 0 || dt > gapMs) continue;
+      const dx = tr.x[k + 1] - tr.x[k], dy = tr.y[k + 1] - tr.y[k];
+      const n = Math.max(1, Math.ceil(Math.hypot(dx, dy) / (cell / 4)));
+      const share = dt / 1000 / n;
+      for (let m = 0; m < n; m++) {
+        const f = (m + 0.5) / n;
+        add(tr.x[k] + f * dx, tr.y[k] + f * dy, share);
+      }
+    }
+  }
+  let max = 0, cells = 0;
+  for (const v of seconds) {
+    if (v > 0) cells++;
+    if (v > max) max = v;
+  }
+  return { x0, y0, cell, w, h: hgt, seconds, max, cells };
+}
+
+// The heatmap as an image, one pixel a cell (north up: row 0 is the largest y); colour from pale
+// yellow to dark red by the square root of the cell's share of the largest, empty cells clear.
+function heatImage(heat: Heat): string {
+  const canvas = document.createElement("canvas");
+  canvas.width = heat.w;
+  canvas.height = heat.h;
+  const ctx = canvas.getContext("2d");
+  if (!ctx) return "";
+  const img = ctx.createImageData(heat.w, heat.h);
+  for (let j = 0; j < heat.h; j++) {
+    for (let i = 0; i < heat.w; i++) {
+      const v = heat.seconds[j * heat.w + i];
+      if (v <= 0) continue;
+      const f = Math.sqrt(v / heat.max);
+      const o = ((heat.h - 1 - j) * heat.w + i) * 4;
+      img.data[o] = 255 - 90 * f;
+      img.data[o + 1] = 235 * (1 - f);
+      img.data[o + 2] = 90 * (1 - f);
+      img.data[o + 3] = 110 + 140 * f;
+    }
+  }
+  ctx.putImageData(img, 0, 0);
+  return canvas.toDataURL("image/png");
+}
+
+// A duration of target-seconds in words: "42 s", "3.5 min", "2.1 h".
+function seconds(s: number): string {
+  if (s < 120) return `${s.toFixed(s < 10 ? 1 : 0)} s`;
+  if (s < 7200) return `${(s / 60).toFixed(1)} min`;
+  return `${(s / 3600).toFixed(1)} h`;
+}
+
 export const historyView: View = (root, params) => {
   // ---- the page ----
   const now = Date.now();
@@ -220,13 +327,18 @@ export const historyView: View = (root, params) => {
     ["last 5 min", 5 * 60_000], ["15 min", 15 * 60_000], ["1 h", 3_600_000], ["24 h", 86_400_000],
   ] as [string, number][]).map(([label, span]) =>
     h("button", { type: "button", "data-span-ms": span, title: `The last ${duration(span)}, loaded at once`, onclick: () => quickWindow(span) }, label)));
+  const progressBar = h("progress", { id: "history-progress-bar", max: 1, value: 0, hidden: true });
   const progress = h("p", { id: "history-progress", class: "muted small", "aria-live": "polite" });
   const errorEl = h("p", { id: "history-error", class: "err", role: "alert", hidden: true });
   const summaryEl = h("p", { id: "history-summary", class: "small" }, "Choose a window and press Load.");
   const trackList = h("ul", { class: "target-list history-tracks", id: "history-tracks" });
+  const listNote = h("p", { id: "history-list-note", class: "muted small" });
   const geojsonButton = h("button", { type: "button", id: "history-geojson", title: "Download the window's tracks as GeoJSON" }, "GeoJSON");
-  const csvButton = h("button", { type: "button", id: "history-csv", title: "Download the window's points as CSV" }, "CSV");
+  const csvButton = h("button", { type: "button", id: "history-csv", title: "Download every point of the window as CSV" }, "CSV");
+  const motButton = h("button", { type: "button", id: "history-mot", title: "Download the window as MOTChallenge rows (world coordinates, 10 frames a second)" }, "MOT");
   const exportStatus = h("span", { id: "history-export-status", class: "muted small", "aria-live": "polite" });
+  const heatToggle = h("input", { type: "checkbox", id: "history-heatmap" });
+  const heatLegend = h("p", { id: "history-heatmap-legend", class: "muted small", hidden: true });
 
   const slider = h("input", { type: "range", id: "history-slider", min: 0, max: 0, step: SLIDER_STEP_MS, value: 0, disabled: true, "aria-label": "Replay time" });
   const playButton = h("button", { type: "button", id: "history-play", disabled: true, title: "Play or pause the replay" }, "▶ Play");
@@ -246,39 +358,47 @@ export const historyView: View = (root, params) => {
     quick,
     h("label", {}, "Camera", cameraSelect),
     h("div", { class: "toolbar" }, loadButton),
+    progressBar,
     progress,
     errorEl,
     summaryEl,
+    h("label", { class: "history-heat-toggle" }, heatToggle, " Heatmap of occupancy"),
+    heatLegend,
     h("h2", {}, "Export"),
-    h("div", { class: "toolbar" }, geojsonButton, csvButton, exportStatus),
+    h("div", { class: "toolbar" }, geojsonButton, csvButton, motButton, exportStatus),
     h("p", { class: "muted small" },
-      `The window's tracks as the server exports them: at most ${EXPORT_POINTS} points per track (the server's limit), `,
-      `${PAGE_LIMIT} tracks per page; following pages (the Link header) are fetched and joined, up to ${MAX_TRACKS} tracks. `,
-      "Coordinates are metres in the site's world frame."),
+      `GeoJSON: the window's tracks as the server exports them (at most ${EXPORT_POINTS} points per track, up to ${EXPORT_MAX_TRACKS} tracks). `,
+      "CSV: every stored point of the window. MOT: MOTChallenge rows frame,id,-1,-1,-1,-1,1,x,y,0 in world coordinates, ",
+      "frames of 100 ms from the window's start. Coordinates are metres in the site's world frame."),
     h("h2", {}, "Tracks"),
     trackList,
-    h("p", { class: "muted small" }, "Faint lines: each track in the window; dots: the targets at the replay time with the last 10 s of their path. Click a track to highlight it."));
+    listNote,
+    h("p", { class: "muted small" }, "Faint lines: each track in the window; dots: the targets at the replay time with the last 10 s of their path. Click a track, here or on the map, to highlight it."));
   append(root, h("div", { class: "split" }, h("div", { class: "history-main" }, mapEl, replayBar), side));
 
   // ---- the map ----
   const world = new WorldMap(mapEl, loadSite());
   const canvas = L.canvas({ tolerance: 4 });
+  const heatLayer = L.layerGroup().addTo(world.map);
   const lines = L.layerGroup().addTo(world.map);
+  const highlight = L.layerGroup().addTo(world.map);
   const trails = L.layerGroup().addTo(world.map);
   const dots = L.layerGroup().addTo(world.map);
-  const lineOf = new Map<number, L.Path>();
   const itemOf = new Map<number, HTMLLIElement>();
   const shown = new Map<number, { dot: L.CircleMarker; trail: L.Polyline }>();
   const resize = new ResizeObserver(() => world.map.invalidateSize());
   resize.observe(mapEl);
 
   let result: LoadResult | null = null;
+  let byId = new Map<number, LoadedTrack>();
+  let alive = new Map<number, LoadedTrack[]>();  // minute -> the tracks with a point span over it
   let selected: number | null = null;
   let cursor = 0;            // the replay time, Unix ms
   let timer: number | undefined;
   let lastTick = 0;
   let generation = 0;        // counts loads; a load whose number is stale stops
   let disposed = false;
+  let heatDrawn = 0;         // performance.now() of the last heatmap drawn
 
   // Shows an error in words, or hides the error line when text is empty.
   const showError = (text: string) => {
@@ -313,101 +433,130 @@ export const historyView: View = (root, params) => {
     cameraSelect.value = cameraCache.cameras.some((c) => String(c.id) === chosen) ? chosen : "";
   };
 
+  // A 429's wait, shown where the load's progress is.
+  const retryNote = (what: string) => (waitMs: number, attempt: number) => {
+    if (disposed) return;
+    progress.textContent = `${what}: the server is rate-limiting this browser; retrying in ${Math.ceil(waitMs / 1000)} s (attempt ${attempt + 1})…`;
+    progress.dataset.retrying = String(attempt);
+  };
+
   // ---- loading ----
 
-  // Throws Superseded when a newer load started, the view went or a sibling request failed.
-  const check = (ticket: LoadTicket) => {
-    if (disposed || ticket.gen !== generation || ticket.failed) throw new Superseded();
-  };
-
-  // Every track of the window, page after page, up to MAX_TRACKS.
-  const listTracks = async (w: TimeWindow, ticket: LoadTicket): Promise<{ tracks: TrackSummary[]; capped: boolean }> => {
-    const tracks: TrackSummary[] = [];
-    let next: string | null | undefined = null;
-    do {
-      let path = `/api/v1/tracks?${windowQuery(w)}&limit=${PAGE_LIMIT}`;
-      if (next) path += `&cursor=${encodeURIComponent(next)}`;
-      const page: TrackList = await api.get<TrackList>(path);
-      check(ticket);
-      tracks.push(...page.tracks);
-      next = page.next_cursor;
-      progress.textContent = `Listing the tracks: ${tracks.length} so far…`;
-      if (tracks.length >= MAX_TRACKS) {
-        const capped = tracks.length > MAX_TRACKS || Boolean(next);
-        return { tracks: tracks.slice(0, MAX_TRACKS), capped };
+  // Adds a page's tracks to the result (a track cut by the page before continues) and draws the
+  // new pieces of line: one canvas path per hue group.
+  const ingest = (r: LoadResult, page: PointsPage) => {
+    const pieces = new Map<number, L.LatLng[][]>();
+    for (const tp of page.tracks) {
+      let tr = byId.get(tp.id);
+      const continues = tr !== undefined;
+      if (!tr) {
+        tr = { id: tp.id, start: tp.start_ms, last: tp.last_ms, end: tp.end_ms, stored: tp.point_count, cameras: tp.cameras,
+          t: [], x: [], y: [], bbox: [Infinity, Infinity, -Infinity, -Infinity] };
+        byId.set(tp.id, tr);
+        r.tracks.push(tr);
       }
-    } while (next);
-    return { tracks, capped: false };
-  };
-
-  // The points of each track in the window, IN_FLIGHT requests at a time; tracks removed meanwhile
-  // are left out and counted.
-  const readPoints = async (w: TimeWindow, summaries: TrackSummary[], ticket: LoadTicket): Promise<{ tracks: LoadedTrack[]; missing: number }> => {
-    const loaded: (LoadedTrack | null)[] = new Array<LoadedTrack | null>(summaries.length).fill(null);
-    let nextIndex = 0, done = 0, missing = 0;
-    const worker = async () => {
-      while (nextIndex < summaries.length) {
-        const i = nextIndex++;
-        const s = summaries[i];
-        try {
-          const detail = await api.get<TrackDetail>(`/api/v1/tracks/${s.id}?from=${w.from}&to=${w.to}&max_points=${MAX_POINTS}`);
-          check(ticket);
-          loaded[i] = toLoaded(s, detail);
-        } catch (e) {
-          if (e instanceof ApiError && e.status === 404) missing++;
-          else throw e;
-        }
-        done++;
-        check(ticket);
-        progress.textContent = `Reading the points: ${done} of ${summaries.length} tracks…`;
+      const piece: L.LatLng[] = continues && tr.t.length > 0 ? [world.ll(tr.x[tr.x.length - 1], tr.y[tr.y.length - 1])] : [];
+      for (let i = 0; i < tp.dt_ms.length; i++) {
+        const t = tp.t0_ms + tp.dt_ms[i], x = tp.x[i], y = tp.y[i];
+        tr.t.push(t);
+        tr.x.push(x);
+        tr.y.push(y);
+        piece.push(world.ll(x, y));
+        const b = tr.bbox;
+        if (x < b[0]) b[0] = x;
+        if (y < b[1]) b[1] = y;
+        if (x > b[2]) b[2] = x;
+        if (y > b[3]) b[3] = y;
       }
-    };
-    const workers = Array.from({ length: Math.min(IN_FLIGHT, summaries.length) }, () => worker());
-    try {
-      await Promise.all(workers);
-    } catch (e) {
-      // Stop the other workers before reporting: they see the failure and end.
-      ticket.failed = true;
-      await Promise.allSettled(workers);
-      throw e;
+      r.points += tp.dt_ms.length;
+      r.first = Number.isFinite(r.first) ? Math.min(r.first, tr.t[0]) : tr.t[0];
+      r.last = Number.isFinite(r.last) ? Math.max(r.last, tr.t[tr.t.length - 1]) : tr.t[tr.t.length - 1];
+      // The replay's index: the minutes this piece spans.
+      const a = Math.floor((continues ? tp.t0_ms : tr.t[0]) / ALIVE_BUCKET_MS);
+      const z = Math.floor(tr.t[tr.t.length - 1] / ALIVE_BUCKET_MS);
+      for (let m = a; m <= z; m++) {
+        const list = alive.get(m);
+        if (!list) alive.set(m, [tr]);
+        else if (list[list.length - 1] !== tr) list.push(tr);
+      }
+      if (piece.length > 1) {
+        const g = hueGroup(tp.id);
+        const group = pieces.get(g);
+        if (group) group.push(piece);
+        else pieces.set(g, [piece]);
+      }
     }
-    return { tracks: loaded.filter((t): t is LoadedTrack => t !== null), missing };
+    for (const [g, group] of pieces) {
+      L.polyline(group, { ...FAINT, color: groupColour(g), renderer: canvas }).addTo(lines);
+    }
   };
 
-  // Loads the window of the inputs; on failure shows why and keeps the previous result.
+  // Reads the window page after page, drawing each as it comes; on failure shows why.
   const load = async () => {
     const w = readWindow();
     if (!w) return;
-    const ticket: LoadTicket = { gen: ++generation, failed: false };
+    const gen = ++generation;
+    const check = () => {
+      if (disposed || gen !== generation) throw new Superseded();
+    };
+    const started = performance.now();
     showError("");
     summaryEl.dataset.state = "loading";
-    progress.textContent = "Listing the tracks…";
+    delete summaryEl.dataset.firstPaintMs;
+    delete summaryEl.dataset.loadedMs;
+    delete progress.dataset.retrying;
+    progress.textContent = "Reading the tracks…";
+    progressBar.hidden = false;
+    progressBar.value = 0;
+    pause();
+    const r: LoadResult = { from: w.from, to: w.to, camera: w.camera, step: 0, tracks: [], points: 0, first: NaN, last: NaN, complete: false };
+    clearResult();
+    result = r;
+    let next: string | null = null, pages = 0, fitted = false;
     try {
-      const listed = await listTracks(w, ticket);
-      const points = await readPoints(w, listed.tracks, ticket);
-      check(ticket);
-      let first = Infinity, last = -Infinity, total = 0;
-      for (const tr of points.tracks) {
-        const n = tr.t.length;
-        total += n;
-        if (n > 0) {
-          first = Math.min(first, tr.t[0]);
-          last = Math.max(last, tr.t[n - 1]);
+      do {
+        const limit = pages === 0 ? FIRST_PAGE_POINTS : PAGE_POINTS;
+        let path = `/api/v1/tracks/points?${windowQuery(w)}&limit=${limit}`;
+        if (next) path += `&cursor=${encodeURIComponent(next)}`;
+        const page: PointsPage = await api.get<PointsPage>(path, { onRetry: retryNote("Reading the tracks") });
+        check();
+        delete progress.dataset.retrying;
+        r.step = page.step_ms;
+        ingest(r, page);
+        pages++;
+        next = page.next_cursor;
+        // Tracks come by id, which grows with their start: the last one's start says how far.
+        const reached = r.tracks.length ? r.tracks[r.tracks.length - 1].t[0] : w.to;
+        const fraction = next ? Math.min(0.99, Math.max(0, (reached - w.from) / (w.to - w.from))) : 1;
+        progressBar.value = fraction;
+        progress.textContent = `Reading the tracks: ${r.tracks.length} tracks, ${r.points} points (${Math.round(fraction * 100)} % of the window)…`;
+        if (!fitted && r.tracks.length > 0) {
+          fitAll(r);
+          fitted = true;
         }
-      }
-      setResult({
-        from: w.from, to: w.to, camera: w.camera, tracks: points.tracks, points: total,
-        capped: listed.capped, missing: points.missing,
-        first: Number.isFinite(first) ? first : NaN, last: Number.isFinite(last) ? last : NaN,
-      });
+        renderSummary();
+        if (heatToggle.checked && performance.now() - heatDrawn > HEAT_REFRESH_MS) drawHeat();
+        if (pages === 1) {
+          // The first paint: once the browser has drawn the first page.
+          await new Promise((resolve) => requestAnimationFrame(() => resolve(null)));
+          summaryEl.dataset.firstPaintMs = String(Math.round(performance.now() - started));
+        }
+      } while (next);
+      r.complete = true;
+      fitAll(r);
+      finish(r);
       progress.textContent = "";
+      progressBar.hidden = true;
       summaryEl.dataset.state = "done";
-      if (listed.capped) notify(`More than ${MAX_TRACKS} tracks are in this window: only the first ${MAX_TRACKS} are shown. Choose a shorter window to see the rest.`);
+      await new Promise((resolve) => requestAnimationFrame(() => resolve(null)));
+      summaryEl.dataset.loadedMs = String(Math.round(performance.now() - started));
     } catch (e) {
-      if (e instanceof Superseded || disposed || ticket.gen !== generation) return;  // a newer load owns the page
+      if (e instanceof Superseded || disposed || gen !== generation) return;  // a newer load owns the page
       progress.textContent = "";
+      progressBar.hidden = true;
       summaryEl.dataset.state = "error";
-      showError(`The tracks could not be loaded: ${errorText(e)}.${result ? " The previous result stays shown." : ""}`);
+      finish(r);
+      showError(`The tracks could not all be loaded: ${errorText(e)}.${r.tracks.length ? ` The ${r.tracks.length} tracks read before stay shown.` : ""}`);
     }
   };
 
@@ -421,36 +570,42 @@ export const historyView: View = (root, params) => {
 
   // ---- showing a result ----
 
-  // Replaces what is shown by a new result: lines, list, summary, slider.
-  const setResult = (r: LoadResult) => {
-    pause();
-    result = r;
+  // Removes what a previous load drew.
+  const clearResult = () => {
+    result = null;
     selected = null;
+    byId = new Map();
+    alive = new Map();
     lines.clearLayers();
+    highlight.clearLayers();
     trails.clearLayers();
     dots.clearLayers();
-    lineOf.clear();
+    heatLayer.clearLayers();
     shown.clear();
+    clear(trackList);
+    itemOf.clear();
+    listNote.textContent = "";
+    slider.disabled = true;
+    playButton.disabled = true;
+  };
+
+  // Fits the map to every loaded point.
+  const fitAll = (r: LoadResult) => {
     let minX = Infinity, minY = Infinity, maxX = -Infinity, maxY = -Infinity;
     for (const tr of r.tracks) {
-      if (!tr.bbox) continue;
-      const id = tr.summary.id;
-      const colour = idColour(id);
-      const latlngs = Array.from(tr.t, (_, i) => world.ll(tr.x[i], tr.y[i]));
-      const line: L.Path = latlngs.length > 1
-        ? L.polyline(latlngs, { ...FAINT, color: colour, renderer: canvas })
-        : L.circleMarker(latlngs[0], { ...FAINT, radius: 2, color: colour, renderer: canvas });
-      line.on("click", () => select(id, true));
-      line.addTo(lines);
-      lineOf.set(id, line);
       minX = Math.min(minX, tr.bbox[0]);
       minY = Math.min(minY, tr.bbox[1]);
       maxX = Math.max(maxX, tr.bbox[2]);
       maxY = Math.max(maxY, tr.bbox[3]);
     }
     if (Number.isFinite(minX)) world.fitWorld(minX, minY, maxX, maxY);
+  };
+
+  // Once the pages are in (or the load stopped): list, summary, slider, heatmap.
+  const finish = (r: LoadResult) => {
     renderList();
     renderSummary();
+    if (heatToggle.checked) drawHeat();
     const span = Math.ceil((r.to - r.from) / SLIDER_STEP_MS) * SLIDER_STEP_MS;
     slider.max = String(span);
     slider.disabled = false;
@@ -458,12 +613,11 @@ export const historyView: View = (root, params) => {
     seek(Number.isFinite(r.first) ? r.first : r.from);
   };
 
-  // The summary line: tracks, points, the window and the span of the points.
+  // The summary line: tracks, points, the window, the decimation and the span of the points.
   const renderSummary = () => {
     const r = result;
     if (!r) return;
     const multiDay = localDate(r.from) !== localDate(r.to);
-    const truncated = r.tracks.filter((t) => t.truncated).length;
     clear(summaryEl);
     append(summaryEl,
       h("b", {}, `${r.tracks.length} tracks, ${r.points} points`),
@@ -473,19 +627,19 @@ export const historyView: View = (root, params) => {
       Number.isFinite(r.first)
         ? `Points from ${localTime(r.first, multiDay)} to ${localTime(r.last, multiDay)} (${duration(r.last - r.first)}).`
         : "No point in this window.",
-      r.capped ? h("span", { class: "err" }, ` Only the first ${MAX_TRACKS} tracks are loaded.`) : null,
-      truncated > 0 ? ` ${truncated} tracks have more than ${MAX_POINTS} points: only their first ${MAX_POINTS} are shown.` : null,
-      r.missing > 0 ? ` ${r.missing} tracks were removed while loading.` : null);
+      r.step > 0 ? ` At most one point per track every ${r.step >= 2000 ? `${(r.step / 1000).toFixed(r.step % 1000 ? 1 : 0)} s` : `${r.step} ms`} (the server decimates long windows), with each track's first and last.` : "");
     summaryEl.dataset.tracks = String(r.tracks.length);
     summaryEl.dataset.points = String(r.points);
     summaryEl.dataset.from = String(r.from);
     summaryEl.dataset.to = String(r.to);
+    summaryEl.dataset.step = String(r.step);
   };
 
-  // The side list of the tracks: id, start–end, points, cameras.
+  // The side list: the first LIST_MAX tracks (and the highlighted one): id, start–end, points, cameras.
   const renderList = () => {
     clear(trackList);
     itemOf.clear();
+    listNote.textContent = "";
     const r = result;
     if (!r) return;
     if (r.tracks.length === 0) {
@@ -493,28 +647,31 @@ export const historyView: View = (root, params) => {
       return;
     }
     const multiDay = localDate(r.from) !== localDate(r.to);
-    for (const tr of r.tracks) {
-      const s = tr.summary;
-      const start = Date.parse(s.start), end = Date.parse(s.end ?? s.last);
-      const times = Number.isFinite(start) && Number.isFinite(end)
-        ? `${localTime(start, multiDay)}–${localTime(end, multiDay && localDate(start) !== localDate(end))}${s.end === null ? " (open)" : ""}`
-        : "";
-      const pointText = tr.truncated ? `${tr.t.length} of more points` : `${tr.t.length} points`;
-      const li = h("li", { "data-track-id": s.id, tabindex: 0, role: "button", title: "Highlight this track and show it" },
-        h("span", { class: "dot", style: `background:${idColour(s.id)}` }), " ",
-        h("b", {}, `#${s.id}`), " ", times,
+    const listed = r.tracks.slice(0, LIST_MAX);
+    const chosen = selected !== null ? byId.get(selected) : undefined;
+    if (chosen && !listed.includes(chosen)) listed.unshift(chosen);
+    for (const tr of listed) {
+      const end = tr.end ?? tr.last;
+      const times = `${localTime(tr.start, multiDay)}–${localTime(end, multiDay && localDate(tr.start) !== localDate(end))}${tr.end === null ? " (open)" : ""}`;
+      const pointText = tr.t.length < tr.stored ? `${tr.t.length} of ${tr.stored} points` : `${tr.t.length} points`;
+      const li = h("li", { "data-track-id": tr.id, tabindex: 0, role: "button", title: "Highlight this track and show it" },
+        h("span", { class: "dot", style: `background:${idColour(tr.id)}` }), " ",
+        h("b", {}, `#${tr.id}`), " ", times,
         h("div", { class: "muted small" }, pointText,
-          s.cameras.length > 0 ? ` · ${s.cameras.map((c) => cameraCache.name(c)).join(", ")}` : ""));
-      li.addEventListener("click", () => select(s.id, false));
+          tr.cameras.length > 0 ? ` · ${tr.cameras.map((c) => cameraCache.name(c)).join(", ")}` : ""));
+      li.addEventListener("click", () => select(tr.id, false));
       li.addEventListener("keydown", (ev) => {
         if (ev.key === "Enter" || ev.key === " ") {
           ev.preventDefault();
-          select(s.id, false);
+          select(tr.id, false);
         }
       });
-      if (!tr.bbox) li.classList.add("empty");
+      if (tr.id === selected) li.classList.add("selected");
       trackList.appendChild(li);
-      itemOf.set(s.id, li);
+      itemOf.set(tr.id, li);
+    }
+    if (r.tracks.length > LIST_MAX) {
+      listNote.textContent = `The first ${LIST_MAX} of ${r.tracks.length} tracks are listed (all are drawn); click a line on the map to find another.`;
     }
   };
 
@@ -522,30 +679,92 @@ export const historyView: View = (root, params) => {
   // it) and fits the map to it; fromMap scrolls the list to it instead of fitting.
   const select = (id: number, fromMap: boolean) => {
     const previous = selected;
-    if (previous !== null) {
-      lineOf.get(previous)?.setStyle(FAINT);
-      itemOf.get(previous)?.classList.remove("selected");
-    }
+    highlight.clearLayers();
+    if (previous !== null) itemOf.get(previous)?.classList.remove("selected");
     if (previous === id && !fromMap) {
       selected = null;
       return;
     }
     selected = id;
-    const line = lineOf.get(id);
-    line?.setStyle(HIGHLIGHT).bringToFront();
+    const tr = byId.get(id);
+    if (!tr) return;
+    const latlngs = tr.t.map((_, i) => world.ll(tr.x[i], tr.y[i]));
+    if (latlngs.length > 1) L.polyline(latlngs, { ...HIGHLIGHT, color: idColour(id), renderer: canvas }).addTo(highlight);
+    else if (latlngs.length === 1) L.circleMarker(latlngs[0], { ...HIGHLIGHT, radius: 4, color: idColour(id), renderer: canvas }).addTo(highlight);
+    if (!itemOf.has(id)) renderList();
     const item = itemOf.get(id);
     item?.classList.add("selected");
     if (fromMap) {
       item?.scrollIntoView({ block: "nearest" });
       return;
     }
-    const tr = result?.tracks.find((t) => t.summary.id === id);
-    const box = tr?.bbox ?? tr?.summary.bbox;
-    if (!box) return;
     // At least MIN_FIT_M across, so that a short track is not shown a few pixels per centimetre.
+    const box = tr.bbox;
     const cx = (box[0] + box[2]) / 2, cy = (box[1] + box[3]) / 2;
     const hw = Math.max(box[2] - box[0], MIN_FIT_M) / 2, hh = Math.max(box[3] - box[1], MIN_FIT_M) / 2;
     world.fitWorld(cx - hw, cy - hh, cx + hw, cy + hh);
+  };
+
+  // A click on the map: the track with a segment nearest the click, within PICK_PX pixels.
+  const pick = (ev: L.LeafletMouseEvent) => {
+    const r = result;
+    if (!r) return;
+    const p = ev.containerPoint;
+    let best: LoadedTrack | null = null, bestD = PICK_PX * PICK_PX;
+    for (const tr of r.tracks) {
+      const a0 = world.map.latLngToContainerPoint(world.ll(tr.bbox[0], tr.bbox[1]));
+      const a1 = world.map.latLngToContainerPoint(world.ll(tr.bbox[2], tr.bbox[3]));
+      if (p.x < Math.min(a0.x, a1.x) - PICK_PX || p.x > Math.max(a0.x, a1.x) + PICK_PX ||
+          p.y < Math.min(a0.y, a1.y) - PICK_PX || p.y > Math.max(a0.y, a1.y) + PICK_PX) continue;
+      let q0 = world.map.latLngToContainerPoint(world.ll(tr.x[0], tr.y[0]));
+      for (let i = 0; i < tr.t.length; i++) {
+        const q1 = i === 0 ? q0 : world.map.latLngToContainerPoint(world.ll(tr.x[i], tr.y[i]));
+        // Squared distance from p to the segment q0–q1.
+        const vx = q1.x - q0.x, vy = q1.y - q0.y, len = vx * vx + vy * vy;
+        const f = len > 0 ? Math.max(0, Math.min(1, ((p.x - q0.x) * vx + (p.y - q0.y) * vy) / len)) : 0;
+        const dx = q0.x + f * vx - p.x, dy = q0.y + f * vy - p.y;
+        const d = dx * dx + dy * dy;
+        if (d < bestD) {
+          bestD = d;
+          best = tr;
+        }
+        q0 = q1;
+      }
+    }
+    if (best) select(best.id, true);
+  };
+
+  // ---- the heatmap ----
+
+  // Draws (or removes) the occupancy layer for the tracks loaded so far.
+  const drawHeat = () => {
+    heatLayer.clearLayers();
+    heatDrawn = performance.now();
+    const r = result;
+    if (!heatToggle.checked || !r) {
+      heatLegend.hidden = true;
+      delete heatToggle.dataset.cells;
+      return;
+    }
+    // Consecutive loaded points farther apart than this: the track was not seen in between.
+    const gap = 2 * r.step + 2000;
+    const heat = computeHeat(r.tracks, gap);
+    heatLegend.hidden = false;
+    if (!heat) {
+      heatLegend.textContent = "No point in this window: the heatmap is empty.";
+      heatToggle.dataset.cells = "0";
+      return;
+    }
+    const bounds = L.latLngBounds(world.ll(heat.x0, heat.y0), world.ll(heat.x0 + heat.w * heat.cell, heat.y0 + heat.h * heat.cell));
+    L.imageOverlay(heatImage(heat), bounds, { opacity: 0.8, className: "history-heat", interactive: false }).addTo(heatLayer);
+    heatToggle.dataset.cells = String(heat.cells);
+    heatToggle.dataset.maxSeconds = heat.max.toFixed(1);
+    clear(heatLegend);
+    append(heatLegend,
+      h("span", { class: "history-heat-scale" }), " ",
+      `Time spent by targets in each ${heat.cell} m cell over the loaded window (target-seconds, added over targets): `,
+      `pale up to dark red at ${seconds(heat.max)}; ${heat.cells} cells visited.`,
+      r.complete ? "" : " (The window is still loading.)");
   };
 
   // ---- replay ----
@@ -562,11 +781,11 @@ export const historyView: View = (root, params) => {
   const drawAt = (t: number) => {
     const r = result;
     if (!r) return;
-    const alive = new Set<number>();
-    for (const tr of r.tracks) {
+    const now = new Set<number>();
+    for (const tr of alive.get(Math.floor(t / ALIVE_BUCKET_MS)) ?? []) {
       if (!aliveAt(tr, t)) continue;
-      const id = tr.summary.id;
-      alive.add(id);
+      const id = tr.id;
+      now.add(id);
       const [x, y] = positionAt(tr, t);
       const trail = pathBetween(tr, t - TRAIL_MS, t).map(([px, py]) => world.ll(px, py));
       let drawn = shown.get(id);
@@ -586,12 +805,12 @@ export const historyView: View = (root, params) => {
       }
     }
     for (const [id, drawn] of shown) {
-      if (alive.has(id)) continue;
+      if (now.has(id)) continue;
       drawn.dot.remove();
       drawn.trail.remove();
       shown.delete(id);
     }
-    countEl.textContent = String(alive.size);
+    countEl.textContent = String(now.size);
     timeEl.textContent = localTime(t, localDate(r.from) !== localDate(r.to), true);
     timeEl.dataset.time = String(Math.round(t));
   };
@@ -626,50 +845,57 @@ export const historyView: View = (root, params) => {
 
   // ---- export ----
 
-  // Downloads the window's tracks in a format, joining the pages the Link header points to.
-  const exportTracks = async (format: "geojson" | "csv", button: HTMLButtonElement) => {
+  // Fetches `path` and the pages its Link headers point to, at most maxPages; their texts.
+  const fetchPages = async (path: string, accept: string, maxPages: number): Promise<{ pages: string[]; capped: boolean }> => {
+    const pages: string[] = [];
+    let next: string | null = path;
+    while (next) {
+      if (pages.length >= maxPages) return { pages, capped: true };
+      exportStatus.textContent = `Exporting: page ${pages.length + 1}…`;
+      // api.raw rather than api.blob: the same request with the token, and the Link header too.
+      const res: Response = await api.raw("GET", next, undefined, accept, {
+        onRetry: (waitMs) => { exportStatus.textContent = `Exporting: rate-limited, retrying in ${Math.ceil(waitMs / 1000)} s…`; },
+      });
+      pages.push(await res.text());
+      if (disposed) return { pages, capped: false };
+      next = nextLink(res.headers.get("Link"));
+    }
+    return { pages, capped: false };
+  };
+
+  // Downloads the window: GeoJSON from the track list, CSV (every point) and MOT from the bulk query.
+  const exportTracks = async (format: "geojson" | "csv" | "mot", button: HTMLButtonElement) => {
     const w = readWindow();
     if (!w) return;
     showError("");
-    const accept = format === "geojson" ? "application/geo+json" : "text/csv";
     button.disabled = true;
     try {
-      const pages: string[] = [];
-      let path: string | null = `/api/v1/tracks?${windowQuery(w)}&limit=${PAGE_LIMIT}&format=${format}`;
-      let capped = false;
-      while (path) {
-        exportStatus.textContent = `Exporting: page ${pages.length + 1}…`;
-        // api.raw rather than api.blob: the same request with the token, and the Link header too.
-        const res: Response = await api.raw("GET", path, undefined, accept);
-        pages.push(await res.text());
-        if (disposed) return;
-        path = nextLink(res.headers.get("Link"));
-        if (path && pages.length * PAGE_LIMIT >= MAX_TRACKS) {
-          capped = true;
-          break;
-        }
-      }
       let blob: Blob;
-      let features = 0;
+      let note = "";
       if (format === "geojson") {
+        const { pages, capped } = await fetchPages(`/api/v1/tracks?${windowQuery(w)}&limit=${EXPORT_PAGE_LIMIT}&format=geojson`,
+          "application/geo+json", EXPORT_MAX_TRACKS / EXPORT_PAGE_LIMIT);
         const collections = pages.map((p) => JSON.parse(p) as FeatureCollection);
         const merged = collections[0];
         merged.features = collections.flatMap((c) => c.features);
-        features = merged.features.length;
         blob = new Blob([JSON.stringify(merged)], { type: "application/geo+json" });
-      } else {
+        note = `, ${merged.features.length} tracks`;
+        if (capped) notify(`The GeoJSON export stops after ${EXPORT_MAX_TRACKS} tracks; choose a shorter window for the rest, or export CSV.`);
+      } else if (format === "csv") {
+        const { pages } = await fetchPages(`/api/v1/tracks/points?${windowQuery(w)}&step_ms=0&limit=100000&format=csv`, "text/csv", Infinity);
         const header = firstLine(pages[0]);
-        const parts = [pages[0], ...pages.slice(1).map((p) => (firstLine(p) === header ? afterFirstLine(p) : p))];
-        blob = new Blob(parts, { type: "text/csv" });
+        blob = new Blob([pages[0], ...pages.slice(1).map((p) => (firstLine(p) === header ? afterFirstLine(p) : p))], { type: "text/csv" });
+      } else {
+        const { pages } = await fetchPages(`/api/v1/tracks/points?${windowQuery(w)}&limit=100000&format=mot`, "text/csv", Infinity);
+        blob = new Blob(pages, { type: "text/csv" });
       }
-      saveBlob(blob, `campos-tracks-${w.from}-${w.to}.${format}`);
-      exportStatus.textContent = `Saved ${pages.length} page${pages.length > 1 ? "s" : ""}` +
-        (format === "geojson" ? `, ${features} tracks.` : ".");
-      if (capped) notify(`The export stops after ${MAX_TRACKS} tracks; choose a shorter window for the rest.`);
+      if (disposed) return;
+      saveBlob(blob, `campos-tracks-${w.from}-${w.to}.${format === "mot" ? "mot.txt" : format}`);
+      exportStatus.textContent = `Saved${note}.`;
     } catch (e) {
       if (disposed) return;
       exportStatus.textContent = "";
-      showError(`The ${format === "geojson" ? "GeoJSON" : "CSV"} export failed: ${errorText(e)}.`);
+      showError(`The ${format === "geojson" ? "GeoJSON" : format.toUpperCase()} export failed: ${errorText(e)}.`);
     } finally {
       button.disabled = false;
     }
@@ -685,6 +911,9 @@ export const historyView: View = (root, params) => {
   playButton.addEventListener("click", () => (timer === undefined ? play() : pause()));
   geojsonButton.addEventListener("click", () => void exportTracks("geojson", geojsonButton));
   csvButton.addEventListener("click", () => void exportTracks("csv", csvButton));
+  motButton.addEventListener("click", () => void exportTracks("mot", motButton));
+  heatToggle.addEventListener("change", drawHeat);
+  world.map.on("click", pick);
 
   fillCameras();
   cameraCache.refresh().then(() => {
@@ -692,7 +921,6 @@ export const historyView: View = (root, params) => {
     fillCameras();
     renderList();  // camera names may have arrived
     renderSummary();
-    if (selected !== null) itemOf.get(selected)?.classList.add("selected");
   }, (e) => notify(`Cannot read the cameras: ${errorText(e)}`, "error"));
 
   // #/history/<from ms>/<to ms>: that window, loaded at once.
