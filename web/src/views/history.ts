@@ -513,18 +513,30 @@ export const historyView: View = (root, params) => {
     clearResult();
     result = r;
     let next: string | null = null, pages = 0, fitted = false;
+    // One page's request; the next one is asked for as soon as this one's headers are in (its
+    // Link header has the cursor), so the server reads page k + 1 while this page is parsed and drawn.
+    const request = (limit: number, cursor: string | null): Promise<Response> => {
+      let path = `/api/v1/tracks/points?${windowQuery(w)}&limit=${limit}`;
+      if (cursor) path += `&cursor=${encodeURIComponent(cursor)}`;
+      return api.raw("GET", path, undefined, "application/json", { onRetry: retryNote("Reading the tracks") });
+    };
+    let pending: Promise<Response> | null = request(FIRST_PAGE_POINTS, null);
     try {
       do {
-        const limit = pages === 0 ? FIRST_PAGE_POINTS : PAGE_POINTS;
-        let path = `/api/v1/tracks/points?${windowQuery(w)}&limit=${limit}`;
-        if (next) path += `&cursor=${encodeURIComponent(next)}`;
-        const page: PointsPage = await api.get<PointsPage>(path, { onRetry: retryNote("Reading the tracks") });
+        const res: Response = await (pending as Promise<Response>);
+        check();
+        const link = nextLink(res.headers.get("Link"));
+        const cursorOf = link ? new URLSearchParams(link.slice(link.indexOf("?") + 1)).get("cursor") : null;
+        pending = cursorOf ? request(PAGE_POINTS, cursorOf) : null;
+        pending?.catch(() => {});  // (its failure is met when awaited)
+        const page = (await res.json()) as PointsPage;
         check();
         delete progress.dataset.retrying;
         r.step = page.step_ms;
         ingest(r, page);
         pages++;
         next = page.next_cursor;
+        if (next && !pending) pending = request(PAGE_POINTS, next);  // (no Link header: from the body)
         // Tracks come by id, which grows with their start: the last one's start says how far.
         const reached = r.tracks.length ? r.tracks[r.tracks.length - 1].t[0] : w.to;
         const fraction = next ? Math.min(0.99, Math.max(0, (reached - w.from) / (w.to - w.from))) : 1;
