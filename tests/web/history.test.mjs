@@ -15,10 +15,10 @@ import { artifacts, assertClean, launchBrowser, openPage as open, rest, startCam
 // page's own start: the dashboard's files, the stream, the cameras and the site).
 const RATE = 4, BURST = 60;
 
-// Pixels of the Leaflet canvases of the map that are not transparent: the faint lines are drawn there.
+// Pixels of the view's line canvas that are not transparent: the faint lines are drawn there.
 const inkedPixels = (page) => page.evaluate(() => {
   let n = 0;
-  for (const c of document.querySelectorAll("#history-map .leaflet-overlay-pane canvas")) {
+  for (const c of document.querySelectorAll("#history-map canvas.history-lines")) {
     const ctx = c.getContext("2d");
     if (!ctx || c.width === 0 || c.height === 0) continue;
     const data = ctx.getImageData(0, 0, c.width, c.height).data;

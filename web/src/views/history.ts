@@ -1,7 +1,7 @@
 // The history view: every stored track of a time window, read with the bulk query
 // GET /api/v1/tracks/points (pages of points, decimated by the server for long windows), drawn
-// as each page arrives. Every track is a faint line in its colour (lines of one colour are drawn
-// as one canvas path, so a day of tracks stays fast); a heatmap layer shows where targets spent
+// as each page arrives. Every track is a faint line in its colour (on a canvas of the view's own,
+// each page drawn once as it comes, so a day of tracks stays fast); a heatmap layer shows where targets spent
 // their time; a replay slider (with play at 1x, 4x or 16x) shows the targets alive at its time as
 // dots with their id and the last 10 s of trail; the side lists the tracks (click one, or a line
 // on the map, to highlight it) and exports the window as GeoJSON, CSV or MOTChallenge rows.
@@ -32,7 +32,7 @@ const HEAT_CELL_M = 0.5;       // the heatmap's grid
 const HEAT_MAX_CELLS = 4_000_000; // a larger extent coarsens the grid (cell size doubles)
 const HEAT_REFRESH_MS = 1000;  // while loading, the heatmap is redrawn at most this often
 
-const FAINT: L.PolylineOptions = { weight: 1.5, opacity: 0.35, interactive: false };
+const FAINT = { weight: 1.5, opacity: 0.35 };
 const HIGHLIGHT: L.PolylineOptions = { weight: 4, opacity: 0.95, interactive: false };
 
 // One track of a page of GET /api/v1/tracks/points.
@@ -316,6 +316,100 @@ function seconds(s: number): string {
   return `${(s / 3600).toFixed(1)} h`;
 }
 
+// The faint lines of every loaded track on a canvas of their own: a page's new pieces are drawn
+// once when they come (one path per hue group), and the whole is redrawn only when the view
+// moves or zooms. (Leaflet's canvas renderer redraws every earlier layer whenever one is added:
+// a day's load, page after page, became quadratic.) The canvas covers the map's container and
+// sits in its own pane, above the heatmap and below the dots.
+class FaintLines extends L.Layer {
+  private canvas = document.createElement("canvas");
+  private groups = new Map<number, number[][]>();  // hue group -> pieces [x0, y0, x1, y1, ...] in metres
+  private toPoint: (x: number, y: number) => L.Point = () => L.point(0, 0);
+  private readonly redraw = () => this.reset();
+  private readonly hide = () => { this.canvas.style.visibility = "hidden"; };
+
+  constructor(private readonly ll: (x: number, y: number) => L.LatLng) {
+    super();
+    this.canvas.className = "history-lines";
+    this.canvas.style.pointerEvents = "none";
+  }
+
+  onAdd(map: L.Map): this {
+    const pane = map.getPane("historyLines") ?? map.createPane("historyLines");
+    pane.style.zIndex = "450";
+    pane.style.pointerEvents = "none";
+    pane.appendChild(this.canvas);
+    this.toPoint = (x, y) => map.latLngToContainerPoint(this.ll(x, y));
+    map.on("moveend zoomend resize viewreset", this.redraw);
+    map.on("zoomstart", this.hide);
+    this.reset();
+    return this;
+  }
+
+  onRemove(map: L.Map): this {
+    map.off("moveend zoomend resize viewreset", this.redraw);
+    map.off("zoomstart", this.hide);
+    this.canvas.remove();
+    return this;
+  }
+
+  // Forgets every piece.
+  clear(): void {
+    this.groups.clear();
+    this.reset();
+  }
+
+  // Adds pieces of line (by hue group) and draws them over what is drawn.
+  add(pieces: Map<number, number[][]>): void {
+    for (const [g, list] of pieces) {
+      const have = this.groups.get(g);
+      if (have) have.push(...list);
+      else this.groups.set(g, [...list]);
+    }
+    this.draw(pieces);
+  }
+
+  // Sizes the canvas to the map and redraws everything.
+  private reset(): void {
+    const map = this._map;
+    if (!map) return;
+    const size = map.getSize();
+    const ratio = window.devicePixelRatio || 1;
+    this.canvas.width = Math.round(size.x * ratio);
+    this.canvas.height = Math.round(size.y * ratio);
+    this.canvas.style.width = `${size.x}px`;
+    this.canvas.style.height = `${size.y}px`;
+    // The pane moves with the map while it is dragged: place the canvas at the container's origin.
+    L.DomUtil.setPosition(this.canvas, map.containerPointToLayerPoint([0, 0]));
+    this.canvas.style.visibility = "visible";
+    this.draw(this.groups);
+  }
+
+  private draw(pieces: Map<number, number[][]>): void {
+    const ctx = this.canvas.getContext("2d");
+    if (!ctx || !this._map) return;
+    const ratio = window.devicePixelRatio || 1;
+    ctx.setTransform(ratio, 0, 0, ratio, 0, 0);
+    ctx.globalAlpha = FAINT.opacity ?? 0.35;
+    ctx.lineWidth = FAINT.weight ?? 1.5;
+    ctx.lineJoin = "round";
+    ctx.lineCap = "round";
+    for (const [g, list] of pieces) {
+      ctx.strokeStyle = groupColour(g);
+      ctx.beginPath();
+      for (const xy of list) {
+        const p0 = this.toPoint(xy[0], xy[1]);
+        ctx.moveTo(p0.x, p0.y);
+        for (let i = 2; i < xy.length; i += 2) {
+          const p = this.toPoint(xy[i], xy[i + 1]);
+          ctx.lineTo(p.x, p.y);
+        }
+      }
+      ctx.stroke();
+    }
+  }
+}
+
 export const historyView: View = (root, params) => {
   // ---- the page ----
   const now = Date.now();
@@ -380,7 +474,7 @@ export const historyView: View = (root, params) => {
   const world = new WorldMap(mapEl, loadSite());
   const canvas = L.canvas({ tolerance: 4 });
   const heatLayer = L.layerGroup().addTo(world.map);
-  const lines = L.layerGroup().addTo(world.map);
+  const lines = new FaintLines((x, y) => world.ll(x, y)).addTo(world.map) as FaintLines;
   const highlight = L.layerGroup().addTo(world.map);
   const trails = L.layerGroup().addTo(world.map);
   const dots = L.layerGroup().addTo(world.map);
@@ -443,9 +537,9 @@ export const historyView: View = (root, params) => {
   // ---- loading ----
 
   // Adds a page's tracks to the result (a track cut by the page before continues) and draws the
-  // new pieces of line: one canvas path per hue group.
+  // new pieces of line.
   const ingest = (r: LoadResult, page: PointsPage) => {
-    const pieces = new Map<number, L.LatLng[][]>();
+    const pieces = new Map<number, number[][]>();
     for (const tp of page.tracks) {
       let tr = byId.get(tp.id);
       const continues = tr !== undefined;
@@ -455,13 +549,13 @@ export const historyView: View = (root, params) => {
         byId.set(tp.id, tr);
         r.tracks.push(tr);
       }
-      const piece: L.LatLng[] = continues && tr.t.length > 0 ? [world.ll(tr.x[tr.x.length - 1], tr.y[tr.y.length - 1])] : [];
+      const piece: number[] = continues && tr.t.length > 0 ? [tr.x[tr.x.length - 1], tr.y[tr.y.length - 1]] : [];
       for (let i = 0; i < tp.dt_ms.length; i++) {
         const t = tp.t0_ms + tp.dt_ms[i], x = tp.x[i], y = tp.y[i];
         tr.t.push(t);
         tr.x.push(x);
         tr.y.push(y);
-        piece.push(world.ll(x, y));
+        piece.push(x, y);
         const b = tr.bbox;
         if (x < b[0]) b[0] = x;
         if (y < b[1]) b[1] = y;
@@ -479,16 +573,14 @@ export const historyView: View = (root, params) => {
         if (!list) alive.set(m, [tr]);
         else if (list[list.length - 1] !== tr) list.push(tr);
       }
-      if (piece.length > 1) {
+      if (piece.length > 2) {
         const g = hueGroup(tp.id);
         const group = pieces.get(g);
         if (group) group.push(piece);
         else pieces.set(g, [piece]);
       }
     }
-    for (const [g, group] of pieces) {
-      L.polyline(group, { ...FAINT, color: groupColour(g), renderer: canvas }).addTo(lines);
-    }
+    lines.add(pieces);
   };
 
   // Reads the window page after page, drawing each as it comes; on failure shows why.
@@ -588,7 +680,7 @@ export const historyView: View = (root, params) => {
     selected = null;
     byId = new Map();
     alive = new Map();
-    lines.clearLayers();
+    lines.clear();
     highlight.clearLayers();
     trails.clearLayers();
     dots.clearLayers();
