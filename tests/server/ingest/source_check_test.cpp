@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -39,13 +40,30 @@ TEST_F(SourceCheckTest, AFileMustExistBeAFileAndBeReadable) {
 }
 
 TEST_F(SourceCheckTest, AFileTheServerCannotReadIsRefused) {
-  if (geteuid() == 0) GTEST_SKIP() << "root reads every file: run as another user to test this";
   std::string video = dir_.File("locked.mp4");
   std::ofstream(video) << "bytes";
   ASSERT_EQ(chmod(video.c_str(), 0), 0);
-  engine::Status s = Check("file://" + video);
-  EXPECT_FALSE(s.ok());
-  EXPECT_THAT(s.message(), HasSubstr("cannot be read by the server: Permission denied"));
+  auto refused = [&] {
+    engine::Status s = Check("file://" + video);
+    return !s.ok() &&
+           s.message().find("cannot be read by the server: Permission denied") != std::string::npos;
+  };
+  if (geteuid() != 0) {
+    EXPECT_TRUE(refused()) << Check("file://" + video).message();
+    return;
+  }
+  // Root reads every file (CI runs as root): the check runs in a child that is user nobody.
+  ASSERT_EQ(chmod(dir_.File("").c_str(), 0755), 0);
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    if (setgid(65534) != 0 || setuid(65534) != 0) _exit(2);
+    _exit(refused() ? 0 : 1);
+  }
+  int status = 0;
+  ASSERT_EQ(waitpid(child, &status, 0), child);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0) << "2: cannot become nobody; 1: the file was not refused";
 }
 
 TEST_F(SourceCheckTest, AnImageSequenceNeedsItsFolderAndOneMatchingImage) {
