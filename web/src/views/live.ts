@@ -65,6 +65,15 @@ export const liveView: View = (root) => {
   });
 
   // The site's areas, and the first view: the site when it has areas, else the cameras' ground.
+  // Label widths, measured in the labels' font.
+  const measure = document.createElement("canvas").getContext("2d");
+  const textWidth = (text: string, font: string) => {
+    if (!measure) return 7 * text.length;
+    measure.font = font;
+    return measure.measureText(text).width;
+  };
+  const areaLabels: { at: L.LatLng; width: number }[] = [];  // target labels keep off them
+
   const site = siteAreas();
   const fitBox: number[] = [Infinity, Infinity, -Infinity, -Infinity];
   for (const area of site) {
@@ -75,6 +84,7 @@ export const liveView: View = (root) => {
     }
     const [cx, cy] = area.outline.reduce(([sx, sy], [x, y]) => [sx + x / area.outline.length, sy + y / area.outline.length], [0, 0]);
     L.tooltip({ permanent: true, direction: "center", className: "area-label" }).setLatLng(world.ll(cx, cy)).setContent(area.name).addTo(areas);
+    areaLabels.push({ at: world.ll(cx, cy), width: textWidth(area.name, "600 12px system-ui, sans-serif") + 8 });
   }
   let fitted = false;
   if (site.length > 0) {
@@ -131,13 +141,7 @@ export const liveView: View = (root) => {
 
   // Each target's id beside its dot, at the first spot that overlaps no label placed before it
   // nor another dot; a target with no free spot shows its id on hover only (and in the list).
-  const labelFont = "11px system-ui, sans-serif";
-  const measure = document.createElement("canvas").getContext("2d");
-  const labelWidth = (text: string) => {
-    if (!measure) return 7 * text.length + 8;
-    measure.font = labelFont;
-    return measure.measureText(text).width + 8;
-  };
+  const labelWidth = (text: string) => textWidth(text, "600 11px system-ui, sans-serif") + 8;
 
   const drawTargets = () => {
     dots.clearLayers();
@@ -160,6 +164,10 @@ export const liveView: View = (root) => {
     clear(targetList);
     const at = stream.targets.map((t) => world.map.latLngToContainerPoint(world.ll(t.x, t.y)));
     const placed: Box[] = at.map((p) => [p.x - 7, p.y - 7, p.x + 7, p.y + 7] as Box);  // the dots
+    for (const a of areaLabels) {  // and the areas' names
+      const p = world.map.latLngToContainerPoint(a.at);
+      placed.push([p.x - a.width / 2, p.y - 10, p.x + a.width / 2, p.y + 10]);
+    }
     let labelled = 0;
     stream.targets.forEach((t, i) => {
       const colour = stale ? STALE_COLOUR : idColour(t.id);
