@@ -267,8 +267,12 @@ TEST_F(ServeTest, EveryEndpointRefusesBadInputWithAProblemAndChangesNothing) {
       // Query parameters: a value of the wrong kind, and bad percent-encoding.
       std::vector<nlohmann::json> params;
       for (const auto* list : {&item, &op}) {
-        if (list->contains("parameters")) {
-          for (const auto& p : (*list)["parameters"]) params.push_back(p);
+        if (!list->contains("parameters")) continue;
+        for (const auto& p : (*list)["parameters"]) {
+          // A shared parameter is a $ref into the document's components.
+          params.push_back(p.contains("$ref") ? doc.at(nlohmann::json::json_pointer(
+                                                    p["$ref"].get<std::string>().substr(1)))
+                                              : p);
         }
       }
       for (const auto& p : params) {
