@@ -201,8 +201,13 @@ void AddLiveRoutes(Router* router, const ApiServices& services) {
     if (auto error = lookup(params, &id)) return *error;
     auto status = live->Status(id);
     if (!status.ok()) {
-      return Problem(ProblemKind::kUnavailable,
-                     "camera " + std::to_string(id) + " is not running yet; try again");
+      // Stored but not started yet (just added: the live service starts it within moments). A
+      // dashboard polls this right after adding a camera: that is normal use, not an error.
+      CameraStatus starting;
+      starting.id = id;
+      starting.state = CameraState::kConnecting;
+      starting.positioning_error = "the camera is starting";
+      return JsonResponse(200, StatusToJson(starting));
     }
     return JsonResponse(200, StatusToJson(*status));
   });

@@ -196,9 +196,8 @@ constexpr const char* kDocument = R"json(
         "operationId": "getCameraStatus",
         "tags": ["cameras"],
         "responses": {
-          "200": {"description": "Its status", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CameraStatus"}}}},
-          "404": {"$ref": "#/components/responses/NotFound"},
-          "503": {"$ref": "#/components/responses/Unavailable"}
+          "200": {"description": "Its status; a camera just added that the service has not started yet is connecting, with no frames", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CameraStatus"}}}},
+          "404": {"$ref": "#/components/responses/NotFound"}
         }
       }
     },

@@ -74,10 +74,16 @@ TEST_F(LiveResourceTest, StatusAnswersFromTheLiveView) {
   EXPECT_EQ(j["failures"]["refused"], 3);
 }
 
-TEST_F(LiveResourceTest, UnknownCameraIs404AndNotYetRunningIs503) {
+// A camera stored but not started yet (just added) is connecting; its picture is not there yet.
+TEST_F(LiveResourceTest, UnknownCameraIs404AndNotYetRunningIsConnecting) {
   EXPECT_EQ(Get("/api/v1/cameras/999/status").status, 404);
   EXPECT_EQ(Get("/api/v1/cameras/abc/status").status, 404);
-  EXPECT_EQ(Get("/api/v1/cameras/" + std::to_string(id_) + "/status").status, 503);
+  Response starting = Get("/api/v1/cameras/" + std::to_string(id_) + "/status");
+  ASSERT_EQ(starting.status, 200) << starting.body;
+  nlohmann::json j = nlohmann::json::parse(starting.body);
+  EXPECT_EQ(j["state"], "connecting");
+  EXPECT_EQ(j["frames_in"], 0);
+  EXPECT_EQ(j["positioning"], false);
   EXPECT_EQ(Get("/api/v1/cameras/" + std::to_string(id_) + "/snapshot.jpg").status, 503);
 }
 
