@@ -49,6 +49,11 @@ add_library(campos_warnings INTERFACE)
 target_compile_options(campos_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
   -Woverloaded-virtual -Wimplicit-fallthrough -Werror)
+# clang checks the thread-safety annotations (engine/thread_annotations.hpp); the sanitizer
+# presets build with clang, so scripts/test --all checks them.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  target_compile_options(campos_warnings INTERFACE -Wthread-safety)
+endif()
 
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
   # At -O3 (CMAKE_BUILD_TYPE=Release) g++ 12 reports -Wrestrict inside libstdc++'s std::string

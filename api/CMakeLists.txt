@@ -13,6 +13,7 @@ add_library(campos_api
   openapi.cpp
   problem.cpp
   router.cpp
+  scene_json.cpp
   site.cpp
   site_resource.cpp
   stream_messages.cpp

@@ -21,9 +21,9 @@
 #include <thread>
 #include <vector>
 
-#include "server/migrations.hpp"
-#include "server/sqlite.hpp"
-#include "server/track_writer.hpp"
+#include "server/store/migrations.hpp"
+#include "server/store/sqlite.hpp"
+#include "server/store/track_writer.hpp"
 
 namespace {
 

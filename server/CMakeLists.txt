@@ -1,5 +1,5 @@
-# campos::server: main, config, the HTTP transport (Beast), the SQLite store and migrations,
-# logging. May depend on everything below it.
+# campos::server: server/cli (main and the subcommands), serve.cpp, and the rooms it wires:
+# server/http, server/store, server/live; server/log.hpp is shared by all of them.
 include(${PROJECT_SOURCE_DIR}/cmake/embed_migrations.cmake)
 campos_embed_migrations(
   OUTPUT ${CMAKE_BINARY_DIR}/generated/server/migrations_embedded.cpp
@@ -64,45 +64,81 @@ add_custom_command(
   COMMENT "Embedding the dashboard"
   VERBATIM)
 
-add_library(campos_server
-  backup_command.cpp
-  calibrate_command.cpp
-  calibration_store.cpp
-  camera_store.cpp
-  cli.cpp
-  config.cpp
-  demo.cpp
-  detect_command.cpp
-  eval_command.cpp
-  fuse_command.cpp
-  health_command.cpp
-  http_server.cpp
-  rate_limiter.cpp
-  site_store.cpp
-  ingest/camera_capture.cpp
-  ingest/ffmpeg_log.cpp
-  ingest/frame_source.cpp
-  ingest/source_check.cpp
-  ingest/source_url.cpp
-  ingest/stream_failure.cpp
-  live_service.cpp
-  log.cpp
-  migrations.cpp
-  offline_io.cpp
-  progress.cpp
-  serve.cpp
-  simulate_command.cpp
-  sqlite.cpp
-  stream_hub.cpp
-  track_command.cpp
-  track_store.cpp
-  track_writer.cpp
-  web_assets.cpp
+# The rooms of server/, one library each (docs/architecture.md): a forbidden dependency between
+# them fails to link, and scripts/check-layers fails on a forbidden include.
+add_library(campos_log log.cpp)
+target_link_libraries(campos_log PUBLIC campos::engine PRIVATE campos_warnings)
+
+# server/store: the SQLite connection and statements, migrations, repositories, track writer.
+add_library(campos_store
+  store/calibration_store.cpp
+  store/camera_store.cpp
+  store/migrations.cpp
+  store/site_store.cpp
+  store/sqlite.cpp
+  store/track_store.cpp
+  store/track_writer.cpp
   ${CMAKE_BINARY_DIR}/generated/server/migrations_embedded.cpp
-  ${CMAKE_BINARY_DIR}/generated/server/demo_files.cpp
+)
+target_link_libraries(campos_store PUBLIC campos::api campos_log SQLite::SQLite3 Threads::Threads
+                                   PRIVATE campos_warnings)
+
+# server/http: the Beast listener, HTTP and WebSocket sessions, stream hub, limits, web assets.
+add_library(campos_http
+  http/http_server.cpp
+  http/rate_limiter.cpp
+  http/stream_hub.cpp
+  http/web_assets.cpp
   ${CMAKE_BINARY_DIR}/generated/server/web_files.cpp
 )
+target_link_libraries(campos_http PUBLIC campos::api campos_log Boost::headers Threads::Threads
+                                  PRIVATE campos_warnings)
+# Beast/Asio: no deprecated interfaces, and a header-only build.
+target_compile_definitions(campos_http PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
+
+# server/live: ingest, the camera scheduler, the ScanBus, the fusion stage, the sinks' feeding.
+# FFmpeg's log callback (ingest/ffmpeg_log.cpp): libavutil, the one OpenCV's FFmpeg backend is
+# linked with (Debian's libavutil-dev).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBAVUTIL REQUIRED IMPORTED_TARGET libavutil)
+add_library(campos_live
+  live/ingest/camera_capture.cpp
+  live/ingest/ffmpeg_log.cpp
+  live/ingest/frame_source.cpp
+  live/ingest/source_check.cpp
+  live/ingest/source_url.cpp
+  live/ingest/stream_failure.cpp
+  live/live_service.cpp
+)
+target_link_libraries(campos_live
+  PUBLIC campos::api campos_log opencv_videoio opencv_imgcodecs Threads::Threads
+         campos_http campos_store
+  PRIVATE PkgConfig::LIBAVUTIL campos_warnings)
+
+# server/cli and serve.cpp: every subcommand, and `serve` wiring the rooms together.
+add_library(campos_server
+  cli/backup_command.cpp
+  cli/calibrate_command.cpp
+  cli/cli.cpp
+  cli/config.cpp
+  cli/demo.cpp
+  cli/detect_command.cpp
+  cli/eval_command.cpp
+  cli/fuse_command.cpp
+  cli/health_command.cpp
+  cli/offline_io.cpp
+  cli/progress.cpp
+  cli/simulate_command.cpp
+  cli/track_command.cpp
+  serve.cpp
+  ${CMAKE_BINARY_DIR}/generated/server/demo_files.cpp
+)
 add_library(campos::server ALIAS campos_server)
+target_link_libraries(campos_server
+  PUBLIC campos::api campos_store campos_http campos_live opencv_videoio opencv_imgcodecs
+         Boost::headers SQLite::SQLite3 Threads::Threads
+  PRIVATE campos_warnings)
+target_compile_definitions(campos_server PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
 # The embedded files are string literals longer than the 65536 characters the standard asks
 # compilers to support; g++ and clang take them, and clang's -Wpedantic says so.
 set_source_files_properties(
@@ -110,16 +146,7 @@ set_source_files_properties(
   ${CMAKE_BINARY_DIR}/generated/server/demo_files.cpp
   ${CMAKE_BINARY_DIR}/generated/server/web_files.cpp
   PROPERTIES COMPILE_OPTIONS -Wno-overlength-strings)
-# FFmpeg's log callback (ingest/ffmpeg_log.cpp): libavutil, the one OpenCV's FFmpeg backend is
-# linked with (Debian's libavutil-dev).
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(LIBAVUTIL REQUIRED IMPORTED_TARGET libavutil)
-target_link_libraries(campos_server
-  PUBLIC campos::api opencv_videoio opencv_imgcodecs Boost::headers SQLite::SQLite3 Threads::Threads
-  PRIVATE PkgConfig::LIBAVUTIL campos_warnings)
-# Beast/Asio: no deprecated interfaces, and a header-only build.
-target_compile_definitions(campos_server PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
 
-add_executable(campos main.cpp)
+add_executable(campos cli/main.cpp)
 target_link_libraries(campos PRIVATE campos::server campos_warnings)
 set_target_properties(campos PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -117,26 +117,26 @@ campos_unity_by_folder(api_tests)
 gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 
 add_executable(server_tests
-  server/calibration_store_test.cpp
-  server/camera_store_test.cpp
-  server/config_test.cpp
-  server/demo_test.cpp
-  server/health_command_test.cpp
-  server/ingest/camera_capture_test.cpp
-  server/ingest/ffmpeg_log_test.cpp
-  server/ingest/frame_source_test.cpp
-  server/ingest/rtsp_capture_test.cpp
-  server/ingest/source_check_test.cpp
-  server/ingest/source_url_test.cpp
-  server/ingest/stream_failure_test.cpp
-  server/live_service_test.cpp
-  server/migrations_test.cpp
-  server/mjpeg_test.cpp
-  server/rate_limiter_test.cpp
-  server/site_store_test.cpp
-  server/stream_hub_test.cpp
-  server/track_store_test.cpp
-  server/track_writer_test.cpp
+  server/cli/config_test.cpp
+  server/cli/demo_test.cpp
+  server/cli/health_command_test.cpp
+  server/http/mjpeg_test.cpp
+  server/http/rate_limiter_test.cpp
+  server/http/stream_hub_test.cpp
+  server/live/ingest/camera_capture_test.cpp
+  server/live/ingest/ffmpeg_log_test.cpp
+  server/live/ingest/frame_source_test.cpp
+  server/live/ingest/rtsp_capture_test.cpp
+  server/live/ingest/source_check_test.cpp
+  server/live/ingest/source_url_test.cpp
+  server/live/ingest/stream_failure_test.cpp
+  server/live/live_service_test.cpp
+  server/store/calibration_store_test.cpp
+  server/store/camera_store_test.cpp
+  server/store/migrations_test.cpp
+  server/store/site_store_test.cpp
+  server/store/track_store_test.cpp
+  server/store/track_writer_test.cpp
 )
 # libavutil: ffmpeg_log_test calls av_log as FFmpeg does.
 pkg_check_modules(LIBAVUTIL REQUIRED IMPORTED_TARGET libavutil)

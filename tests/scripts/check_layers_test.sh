@@ -14,7 +14,7 @@ expect() {  # expect PASS|FAIL description
   else
     echo "ok: $what"
   fi
-  rm -rf "${tmp:?}/engine" "${tmp:?}/api"
+  rm -rf "${tmp:?}/engine" "${tmp:?}/api" "${tmp:?}/server"
 }
 
 mk() { mkdir -p "$(dirname "$tmp/$1")"; printf '%s\n' "$2" > "$tmp/$1"; }
@@ -46,8 +46,35 @@ expect PASS "engine sub-folder including a lower one"
 mk api/a.cpp '#include <thread>'
 expect FAIL "api including threads"
 
-mk api/a.cpp '#include "server/sqlite.hpp"'
+mk api/a.cpp '#include "server/store/sqlite.hpp"'
 expect FAIL "api including server/"
+
+mk server/live/a.cpp '#include "server/store/track_writer.hpp"
+#include "server/log.hpp"
+#include "api/camera.hpp"'
+expect PASS "live including store/, log and api/"
+
+mk server/live/a.cpp '#include "server/http/stream_hub.hpp"'
+expect FAIL "live including http/"
+
+mk server/live/a.cpp '#include "server/cli/config.hpp"'
+expect FAIL "live including cli/"
+
+mk server/store/a.cpp '#include "server/live/live_service.hpp"'
+expect FAIL "store including live/"
+
+mk server/store/a.cpp '#include "server/http/http_server.hpp"'
+expect FAIL "store including http/"
+
+mk server/http/a.cpp '#include "server/store/sqlite.hpp"'
+expect FAIL "http including store/"
+
+mk server/http/a.cpp '#include "server/serve.hpp"'
+expect FAIL "http including serve.hpp"
+
+mk server/cli/a.cpp '#include "server/http/http_server.hpp"
+#include "server/live/live_service.hpp"'
+expect PASS "cli including every room"
 
 [ $failures -eq 0 ] || exit 1
 echo "check-layers catches every violation tried"

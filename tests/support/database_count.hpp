@@ -6,7 +6,7 @@
 
 #include <string>
 
-#include "server/sqlite.hpp"
+#include "server/store/sqlite.hpp"
 
 namespace campos::testing {
 

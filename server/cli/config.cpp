@@ -1,0 +1,292 @@
+#include "server/cli/config.hpp"
+
+#include <charconv>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+extern char** environ;
+
+namespace campos::server {
+
+using engine::InvalidArgument;
+using engine::Result;
+using engine::Status;
+
+const std::vector<OptionSpec> kServeOptions = {
+    {"listen", "CAMPOS_LISTEN", "HOST:PORT", "address and port to serve HTTP on", "0.0.0.0:8080"},
+    {"db", "CAMPOS_DB", "PATH", "SQLite database file, created when missing", "./campos.db"},
+    {"threads", "CAMPOS_THREADS", "N", "HTTP worker threads (1-256)", "one per core"},
+    {"api-token", "CAMPOS_API_TOKEN", "TOKEN",
+     "require 'Authorization: Bearer TOKEN' on every mutating request", "none"},
+    {"log-level", "CAMPOS_LOG_LEVEL", "LEVEL", "debug, info, warn or error", "info"},
+    {"workers", "CAMPOS_WORKERS", "N", "processing threads for the cameras (1-256)",
+     "one per core"},
+    {"stream-rate", "CAMPOS_STREAM_RATE", "HZ",
+     "positions messages per second on /api/v1/stream, and stored points (0.1-100)", "10"},
+    {"retention-days", "CAMPOS_RETENTION_DAYS", "DAYS",
+     "delete stored track points older than this (0: keep them all)", "30"},
+    {"max-connections", "CAMPOS_MAX_CONNECTIONS", "N",
+     "open HTTP and WebSocket connections at most (1-1000000); more get 503", "1000"},
+    {"rate-limit", "CAMPOS_RATE_LIMIT", "PER_S",
+     "requests per second per client address, sustained (0: no limit); more get 429", "100"},
+    {"rate-burst", "CAMPOS_RATE_BURST", "N", "requests a client may make at once (1-1000000)",
+     "200"},
+    {"mjpeg-clients", "CAMPOS_MJPEG_CLIENTS", "N",
+     "live MJPEG views streamed at once (1-10000); more get 503", "32"},
+    {"mjpeg-rate", "CAMPOS_MJPEG_RATE", "BYTES_PER_S",
+     "bytes per second at most to each live MJPEG view (1000-1000000000); frames beyond are "
+     "skipped",
+     "2000000"},
+    {"demo", "CAMPOS_DEMO", "true|false",
+     "when the database has no cameras, register the demo site (simulated cameras, and PETS "
+     "2009 View_001 when its video is found)",
+     "false"},
+    {"demo-video", "CAMPOS_DEMO_VIDEO", "PATH", "the PETS 2009 View_001 video for the demo",
+     "build/data/vtest.avi beside the binary's build"},
+    {"config", "CAMPOS_CONFIG", "FILE",
+     "config file of 'key = value' lines (keys: the long options)", "none"},
+};
+
+namespace {
+
+std::string Trim(std::string_view s) {
+  std::size_t b = s.find_first_not_of(" \t\r");
+  if (b == std::string_view::npos) return "";
+  std::size_t e = s.find_last_not_of(" \t\r");
+  return std::string(s.substr(b, e - b + 1));
+}
+
+const OptionSpec* FindOption(std::string_view flag) {
+  for (const OptionSpec& o : kServeOptions) {
+    if (flag == o.flag) return &o;
+  }
+  return nullptr;
+}
+
+// Applies one option's value. `where` says where it came from, for the error message.
+Status Apply(const OptionSpec& option, const std::string& value, const std::string& where,
+             ServeConfig* config) {
+  std::string_view flag = option.flag;
+  auto bad = [&](const std::string& why) { return InvalidArgument(where + ": " + why); };
+  if (flag == "listen") {
+    if (Status s = ParseListen(value, &config->listen_host, &config->listen_port); !s.ok()) {
+      return bad(s.message());
+    }
+  } else if (flag == "db") {
+    if (value.empty()) return bad("the database path must not be empty");
+    config->db_path = value;
+  } else if (flag == "threads" || flag == "workers" || flag == "max-connections" ||
+             flag == "mjpeg-clients") {
+    const int max = flag == "max-connections" ? 1000000 : flag == "mjpeg-clients" ? 10000 : 256;
+    int n = 0;
+    auto [end, ec] = std::from_chars(value.data(), value.data() + value.size(), n);
+    if (ec != std::errc() || end != value.data() + value.size() || n < 1 || n > max) {
+      return bad(std::string(flag) + " must be a number from 1 to " + std::to_string(max) +
+                 ", not '" + value + "'");
+    }
+    (flag == "threads"         ? config->threads
+     : flag == "workers"       ? config->workers
+     : flag == "mjpeg-clients" ? config->mjpeg_clients
+                               : config->max_connections) = n;
+  } else if (flag == "api-token") {
+    for (char c : value) {
+      auto u = static_cast<unsigned char>(c);
+      if (u <= 0x20 || u >= 0x7f)
+        return bad("the API token must be printable ASCII without spaces");
+    }
+    config->api_token = value;
+  } else if (flag == "stream-rate" || flag == "retention-days" || flag == "rate-limit" ||
+             flag == "rate-burst" || flag == "mjpeg-rate") {
+    struct Range {
+      double min, max;
+      const char* unit;
+      double* target;
+    };
+    const Range range =
+        flag == "stream-rate"      ? Range{0.1, 100, " (per second)", &config->stream_rate_hz}
+        : flag == "retention-days" ? Range{0, 36500, "", &config->retention_days}
+        : flag == "rate-limit"     ? Range{0, 1e6, " (per second)", &config->rate_limit}
+        : flag == "mjpeg-rate"     ? Range{1000, 1e9, " (bytes per second)", &config->mjpeg_rate}
+                                   : Range{1, 1e6, "", &config->rate_burst};
+    char* end = nullptr;
+    double v = std::strtod(value.c_str(), &end);
+    bool number = !value.empty() && end == value.c_str() + value.size();
+    if (!number || !(v >= range.min && v <= range.max)) {
+      std::ostringstream why;
+      why.precision(12);  // 1000000, not 1e+06
+      why << flag << " must be a number from " << range.min << " to " << range.max << range.unit
+          << ", not '" << value << "'";
+      return bad(why.str());
+    }
+    *range.target = v;
+  } else if (flag == "demo") {
+    if (value == "true" || value == "1" || value == "yes" || value == "on") {
+      config->demo = true;
+    } else if (value == "false" || value == "0" || value == "no" || value == "off") {
+      config->demo = false;
+    } else {
+      return bad("demo must be true or false, not '" + value + "'");
+    }
+  } else if (flag == "demo-video") {
+    config->demo_video = value;
+  } else if (flag == "log-level") {
+    auto level = ParseLogLevel(value);
+    if (!level) return bad("log level must be debug, info, warn or error, not '" + value + "'");
+    config->log_level = *level;
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+bool ServeConfig::ListensOnLoopbackOnly() const {
+  return listen_host == "localhost" || listen_host == "::1" || listen_host.rfind("127.", 0) == 0;
+}
+
+Status ParseListen(std::string_view text, std::string* host, std::uint16_t* port) {
+  std::size_t colon = text.rfind(':');
+  if (colon == std::string_view::npos) {
+    return InvalidArgument("listen address must be HOST:PORT, not '" + std::string(text) + "'");
+  }
+  std::string_view h = text.substr(0, colon);
+  std::string_view p = text.substr(colon + 1);
+  if (!h.empty() && h.front() == '[') {
+    if (h.back() != ']') return InvalidArgument("IPv6 listen address must be [ADDRESS]:PORT");
+    h = h.substr(1, h.size() - 2);
+  } else if (h.find(':') != std::string_view::npos) {
+    return InvalidArgument("write an IPv6 listen address in brackets: [ADDRESS]:PORT");
+  }
+  int value = -1;
+  auto [end, ec] = std::from_chars(p.data(), p.data() + p.size(), value);
+  if (p.empty() || ec != std::errc() || end != p.data() + p.size() || value < 0 || value > 65535) {
+    return InvalidArgument("port must be a number from 0 to 65535, not '" + std::string(p) + "'");
+  }
+  *host = h.empty() ? "0.0.0.0" : std::string(h);
+  *port = static_cast<std::uint16_t>(value);
+  return Status::Ok();
+}
+
+Result<ServeCommandLine> ResolveServeConfig(const ConfigInputs& inputs) {
+  ServeCommandLine result;
+  // Flags first, into a map, so that precedence is applied in one place below.
+  std::map<std::string, std::string> flags;
+  for (std::size_t i = 0; i < inputs.args.size(); ++i) {
+    const std::string& arg = inputs.args[i];
+    if (arg == "-h" || arg == "--help") {
+      result.help = true;
+      return result;
+    }
+    if (arg.rfind("--", 0) != 0) return InvalidArgument("unexpected argument '" + arg + "'");
+    std::string name = arg.substr(2);
+    std::string value;
+    bool has_value = false;
+    if (std::size_t eq = name.find('='); eq != std::string::npos) {
+      value = name.substr(eq + 1);
+      name = name.substr(0, eq);
+      has_value = true;
+    }
+    if (FindOption(name) == nullptr) return InvalidArgument("unknown option '--" + name + "'");
+    // --demo alone means --demo=true.
+    if (!has_value && name == "demo" &&
+        (i + 1 >= inputs.args.size() || inputs.args[i + 1].rfind("--", 0) == 0)) {
+      value = "true";
+      has_value = true;
+    }
+    if (!has_value) {
+      if (i + 1 >= inputs.args.size())
+        return InvalidArgument("option '--" + name + "' needs a value");
+      value = inputs.args[++i];
+    }
+    flags[name] = value;
+  }
+
+  // The config file, named by flag or environment.
+  std::map<std::string, std::pair<std::string, std::string>> file_values;  // key -> (value, where)
+  std::string config_path;
+  if (auto it = flags.find("config"); it != flags.end()) {
+    config_path = it->second;
+  } else if (auto env = inputs.env.find("CAMPOS_CONFIG"); env != inputs.env.end()) {
+    config_path = env->second;
+  }
+  if (!config_path.empty()) {
+    if (!inputs.read_file) return engine::Internal("no way to read the config file");
+    Result<std::string> text = inputs.read_file(config_path);
+    if (!text.ok()) return InvalidArgument("config file: " + text.status().message());
+    std::istringstream lines(*text);
+    std::string line;
+    int number = 0;
+    while (std::getline(lines, line)) {
+      ++number;
+      std::string where = config_path + ":" + std::to_string(number);
+      std::string content = Trim(line.substr(0, line.find('#')));
+      if (content.empty()) continue;
+      std::size_t eq = content.find('=');
+      if (eq == std::string::npos) return InvalidArgument(where + ": expected 'key = value'");
+      std::string key = Trim(content.substr(0, eq));
+      const OptionSpec* option = FindOption(key);
+      if (option == nullptr || key == "config") {
+        return InvalidArgument(where + ": unknown key '" + key + "'");
+      }
+      file_values[key] = {Trim(content.substr(eq + 1)), where};
+    }
+  }
+
+  for (const OptionSpec& option : kServeOptions) {
+    if (std::string_view(option.flag) == "config") continue;
+    if (auto it = flags.find(option.flag); it != flags.end()) {
+      if (Status s = Apply(option, it->second, std::string("--") + option.flag, &result.config);
+          !s.ok()) {
+        return s;
+      }
+    } else if (auto env = inputs.env.find(option.env); env != inputs.env.end()) {
+      if (Status s = Apply(option, env->second, option.env, &result.config); !s.ok()) return s;
+    } else if (auto file = file_values.find(option.flag); file != file_values.end()) {
+      if (Status s = Apply(option, file->second.first, file->second.second, &result.config);
+          !s.ok()) {
+        return s;
+      }
+    }
+  }
+  if (result.config.threads == 0) {
+    result.config.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  }
+  return result;
+}
+
+std::string ServeUsage() {
+  std::ostringstream out;
+  out << "Usage: campos serve [OPTIONS]\n\n"
+         "Serves the REST API on HTTP, keeping cameras in a SQLite database.\n"
+         "Each option can also be set by its environment variable or in the config file;\n"
+         "a flag wins over the environment, which wins over the file.\n\nOptions:\n";
+  for (const OptionSpec& o : kServeOptions) {
+    std::string left = std::string("  --") + o.flag + " " + o.metavar;
+    out << left << std::string(left.size() < 26 ? 26 - left.size() : 1, ' ') << o.help << "\n"
+        << std::string(26, ' ') << "env " << o.env << "; default: " << o.fallback << "\n";
+  }
+  out << "  -h, --help                show this help\n";
+  return out.str();
+}
+
+std::map<std::string, std::string> ProcessEnvironment() {
+  std::map<std::string, std::string> env;
+  for (char** e = environ; e != nullptr && *e != nullptr; ++e) {
+    std::string entry = *e;
+    std::size_t eq = entry.find('=');
+    if (eq != std::string::npos) env[entry.substr(0, eq)] = entry.substr(eq + 1);
+  }
+  return env;
+}
+
+Result<std::string> ReadTextFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return engine::NotFound("cannot read '" + path + "'");
+  std::ostringstream content;
+  content << in.rdbuf();
+  if (in.bad()) return engine::Unavailable("error reading '" + path + "'");
+  return content.str();
+}
+
+}  // namespace campos::server

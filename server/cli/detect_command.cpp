@@ -1,0 +1,160 @@
+#include "server/cli/detect_command.hpp"
+
+#include <algorithm>
+#include <charconv>
+#include <chrono>
+#include <cstdio>
+#include <map>
+
+#include <opencv2/videoio.hpp>
+
+#include "engine/detect/detector.hpp"
+#include "server/cli/offline_io.hpp"
+#include "server/cli/progress.hpp"
+
+namespace campos::server {
+namespace {
+
+constexpr const char* kUsage =
+    "Usage: campos detect VIDEO [OPTIONS]\n\n"
+    "Runs the detection stage (background model, shadow test, blobs) over a video file or an\n"
+    "image sequence (frames/%06d.jpg) and writes MOT detection rows\n"
+    "  frame,-1,left,top,width,height,score,-1,-1,-1   (frames from 1)\n"
+    "A progress bar and a summary go to stderr.\n\n"
+    "Options:\n"
+    "  --model ours|mog2        background model (default ours: the sample-based model)\n"
+    "  --shadow band|colour|texture|both|none, or tests joined by '+' (band+texture)\n"
+    "                           shadow test (default both: the paper's border-band test on\n"
+    "                           blobs, then the colour test on pixels; on a grey model the\n"
+    "                           texture test takes the colour test's place)\n"
+    "  --grey                   run our model on grey frames: twice as fast, less accurate\n"
+    "  --threads N              rows of our model in parallel (default 1)\n"
+    "  --seed N                 seed of our model's random tables (default 1)\n"
+    "  --max-frames N           stop after N frames\n"
+    "  --out FILE               write the rows to FILE (default: standard output)\n"
+    "  -h, --help               show this help\n";
+
+bool ParseInt(const std::string& text, long lo, long hi, long* out) {
+  long v = 0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+  if (ec != std::errc() || end != text.data() + text.size() || v < lo || v > hi) return false;
+  *out = v;
+  return true;
+}
+
+int UsageError(const std::string& message) {
+  return CommandUsageError("detect", "detect", message);
+}
+
+}  // namespace
+
+int RunDetect(const std::vector<std::string>& args) {
+  std::string video;
+  std::string model_name = "ours";
+  std::string shadow_name = "both";
+  std::string out_path;
+  engine::detect::VibeOptions vibe;
+  engine::detect::Mog2Options mog2;
+  long max_frames = -1;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&](std::string* into) {
+      if (i + 1 >= args.size()) return false;
+      *into = args[++i];
+      return true;
+    };
+    std::string v;
+    long n = 0;
+    if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else if (a == "--model") {
+      if (!value(&model_name)) return UsageError("--model needs a value");
+    } else if (a == "--shadow") {
+      if (!value(&shadow_name)) return UsageError("--shadow needs a value");
+    } else if (a == "--out") {
+      if (!value(&out_path)) return UsageError("--out needs a value");
+    } else if (a == "--grey" || a == "--gray") {
+      vibe.colour = false;
+    } else if (a == "--threads") {
+      if (!value(&v) || !ParseInt(v, 1, 64, &n)) return UsageError("--threads needs 1 to 64");
+      vibe.threads = static_cast<int>(n);
+    } else if (a == "--seed") {
+      if (!value(&v) || !ParseInt(v, 0, 4294967295L, &n))
+        return UsageError("--seed needs a number");
+      vibe.seed = static_cast<std::uint32_t>(n);
+    } else if (a == "--max-frames") {
+      if (!value(&v) || !ParseInt(v, 1, 1L << 40, &n))
+        return UsageError("--max-frames needs a number");
+      max_frames = n;
+    } else if (!a.empty() && a[0] == '-') {
+      return UsageError("unknown option '" + a + "'");
+    } else if (video.empty()) {
+      video = a;
+    } else {
+      return UsageError("one video at a time");
+    }
+  }
+  if (video.empty()) return UsageError("no video given");
+
+  auto detector = engine::detect::CreateDetector(model_name, shadow_name, vibe, mog2);
+  if (!detector.ok()) return UsageError(detector.status().message());
+
+  OfflineRun io;
+  if (engine::Status s = OpenOfflineRun(video, out_path, max_frames, &io); !s.ok()) {
+    std::fprintf(stderr, "campos detect: %s\n", s.message().c_str());
+    return 1;
+  }
+  cv::VideoCapture& capture = io.capture;
+  std::ostream* out = &io.output.stream();
+  Progress progress("detect", io.expected_frames);
+  std::vector<double> ms;
+  cv::Mat frame;
+  long frames = 0;
+  long rows = 0;
+  cv::Size size;
+  char line[160];
+  while ((max_frames < 0 || frames < max_frames) && capture.read(frame) && !frame.empty()) {
+    ++frames;
+    size = frame.size();
+    auto t0 = std::chrono::steady_clock::now();
+    auto detections = (*detector)->Process(frame);
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    if (!detections.ok()) {
+      std::fprintf(stderr, "\ncampos detect: frame %ld: %s\n", frames,
+                   detections.status().message().c_str());
+      return 1;
+    }
+    for (const auto& d : *detections) {
+      std::snprintf(line, sizeof line, "%ld,-1,%.1f,%.1f,%.1f,%.1f,%.3f,-1,-1,-1\n", frames,
+                    d.box_px.x, d.box_px.y, d.box_px.width, d.box_px.height, d.score);
+      *out << line;
+      ++rows;
+    }
+    progress.Update(frames);
+  }
+  progress.Finish(frames);
+  out->flush();
+  if (!*out) {
+    std::fprintf(stderr, "campos detect: writing the rows failed\n");
+    return 1;
+  }
+  std::vector<double> sorted = ms;
+  std::sort(sorted.begin(), sorted.end());
+  double median = sorted.empty() ? 0 : sorted[sorted.size() / 2];
+  double mean = 0;
+  for (double v2 : ms) mean += v2;
+  mean = ms.empty() ? 0 : mean / static_cast<double>(ms.size());
+  const auto& st = (*detector)->stats();
+  std::fprintf(
+      stderr,
+      "campos detect: %ld frames (%dx%d), %ld detections, %.2f ms per frame (median), %.2f "
+      "(mean); model %s, shadow test %s; blobs %ld, too small %ld, shadows removed %ld "
+      "blobs and %ld pixels\n",
+      frames, size.width, size.height, rows, median, mean, (*detector)->model().Name().c_str(),
+      shadow_name.c_str(), st.blobs_found, st.removed_small, st.removed_shadow, st.shadow_pixels);
+  return 0;
+}
+
+}  // namespace campos::server

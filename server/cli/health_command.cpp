@@ -1,0 +1,184 @@
+#include "server/cli/health_command.hpp"
+
+#include <utility>  // before Boost (platform notes: g++ 12 and Asio)
+
+#include <boost/asio/connect.hpp>
+#include <boost/asio/ip/tcp.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+#include <charconv>
+#include <chrono>
+#include <cstdio>
+
+#include "server/cli/config.hpp"
+
+namespace campos::server {
+namespace {
+
+namespace asio = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+using engine::InvalidArgument;
+using engine::Result;
+
+constexpr char kUsage[] =
+    "Usage: campos health [--url URL] [--timeout SECONDS]\n\n"
+    "Asks a running 'campos serve' whether it is ready: GET /readyz, which answers 200 once its\n"
+    "database is open and migrated. Exits 0 when it is ready, 1 when it is not or does not\n"
+    "answer in time, 2 for a usage error. The container image's HEALTHCHECK runs it.\n\n"
+    "Options:\n"
+    "  --url URL          http://HOST:PORT/PATH to ask (default: the address 'campos serve'\n"
+    "                     would listen on, from CAMPOS_LISTEN or CAMPOS_CONFIG, on loopback\n"
+    "                     when it listens on every address; path /readyz)\n"
+    "  --timeout SECONDS  give up after this long (0.1-60; default 3)\n"
+    "  -h, --help         show this help\n";
+
+bool ParsePort(std::string_view text) {
+  int port = 0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), port);
+  return ec == std::errc() && end == text.data() + text.size() && port >= 1 && port <= 65535;
+}
+
+}  // namespace
+
+Result<HealthTarget> ParseHealthUrl(const std::string& url) {
+  constexpr std::string_view kScheme = "http://";
+  if (url.compare(0, kScheme.size(), kScheme) != 0) {
+    return InvalidArgument("the health URL must start with http://, not '" + url + "'");
+  }
+  std::string_view rest = std::string_view(url).substr(kScheme.size());
+  std::size_t slash = rest.find('/');
+  std::string_view authority = rest.substr(0, slash);
+  HealthTarget target;
+  if (slash != std::string_view::npos) target.path = std::string(rest.substr(slash));
+  std::string_view host = authority;
+  std::string_view port = "80";
+  if (!authority.empty() && authority.front() == '[') {
+    std::size_t close = authority.find(']');
+    if (close == std::string_view::npos) return InvalidArgument("unclosed '[' in '" + url + "'");
+    host = authority.substr(1, close - 1);
+    std::string_view after = authority.substr(close + 1);
+    if (!after.empty()) {
+      if (after.front() != ':')
+        return InvalidArgument("expected ':PORT' after ']' in '" + url + "'");
+      port = after.substr(1);
+    }
+  } else if (std::size_t colon = authority.rfind(':'); colon != std::string_view::npos) {
+    host = authority.substr(0, colon);
+    port = authority.substr(colon + 1);
+  }
+  if (host.empty()) return InvalidArgument("the health URL '" + url + "' names no host");
+  if (!ParsePort(port)) return InvalidArgument("bad port in the health URL '" + url + "'");
+  target.host = std::string(host);
+  target.port = std::string(port);
+  return target;
+}
+
+Result<HealthTarget> LocalHealthTarget(const std::string& listen_host, int listen_port) {
+  if (listen_port < 1 || listen_port > 65535) {
+    return InvalidArgument("campos serve listens on a port chosen at start-up; pass --url");
+  }
+  HealthTarget target;
+  if (listen_host.empty() || listen_host == "0.0.0.0") {
+    target.host = "127.0.0.1";
+  } else if (listen_host == "::") {
+    target.host = "::1";
+  } else {
+    target.host = listen_host;
+  }
+  target.port = std::to_string(listen_port);
+  return target;
+}
+
+int RunHealth(const std::vector<std::string>& args) {
+  std::string url;
+  double timeout_s = 3;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&](const char* flag) -> const std::string* {
+      if (i + 1 >= args.size()) {
+        std::fprintf(stderr, "campos health: %s needs a value\n", flag);
+        return nullptr;
+      }
+      return &args[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else if (a == "--url") {
+      const std::string* v = value("--url");
+      if (!v) return 2;
+      url = *v;
+    } else if (a == "--timeout") {
+      const std::string* v = value("--timeout");
+      if (!v) return 2;
+      auto [end, ec] = std::from_chars(v->data(), v->data() + v->size(), timeout_s);
+      if (ec != std::errc() || end != v->data() + v->size() || !(timeout_s >= 0.1) ||
+          timeout_s > 60) {
+        std::fprintf(stderr, "campos health: --timeout must be 0.1 to 60 seconds, not '%s'\n",
+                     v->c_str());
+        return 2;
+      }
+    } else {
+      std::fprintf(stderr, "campos health: unexpected argument '%s'\n\n%s", a.c_str(), kUsage);
+      return 2;
+    }
+  }
+
+  Result<HealthTarget> target = [&]() -> Result<HealthTarget> {
+    if (!url.empty()) return ParseHealthUrl(url);
+    // The same resolution as `campos serve` with no flags: the environment, then the file.
+    auto config = ResolveServeConfig(ConfigInputs{{}, ProcessEnvironment(), ReadTextFile});
+    if (!config.ok()) return config.status();
+    return LocalHealthTarget(config->config.listen_host, config->config.listen_port);
+  }();
+  if (!target.ok()) {
+    std::fprintf(stderr, "campos health: %s\n", target.status().message().c_str());
+    return 2;
+  }
+
+  const std::string where =
+      "http://" +
+      (target->host.find(':') != std::string::npos ? "[" + target->host + "]" : target->host) +
+      ":" + target->port + target->path;
+  try {
+    asio::io_context io;
+    beast::tcp_stream stream(io);
+    const auto deadline = std::chrono::steady_clock::now() +
+                          std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                              std::chrono::duration<double>(timeout_s));
+    asio::ip::tcp::resolver resolver(io);
+    auto endpoints = resolver.resolve(target->host, target->port);
+    stream.expires_at(deadline);
+    stream.connect(endpoints);
+    http::request<http::empty_body> request(http::verb::get, target->path, 11);
+    request.set(http::field::host, target->host);
+    request.set(http::field::user_agent, "campos-health");
+    request.set(http::field::connection, "close");
+    stream.expires_at(deadline);
+    http::write(stream, request);
+    beast::flat_buffer buffer;
+    http::response_parser<http::string_body> parser;
+    parser.body_limit(64 * 1024);
+    stream.expires_at(deadline);
+    http::read(stream, buffer, parser);
+    const auto& response = parser.get();
+    beast::error_code ignored;
+    stream.socket().shutdown(asio::ip::tcp::socket::shutdown_both, ignored);
+    std::string body = response.body();
+    while (!body.empty() && (body.back() == '\n' || body.back() == '\r')) body.pop_back();
+    if (response.result_int() == 200) {
+      std::printf("%s: %s\n", where.c_str(), body.c_str());
+      return 0;
+    }
+    std::fprintf(stderr, "campos health: %s answered %u: %s\n", where.c_str(),
+                 response.result_int(), body.c_str());
+    return 1;
+  } catch (const boost::system::system_error& e) {
+    std::fprintf(stderr, "campos health: %s: %s\n", where.c_str(),
+                 e.code() == beast::error::timeout ? "no answer in time" : e.what());
+    return 1;
+  }
+}
+
+}  // namespace campos::server

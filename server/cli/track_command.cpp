@@ -1,0 +1,210 @@
+#include "server/cli/track_command.hpp"
+
+#include <charconv>
+#include <chrono>
+#include <cstdio>
+#include <map>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "engine/detect/detector.hpp"
+#include "engine/eval/mot_metrics.hpp"
+#include "engine/track/tracker.hpp"
+#include "server/cli/config.hpp"  // ReadTextFile
+#include "server/cli/offline_io.hpp"
+#include "server/cli/progress.hpp"
+
+namespace campos::server {
+namespace {
+
+constexpr const char* kUsage =
+    "Usage: campos track VIDEO [OPTIONS]\n\n"
+    "Detects and tracks moving targets in a video file or image sequence and writes MOT rows\n"
+    "  frame,id,left,top,width,height,conf,-1,-1,-1   (frames from 1)\n"
+    "With --detections the detector is skipped: the tracker takes MOT detection rows\n"
+    "(frame,-1,left,top,width,height,score,...) and still reads VIDEO for its optical flow.\n\n"
+    "Options:\n"
+    "  --model ours|mog2        background model (default ours)\n"
+    "  --shadow TEST                    shadow test, as campos detect takes it (default both)\n"
+    "  --detections FILE        use these detections instead of the detector\n"
+    "  --min-score S            ignore given detections scoring under S (default 0)\n"
+    "  --flow                   carry tracks through missed detections with optical flow\n"
+    "  --min-hits N             consecutive hits that confirm a track (default 3)\n"
+    "  --max-coast N            frames a track lives without detection or flow (default 8)\n"
+    "  --max-flow N             frames in a row a track may live on flow alone (default 40)\n"
+    "  --max-standing N         frames a stopped, undetected target keeps its track (default\n"
+    "                           600; 0: off)\n"
+    "  --report-coasting N      report a missed track's predicted box for N frames (default 0)\n"
+    "  --max-frames N           stop after N frames\n"
+    "  --out FILE               write the rows to FILE (default: standard output)\n"
+    "  -h, --help               show this help\n";
+
+int UsageError(const std::string& message) { return CommandUsageError("track", "track", message); }
+
+}  // namespace
+
+int RunTrack(const std::vector<std::string>& args) {
+  std::string video;
+  std::string model_name = "ours";
+  std::string shadow_name = "both";
+  std::string detections_path;
+  std::string out_path;
+  double min_score = 0;
+  long max_frames = -1;
+  engine::track::TrackerOptions tracker_options;
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&](std::string* into) {
+      if (i + 1 >= args.size()) return false;
+      *into = args[++i];
+      return true;
+    };
+    std::string v;
+    if (a == "-h" || a == "--help") {
+      std::fputs(kUsage, stdout);
+      return 0;
+    } else if (a == "--model") {
+      if (!value(&model_name)) return UsageError("--model needs a value");
+    } else if (a == "--shadow") {
+      if (!value(&shadow_name)) return UsageError("--shadow needs a value");
+    } else if (a == "--detections") {
+      if (!value(&detections_path)) return UsageError("--detections needs a file");
+    } else if (a == "--out") {
+      if (!value(&out_path)) return UsageError("--out needs a file");
+    } else if (a == "--min-score") {
+      char* end = nullptr;
+      if (!value(&v) || (min_score = std::strtod(v.c_str(), &end), *end != '\0')) {
+        return UsageError("--min-score needs a number");
+      }
+    } else if (a == "--flow") {
+      tracker_options.optical_flow = true;
+    } else if (a == "--min-hits" || a == "--max-coast" || a == "--max-flow" ||
+               a == "--max-standing" || a == "--report-coasting") {
+      int n = 0;
+      if (!value(&v) || std::from_chars(v.data(), v.data() + v.size(), n).ec != std::errc()) {
+        return UsageError(a + " needs a number");
+      }
+      (a == "--min-hits"       ? tracker_options.min_hits
+       : a == "--max-coast"    ? tracker_options.max_coast_frames
+       : a == "--max-flow"     ? tracker_options.max_flow_frames
+       : a == "--max-standing" ? tracker_options.max_standing_frames
+                               : tracker_options.report_coasting_frames) = n;
+    } else if (a == "--max-frames") {
+      if (!value(&v)) return UsageError("--max-frames needs a number");
+      auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), max_frames);
+      if (ec != std::errc() || end != v.data() + v.size() || max_frames < 1) {
+        return UsageError("--max-frames needs a positive number");
+      }
+    } else if (!a.empty() && a[0] == '-') {
+      return UsageError("unknown option '" + a + "'");
+    } else if (video.empty()) {
+      video = a;
+    } else {
+      return UsageError("one video at a time");
+    }
+  }
+  if (video.empty()) return UsageError("no video given");
+
+  std::map<long, std::vector<std::pair<cv::Rect2f, double>>> given;
+  if (!detections_path.empty()) {
+    auto text = ReadTextFile(detections_path);
+    if (!text.ok()) {
+      std::fprintf(stderr, "campos track: %s\n", text.status().message().c_str());
+      return 1;
+    }
+    // MOT rows; the score is the 7th column.
+    std::size_t start = 0;
+    long line = 0;
+    while (start < text->size()) {
+      std::size_t end = text->find('\n', start);
+      if (end == std::string::npos) end = text->size();
+      std::string row = text->substr(start, end - start);
+      start = end + 1;
+      ++line;
+      if (row.find_first_not_of(" \r") == std::string::npos) continue;
+      double f[7] = {0, 0, 0, 0, 0, 0, 1};
+      int got = std::sscanf(row.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%lf", &f[0], &f[1], &f[2], &f[3],
+                            &f[4], &f[5], &f[6]);
+      if (got < 6 || f[4] < 0 || f[5] < 0) {
+        std::fprintf(stderr,
+                     "campos track: %s line %ld: expected frame,id,left,top,width,height,score\n",
+                     detections_path.c_str(), line);
+        return 1;
+      }
+      if (f[6] < min_score) continue;
+      given[static_cast<long>(f[0])].push_back(
+          {cv::Rect2f(static_cast<float>(f[2]), static_cast<float>(f[3]), static_cast<float>(f[4]),
+                      static_cast<float>(f[5])),
+           f[6]});
+    }
+  }
+
+  std::unique_ptr<engine::detect::Detector> detector;
+  if (detections_path.empty()) {
+    auto made = engine::detect::CreateDetector(model_name, shadow_name, {}, {});
+    if (!made.ok()) return UsageError(made.status().message());
+    detector = std::move(*made);
+  }
+  std::string error;
+  if (!tracker_options.IsValid(&error)) return UsageError(error);
+  engine::track::Tracker tracker(tracker_options);
+
+  OfflineRun io;
+  if (engine::Status s = OpenOfflineRun(video, out_path, max_frames, &io); !s.ok()) {
+    std::fprintf(stderr, "campos track: %s\n", s.message().c_str());
+    return 1;
+  }
+  cv::VideoCapture& capture = io.capture;
+  std::ostream* out = &io.output.stream();
+  Progress progress("track", io.expected_frames);
+  cv::Mat frame;
+  long frames = 0;
+  long rows = 0;
+  double ms = 0;
+  char line[160];
+  while ((max_frames < 0 || frames < max_frames) && capture.read(frame) && !frame.empty()) {
+    ++frames;
+    auto t0 = std::chrono::steady_clock::now();
+    std::vector<cv::Rect2f> boxes;
+    std::vector<double> scores;
+    if (detector) {
+      auto found = detector->Process(frame);
+      if (!found.ok()) {
+        std::fprintf(stderr, "\ncampos track: frame %ld: %s\n", frames,
+                     found.status().message().c_str());
+        return 1;
+      }
+      for (const auto& d : *found) {
+        boxes.push_back(d.box_px);
+        scores.push_back(d.score);
+      }
+    } else if (auto it = given.find(frames); it != given.end()) {
+      for (const auto& [box, score] : it->second) {
+        boxes.push_back(box);
+        scores.push_back(score);
+      }
+    }
+    auto tracks = tracker.Update(boxes, frame);
+    ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    for (const auto& t : tracks) {
+      double conf = t.detection >= 0 ? scores[static_cast<std::size_t>(t.detection)] : 0.5;
+      std::snprintf(line, sizeof line, "%ld,%ld,%.1f,%.1f,%.1f,%.1f,%.3f,-1,-1,-1\n", frames, t.id,
+                    t.box_px.x, t.box_px.y, t.box_px.width, t.box_px.height, conf);
+      *out << line;
+      ++rows;
+    }
+    progress.Update(frames);
+  }
+  progress.Finish(frames);
+  out->flush();
+  const auto& st = tracker.stats();
+  std::fprintf(stderr,
+               "campos track: %ld frames, %ld rows, %ld tracks, %.2f ms per frame (mean, detection "
+               "and tracking); %ld optical-flow updates, %ld split fragments\n",
+               frames, rows, st.tracks_started, frames ? ms / frames : 0.0, st.flow_updates,
+               st.split_fragments);
+  return *out ? 0 : 1;
+}
+
+}  // namespace campos::server

@@ -1,0 +1,281 @@
+#include "server/live/ingest/source_url.hpp"
+
+#include <cctype>
+#include <charconv>
+#include <map>
+#include <vector>
+
+#include "api/camera.hpp"
+
+namespace campos::server::ingest {
+namespace {
+
+using engine::InvalidArgument;
+using engine::Result;
+using engine::Status;
+
+bool StartsWithIgnoreCase(std::string_view s, std::string_view prefix) {
+  if (s.size() < prefix.size()) return false;
+  for (std::size_t i = 0; i < prefix.size(); ++i) {
+    if (std::tolower(static_cast<unsigned char>(s[i])) !=
+        std::tolower(static_cast<unsigned char>(prefix[i]))) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// True when `path` holds a printf integer field (%d, %06d); "%%" is a literal percent sign.
+bool HasIntegerField(std::string_view path) {
+  for (std::size_t i = 0; i < path.size(); ++i) {
+    if (path[i] != '%') continue;
+    std::size_t j = i + 1;
+    if (j < path.size() && path[j] == '%') {
+      i = j;
+      continue;
+    }
+    while (j < path.size() && path[j] >= '0' && path[j] <= '9') ++j;
+    if (j < path.size() && path[j] == 'd') return true;
+  }
+  return false;
+}
+
+// The options of a query string, in order, each once. InvalidArgument for "a" without "=", an
+// empty name or a repeated one.
+Result<std::map<std::string, std::string>> ParseQuery(std::string_view query) {
+  std::map<std::string, std::string> options;
+  while (!query.empty()) {
+    std::size_t amp = query.find('&');
+    std::string_view pair = query.substr(0, amp);
+    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
+    if (pair.empty()) continue;
+    std::size_t eq = pair.find('=');
+    if (eq == std::string_view::npos || eq == 0) {
+      return InvalidArgument("option '" + std::string(pair) + "' must be name=value");
+    }
+    std::string name(pair.substr(0, eq));
+    if (!options.emplace(name, std::string(pair.substr(eq + 1))).second) {
+      return InvalidArgument("option '" + name + "' is given twice");
+    }
+  }
+  return options;
+}
+
+// Takes the options one by one; what is left at the end is unknown.
+class Options {
+ public:
+  Options(std::map<std::string, std::string> options, std::string kind, std::string known)
+      : options_(std::move(options)), kind_(std::move(kind)), known_(std::move(known)) {}
+
+  Status Int(const std::string& name, int lo, int hi, int* out) {
+    auto it = options_.find(name);
+    if (it == options_.end()) return Status::Ok();
+    const std::string& text = it->second;
+    int value = 0;
+    auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (ec != std::errc() || end != text.data() + text.size() || value < lo || value > hi) {
+      return InvalidArgument("option " + name + " must be a whole number from " +
+                             std::to_string(lo) + " to " + std::to_string(hi) + ", not '" + text +
+                             "'");
+    }
+    *out = value;
+    options_.erase(it);
+    return Status::Ok();
+  }
+
+  // A number in (0, hi].
+  Status Positive(const std::string& name, double hi, double* out) {
+    auto it = options_.find(name);
+    if (it == options_.end()) return Status::Ok();
+    const std::string& text = it->second;
+    double value = 0;
+    auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+    if (ec != std::errc() || end != text.data() + text.size() || !(value > 0) || value > hi) {
+      return InvalidArgument("option " + name + " must be a number above 0 and at most " +
+                             std::to_string(static_cast<int>(hi)) + ", not '" + text + "'");
+    }
+    *out = value;
+    options_.erase(it);
+    return Status::Ok();
+  }
+
+  Status Bool(const std::string& name, bool* out) {
+    auto it = options_.find(name);
+    if (it == options_.end()) return Status::Ok();
+    const std::string& v = it->second;
+    if (v == "1" || v == "true") {
+      *out = true;
+    } else if (v == "0" || v == "false") {
+      *out = false;
+    } else {
+      return InvalidArgument("option " + name + " must be 1, 0, true or false, not '" + v + "'");
+    }
+    options_.erase(it);
+    return Status::Ok();
+  }
+
+  Status Text(const std::string& name, std::string* out) {
+    auto it = options_.find(name);
+    if (it == options_.end()) return Status::Ok();
+    if (it->second.empty()) return InvalidArgument("option " + name + " must not be empty");
+    *out = it->second;
+    options_.erase(it);
+    return Status::Ok();
+  }
+
+  Status Pace(bool* realtime) {
+    auto it = options_.find("pace");
+    if (it == options_.end()) return Status::Ok();
+    if (it->second == "realtime") {
+      *realtime = true;
+    } else if (it->second == "fast") {
+      *realtime = false;
+    } else {
+      return InvalidArgument("option pace must be realtime or fast, not '" + it->second + "'");
+    }
+    options_.erase(it);
+    return Status::Ok();
+  }
+
+  // InvalidArgument naming every option left.
+  Status Finish() const {
+    if (options_.empty()) return Status::Ok();
+    std::string names;
+    for (const auto& [name, value] : options_) {
+      names += (names.empty() ? "'" : ", '") + name + "'";
+    }
+    std::string known = known_.empty() ? "none" : known_;
+    return InvalidArgument(
+        std::string(options_.size() == 1 ? "unknown option " : "unknown options ") + names +
+        " for a " + kind_ + " source (known: " + known + ")");
+  }
+
+ private:
+  std::map<std::string, std::string> options_;
+  std::string kind_;
+  std::string known_;
+};
+
+// Runs each check in turn; the first failure wins.
+Status First(std::initializer_list<Status> statuses) {
+  for (const Status& s : statuses) {
+    if (!s.ok()) return s;
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+const char* SourceKindName(SourceKind kind) {
+  switch (kind) {
+    case SourceKind::kRtsp:
+      return "rtsp";
+    case SourceKind::kHttp:
+      return "http";
+    case SourceKind::kV4l2:
+      return "v4l2";
+    case SourceKind::kFile:
+      return "file";
+    case SourceKind::kImageSequence:
+      return "image sequence";
+    case SourceKind::kSim:
+      return "sim";
+  }
+  return "unknown";
+}
+
+Result<SourceSpec> ParseSourceUrl(std::string_view url) {
+  SourceSpec spec;
+  spec.url = std::string(url);
+  for (std::string_view scheme : {"rtsp://", "rtsps://", "http://", "https://"}) {
+    if (!StartsWithIgnoreCase(url, scheme)) continue;
+    if (Status s = api::ValidateCameraUrl(url); !s.ok()) {
+      return InvalidArgument("camera url " + s.message());
+    }
+    spec.kind = scheme[0] == 'r' ? SourceKind::kRtsp : SourceKind::kHttp;
+    spec.location = spec.url;
+    return spec;
+  }
+
+  std::size_t question = url.find('?');
+  std::string_view base = url.substr(0, question);
+  std::string_view query =
+      question == std::string_view::npos ? std::string_view() : url.substr(question + 1);
+  if (Status s = api::ValidateCameraUrl(base); !s.ok()) {
+    return InvalidArgument("camera url " + s.message());
+  }
+  auto parsed = ParseQuery(query);
+  if (!parsed.ok()) return parsed.status();
+
+  if (StartsWithIgnoreCase(base, "v4l2://") || StartsWithIgnoreCase(base, "/dev/video")) {
+    spec.kind = SourceKind::kV4l2;
+    spec.location = std::string(base.substr(base.front() == '/' ? 0 : 7));
+    Options options(std::move(parsed).value(), "v4l2", "width, height, fps");
+    Status s = First({options.Int("width", 1, 16384, &spec.width),
+                      options.Int("height", 1, 16384, &spec.height),
+                      options.Positive("fps", 1000, &spec.fps), options.Finish()});
+    if (!s.ok()) return s;
+    return spec;
+  }
+
+  if (StartsWithIgnoreCase(base, "sim://")) {
+    spec.kind = SourceKind::kSim;
+    spec.location = std::string(base.substr(6));
+    bool demo = spec.location == "demo";
+    Options options(std::move(parsed).value(), demo ? "sim://demo" : "sim scene file",
+                    demo ? "camera, cameras, targets" : "camera");
+    Status s = options.Text("camera", &spec.sim_camera);
+    if (s.ok() && demo) {
+      s = First({options.Int("cameras", 1, 64, &spec.sim_cameras),
+                 options.Int("targets", 0, 1000, &spec.sim_targets)});
+    }
+    if (s.ok()) s = options.Finish();
+    if (!s.ok()) return s;
+    return spec;
+  }
+
+  std::string_view path = base;
+  if (StartsWithIgnoreCase(base, "file:")) {
+    path = base.substr(5);
+    if (path.substr(0, 2) == "//") {
+      path = path.substr(2);
+      if (StartsWithIgnoreCase(path, "localhost/")) path = path.substr(9);
+    }
+  }
+  spec.location = std::string(path);
+  if (HasIntegerField(path)) {
+    spec.kind = SourceKind::kImageSequence;
+    spec.fps = 25;
+    Options options(std::move(parsed).value(), "image sequence", "fps, loop");
+    Status s = First({options.Positive("fps", 1000, &spec.fps), options.Bool("loop", &spec.loop),
+                      options.Finish()});
+    if (!s.ok()) return s;
+    return spec;
+  }
+  spec.kind = SourceKind::kFile;
+  Options options(std::move(parsed).value(), "file", "pace, loop");
+  Status s =
+      First({options.Pace(&spec.realtime), options.Bool("loop", &spec.loop), options.Finish()});
+  if (!s.ok()) return s;
+  return spec;
+}
+
+std::string MaskUrlPassword(std::string_view url) {
+  std::size_t scheme_end = url.find("://");
+  if (scheme_end == std::string_view::npos) return std::string(url);
+  std::size_t start = scheme_end + 3;
+  std::size_t authority_end = url.find_first_of("/?#", start);
+  std::string_view authority =
+      url.substr(start, authority_end == std::string_view::npos ? std::string_view::npos
+                                                                : authority_end - start);
+  std::size_t at = authority.rfind('@');
+  if (at == std::string_view::npos) return std::string(url);
+  std::size_t colon = authority.substr(0, at).find(':');
+  if (colon == std::string_view::npos) return std::string(url);
+  std::string masked(url.substr(0, start + colon + 1));
+  masked += "***";
+  masked += url.substr(start + at);
+  return masked;
+}
+
+}  // namespace campos::server::ingest
