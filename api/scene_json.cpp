@@ -215,27 +215,15 @@ void ReadCamera(SceneReader& rd, const json& v, const std::string& at, sim::SimC
   camera->model = sim::CameraLookingAt(size, fov, position, look_at, distortion);
 }
 
-// The scene from its JSON; `explicit_cameras` tells whether it listed its cameras.
-}  // namespace
-
-std::optional<sim::Scene> SceneFromJson(const json& j, std::vector<FieldError>* errors,
-                                        bool* explicit_cameras, sim::CameraPlacement* placement) {
-  SceneReader rd;
-  sim::Scene s;
-  *explicit_cameras = false;
-  if (!rd.Object(j, "",
-                 {"seed", "fps", "duration_s", "site", "cameras", "auto_cameras", "boxes", "trees",
-                  "targets", "lighting", "sensor", "ground"})) {
-    *errors = rd.errors;
-    return std::nullopt;
-  }
-  rd.Integer(j, "seed", "", &s.seed);
-  rd.Number(j, "fps", "", &s.fps);
-  rd.Number(j, "duration_s", "", &s.duration_s);
+// Each part of the scene from its key of the scene JSON (absent: the defaults stay).
+void ReadSite(SceneReader& rd, const json& j, sim::Scene* scene) {
   if (const json* v = rd.Find(j, "site"); v && rd.Object(*v, "/site", {"size_x_m", "size_y_m"})) {
-    rd.Number(*v, "size_x_m", "/site", &s.site.size_x_m);
-    rd.Number(*v, "size_y_m", "/site", &s.site.size_y_m);
+    rd.Number(*v, "size_x_m", "/site", &scene->site.size_x_m);
+    rd.Number(*v, "size_y_m", "/site", &scene->site.size_y_m);
   }
+}
+
+void ReadCameras(SceneReader& rd, const json& j, sim::Scene* scene, bool* explicit_cameras) {
   if (const json* v = rd.Find(j, "cameras")) {
     if (j.contains("auto_cameras")) {
       rd.Fail("/auto_cameras", "give cameras or auto_cameras, not both");
@@ -247,10 +235,13 @@ std::optional<sim::Scene> SceneFromJson(const json& j, std::vector<FieldError>* 
       for (std::size_t i = 0; i < v->size(); ++i) {
         sim::SimCamera c;
         ReadCamera(rd, (*v)[i], "/cameras/" + std::to_string(i), &c);
-        s.cameras.push_back(c);
+        scene->cameras.push_back(c);
       }
     }
   }
+}
+
+void ReadAutoCameras(SceneReader& rd, const json& j, sim::CameraPlacement* placement) {
   if (const json* v = rd.Find(j, "auto_cameras");
       v && rd.Object(*v, "/auto_cameras",
                      {"count", "image_size", "horizontal_fov_deg", "min_height_m", "max_height_m",
@@ -265,6 +256,9 @@ std::optional<sim::Scene> SceneFromJson(const json& j, std::vector<FieldError>* 
     rd.Distortion(*v, "distortion", at, &placement->distortion);
     rd.String(*v, "name_prefix", at, &placement->name_prefix);
   }
+}
+
+void ReadBoxes(SceneReader& rd, const json& j, sim::Scene* scene) {
   if (const json* v = rd.Find(j, "boxes")) {
     if (!v->is_array()) rd.Fail("/boxes", "boxes must be an array");
     for (std::size_t i = 0; v->is_array() && i < v->size(); ++i) {
@@ -280,9 +274,12 @@ std::optional<sim::Scene> SceneFromJson(const json& j, std::vector<FieldError>* 
         rd.Number(b, "yaw_deg", at, &box.yaw_deg);
         rd.Colour(b, "colour_bgr", at, &box.colour_bgr);
       }
-      s.boxes.push_back(box);
+      scene->boxes.push_back(box);
     }
   }
+}
+
+void ReadTrees(SceneReader& rd, const json& j, sim::Scene* scene) {
   if (const json* v = rd.Find(j, "trees")) {
     if (!v->is_array()) rd.Fail("/trees", "trees must be an array");
     for (std::size_t i = 0; v->is_array() && i < v->size(); ++i) {
@@ -304,16 +301,19 @@ std::optional<sim::Scene> SceneFromJson(const json& j, std::vector<FieldError>* 
         rd.Colour(t, "crown_colour_bgr", at, &tree.crown_colour_bgr);
         rd.Colour(t, "trunk_colour_bgr", at, &tree.trunk_colour_bgr);
       }
-      s.trees.push_back(tree);
+      scene->trees.push_back(tree);
     }
   }
+}
+
+void ReadTargets(SceneReader& rd, const json& j, sim::Scene* scene) {
   if (const json* v = rd.Find(j, "targets");
       v && rd.Object(*v, "/targets",
                      {"count", "min_speed_mps", "max_speed_mps", "min_height_m", "max_height_m",
                       "stop_probability", "min_stop_s", "max_stop_s", "min_waypoints",
                       "max_waypoints", "min_respawn_s", "max_respawn_s", "colours_bgr"})) {
     const std::string at = "/targets";
-    sim::TargetOptions& t = s.targets;
+    sim::TargetOptions& t = scene->targets;
     rd.Integer(*v, "count", at, &t.count);
     rd.Number(*v, "min_speed_mps", at, &t.min_speed_mps);
     rd.Number(*v, "max_speed_mps", at, &t.max_speed_mps);
@@ -335,12 +335,15 @@ std::optional<sim::Scene> SceneFromJson(const json& j, std::vector<FieldError>* 
       }
     }
   }
+}
+
+void ReadLighting(SceneReader& rd, const json& j, sim::Scene* scene) {
   if (const json* v = rd.Find(j, "lighting");
       v && rd.Object(*v, "/lighting",
                      {"sun_azimuth_deg", "sun_elevation_deg", "ambient", "shadow_strength",
                       "shadow_softness", "illumination_amplitude", "illumination_period_s"})) {
     const std::string at = "/lighting";
-    sim::Lighting& l = s.lighting;
+    sim::Lighting& l = scene->lighting;
     rd.Number(*v, "sun_azimuth_deg", at, &l.sun_azimuth_deg);
     rd.Number(*v, "sun_elevation_deg", at, &l.sun_elevation_deg);
     rd.Number(*v, "ambient", at, &l.ambient);
@@ -349,27 +352,60 @@ std::optional<sim::Scene> SceneFromJson(const json& j, std::vector<FieldError>* 
     rd.Number(*v, "illumination_amplitude", at, &l.illumination_amplitude);
     rd.Number(*v, "illumination_period_s", at, &l.illumination_period_s);
   }
+}
+
+void ReadSensor(SceneReader& rd, const json& j, sim::Scene* scene) {
   if (const json* v = rd.Find(j, "sensor"); v && rd.Object(*v, "/sensor", {"noise_sigma"})) {
-    rd.Number(*v, "noise_sigma", "/sensor", &s.sensor.noise_sigma);
+    rd.Number(*v, "noise_sigma", "/sensor", &scene->sensor.noise_sigma);
   }
+}
+
+void ReadGround(SceneReader& rd, const json& j, sim::Scene* scene) {
   if (const json* v = rd.Find(j, "ground");
       v && rd.Object(*v, "/ground", {"style", "tile_size_m", "texels_per_m", "margin_m"})) {
     const std::string at = "/ground";
-    std::string style = sim::GroundStyleName(s.ground.style);
+    std::string style = sim::GroundStyleName(scene->ground.style);
     rd.String(*v, "style", at, &style);
     if (style == "tiles") {
-      s.ground.style = sim::GroundStyle::kTiles;
+      scene->ground.style = sim::GroundStyle::kTiles;
     } else if (style == "asphalt") {
-      s.ground.style = sim::GroundStyle::kAsphalt;
+      scene->ground.style = sim::GroundStyle::kAsphalt;
     } else if (style == "grass") {
-      s.ground.style = sim::GroundStyle::kGrass;
+      scene->ground.style = sim::GroundStyle::kGrass;
     } else {
       rd.Fail(at + "/style", "style must be tiles, asphalt or grass");
     }
-    rd.Number(*v, "tile_size_m", at, &s.ground.tile_size_m);
-    rd.Number(*v, "texels_per_m", at, &s.ground.texels_per_m);
-    rd.Number(*v, "margin_m", at, &s.ground.margin_m);
+    rd.Number(*v, "tile_size_m", at, &scene->ground.tile_size_m);
+    rd.Number(*v, "texels_per_m", at, &scene->ground.texels_per_m);
+    rd.Number(*v, "margin_m", at, &scene->ground.margin_m);
   }
+}
+
+}  // namespace
+
+std::optional<sim::Scene> SceneFromJson(const json& j, std::vector<FieldError>* errors,
+                                        bool* explicit_cameras, sim::CameraPlacement* placement) {
+  SceneReader rd;
+  sim::Scene s;
+  *explicit_cameras = false;
+  if (!rd.Object(j, "",
+                 {"seed", "fps", "duration_s", "site", "cameras", "auto_cameras", "boxes", "trees",
+                  "targets", "lighting", "sensor", "ground"})) {
+    *errors = rd.errors;
+    return std::nullopt;
+  }
+  rd.Integer(j, "seed", "", &s.seed);
+  rd.Number(j, "fps", "", &s.fps);
+  rd.Number(j, "duration_s", "", &s.duration_s);
+  ReadSite(rd, j, &s);
+  ReadCameras(rd, j, &s, explicit_cameras);
+  ReadAutoCameras(rd, j, placement);
+  ReadBoxes(rd, j, &s);
+  ReadTrees(rd, j, &s);
+  ReadTargets(rd, j, &s);
+  ReadLighting(rd, j, &s);
+  ReadSensor(rd, j, &s);
+  ReadGround(rd, j, &s);
   *errors = rd.errors;
   if (!errors->empty()) return std::nullopt;
   return s;
