@@ -42,7 +42,7 @@ target_link_libraries(history_fill PRIVATE campos::server campos_warnings)
 if(TARGET campos_test_support)
   # The live service end to end (scripts/bench-service): the real `campos` binary, real WebSocket
   # clients.
-  add_executable(service_bench service_bench.cpp)
+  add_executable(service_bench service_bench.cpp service_bench_fanout.cpp service_bench_support.cpp)
   target_link_libraries(service_bench PRIVATE
     campos_test_support opencv_core opencv_imgproc opencv_videoio opencv_imgcodecs
     nlohmann_json::nlohmann_json Threads::Threads Boost::headers
