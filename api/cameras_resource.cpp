@@ -1,7 +1,6 @@
 // /api/v1/cameras and /api/v1/cameras/{id}: create, list, get, update, delete.
 #include <charconv>
 #include <memory>
-#include <mutex>
 #include <optional>
 
 #include <nlohmann/json.hpp>
@@ -9,6 +8,7 @@
 #include "api/api.hpp"
 #include "api/calibration_repository.hpp"
 #include "api/problem.hpp"
+#include "engine/thread_annotations.hpp"
 
 namespace campos::api {
 namespace {
@@ -42,19 +42,19 @@ class ListCache {
   };
   std::shared_ptr<const Entry> Find(std::optional<Key> key) const {
     if (!key) return nullptr;
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     return key_ == key ? entry_ : nullptr;
   }
   void Store(Key key, std::shared_ptr<const Entry> entry) {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     key_ = key;
     entry_ = std::move(entry);
   }
 
  private:
-  mutable std::mutex mutex_;
-  std::optional<Key> key_;              // GUARDED_BY(mutex_)
-  std::shared_ptr<const Entry> entry_;  // GUARDED_BY(mutex_)
+  mutable Mutex mutex_;
+  std::optional<Key> key_ GUARDED_BY(mutex_);
+  std::shared_ptr<const Entry> entry_ GUARDED_BY(mutex_);
 };
 
 // Both revisions, or nothing when either store cannot tell (then the list is not cached).

@@ -10,7 +10,6 @@
 #include <boost/beast/websocket.hpp>
 #include <cmath>
 #include <list>
-#include <mutex>
 #include <optional>
 #include <thread>
 #include <vector>
@@ -18,6 +17,7 @@
 #include "api/problem.hpp"
 #include "api/router.hpp"
 #include "api/stream_messages.hpp"
+#include "engine/thread_annotations.hpp"
 #include "server/http/stream_hub.hpp"
 
 namespace campos::server {
@@ -68,14 +68,14 @@ struct Shared {
 
   // False once the server is stopping: the caller shuts the connection down itself.
   bool Register(const std::shared_ptr<Connection>& connection) {
-    std::lock_guard lock(connections_mutex);
+    MutexLock lock(&connections_mutex);
     std::erase_if(connections, [](const std::weak_ptr<Connection>& c) { return c.expired(); });
     connections.push_back(connection);
     return !stopping;
   }
   // Marks the server stopping; the connections open now.
   std::vector<std::shared_ptr<Connection>> Open(bool stop) {
-    std::lock_guard lock(connections_mutex);
+    MutexLock lock(&connections_mutex);
     if (stop) stopping = true;
     std::vector<std::shared_ptr<Connection>> open;
     for (auto& weak : connections) {
@@ -84,9 +84,9 @@ struct Shared {
     return open;
   }
 
-  std::mutex connections_mutex;
-  std::list<std::weak_ptr<Connection>> connections;  // GUARDED_BY(connections_mutex)
-  bool stopping = false;                             // GUARDED_BY(connections_mutex)
+  Mutex connections_mutex;
+  std::list<std::weak_ptr<Connection>> connections GUARDED_BY(connections_mutex);
+  bool stopping GUARDED_BY(connections_mutex) = false;
 };
 
 // A WebSocket of /api/v1/stream: sends what the hub queues for its client, one message at a time,

@@ -45,7 +45,7 @@ void RateLimiter::Prune(Clock::time_point now) {
 bool RateLimiter::Allow(std::string_view client, Clock::time_point now,
                         Clock::duration* retry_after) {
   if (!enabled()) return true;
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   auto it = buckets_.find(std::string(client));
   Bucket* bucket = nullptr;
   if (it != buckets_.end()) {
@@ -70,7 +70,7 @@ bool RateLimiter::Allow(std::string_view client, Clock::time_point now,
 }
 
 std::size_t RateLimiter::clients() const {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   return buckets_.size();
 }
 

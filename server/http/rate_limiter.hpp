@@ -7,10 +7,11 @@
 
 #include <chrono>
 #include <cstddef>
-#include <mutex>
 #include <string>
 #include <string_view>
 #include <unordered_map>
+
+#include "engine/thread_annotations.hpp"
 
 namespace campos::server {
 
@@ -44,12 +45,12 @@ class RateLimiter {
     Clock::time_point updated;
   };
   void Refill(Bucket* bucket, Clock::time_point now) const;
-  void Prune(Clock::time_point now);  // REQUIRES(mutex_)
+  void Prune(Clock::time_point now) REQUIRES(mutex_);
 
   RateLimitOptions options_;
-  mutable std::mutex mutex_;
-  std::unordered_map<std::string, Bucket> buckets_;  // GUARDED_BY(mutex_)
-  Bucket overflow_;                                  // GUARDED_BY(mutex_)
+  mutable Mutex mutex_;
+  std::unordered_map<std::string, Bucket> buckets_ GUARDED_BY(mutex_);
+  Bucket overflow_ GUARDED_BY(mutex_);
 };
 
 // The key of a client address for the limiter: the address itself for IPv4 (also when mapped

@@ -108,7 +108,7 @@ void StreamClient::WakeLocked() {
 }
 
 std::optional<StreamClient::Item> StreamClient::Next() {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   if (close_) {
     Item item;
     item.close = std::exchange(close_, std::nullopt);
@@ -127,12 +127,12 @@ std::optional<StreamClient::Item> StreamClient::Next() {
 }
 
 std::optional<StreamClose> StreamClient::TakeClose() {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   return std::exchange(close_, std::nullopt);
 }
 
 void StreamClient::Sent() {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   in_flight_ = false;
   progress_ = Clock::now();
   ++hub_->counters_->sent;
@@ -141,7 +141,7 @@ void StreamClient::Sent() {
 void StreamClient::Receive(std::string_view text) {
   engine::Result<api::StreamFilter> parsed = api::ParseSubscribe(text);
   std::int64_t now_ms = UnixNowMs();
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   std::string answer;
   if (parsed.ok()) {
     filter_ = *parsed;
@@ -154,7 +154,7 @@ void StreamClient::Receive(std::string_view text) {
 
 void StreamClient::Detach() {
   {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     if (detached_) return;
     detached_ = true;
     wake_ = nullptr;
@@ -165,7 +165,7 @@ void StreamClient::Detach() {
 }
 
 api::StreamFilter StreamClient::filter() const {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   return filter_;
 }
 
@@ -180,32 +180,32 @@ std::shared_ptr<StreamClient> StreamHub::Connect(api::StreamFilter filter,
                                                  StreamClient::Wake wake) {
   std::function<std::vector<std::string>()> welcome;
   {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     welcome = welcome_;
   }
   std::vector<std::string> first;
   if (welcome) first = welcome();
   std::shared_ptr<StreamClient> client(new StreamClient(this, std::move(filter), std::move(wake)));
   {
-    std::lock_guard client_lock(client->mutex_);
+    MutexLock client_lock(&client->mutex_);
     auto now = Clock::now();
     for (std::string& text : first) {
       client->EnqueueLocked(std::make_shared<const std::string>(std::move(text)), false, now);
     }
   }
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   clients_.push_back(client);
   ++clients_total_;
   return client;
 }
 
 void StreamHub::Forget(StreamClient* client) {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   std::erase_if(clients_, [client](const auto& c) { return c.get() == client; });
 }
 
 void StreamHub::SetWelcome(std::function<std::vector<std::string>()> welcome) {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   welcome_ = std::move(welcome);
 }
 
@@ -213,15 +213,17 @@ void StreamHub::Publish(bool positions, const TextFor& text_for) {
   // Serialised once per distinct filter seen in this round; most clients share a few filters.
   std::vector<std::pair<api::StreamFilter, std::shared_ptr<const std::string>>> texts;
   auto now = Clock::now();
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   bool any_closed = false;
   for (const std::shared_ptr<StreamClient>& client : clients_) {
-    std::lock_guard client_lock(client->mutex_);
+    MutexLock client_lock(&client->mutex_);
     if (client->closing_) continue;
+    // A lambda is analysed on its own, without the lock held here: it gets the filter itself.
+    const api::StreamFilter& filter = client->filter_;
     auto it = std::find_if(texts.begin(), texts.end(),
-                           [&](const auto& entry) { return entry.first == client->filter_; });
+                           [&](const auto& entry) { return entry.first == filter; });
     if (it == texts.end()) {
-      texts.emplace_back(client->filter_, text_for(client->filter_));
+      texts.emplace_back(filter, text_for(filter));
       it = std::prev(texts.end());
     }
     if (it->second) client->EnqueueLocked(it->second, positions, now);
@@ -230,7 +232,7 @@ void StreamHub::Publish(bool positions, const TextFor& text_for) {
   // A closing client costs the publisher nothing more; the transport still ends its connection.
   if (any_closed) {
     std::erase_if(clients_, [](const std::shared_ptr<StreamClient>& c) {
-      std::lock_guard client_lock(c->mutex_);
+      MutexLock client_lock(&c->mutex_);
       return c->closing_;
     });
   }
@@ -259,11 +261,11 @@ void StreamHub::PublishTrackEnd(const api::TrackEndMessage& message) {
 StreamHubStats StreamHub::Stats() const {
   StreamHubStats stats;
   {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     stats.clients = clients_.size();
     stats.clients_total = clients_total_;
     for (const auto& client : clients_) {
-      std::lock_guard client_lock(client->mutex_);
+      MutexLock client_lock(&client->mutex_);
       stats.messages_queued += client->queue_.size();
     }
   }
@@ -275,9 +277,9 @@ StreamHubStats StreamHub::Stats() const {
 }
 
 void StreamHub::CloseAll() {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   for (const auto& client : clients_) {
-    std::lock_guard client_lock(client->mutex_);
+    MutexLock client_lock(&client->mutex_);
     client->RequestCloseLocked({1001, "server shutting down"});
   }
   clients_.clear();

@@ -22,12 +22,12 @@
 #include <deque>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "api/stream_messages.hpp"
+#include "engine/thread_annotations.hpp"
 
 namespace campos::server {
 
@@ -96,22 +96,22 @@ class StreamClient {
   };
   StreamClient(StreamHub* hub, api::StreamFilter filter, Wake wake);
   void EnqueueLocked(std::shared_ptr<const std::string> text, bool positions,
-                     std::chrono::steady_clock::time_point now);  // REQUIRES(mutex_)
-  void RequestCloseLocked(StreamClose close);                     // REQUIRES(mutex_)
-  void WakeLocked();                                              // REQUIRES(mutex_)
+                     std::chrono::steady_clock::time_point now) REQUIRES(mutex_);
+  void RequestCloseLocked(StreamClose close) REQUIRES(mutex_);
+  void WakeLocked() REQUIRES(mutex_);
 
   StreamHub* const hub_;
-  mutable std::mutex mutex_;
-  api::StreamFilter filter_;                        // GUARDED_BY(mutex_)
-  Wake wake_;                                       // GUARDED_BY(mutex_); empty once detached
-  std::deque<Entry> queue_;                         // GUARDED_BY(mutex_)
-  std::size_t queue_bytes_ = 0;                     // GUARDED_BY(mutex_)
-  bool idle_ = false;                               // GUARDED_BY(mutex_): waits for a wake
-  bool in_flight_ = false;                          // GUARDED_BY(mutex_): a write is running
-  std::optional<StreamClose> close_;                // GUARDED_BY(mutex_): to send
-  bool closing_ = false;                            // GUARDED_BY(mutex_): nothing more queued
-  bool detached_ = false;                           // GUARDED_BY(mutex_)
-  std::chrono::steady_clock::time_point progress_;  // GUARDED_BY(mutex_): last write or start
+  mutable Mutex mutex_;
+  api::StreamFilter filter_ GUARDED_BY(mutex_);
+  Wake wake_ GUARDED_BY(mutex_);  // empty once detached
+  std::deque<Entry> queue_ GUARDED_BY(mutex_);
+  std::size_t queue_bytes_ GUARDED_BY(mutex_) = 0;
+  bool idle_ GUARDED_BY(mutex_) = false;                 // waits for a wake
+  bool in_flight_ GUARDED_BY(mutex_) = false;            // a write is running
+  std::optional<StreamClose> close_ GUARDED_BY(mutex_);  // to send
+  bool closing_ GUARDED_BY(mutex_) = false;              // nothing more queued
+  bool detached_ GUARDED_BY(mutex_) = false;
+  std::chrono::steady_clock::time_point progress_ GUARDED_BY(mutex_);  // last write or start
 };
 
 class StreamHub {
@@ -144,14 +144,14 @@ class StreamHub {
   friend class StreamClient;
   // `text_for` gives a filter's text, or null when the message is not for that filter.
   using TextFor = std::function<std::shared_ptr<const std::string>(const api::StreamFilter&)>;
-  void Publish(bool positions, const TextFor& text_for);
-  void Forget(StreamClient* client);
+  void Publish(bool positions, const TextFor& text_for) EXCLUDES(mutex_);
+  void Forget(StreamClient* client) EXCLUDES(mutex_);
 
   const StreamHubOptions options_;
-  mutable std::mutex mutex_;
-  std::vector<std::shared_ptr<StreamClient>> clients_;  // GUARDED_BY(mutex_)
-  std::function<std::vector<std::string>()> welcome_;   // GUARDED_BY(mutex_)
-  std::int64_t clients_total_ = 0;                      // GUARDED_BY(mutex_)
+  mutable Mutex mutex_;
+  std::vector<std::shared_ptr<StreamClient>> clients_ GUARDED_BY(mutex_);
+  std::function<std::vector<std::string>()> welcome_ GUARDED_BY(mutex_);
+  std::int64_t clients_total_ GUARDED_BY(mutex_) = 0;
   // Counters updated under a client's mutex; atomics so Stats needs no client lock for them.
   struct Counters;
   std::unique_ptr<Counters> counters_;

@@ -4,10 +4,10 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include <mutex>
 #include <nlohmann/json.hpp>
 
 #include "api/api.hpp"
+#include "engine/thread_annotations.hpp"
 #include "tests/support/memory_camera_repository.hpp"
 
 namespace campos::api {
@@ -19,15 +19,15 @@ using nlohmann::json;
 class FakeSourceChecker final : public CameraSourceChecker {
  public:
   void Refuse(std::string url, std::string why) {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     refused_[std::move(url)] = std::move(why);
   }
   std::vector<std::string> asked() const {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     return asked_;
   }
   engine::Status Check(const std::string& url) const override {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     asked_.push_back(url);
     auto it = refused_.find(url);
     if (it == refused_.end()) return engine::Status::Ok();
@@ -35,9 +35,9 @@ class FakeSourceChecker final : public CameraSourceChecker {
   }
 
  private:
-  mutable std::mutex mutex_;
-  std::map<std::string, std::string> refused_;  // GUARDED_BY(mutex_)
-  mutable std::vector<std::string> asked_;      // GUARDED_BY(mutex_)
+  mutable Mutex mutex_;
+  std::map<std::string, std::string> refused_ GUARDED_BY(mutex_);
+  mutable std::vector<std::string> asked_ GUARDED_BY(mutex_);
 };
 
 class CameraDoorTest : public ::testing::Test {

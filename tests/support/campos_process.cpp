@@ -109,18 +109,28 @@ std::unique_ptr<CamposServer> CamposServer::Start(const std::string& db_path,
   server->reader_ = std::thread([s = server.get(), fd = fd] { s->ReadLoop(fd); });
 
   static const std::regex kListening(R"re("event":"listening".*"port":([0-9]+))re");
-  std::unique_lock lock(server->mutex_);
-  std::smatch match;
-  bool found = server->changed_.wait_for(lock, std::chrono::seconds(60), [&] {
-    return std::regex_search(server->log_, match, kListening) || server->eof_;
-  });
-  if (!found || server->eof_ || match.empty()) {
-    if (failure) *failure = "campos did not start listening; its log:\n" + server->log_;
-    lock.unlock();
+  std::string port;  // stays empty when the server does not listen
+  {
+    MutexLock lock(&server->mutex_);
+    auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    std::smatch match;
+    bool found = false;
+    bool timed_out = false;
+    while (!(found = std::regex_search(server->log_, match, kListening)) && !server->eof_ &&
+           !timed_out) {
+      timed_out = !server->changed_.WaitUntil(lock, deadline);
+    }
+    if (found && !server->eof_) {
+      port = match[1].str();
+    } else if (failure) {
+      *failure = "campos did not start listening; its log:\n" + server->log_;
+    }
+  }
+  if (port.empty()) {
     server->Stop(SIGKILL);
     return nullptr;
   }
-  server->port_ = std::stoi(match[1].str());
+  server->port_ = std::stoi(port);
   return server;
 }
 
@@ -128,26 +138,29 @@ void CamposServer::ReadLoop(int fd) {
   char buffer[4096];
   ssize_t n;
   while ((n = read(fd, buffer, sizeof buffer)) > 0) {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     log_.append(buffer, static_cast<std::size_t>(n));
-    changed_.notify_all();
+    changed_.NotifyAll();
   }
   close(fd);
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   eof_ = true;
-  changed_.notify_all();
+  changed_.NotifyAll();
 }
 
 std::string CamposServer::Log() const {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   return log_;
 }
 
 bool CamposServer::WaitForLog(const std::string& text, std::chrono::seconds limit) {
-  std::unique_lock lock(mutex_);
-  return changed_.wait_for(lock, limit, [&] {
-    return log_.find(text) != std::string::npos || eof_;
-  }) && log_.find(text) != std::string::npos;
+  MutexLock lock(&mutex_);
+  auto deadline = std::chrono::steady_clock::now() + limit;
+  bool timed_out = false;
+  while (log_.find(text) == std::string::npos && !eof_ && !timed_out) {
+    timed_out = !changed_.WaitUntil(lock, deadline);
+  }
+  return log_.find(text) != std::string::npos;
 }
 
 int CamposServer::Stop(int signal, std::chrono::seconds limit) {

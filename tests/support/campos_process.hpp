@@ -6,13 +6,13 @@
 #include <sys/types.h>
 
 #include <chrono>
-#include <condition_variable>
 #include <map>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
+
+#include "engine/thread_annotations.hpp"
 
 namespace campos::testing {
 
@@ -53,10 +53,10 @@ class CamposServer {
   int port_ = 0;
   int exit_code_ = -1;
   std::thread reader_;
-  mutable std::mutex mutex_;
-  std::condition_variable changed_;
-  std::string log_;   // GUARDED_BY(mutex_)
-  bool eof_ = false;  // GUARDED_BY(mutex_)
+  mutable Mutex mutex_;
+  CondVar changed_;  // log_ or eof_ changed
+  std::string log_ GUARDED_BY(mutex_);
+  bool eof_ GUARDED_BY(mutex_) = false;
 };
 
 }  // namespace campos::testing

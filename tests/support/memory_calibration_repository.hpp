@@ -6,12 +6,12 @@
 
 #include <atomic>
 #include <map>
-#include <mutex>
 #include <string>
 #include <vector>
 
 #include "api/calibration_repository.hpp"
 #include "api/camera_repository.hpp"
+#include "engine/thread_annotations.hpp"
 
 namespace campos::testing {
 
@@ -25,7 +25,7 @@ class MemoryCalibrationRepository final : public api::CalibrationRepository {
                                              bool activate) override {
     std::string why;
     if (!calibration.IsValid(&why)) return engine::InvalidArgument("invalid calibration: " + why);
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     if (engine::Status s = CheckCamera(camera_id); !s.ok()) return s;
     std::vector<api::StoredCalibration>& versions = by_camera_[camera_id];
     if (activate) {
@@ -45,7 +45,7 @@ class MemoryCalibrationRepository final : public api::CalibrationRepository {
   }
 
   engine::Result<api::StoredCalibration> Active(std::int64_t camera_id) override {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     if (engine::Status s = CheckCamera(camera_id); !s.ok()) return s;
     for (const auto& v : by_camera_[camera_id]) {
       if (v.active) return v;
@@ -54,14 +54,14 @@ class MemoryCalibrationRepository final : public api::CalibrationRepository {
   }
 
   engine::Result<std::vector<api::StoredCalibration>> History(std::int64_t camera_id) override {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     if (engine::Status s = CheckCamera(camera_id); !s.ok()) return s;
     const auto& versions = by_camera_[camera_id];
     return std::vector<api::StoredCalibration>(versions.rbegin(), versions.rend());
   }
 
   engine::Result<api::StoredCalibration> Activate(std::int64_t camera_id, int version) override {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     if (engine::Status s = CheckCamera(camera_id); !s.ok()) return s;
     auto& versions = by_camera_[camera_id];
     if (version < 1 || version > static_cast<int>(versions.size())) {
@@ -82,10 +82,10 @@ class MemoryCalibrationRepository final : public api::CalibrationRepository {
   }
 
   api::CameraRepository* cameras_;
-  std::mutex mutex_;
+  Mutex mutex_;
   std::atomic<std::uint64_t> revision_{0};
-  std::map<std::int64_t, std::vector<api::StoredCalibration>> by_camera_;
-  std::int64_t clock_ = 1'700'000'000'000;
+  std::map<std::int64_t, std::vector<api::StoredCalibration>> by_camera_ GUARDED_BY(mutex_);
+  std::int64_t clock_ GUARDED_BY(mutex_) = 1'700'000'000'000;
 };
 
 }  // namespace campos::testing

@@ -5,29 +5,29 @@
 #include <algorithm>
 #include <atomic>
 #include <map>
-#include <mutex>
 
 #include "api/camera_repository.hpp"
 #include "api/http.hpp"
+#include "engine/thread_annotations.hpp"
 
 namespace campos::testing {
 
 class MemoryCameraRepository final : public api::CameraRepository {
  public:
   engine::Result<std::vector<api::Camera>> List() override {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     std::vector<api::Camera> out;
     for (const auto& [id, c] : cameras_) out.push_back(c);
     return out;
   }
   engine::Result<api::Camera> Get(std::int64_t id) override {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     auto it = cameras_.find(id);
     if (it == cameras_.end()) return engine::NotFound("no camera with id " + std::to_string(id));
     return it->second;
   }
   engine::Result<api::Camera> Create(const api::CameraCreate& create) override {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     ++revision_;
     if (NameTaken(create.name, 0)) return Taken(create.name);
     api::Camera c;
@@ -42,7 +42,7 @@ class MemoryCameraRepository final : public api::CameraRepository {
     return c;
   }
   engine::Result<api::Camera> Update(std::int64_t id, const api::CameraPatch& patch) override {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     ++revision_;
     auto it = cameras_.find(id);
     if (it == cameras_.end()) return engine::NotFound("no camera with id " + std::to_string(id));
@@ -58,7 +58,7 @@ class MemoryCameraRepository final : public api::CameraRepository {
     return c;
   }
   engine::Status Delete(std::int64_t id) override {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     ++revision_;
     if (cameras_.erase(id) == 0) return engine::NotFound("no camera with id " + std::to_string(id));
     return engine::Status::Ok();
@@ -66,7 +66,7 @@ class MemoryCameraRepository final : public api::CameraRepository {
   std::optional<std::uint64_t> Revision() const override { return revision_.load(); }
 
  private:
-  bool NameTaken(const std::string& name, std::int64_t except) const {
+  bool NameTaken(const std::string& name, std::int64_t except) const REQUIRES(mutex_) {
     return std::any_of(cameras_.begin(), cameras_.end(), [&](const auto& entry) {
       return entry.first != except && api::EqualsIgnoreCase(entry.second.name, name);
     });
@@ -75,11 +75,11 @@ class MemoryCameraRepository final : public api::CameraRepository {
     return engine::AlreadyExists("a camera named '" + name + "' already exists");
   }
 
-  std::mutex mutex_;
+  Mutex mutex_;
   std::atomic<std::uint64_t> revision_{1};
-  std::map<std::int64_t, api::Camera> cameras_;
-  std::int64_t last_id_ = 0;
-  std::int64_t clock_ = 1'700'000'000'000;
+  std::map<std::int64_t, api::Camera> cameras_ GUARDED_BY(mutex_);
+  std::int64_t last_id_ GUARDED_BY(mutex_) = 0;
+  std::int64_t clock_ GUARDED_BY(mutex_) = 1'700'000'000'000;
 };
 
 }  // namespace campos::testing

@@ -5,10 +5,10 @@
 #include <algorithm>
 #include <limits>
 #include <map>
-#include <mutex>
 #include <set>
 
 #include "api/track_repository.hpp"
+#include "engine/thread_annotations.hpp"
 
 namespace campos::testing {
 
@@ -18,7 +18,7 @@ class MemoryTrackRepository final : public api::TrackRepository {
   // derived from them as the SQLite writer derives it. Replaces a track of the same id.
   void Add(std::int64_t id, std::vector<api::TrackSample> points,
            std::optional<std::int64_t> end_ms = std::nullopt) {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     std::sort(points.begin(), points.end(),
               [](const auto& a, const auto& b) { return a.time_ms < b.time_ms; });
     Stored& s = tracks_[id];
@@ -47,7 +47,7 @@ class MemoryTrackRepository final : public api::TrackRepository {
     std::string error;
     if (!query.IsValid(&error)) return engine::InvalidArgument(error);
     std::int64_t after = query.cursor ? *api::DecodeTrackCursor(*query.cursor) : 0;
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     api::TrackPage page;
     for (auto it = tracks_.upper_bound(after); it != tracks_.end(); ++it) {
       if (!Selected(it->second, query.from_ms, query.to_ms, query.bbox, query.camera)) continue;
@@ -67,7 +67,7 @@ class MemoryTrackRepository final : public api::TrackRepository {
     if (!query.IsValid(&error)) return engine::InvalidArgument(error);
     std::optional<api::PointsCursor> cursor;
     if (query.cursor) cursor = api::DecodePointsCursor(*query.cursor);
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     api::PointsPage page;
     for (auto it = tracks_.lower_bound(cursor ? cursor->track_id : 0); it != tracks_.end(); ++it) {
       if (!Selected(it->second, query.from_ms, query.to_ms, query.bbox, query.camera)) continue;
@@ -100,7 +100,7 @@ class MemoryTrackRepository final : public api::TrackRepository {
   engine::Result<api::TrackDetail> Get(std::int64_t id, std::optional<std::int64_t> from_ms,
                                        std::optional<std::int64_t> to_ms, int max_points) override {
     if (max_points < 1) return engine::InvalidArgument("max_points must be at least 1");
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     auto it = tracks_.find(id);
     if (it == tracks_.end()) return engine::NotFound("no track with id " + std::to_string(id));
     api::TrackDetail detail;
@@ -143,8 +143,8 @@ class MemoryTrackRepository final : public api::TrackRepository {
     }
     return true;
   }
-  std::mutex mutex_;
-  std::map<std::int64_t, Stored> tracks_;
+  Mutex mutex_;
+  std::map<std::int64_t, Stored> tracks_ GUARDED_BY(mutex_);
 };
 
 }  // namespace campos::testing
