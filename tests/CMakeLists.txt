@@ -51,6 +51,7 @@ target_link_libraries(campos_test_paths PRIVATE campos_warnings)
 add_library(campos_test_support STATIC
   support/campos_process.cpp
   support/http_client.cpp
+  support/loopback.cpp
   support/rtsp_fixture.cpp
   support/ws_client.cpp
 )

@@ -4,12 +4,8 @@
 // project's RTSP server does not serve, its credentials missing, a server that accepts and says
 // nothing) show the class in their status and in /metrics; FFmpeg's lines reach the log as JSON
 // naming the camera, and no line of the server's output is anything but JSON.
-#include <arpa/inet.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
-#include <sys/socket.h>
-#include <unistd.h>
 
 #include <fstream>
 #include <random>
@@ -18,6 +14,7 @@
 
 #include "tests/support/campos_process.hpp"
 #include "tests/support/http_client.hpp"
+#include "tests/support/loopback.hpp"
 #include "tests/support/rtsp_fixture.hpp"
 #include "tests/support/temp_dir.hpp"
 #include "tests/support/wait_for.hpp"
@@ -31,42 +28,6 @@ using ::testing::HasSubstr;
 constexpr auto kDoorWait = std::chrono::seconds(120);
 // Each poll is a request: slow enough to stay well within the server's rate limit.
 constexpr auto kPoll = std::chrono::milliseconds(250);
-
-// A loopback port that nothing listens on (bound, then closed).
-int UnusedPort() {
-  int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-  socklen_t len = sizeof addr;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  close(fd);
-  return ntohs(addr.sin_port);
-}
-
-// A TCP server on 127.0.0.1 that lets clients connect (the kernel's backlog completes the
-// handshake) and never says a word.
-class QuietServer {
- public:
-  QuietServer() {
-    fd_ = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-    listen(fd_, 16);
-    socklen_t len = sizeof addr;
-    getsockname(fd_, reinterpret_cast<sockaddr*>(&addr), &len);
-    port_ = ntohs(addr.sin_port);
-  }
-  ~QuietServer() { close(fd_); }
-  int port() const { return port_; }
-
- private:
-  int fd_ = -1;
-  int port_ = 0;
-};
 
 class DoorTest : public ::testing::Test {
  protected:
@@ -152,7 +113,7 @@ TEST_F(DoorTest, RtspFailuresAreClassifiedAndFfmpegsLinesAreJsonNamingTheCamera)
   ASSERT_NE(open, nullptr) << failure;
   auto guarded = RtspServer::Start("test", "", &failure, "admin:secret");
   ASSERT_NE(guarded, nullptr) << failure;
-  QuietServer silent;
+  SilentServer silent;
   StartServer();
   struct Case {
     std::string name;

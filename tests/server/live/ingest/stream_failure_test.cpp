@@ -8,12 +8,9 @@
 // the test machines' networks answer or drop every address, and a drop is a timeout).
 #include "server/live/ingest/stream_failure.hpp"
 
-#include <arpa/inet.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
 #include <sched.h>
-#include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -29,6 +26,7 @@
 #include "server/live/ingest/camera_capture.hpp"
 #include "server/live/ingest/ffmpeg_log.hpp"
 #include "server/live/ingest/frame_source.hpp"
+#include "tests/support/loopback.hpp"
 #include "tests/support/rtsp_fixture.hpp"
 #include "tests/support/temp_dir.hpp"
 #include "tests/support/wait_for.hpp"
@@ -36,6 +34,8 @@
 namespace campos::server::ingest {
 namespace {
 
+using ::campos::testing::SilentServer;
+using ::campos::testing::UnusedPort;
 using ::testing::HasSubstr;
 
 TEST(ClassifyFfmpegLineTest, FfmpegsOwnTexts) {
@@ -118,42 +118,6 @@ TEST(StreamFailureTest, EveryClassHasANameAndAdvice) {
 
 // --- real failures ------------------------------------------------------------------------
 
-// A loopback port that nothing listens on (bound, then closed).
-int ClosedPort() {
-  int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in addr{};
-  addr.sin_family = AF_INET;
-  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-  socklen_t len = sizeof addr;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
-  close(fd);
-  return ntohs(addr.sin_port);
-}
-
-// A TCP server on 127.0.0.1 that accepts every connection and never says a word.
-class SilentServer {
- public:
-  SilentServer() {
-    fd_ = socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in addr{};
-    addr.sin_family = AF_INET;
-    addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    bind(fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
-    listen(fd_, 8);
-    socklen_t len = sizeof addr;
-    getsockname(fd_, reinterpret_cast<sockaddr*>(&addr), &len);
-    port_ = ntohs(addr.sin_port);
-    // The kernel completes the handshake from the backlog: nothing needs to call accept.
-  }
-  ~SilentServer() { close(fd_); }
-  int port() const { return port_; }
-
- private:
-  int fd_ = -1;
-  int port_ = 0;
-};
-
 struct Opened {
   engine::Status status;
   StreamFailure failure = StreamFailure::kOther;
@@ -170,7 +134,7 @@ Opened OpenOnce(const std::string& url, double timeout_s = 5) {
 }
 
 TEST(RealStreamFailureTest, NothingListeningIsRefused) {
-  Opened o = OpenOnce("rtsp://127.0.0.1:" + std::to_string(ClosedPort()) + "/cam");
+  Opened o = OpenOnce("rtsp://127.0.0.1:" + std::to_string(UnusedPort()) + "/cam");
   ASSERT_FALSE(o.status.ok());
   EXPECT_EQ(o.status.code(), engine::StatusCode::kUnavailable);
   EXPECT_EQ(StreamFailureName(o.failure), std::string("refused"));
@@ -287,7 +251,7 @@ TEST(RealStreamFailureTest, ACaptureCountsByClassAndItsLinesNameTheCamera) {
     CaptureOptions options;
     options.backoff_initial_s = 0.05;
     options.backoff_max_s = 0.1;
-    CameraCapture capture("rtsp://127.0.0.1:" + std::to_string(ClosedPort()) + "/gate", options,
+    CameraCapture capture("rtsp://127.0.0.1:" + std::to_string(UnusedPort()) + "/gate", options,
                           nullptr, nullptr, &logger, {}, LogCamera{42, "gate"});
     capture.Start();
     ASSERT_TRUE(campos::testing::WaitFor(
