@@ -20,6 +20,27 @@ std::string Lower(std::string s) {
 
 }  // namespace
 
+bool ParseResponseHead(const std::string& head, HttpReply* reply) {
+  std::size_t line_end = head.find("\r\n");
+  std::string status_line = head.substr(0, line_end);
+  if (status_line.size() < 12) return false;  // "HTTP/1.1 200" at the least
+  reply->status = std::stoi(status_line.substr(9, 3));
+  std::size_t pos = line_end == std::string::npos ? head.size() : line_end + 2;
+  while (pos < head.size()) {
+    std::size_t next = head.find("\r\n", pos);
+    if (next == std::string::npos) next = head.size();
+    std::string line = head.substr(pos, next - pos);
+    std::size_t colon = line.find(':');
+    if (colon != std::string::npos) {
+      std::string value = line.substr(colon + 1);
+      value.erase(0, value.find_first_not_of(' '));
+      reply->headers[Lower(line.substr(0, colon))] = value;
+    }
+    pos = next + 2;
+  }
+  return true;
+}
+
 HttpConnection::HttpConnection(int port, std::chrono::milliseconds timeout) {
   fd_ = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   if (fd_ < 0) return;
@@ -68,23 +89,7 @@ std::optional<HttpReply> HttpConnection::ReadReply(bool skip_continue, bool no_b
   std::string head = buffer_.substr(0, end);
   buffer_.erase(0, end + 4);
   HttpReply reply;
-  std::size_t line_end = head.find("\r\n");
-  std::string status_line = head.substr(0, line_end);
-  if (status_line.size() < 12) return std::nullopt;
-  reply.status = std::stoi(status_line.substr(9, 3));
-  std::size_t pos = line_end == std::string::npos ? head.size() : line_end + 2;
-  while (pos < head.size()) {
-    std::size_t next = head.find("\r\n", pos);
-    if (next == std::string::npos) next = head.size();
-    std::string line = head.substr(pos, next - pos);
-    std::size_t colon = line.find(':');
-    if (colon != std::string::npos) {
-      std::string value = line.substr(colon + 1);
-      value.erase(0, value.find_first_not_of(' '));
-      reply.headers[Lower(line.substr(0, colon))] = value;
-    }
-    pos = next + 2;
-  }
+  if (!ParseResponseHead(head, &reply)) return std::nullopt;
   if (reply.status == 100) return skip_continue ? ReadReply(true, no_body) : reply;
   if (no_body) return reply;
   auto length = reply.headers.find("content-length");

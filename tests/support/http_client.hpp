@@ -24,6 +24,11 @@ struct HttpReply {
   }
 };
 
+// The head of a response as it came (the status line and the header lines, without the blank
+// line that ends them) into `reply`'s status and headers. False when the status line is too short
+// to hold a status code.
+bool ParseResponseHead(const std::string& head, HttpReply* reply);
+
 class HttpConnection {
  public:
   explicit HttpConnection(int port, std::chrono::milliseconds timeout = std::chrono::seconds(30));

@@ -13,7 +13,6 @@
 
 #include <arpa/inet.h>
 
-#include <future>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -24,6 +23,7 @@
 #include "server/http/http_server.hpp"
 #include "server/live/live_service.hpp"
 #include "server/log.hpp"
+#include "tests/server/http/loopback_server.hpp"
 #include "tests/support/fake_live_view.hpp"
 #include "tests/support/http_client.hpp"
 #include "tests/support/memory_camera_repository.hpp"
@@ -86,23 +86,12 @@ class MjpegClient {
     while ((end = buffer_.find("\r\n\r\n")) == std::string::npos) {
       if (!Fill()) return false;
     }
-    std::string head = buffer_.substr(0, end);
+    testing::HttpReply reply;
+    bool parsed = testing::ParseResponseHead(buffer_.substr(0, end), &reply);
     buffer_.erase(0, end + 4);
-    std::size_t line_end = head.find("\r\n");
-    std::string status_line = head.substr(0, line_end);
-    status = std::stoi(status_line.substr(9, 3));
-    std::size_t pos = line_end == std::string::npos ? head.size() : line_end + 2;
-    while (pos < head.size()) {
-      std::size_t next = head.find("\r\n", pos);
-      if (next == std::string::npos) next = head.size();
-      std::string line = head.substr(pos, next - pos);
-      std::size_t colon = line.find(':');
-      std::string name = line.substr(0, colon);
-      for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-      headers[name] = line.substr(line.find_first_not_of(' ', colon + 1));
-      pos = next + 2;
-    }
-    return true;
+    status = reply.status;
+    headers = std::move(reply.headers);
+    return parsed;
   }
 
   // A non-streamed answer's body (Content-Length framed).
@@ -222,21 +211,14 @@ class MjpegServerTest : public ::testing::Test {
     services.cameras = &cameras_;
     services.live = &live_;
     api_ = std::make_unique<api::Api>(services, api::ApiOptions{std::move(token)});
-    options.host = "127.0.0.1";
-    options.port = 0;
-    options.threads = 2;
-    options.handle_signals = false;
-    auto server = HttpServer::Create(
+    engine::Status started = server_.Start(
         options, [this](const api::Request& request) { return api_->Handle(request); }, &logger_);
-    ASSERT_TRUE(server.ok()) << server.status().message();
-    server_ = std::move(server).value();
-    done_ = std::async(std::launch::async, [this] { server_->Run(); });
+    ASSERT_TRUE(started.ok()) << started.message();
   }
 
   void TearDown() override {
-    if (server_) {
-      server_->Stop();
-      EXPECT_EQ(done_.wait_for(std::chrono::seconds(60)), std::future_status::ready);
+    if (server_.running()) {
+      EXPECT_TRUE(server_.Stop());
     }
   }
 
@@ -258,8 +240,7 @@ class MjpegServerTest : public ::testing::Test {
   testing::FakeLiveView live_;
   std::int64_t camera_id_ = 0;
   std::unique_ptr<api::Api> api_;
-  std::unique_ptr<HttpServer> server_;
-  std::future<void> done_;
+  LoopbackServer server_;
 };
 
 TEST_F(MjpegServerTest, PartsAreJpegFramesInMultipartFraming) {
@@ -461,12 +442,11 @@ TEST_F(MjpegServerTest, StopEndsOpenStreams) {
   auto a = Watch();
   auto b = Watch("?fps=0.1");  // between two ticks for ten seconds
   ASSERT_TRUE(a->ReadPart(kBoundary)) << a->error;
-  server_->Stop();
-  ASSERT_EQ(done_.wait_for(std::chrono::seconds(60)), std::future_status::ready);
+  ASSERT_TRUE(server_.Stop());
   EXPECT_TRUE(a->WaitClosed());
   EXPECT_TRUE(b->WaitClosed());
   EXPECT_EQ(server_->Stats().mjpeg_clients, 0);
-  server_.reset();
+  server_.Reset();
 }
 
 // ---- With the real live service and a simulated camera ----
@@ -486,20 +466,15 @@ TEST(MjpegLiveServiceTest, ClientsSeeChangingPicturesEncodedOncePerFrame) {
   services.cameras = &cameras;
   services.live = &live;
   api::Api api(services, api::ApiOptions{});
-  HttpServerOptions options;
-  options.host = "127.0.0.1";
-  options.port = 0;
-  options.threads = 2;
-  options.handle_signals = false;
-  auto server = HttpServer::Create(
-      options, [&api](const api::Request& request) { return api.Handle(request); }, &logger);
-  ASSERT_TRUE(server.ok()) << server.status().message();
-  auto done = std::async(std::launch::async, [&] { (*server)->Run(); });
+  LoopbackServer server;
+  engine::Status started = server.Start(
+      {}, [&api](const api::Request& request) { return api.Handle(request); }, &logger);
+  ASSERT_TRUE(started.ok()) << started.message();
 
   const std::string target =
       "/api/v1/cameras/" + std::to_string(cam->id) + "/live.mjpeg?fps=10&overlay=true";
-  MjpegClient a((*server)->port(), target);
-  MjpegClient b((*server)->port(), target);
+  MjpegClient a(server->port(), target);
+  MjpegClient b(server->port(), target);
   std::vector<std::string> frames;
   for (MjpegClient* c : {&a, &b}) {
     ASSERT_TRUE(c->ReadHeader()) << c->error;
@@ -507,7 +482,7 @@ TEST(MjpegLiveServiceTest, ClientsSeeChangingPicturesEncodedOncePerFrame) {
     ASSERT_TRUE(c->ReadPrologue(kBoundary)) << c->error;
   }
   const std::int64_t encodes_before = live.live_jpeg_encodes();
-  const std::int64_t sent_before = (*server)->Stats().mjpeg_parts_sent;
+  const std::int64_t sent_before = server->Stats().mjpeg_parts_sent;
   for (int i = 0; i < 6; ++i) {
     for (MjpegClient* c : {&a, &b}) {
       std::optional<MjpegClient::Part> part = c->ReadPart(kBoundary);
@@ -516,7 +491,7 @@ TEST(MjpegLiveServiceTest, ClientsSeeChangingPicturesEncodedOncePerFrame) {
     }
   }
   const std::int64_t encodes = live.live_jpeg_encodes() - encodes_before;
-  const std::int64_t sent = (*server)->Stats().mjpeg_parts_sent - sent_before;
+  const std::int64_t sent = server->Stats().mjpeg_parts_sent - sent_before;
   // Two clients at one rate ask at the same ticks: a frame they both got was encoded once.
   EXPECT_LT(encodes, sent) << encodes << " encodings for " << sent << " parts";
 
@@ -530,10 +505,9 @@ TEST(MjpegLiveServiceTest, ClientsSeeChangingPicturesEncodedOncePerFrame) {
   // Each part a newer frame than the one before (the simulated people walk).
   for (std::size_t i = 1; i < frames.size(); ++i) EXPECT_NE(frames[i], frames[i - 1]) << i;
 
-  (*server)->Stop();
-  ASSERT_EQ(done.wait_for(std::chrono::seconds(60)), std::future_status::ready);
+  ASSERT_TRUE(server.Stop());
   EXPECT_TRUE(a.WaitClosed());
-  server->reset();
+  server.Reset();
   live.Stop();
 }
 

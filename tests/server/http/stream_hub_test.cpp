@@ -7,12 +7,12 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
-#include <future>
 #include <nlohmann/json.hpp>
 #include <thread>
 
 #include "server/http/http_server.hpp"
 #include "server/log.hpp"
+#include "tests/server/http/loopback_server.hpp"
 #include "tests/support/wait_for.hpp"
 #include "tests/support/ws_client.hpp"
 
@@ -217,13 +217,9 @@ class StreamServerTest : public ::testing::Test {
   void Start(StreamHubOptions hub_options = {}, std::string token = "") {
     hub_ = std::make_unique<StreamHub>(hub_options);
     HttpServerOptions options;
-    options.host = "127.0.0.1";
-    options.port = 0;
-    options.threads = 2;
-    options.handle_signals = false;
     options.stream_hub = hub_.get();
     options.stream_token = std::move(token);
-    auto server = HttpServer::Create(
+    engine::Status started = server_.Start(
         options,
         [](const api::Request&) {
           api::Response r;
@@ -231,15 +227,12 @@ class StreamServerTest : public ::testing::Test {
           return r;
         },
         &logger_);
-    ASSERT_TRUE(server.ok()) << server.status().message();
-    server_ = std::move(server).value();
-    done_ = std::async(std::launch::async, [this] { server_->Run(); });
+    ASSERT_TRUE(started.ok()) << started.message();
   }
 
   void TearDown() override {
-    if (server_) {
-      server_->Stop();
-      EXPECT_EQ(done_.wait_for(seconds(60)), std::future_status::ready);
+    if (server_.running()) {
+      EXPECT_TRUE(server_.Stop());
     }
   }
 
@@ -267,8 +260,7 @@ class StreamServerTest : public ::testing::Test {
 
   Logger logger_{LogLevel::kWarn};
   std::unique_ptr<StreamHub> hub_;
-  std::unique_ptr<HttpServer> server_;
-  std::future<void> done_;
+  LoopbackServer server_;
 };
 
 TEST_F(StreamServerTest, ClientsReceivePublishedMessages) {
@@ -437,12 +429,11 @@ TEST_F(StreamServerTest, StopClosesConnectedClientsAndReturns) {
   auto b = Connect("", WsClientOptions{{}, 4096, milliseconds(10000)});  // never reads
   ASSERT_TRUE(a->connected());
   ASSERT_TRUE(b->connected());
-  server_->Stop();
-  ASSERT_EQ(done_.wait_for(seconds(60)), std::future_status::ready);
+  ASSERT_TRUE(server_.Stop());
   ASSERT_TRUE(a->WaitClosed(kDeadline));
   EXPECT_EQ(a->close_code(), 1001) << a->error();
   EXPECT_EQ(hub_->Stats().clients, 0u);
-  server_.reset();
+  server_.Reset();
 }
 
 TEST_F(StreamServerTest, CloseAllSaysGoingAway) {
