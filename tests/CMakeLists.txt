@@ -212,7 +212,21 @@ add_test(NAME check.layers COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-layers ${
 add_test(NAME check.layers_catches_violations
          COMMAND ${PROJECT_SOURCE_DIR}/tests/scripts/check_layers_test.sh ${PROJECT_SOURCE_DIR}/scripts/check-layers)
 
+# The thread-safety annotations bite: misuses of a GUARDED_BY member fail clang's -Wthread-safety
+# -Werror and correct uses compile. Whatever compiler builds the rest: clang++-14 is the sanitizer
+# builds' compiler (scripts/setup installs it).
+find_program(CAMPOS_CLANGXX_FOR_CHECKS NAMES clang++-14)
+set(campos_static_checks docker.lint docker.lint_reports_problems check.format check.layers
+    check.layers_catches_violations)
+if(CAMPOS_CLANGXX_FOR_CHECKS)
+  add_test(NAME check.thread_safety_catches_misuse
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/scripts/thread_safety_test.sh
+                   ${CAMPOS_CLANGXX_FOR_CHECKS} ${PROJECT_SOURCE_DIR})
+  list(APPEND campos_static_checks check.thread_safety_catches_misuse)
+else()
+  message(STATUS "clang++-14 not found: check.thread_safety_catches_misuse is not registered")
+endif()
+
 # These read the tree, not a build: the same in every build, so scripts/test runs them in the
 # release stage only (ctest -LE static elsewhere).
-set_tests_properties(docker.lint docker.lint_reports_problems check.format check.layers
-                     check.layers_catches_violations PROPERTIES LABELS static)
+set_tests_properties(${campos_static_checks} PROPERTIES LABELS static)
