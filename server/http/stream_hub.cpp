@@ -218,12 +218,11 @@ void StreamHub::Publish(bool positions, const TextFor& text_for) {
   for (const std::shared_ptr<StreamClient>& client : clients_) {
     MutexLock client_lock(&client->mutex_);
     if (client->closing_) continue;
-    // A lambda is analysed on its own, without the lock held here: it gets the filter itself.
-    const api::StreamFilter& filter = client->filter_;
-    auto it = std::find_if(texts.begin(), texts.end(),
-                           [&](const auto& entry) { return entry.first == filter; });
+    // A loop, not find_if: the analysis would see a lambda's read of filter_ without this lock.
+    auto it = texts.begin();
+    while (it != texts.end() && !(it->first == client->filter_)) ++it;
     if (it == texts.end()) {
-      texts.emplace_back(filter, text_for(filter));
+      texts.emplace_back(client->filter_, text_for(client->filter_));
       it = std::prev(texts.end());
     }
     if (it->second) client->EnqueueLocked(it->second, positions, now);
