@@ -26,9 +26,9 @@
 
 namespace {
 
-using campos::server::TrackEnd;
-using campos::server::TrackPoint;
-using campos::server::TrackWriter;
+using campos::server::store::TrackEnd;
+using campos::server::store::TrackPoint;
+using campos::server::store::TrackWriter;
 
 [[noreturn]] void Die(const std::string& what) {
   std::fprintf(stderr, "history_fill: %s\n", what.c_str());
@@ -62,12 +62,13 @@ int main(int argc, char** argv) {
   const std::int64_t start_ms = end_ms - static_cast<std::int64_t>(hours * 3'600'000);
 
   {
-    auto db = campos::server::Database::Open(path);
+    auto db = campos::server::store::Database::Open(path);
     if (!db.ok()) Die(db.status().message());
-    auto migrated = campos::server::ApplyMigrations(db->get(), campos::server::BuiltinMigrations());
+    auto migrated = campos::server::store::ApplyMigrations(
+        db->get(), campos::server::store::BuiltinMigrations());
     if (!migrated.ok()) Die(migrated.status().message());
   }
-  campos::server::TrackWriterOptions options;
+  campos::server::store::TrackWriterOptions options;
   options.retention_days = 0;
   options.max_queue_points = 2'000'000;
   auto writer = TrackWriter::Open(path, options, nullptr);

@@ -27,9 +27,9 @@
 
 namespace {
 
-using campos::server::Database;
-using campos::server::TrackPoint;
-using campos::server::TrackWriter;
+using campos::server::store::Database;
+using campos::server::store::TrackPoint;
+using campos::server::store::TrackWriter;
 using Clock = std::chrono::steady_clock;
 
 struct Options {
@@ -53,7 +53,8 @@ double Median(std::vector<double> v) {
 std::unique_ptr<Database> OpenMigrated(const std::string& path) {
   auto db = Database::Open(path);
   if (!db.ok()) Die(db.status().message());
-  auto applied = campos::server::ApplyMigrations(db->get(), campos::server::BuiltinMigrations());
+  auto applied =
+      campos::server::store::ApplyMigrations(db->get(), campos::server::store::BuiltinMigrations());
   if (!applied.ok()) Die(applied.status().message());
   return std::move(*db);
 }
@@ -76,7 +77,7 @@ std::vector<double> Baseline(const std::string& path, const Options& o, std::siz
   auto db = OpenMigrated(path);
   // The writer's tracks rows exist before its points; here the points need their tracks too.
   {
-    campos::server::Transaction tx(db.get());
+    campos::server::store::Transaction tx(db.get());
     for (int t = 1; t <= o.tracks; ++t) {
       if (!db->Exec("INSERT INTO tracks (id, start_ms, last_ms, min_x, min_y, max_x, max_y) "
                     "VALUES (" +
@@ -143,7 +144,7 @@ struct WriterFigures {
 // 2. The TrackWriter, fed by a producer thread as fast as its queue takes points.
 WriterFigures Writer(const std::string& path, const Options& o) {
   OpenMigrated(path);  // migrated, then closed: the writer opens its own connection
-  campos::server::TrackWriterOptions options;
+  campos::server::store::TrackWriterOptions options;
   options.retention_days = 0;
   auto writer = TrackWriter::Open(path, options, nullptr);
   if (!writer.ok()) Die(writer.status().message());

@@ -4,13 +4,13 @@
 
 #include <algorithm>
 #include <cstdio>
-#include <mutex>
 
 #include <filesystem>
 #include <optional>
 #include <string_view>
 
 #include "api/api.hpp"
+#include "engine/thread_annotations.hpp"
 #include "engine/version.hpp"
 #include "server/cli/config.hpp"
 #include "server/cli/demo.hpp"
@@ -112,21 +112,22 @@ int RunServe(const std::vector<std::string>& args) {
     return 1;
   };
 
-  engine::Result<std::unique_ptr<Database>> db = Database::Open(config.db_path);
+  engine::Result<std::unique_ptr<store::Database>> db = store::Database::Open(config.db_path);
   if (!db.ok()) return fail("database_open_failed", db.status());
-  engine::Result<MigrationSummary> migrated = ApplyMigrations(db->get(), BuiltinMigrations());
+  engine::Result<store::MigrationSummary> migrated =
+      store::ApplyMigrations(db->get(), store::BuiltinMigrations());
   if (!migrated.ok()) return fail("database_migration_failed", migrated.status());
   logger.Info("database_ready", {{"path", config.db_path},
                                  {"schema_from", migrated->from_version},
                                  {"schema_to", migrated->to_version},
                                  {"applied", migrated->applied}});
 
-  std::mutex db_mutex;
-  SqliteCameraStore camera_store(db->get(), &db_mutex);
-  SqliteCalibrationStore calibration_store(db->get(), &db_mutex);
-  SqliteTrackStore track_store(db->get(), &db_mutex);
-  SqliteSiteStore site_store(db->get(), &db_mutex);
-  Database* database = db->get();
+  Mutex db_mutex;  // the stores' shared connection: `database`
+  store::SqliteCameraStore camera_store(db->get(), &db_mutex);
+  store::SqliteCalibrationStore calibration_store(db->get(), &db_mutex);
+  store::SqliteTrackStore track_store(db->get(), &db_mutex);
+  store::SqliteSiteStore site_store(db->get(), &db_mutex);
+  store::Database* database = db->get();
 
   if (config.demo) {
     std::string video = DemoVideoPath(config);
@@ -139,14 +140,14 @@ int RunServe(const std::vector<std::string>& args) {
 
   std::int64_t max_track_id = 0;
   {
-    std::lock_guard lock(db_mutex);
-    auto max_id = TrackWriter::MaxTrackId(database);
+    MutexLock lock(&db_mutex);
+    auto max_id = store::TrackWriter::MaxTrackId(database);
     if (!max_id.ok()) return fail("database_open_failed", max_id.status());
     max_track_id = *max_id;
   }
-  TrackWriterOptions writer_options;
+  store::TrackWriterOptions writer_options;
   writer_options.retention_days = config.retention_days;
-  auto writer = TrackWriter::Open(config.db_path, writer_options, &logger);
+  auto writer = store::TrackWriter::Open(config.db_path, writer_options, &logger);
   if (!writer.ok()) return fail("database_open_failed", writer.status());
 
   StreamHub hub;
@@ -165,17 +166,17 @@ int RunServe(const std::vector<std::string>& args) {
   // Ready: the database is open and migrated, and the last write of track points succeeded. A
   // failing write (a full disk, a read-only file) makes it not ready, with the reason, while the
   // live stream goes on and the points wait in the writer's queue for space to return.
-  TrackWriter* track_writer = writer->get();
+  store::TrackWriter* track_writer = writer->get();
   api::ReadinessCheck readiness = [database, &db_mutex, track_writer]() -> engine::Status {
     {
-      std::lock_guard lock(db_mutex);
-      engine::Result<int> version = SchemaVersion(database);
+      MutexLock lock(&db_mutex);
+      engine::Result<int> version = store::SchemaVersion(database);
       if (!version.ok()) return version.status();
-      if (*version != BuiltinMigrations().back().version) {
+      if (*version != store::BuiltinMigrations().back().version) {
         return engine::FailedPrecondition("database schema is at " + std::to_string(*version));
       }
     }
-    TrackWriterStats w = track_writer->Stats();
+    store::TrackWriterStats w = track_writer->Stats();
     if (!w.last_error.empty()) {
       return engine::Unavailable("track points cannot be stored: " + w.last_error + " (" +
                                  std::to_string(w.queue_depth) +
@@ -233,7 +234,7 @@ int RunServe(const std::vector<std::string>& args) {
   server->reset();
   live.Stop();
   (*writer)->Stop();
-  TrackWriterStats written = (*writer)->Stats();
+  store::TrackWriterStats written = (*writer)->Stats();
   logger.Info("tracks_flushed", {{"points_written", written.points_written},
                                  {"points_dropped", written.points_dropped},
                                  {"write_errors", written.write_errors}});

@@ -235,7 +235,7 @@ struct Reported {
 
 struct LiveService::Impl {
   Impl(LiveServiceOptions o, api::CameraRepository* c, api::CalibrationRepository* k, StreamHub* h,
-       TrackWriter* w, const Logger* l)
+       store::TrackWriter* w, const Logger* l)
       : options(std::move(o)), cameras_repo(c), calibrations(k), hub(h), writer(w), logger(l) {}
 
   // --- cameras ---------------------------------------------------------------------------------
@@ -592,7 +592,7 @@ struct LiveService::Impl {
     // Ends: confirmed tracks of the last round that fusion no longer has.
     std::set<long> now_alive;
     for (const auto& t : tracks) now_alive.insert(t.id);
-    std::vector<TrackEnd> ends;
+    std::vector<store::TrackEnd> ends;
     for (long id : *alive) {
       if (now_alive.count(id) != 0) continue;
       auto it = started->find(id);
@@ -611,7 +611,7 @@ struct LiveService::Impl {
     api::PositionsMessage message;
     message.time_ms = now_ms;
     message.latest_capture_ms = latest_capture_s > 0 ? ToMs(latest_capture_s) : 0;
-    std::vector<TrackPoint> points;
+    std::vector<store::TrackPoint> points;
     for (const auto& w : reported) {
       const std::int64_t global = options.first_track_id - 1 + w.id;
       Reported& reported_track = started->try_emplace(w.id, Reported{now_ms, {}}).first->second;
@@ -635,7 +635,7 @@ struct LiveService::Impl {
         auto at = std::lower_bound(reported_track.cameras.begin(), reported_track.cameras.end(), c);
         if (at == reported_track.cameras.end() || *at != c) reported_track.cameras.insert(at, c);
       }
-      TrackPoint p;
+      store::TrackPoint p;
       p.track_id = global;
       p.time_ms = now_ms;
       p.x_m = t.x_m;
@@ -697,7 +697,7 @@ struct LiveService::Impl {
   api::CameraRepository* cameras_repo;
   api::CalibrationRepository* calibrations;
   StreamHub* hub;
-  TrackWriter* writer;
+  store::TrackWriter* writer;
   const Logger* logger;
 
   mutable std::mutex cameras_mutex;
@@ -742,7 +742,7 @@ struct LiveService::Impl {
 
 LiveService::LiveService(LiveServiceOptions options, api::CameraRepository* cameras,
                          api::CalibrationRepository* calibrations, StreamHub* hub,
-                         TrackWriter* writer, const Logger* logger)
+                         store::TrackWriter* writer, const Logger* logger)
     : impl_(
           std::make_unique<Impl>(std::move(options), cameras, calibrations, hub, writer, logger)) {}
 
@@ -1028,7 +1028,7 @@ std::string LiveService::PrometheusMetrics() const {
            static_cast<double>(h.slow_clients_disconnected));
   }
   if (s.writer != nullptr) {
-    TrackWriterStats w = s.writer->Stats();
+    store::TrackWriterStats w = s.writer->Stats();
     single("campos_db_points_written_total", "counter", "track points committed",
            static_cast<double>(w.points_written));
     single("campos_db_batches_total", "counter", "write transactions committed",

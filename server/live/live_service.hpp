@@ -31,7 +31,9 @@
 namespace campos::server {
 
 class StreamHub;
+namespace store {
 class TrackWriter;
+}  // namespace store
 
 struct LiveServiceOptions {
   int workers = 0;                // processing threads; 0: one per core
@@ -59,7 +61,7 @@ class LiveService final : public api::LiveView {
  public:
   // `hub` and `writer` may be null (no stream, no storage).
   LiveService(LiveServiceOptions options, api::CameraRepository* cameras,
-              api::CalibrationRepository* calibrations, StreamHub* hub, TrackWriter* writer,
+              api::CalibrationRepository* calibrations, StreamHub* hub, store::TrackWriter* writer,
               const Logger* logger);
   ~LiveService() override;
   LiveService(const LiveService&) = delete;

@@ -5,7 +5,7 @@
 #include "api/calibration_json.hpp"
 #include "server/store/camera_store.hpp"  // SqliteCameraStore::SystemNowMs
 
-namespace campos::server {
+namespace campos::server::store {
 
 using api::StoredCalibration;
 using engine::Result;
@@ -47,7 +47,7 @@ std::string NoVersion(std::int64_t camera_id, int version) {
 
 }  // namespace
 
-SqliteCalibrationStore::SqliteCalibrationStore(Database* db, std::mutex* db_mutex, Clock clock)
+SqliteCalibrationStore::SqliteCalibrationStore(Database* db, Mutex* db_mutex, Clock clock)
     : db_(db),
       mutex_(db_mutex),
       clock_(clock ? std::move(clock) : SqliteCameraStore::SystemNowMs) {}
@@ -80,7 +80,7 @@ Result<StoredCalibration> SqliteCalibrationStore::Add(std::int64_t camera_id,
   std::string why;
   if (!calibration.IsValid(&why)) return engine::InvalidArgument("invalid calibration: " + why);
   const std::string text = api::CalibrationToJson(calibration).dump();
-  std::lock_guard lock(*mutex_);
+  MutexLock lock(mutex_);
   Transaction tx(db_);
   if (!tx.begin_status().ok()) return tx.begin_status();
   if (Status s = CheckCameraLocked(camera_id); !s.ok()) return s;
@@ -119,7 +119,7 @@ Result<StoredCalibration> SqliteCalibrationStore::Add(std::int64_t camera_id,
 }
 
 Result<StoredCalibration> SqliteCalibrationStore::Active(std::int64_t camera_id) {
-  std::lock_guard lock(*mutex_);
+  MutexLock lock(mutex_);
   auto stmt = db_->Prepare(std::string("SELECT ") + kColumns +
                            " FROM calibrations WHERE camera_id = ? AND active = 1");
   if (!stmt.ok()) return stmt.status();
@@ -132,7 +132,7 @@ Result<StoredCalibration> SqliteCalibrationStore::Active(std::int64_t camera_id)
 }
 
 Result<std::vector<StoredCalibration>> SqliteCalibrationStore::History(std::int64_t camera_id) {
-  std::lock_guard lock(*mutex_);
+  MutexLock lock(mutex_);
   if (Status s = CheckCameraLocked(camera_id); !s.ok()) return s;
   auto stmt = db_->Prepare(std::string("SELECT ") + kColumns +
                            " FROM calibrations WHERE camera_id = ? ORDER BY version DESC");
@@ -151,7 +151,7 @@ Result<std::vector<StoredCalibration>> SqliteCalibrationStore::History(std::int6
 }
 
 Result<StoredCalibration> SqliteCalibrationStore::Activate(std::int64_t camera_id, int version) {
-  std::lock_guard lock(*mutex_);
+  MutexLock lock(mutex_);
   Transaction tx(db_);
   if (!tx.begin_status().ok()) return tx.begin_status();
   if (Status s = CheckCameraLocked(camera_id); !s.ok()) return s;
@@ -172,4 +172,4 @@ Result<StoredCalibration> SqliteCalibrationStore::Activate(std::int64_t camera_i
   return target;
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::store

@@ -7,12 +7,12 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
-#include <mutex>
+#include "engine/thread_annotations.hpp"
 
 #include "api/calibration_repository.hpp"
 #include "server/store/sqlite.hpp"
 
-namespace campos::server {
+namespace campos::server::store {
 
 class SqliteCalibrationStore final : public api::CalibrationRepository {
  public:
@@ -21,7 +21,7 @@ class SqliteCalibrationStore final : public api::CalibrationRepository {
 
   // `db` is migrated and outlives the store; the store uses it only under `db_mutex`, the same
   // mutex every other user of `db` holds (SqliteCameraStore's).
-  SqliteCalibrationStore(Database* db, std::mutex* db_mutex, Clock clock = nullptr);
+  SqliteCalibrationStore(Database* db, Mutex* db_mutex, Clock clock = nullptr);
 
   engine::Result<api::StoredCalibration> Add(std::int64_t camera_id,
                                              const engine::calib::Calibration& calibration,
@@ -33,13 +33,14 @@ class SqliteCalibrationStore final : public api::CalibrationRepository {
   std::optional<std::uint64_t> Revision() const override { return revision_.load(); }
 
  private:
-  engine::Status CheckCameraLocked(std::int64_t camera_id);
-  engine::Result<api::StoredCalibration> GetLocked(std::int64_t camera_id, int version);
+  engine::Status CheckCameraLocked(std::int64_t camera_id) REQUIRES(mutex_);
+  engine::Result<api::StoredCalibration> GetLocked(std::int64_t camera_id, int version)
+      REQUIRES(mutex_);
 
-  Database* db_;
-  std::mutex* mutex_;
+  Database* const db_ PT_GUARDED_BY(mutex_);
+  Mutex* const mutex_;
   Clock clock_;
   std::atomic<std::uint64_t> revision_{0};  // changed by this store's commits
 };
 
-}  // namespace campos::server
+}  // namespace campos::server::store

@@ -4,7 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
-namespace campos::server {
+namespace campos::server::store {
 
 using api::Camera;
 using engine::Result;
@@ -40,6 +40,17 @@ Camera ReadCamera(const Statement& row) {
   return c;
 }
 
+// The columns a client sets, as ?1 to ?5, in the order of both INSERT and UPDATE.
+void BindClientColumns(Statement* stmt, const std::string& name, const std::string& url,
+                       bool enabled, const std::string& description,
+                       const api::CameraOptions& options) {
+  stmt->Bind(1, name)
+      .Bind(2, url)
+      .Bind(3, std::int64_t{enabled ? 1 : 0})
+      .Bind(4, description)
+      .Bind(5, OptionsText(options));
+}
+
 // A UNIQUE failure on the name becomes a message about the name.
 Status NameTaken(const Status& s, const std::string& name) {
   if (s.code() != engine::StatusCode::kAlreadyExists) return s;
@@ -54,7 +65,7 @@ std::int64_t SqliteCameraStore::SystemNowMs() {
       .count();
 }
 
-SqliteCameraStore::SqliteCameraStore(Database* db, std::mutex* db_mutex, Clock clock)
+SqliteCameraStore::SqliteCameraStore(Database* db, Mutex* db_mutex, Clock clock)
     : db_(db),
       mutex_(db_mutex),
       clock_(std::move(clock)),
@@ -63,7 +74,7 @@ SqliteCameraStore::SqliteCameraStore(Database* db, std::mutex* db_mutex, Clock c
                                                .count())) {}
 
 Result<std::vector<Camera>> SqliteCameraStore::List() {
-  std::lock_guard lock(*mutex_);
+  MutexLock lock(mutex_);
   auto stmt = db_->Prepare(std::string("SELECT ") + kColumns + " FROM cameras ORDER BY id");
   if (!stmt.ok()) return stmt.status();
   std::vector<Camera> cameras;
@@ -87,31 +98,27 @@ Result<Camera> SqliteCameraStore::GetLocked(std::int64_t id) {
 }
 
 Result<Camera> SqliteCameraStore::Get(std::int64_t id) {
-  std::lock_guard lock(*mutex_);
+  MutexLock lock(mutex_);
   return GetLocked(id);
 }
 
 Result<Camera> SqliteCameraStore::Create(const api::CameraCreate& camera) {
-  std::lock_guard lock(*mutex_);
+  MutexLock lock(mutex_);
   ++revision_;
   std::int64_t now = clock_();
   auto stmt = db_->Prepare(
-      "INSERT INTO cameras (name, url, enabled, description, created_at_ms, updated_at_ms,"
-      " options) VALUES (?, ?, ?, ?, ?, ?, ?)");
+      "INSERT INTO cameras (name, url, enabled, description, options, created_at_ms,"
+      " updated_at_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?6)");
   if (!stmt.ok()) return stmt.status();
-  stmt->Bind(1, camera.name)
-      .Bind(2, camera.url)
-      .Bind(3, std::int64_t{camera.enabled ? 1 : 0})
-      .Bind(4, camera.description)
-      .Bind(5, now)
-      .Bind(6, now)
-      .Bind(7, OptionsText(camera.options));
+  BindClientColumns(&*stmt, camera.name, camera.url, camera.enabled, camera.description,
+                    camera.options);
+  stmt->Bind(6, now);
   if (Status s = stmt->Run(); !s.ok()) return NameTaken(s, camera.name);
   return GetLocked(db_->LastInsertRowId());
 }
 
 Result<Camera> SqliteCameraStore::Update(std::int64_t id, const api::CameraPatch& patch) {
-  std::lock_guard lock(*mutex_);
+  MutexLock lock(mutex_);
   ++revision_;
   Result<Camera> current = GetLocked(id);
   if (!current.ok() || patch.empty()) return current;
@@ -124,22 +131,17 @@ Result<Camera> SqliteCameraStore::Update(std::int64_t id, const api::CameraPatch
   next.updated_at_ms = clock_();
   // One statement: it applies in full or not at all.
   auto stmt = db_->Prepare(
-      "UPDATE cameras SET name = ?, url = ?, enabled = ?, description = ?, updated_at_ms = ?,"
-      " options = ? WHERE id = ?");
+      "UPDATE cameras SET name = ?1, url = ?2, enabled = ?3, description = ?4, options = ?5,"
+      " updated_at_ms = ?6 WHERE id = ?7");
   if (!stmt.ok()) return stmt.status();
-  stmt->Bind(1, next.name)
-      .Bind(2, next.url)
-      .Bind(3, std::int64_t{next.enabled ? 1 : 0})
-      .Bind(4, next.description)
-      .Bind(5, next.updated_at_ms)
-      .Bind(6, OptionsText(next.options))
-      .Bind(7, id);
+  BindClientColumns(&*stmt, next.name, next.url, next.enabled, next.description, next.options);
+  stmt->Bind(6, next.updated_at_ms).Bind(7, id);
   if (Status s = stmt->Run(); !s.ok()) return NameTaken(s, next.name);
   return next;
 }
 
 Status SqliteCameraStore::Delete(std::int64_t id) {
-  std::lock_guard lock(*mutex_);
+  MutexLock lock(mutex_);
   ++revision_;
   auto stmt = db_->Prepare("DELETE FROM cameras WHERE id = ?");
   if (!stmt.ok()) return stmt.status();
@@ -149,4 +151,4 @@ Status SqliteCameraStore::Delete(std::int64_t id) {
   return Status::Ok();
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::store

@@ -5,12 +5,12 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
-#include <mutex>
+#include "engine/thread_annotations.hpp"
 
 #include "api/camera_repository.hpp"
 #include "server/store/sqlite.hpp"
 
-namespace campos::server {
+namespace campos::server::store {
 
 class SqliteCameraStore final : public api::CameraRepository {
  public:
@@ -20,7 +20,7 @@ class SqliteCameraStore final : public api::CameraRepository {
 
   // `db` is migrated and outlives the store; the store uses it only under its own mutex, and so
   // must every other user of `db` (pass the same mutex to them).
-  SqliteCameraStore(Database* db, std::mutex* db_mutex, Clock clock = SystemNowMs);
+  SqliteCameraStore(Database* db, Mutex* db_mutex, Clock clock = SystemNowMs);
 
   engine::Result<std::vector<api::Camera>> List() override;
   engine::Result<api::Camera> Get(std::int64_t id) override;
@@ -30,14 +30,14 @@ class SqliteCameraStore final : public api::CameraRepository {
   std::optional<std::uint64_t> Revision() const override { return revision_.load(); }
 
  private:
-  engine::Result<api::Camera> GetLocked(std::int64_t id);
+  engine::Result<api::Camera> GetLocked(std::int64_t id) REQUIRES(mutex_);
 
-  Database* db_;
-  std::mutex* mutex_;
+  Database* const db_ PT_GUARDED_BY(mutex_);
+  Mutex* const mutex_;
   Clock clock_;
   // Starts at the time the store opened (in microseconds), so that revisions of two runs differ;
   // moved on, under the mutex, by every mutating call before it writes.
   std::atomic<std::uint64_t> revision_;
 };
 
-}  // namespace campos::server
+}  // namespace campos::server::store

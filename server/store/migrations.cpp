@@ -2,7 +2,7 @@
 
 #include <chrono>
 
-namespace campos::server {
+namespace campos::server::store {
 
 using engine::Result;
 using engine::Status;
@@ -93,4 +93,4 @@ Result<MigrationSummary> ApplyMigrations(Database* db, const std::vector<Migrati
   return summary;
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::store

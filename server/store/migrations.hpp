@@ -8,7 +8,7 @@
 #include "engine/status.hpp"
 #include "server/store/sqlite.hpp"
 
-namespace campos::server {
+namespace campos::server::store {
 
 struct Migration {
   int version = 0;   // NNNN of the file name, > 0, strictly increasing
@@ -36,4 +36,4 @@ engine::Result<MigrationSummary> ApplyMigrations(Database* db,
 // The highest applied version, or 0.
 engine::Result<int> SchemaVersion(Database* db);
 
-}  // namespace campos::server
+}  // namespace campos::server::store

@@ -4,12 +4,26 @@
 
 #include "server/store/camera_store.hpp"  // SqliteCameraStore::SystemNowMs
 
-namespace campos::server {
+namespace campos::server::store {
 
 using engine::Result;
 using engine::Status;
 
-SqliteSiteStore::SqliteSiteStore(Database* db, std::mutex* db_mutex, Clock clock)
+namespace {
+
+// The site is one row (id 1), created by whichever of the areas or the plan comes first.
+constexpr const char* kUpsertAreas =
+    "INSERT INTO site (id, areas, updated_at_ms) VALUES (1, ?, ?)"
+    " ON CONFLICT (id) DO UPDATE SET areas = excluded.areas,"
+    " updated_at_ms = excluded.updated_at_ms";
+constexpr const char* kUpsertPlan =
+    "INSERT INTO site (id, plan, plan_png, updated_at_ms) VALUES (1, ?, ?, ?)"
+    " ON CONFLICT (id) DO UPDATE SET plan = excluded.plan, plan_png = excluded.plan_png,"
+    " updated_at_ms = excluded.updated_at_ms";
+
+}  // namespace
+
+SqliteSiteStore::SqliteSiteStore(Database* db, Mutex* db_mutex, Clock clock)
     : db_(db),
       mutex_(db_mutex),
       clock_(clock ? std::move(clock) : SqliteCameraStore::SystemNowMs) {}
@@ -38,26 +52,29 @@ Result<api::Site> SqliteSiteStore::GetLocked() {
 }
 
 Result<api::Site> SqliteSiteStore::Get() {
-  std::lock_guard lock(*mutex_);
+  MutexLock lock(mutex_);
   return GetLocked();
 }
 
-Result<api::Site> SqliteSiteStore::PutAreas(const std::vector<api::SiteArea>& areas) {
-  const std::string text = api::SiteAreasToJson(areas).dump();
-  std::lock_guard lock(*mutex_);
+Result<api::Site> SqliteSiteStore::UpsertLocked(std::string_view sql,
+                                                const std::function<void(Statement*)>& bind) {
   Transaction tx(db_);
   if (!tx.begin_status().ok()) return tx.begin_status();
-  auto upsert = db_->Prepare(
-      "INSERT INTO site (id, areas, updated_at_ms) VALUES (1, ?, ?)"
-      " ON CONFLICT (id) DO UPDATE SET areas = excluded.areas,"
-      " updated_at_ms = excluded.updated_at_ms");
+  auto upsert = db_->Prepare(sql);
   if (!upsert.ok()) return upsert.status();
-  upsert->Bind(1, text).Bind(2, clock_());
+  bind(&*upsert);
   if (Status s = upsert->Run(); !s.ok()) return s;
   Result<api::Site> site = GetLocked();
   if (!site.ok()) return site.status();
   if (Status s = tx.Commit(); !s.ok()) return s;
   return site;
+}
+
+Result<api::Site> SqliteSiteStore::PutAreas(const std::vector<api::SiteArea>& areas) {
+  const std::string text = api::SiteAreasToJson(areas).dump();
+  MutexLock lock(mutex_);
+  return UpsertLocked(kUpsertAreas,
+                      [&](Statement* upsert) { upsert->Bind(1, text).Bind(2, clock_()); });
 }
 
 Result<api::Site> SqliteSiteStore::PutPlan(const api::SitePlan& plan, const std::string& png) {
@@ -65,24 +82,14 @@ Result<api::Site> SqliteSiteStore::PutPlan(const api::SitePlan& plan, const std:
     return engine::InvalidArgument("a plan needs its image, a size and a positive scale");
   }
   const std::string text = api::SitePlanToJson(plan).dump();
-  std::lock_guard lock(*mutex_);
-  Transaction tx(db_);
-  if (!tx.begin_status().ok()) return tx.begin_status();
-  auto upsert = db_->Prepare(
-      "INSERT INTO site (id, plan, plan_png, updated_at_ms) VALUES (1, ?, ?, ?)"
-      " ON CONFLICT (id) DO UPDATE SET plan = excluded.plan, plan_png = excluded.plan_png,"
-      " updated_at_ms = excluded.updated_at_ms");
-  if (!upsert.ok()) return upsert.status();
-  upsert->Bind(1, text).BindBlob(2, png).Bind(3, clock_());
-  if (Status s = upsert->Run(); !s.ok()) return s;
-  Result<api::Site> site = GetLocked();
-  if (!site.ok()) return site.status();
-  if (Status s = tx.Commit(); !s.ok()) return s;
-  return site;
+  MutexLock lock(mutex_);
+  return UpsertLocked(kUpsertPlan, [&](Statement* upsert) {
+    upsert->Bind(1, text).BindBlob(2, png).Bind(3, clock_());
+  });
 }
 
 Result<std::string> SqliteSiteStore::PlanPng() {
-  std::lock_guard lock(*mutex_);
+  MutexLock lock(mutex_);
   auto stmt = db_->Prepare("SELECT plan_png FROM site WHERE id = 1 AND plan_png IS NOT NULL");
   if (!stmt.ok()) return stmt.status();
   Result<bool> row = stmt->Step();
@@ -91,4 +98,4 @@ Result<std::string> SqliteSiteStore::PlanPng() {
   return stmt->ColumnBlob(0);
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::store

@@ -3,18 +3,18 @@
 #pragma once
 
 #include <functional>
-#include <mutex>
+#include "engine/thread_annotations.hpp"
 
 #include "api/site.hpp"
 #include "server/store/sqlite.hpp"
 
-namespace campos::server {
+namespace campos::server::store {
 
 class SqliteSiteStore final : public api::SiteRepository {
  public:
   using Clock = std::function<std::int64_t()>;  // Unix ms; a test passes a fake one
 
-  SqliteSiteStore(Database* db, std::mutex* db_mutex, Clock clock = nullptr);
+  SqliteSiteStore(Database* db, Mutex* db_mutex, Clock clock = nullptr);
 
   engine::Result<api::Site> Get() override;
   engine::Result<api::Site> PutAreas(const std::vector<api::SiteArea>& areas) override;
@@ -22,11 +22,15 @@ class SqliteSiteStore final : public api::SiteRepository {
   engine::Result<std::string> PlanPng() override;
 
  private:
-  engine::Result<api::Site> GetLocked();
+  engine::Result<api::Site> GetLocked() REQUIRES(mutex_);
+  // Runs `sql` with the parameters `bind` gives it and reads the site back, in one transaction.
+  engine::Result<api::Site> UpsertLocked(std::string_view sql,
+                                         const std::function<void(Statement*)>& bind)
+      REQUIRES(mutex_);
 
-  Database* db_;
-  std::mutex* mutex_;
+  Database* const db_ PT_GUARDED_BY(mutex_);
+  Mutex* const mutex_;
   Clock clock_;
 };
 
-}  // namespace campos::server
+}  // namespace campos::server::store

@@ -2,7 +2,7 @@
 
 #include <sqlite3.h>
 
-namespace campos::server {
+namespace campos::server::store {
 
 using engine::Result;
 using engine::Status;
@@ -37,8 +37,8 @@ StatusCode CodeFor(int rc) {
 
 Result<std::unique_ptr<Database>> Database::Open(const std::string& path, Options options) {
   sqlite3* db = nullptr;
-  int flags =
-      SQLITE_OPEN_READWRITE | SQLITE_OPEN_NOMUTEX | (options.create ? SQLITE_OPEN_CREATE : 0);
+  int flags = (options.read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE) |
+              SQLITE_OPEN_NOMUTEX | (options.create && !options.read_only ? SQLITE_OPEN_CREATE : 0);
   int rc = sqlite3_open_v2(path.c_str(), &db, flags, nullptr);
   if (rc != SQLITE_OK) {
     std::string message = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
@@ -48,27 +48,36 @@ Result<std::unique_ptr<Database>> Database::Open(const std::string& path, Option
   sqlite3_extended_result_codes(db, 1);
   std::unique_ptr<Database> database(new Database(db, path));
   sqlite3_busy_timeout(db, options.busy_timeout_ms);
-  // The first statement reads the header: a file that is not a database fails here.
-  // Opening is the operator's business (start-up, the CLI), so its errors name the file.
   auto named = [&path](const Status& s) {
     return Status(s.code(), "cannot open database '" + path + "': " + s.message());
   };
-  auto mode = database->Prepare("PRAGMA journal_mode=WAL");
-  if (!mode.ok()) return named(mode.status());
-  auto row = mode->Step();
-  if (!row.ok()) return named(row.status());
-  if (Status s = database->Exec("PRAGMA foreign_keys=ON; PRAGMA synchronous=NORMAL"); !s.ok()) {
-    return named(s);
+  if (options.wal && !options.read_only) {
+    // The first statement reads the header: a file that is not a database fails here.
+    auto mode = database->Prepare("PRAGMA journal_mode=WAL");
+    if (!mode.ok()) return named(mode.status());
+    auto row = mode->Step();
+    if (!row.ok()) return named(row.status());
+    if (Status s = database->Exec("PRAGMA synchronous=NORMAL"); !s.ok()) return named(s);
   }
+  if (Status s = database->Exec("PRAGMA foreign_keys=ON"); !s.ok()) return named(s);
   return database;
 }
 
 Database::~Database() { sqlite3_close_v2(db_); }
 
+Status Database::Close() {
+  if (sqlite3_close(db_) != SQLITE_OK) return Error("close");
+  db_ = nullptr;
+  return Status::Ok();
+}
+
 Status Database::Error(std::string_view what) const {
-  int rc = sqlite3_extended_errcode(db_);
   // Not the file's path: these messages reach REST clients (a 503 problem's detail).
-  return Status(CodeFor(rc), "the database: " + std::string(what) + ": " + sqlite3_errmsg(db_));
+  return ErrorFor(sqlite3_extended_errcode(db_), what, sqlite3_errmsg(db_));
+}
+
+Status Database::ErrorFor(int rc, std::string_view what, std::string_view words) {
+  return Status(CodeFor(rc), "the database: " + std::string(what) + ": " + std::string(words));
 }
 
 Status Database::Exec(std::string_view sql) {
@@ -107,8 +116,20 @@ Statement& Statement::operator=(Statement&& other) noexcept {
 
 Statement::~Statement() { sqlite3_finalize(stmt_); }
 
+Statement& Statement::Reset() {
+  // sqlite3_reset repeats the last Step's error, which that Step has returned already.
+  sqlite3_reset(stmt_);
+  sqlite3_clear_bindings(stmt_);
+  return *this;
+}
+
 Statement& Statement::Bind(int index, std::int64_t value) {
   sqlite3_bind_int64(stmt_, index, value);
+  return *this;
+}
+
+Statement& Statement::Bind(int index, double value) {
+  sqlite3_bind_double(stmt_, index, value);
   return *this;
 }
 
@@ -144,6 +165,8 @@ Status Statement::Run() {
 
 std::int64_t Statement::ColumnInt(int index) const { return sqlite3_column_int64(stmt_, index); }
 
+double Statement::ColumnDouble(int index) const { return sqlite3_column_double(stmt_, index); }
+
 std::string Statement::ColumnText(int index) const {
   const unsigned char* text = sqlite3_column_text(stmt_, index);
   int bytes = sqlite3_column_bytes(stmt_, index);
@@ -162,6 +185,16 @@ bool Statement::ColumnIsNull(int index) const {
   return sqlite3_column_type(stmt_, index) == SQLITE_NULL;
 }
 
+std::optional<std::int64_t> Statement::ColumnOptionalInt(int index) const {
+  if (ColumnIsNull(index)) return std::nullopt;
+  return ColumnInt(index);
+}
+
+std::optional<double> Statement::ColumnOptionalDouble(int index) const {
+  if (ColumnIsNull(index)) return std::nullopt;
+  return ColumnDouble(index);
+}
+
 Transaction::Transaction(Database* db) : db_(db), begin_(db->Exec("BEGIN IMMEDIATE")) {}
 
 Transaction::~Transaction() {
@@ -175,4 +208,4 @@ Status Transaction::Commit() {
   return s;
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::store

@@ -4,9 +4,7 @@
 #include <charconv>
 #include <limits>
 
-#include "server/store/track_sql.hpp"
-
-namespace campos::server {
+namespace campos::server::store {
 
 using api::TrackDetail;
 using api::TrackPage;
@@ -15,7 +13,6 @@ using api::TrackSample;
 using api::TrackSummary;
 using engine::Result;
 using engine::Status;
-using track_sql::Stmt;
 
 namespace {
 
@@ -39,16 +36,15 @@ std::vector<std::int64_t> ParseIds(const std::string& text) {
   return ids;
 }
 
-TrackSummary ReadSummary(const Stmt& row) {
-  TrackSummary t;
-  t.id = row.Int(0);
-  t.start_ms = row.Int(1);
-  t.end_ms = row.OptionalInt(2);
-  t.last_ms = row.Int(3);
-  t.points = row.Int(4);
-  t.bbox = {row.Double(5), row.Double(6), row.Double(7), row.Double(8)};
-  t.cameras = ParseIds(row.Text(9));
-  return t;
+TrackSummary ReadSummary(const Statement& row) {
+  return {
+      .id = row.ColumnInt(0),
+      .start_ms = row.ColumnInt(1),
+      .end_ms = row.ColumnOptionalInt(2),
+      .last_ms = row.ColumnInt(3),
+      .points = row.ColumnInt(4),
+      .cameras = ParseIds(row.ColumnText(9)),
+      .bbox = {row.ColumnDouble(5), row.ColumnDouble(6), row.ColumnDouble(7), row.ColumnDouble(8)}};
 }
 
 // The statement that selects the tracks of a list or of a points query: only the filters
@@ -81,7 +77,8 @@ std::string SelectTracksSql(const std::optional<std::int64_t>& from_ms,
   return sql;
 }
 
-void BindTrackFilters(Stmt* stmt, std::int64_t first_id, const std::optional<std::int64_t>& from_ms,
+void BindTrackFilters(Statement* stmt, std::int64_t first_id,
+                      const std::optional<std::int64_t>& from_ms,
                       const std::optional<std::int64_t>& to_ms,
                       const std::optional<std::array<double, 4>>& bbox,
                       const std::optional<std::int64_t>& camera, std::int64_t limit) {
@@ -97,17 +94,15 @@ void BindTrackFilters(Stmt* stmt, std::int64_t first_id, const std::optional<std
 
 constexpr const char* kPointColumns = "t_ms, x, y, cov_xx, cov_xy, cov_yy, height, cameras";
 
-TrackSample ReadSample(const Stmt& row) {
-  TrackSample s;
-  s.time_ms = row.Int(0);
-  s.x_m = row.Double(1);
-  s.y_m = row.Double(2);
-  s.cov_xx = row.Double(3);
-  s.cov_xy = row.Double(4);
-  s.cov_yy = row.Double(5);
-  s.height_m = row.OptionalDouble(6);
-  s.cameras = ParseIds(row.Text(7));
-  return s;
+TrackSample ReadSample(const Statement& row) {
+  return {.time_ms = row.ColumnInt(0),
+          .x_m = row.ColumnDouble(1),
+          .y_m = row.ColumnDouble(2),
+          .cov_xx = row.ColumnDouble(3),
+          .cov_xy = row.ColumnDouble(4),
+          .cov_yy = row.ColumnDouble(5),
+          .height_m = row.ColumnOptionalDouble(6),
+          .cameras = ParseIds(row.ColumnText(7))};
 }
 
 // Collects a points page: at most `limit` points; the point after them says that another page
@@ -147,6 +142,78 @@ class PageBuilder {
 // reading a few rows.
 constexpr double kSeekRowsPerBucket = 8;
 
+// Reads the points of one track after another into a points page: for each, every row in the
+// window (decimated to the first of each bucket and the last), or, when the track has many rows
+// per bucket, one seek per bucket. The statements are the query's forward and backward reads.
+struct TrackPointsReader {
+  std::int64_t from, to, step;
+  const std::optional<api::PointsCursor>& cursor;
+  Statement* forward;
+  Statement* backward;
+  PageBuilder* page;
+
+  Status Read(const TrackSummary& track) {
+    // Where this track starts: after the cursor's point when the page before ended inside it.
+    const bool resumed = cursor && cursor->track_id == track.id;
+    const std::int64_t lo = resumed ? std::max(from, cursor->time_ms + 1) : from;
+    if (lo > to) return Status::Ok();
+    if (step == 0 ||
+        static_cast<double>(track.points) * static_cast<double>(step) <
+            kSeekRowsPerBucket * static_cast<double>(track.last_ms - track.start_ms + 1)) {
+      return ReadEveryRow(track, lo, resumed);
+    }
+    return SeekBuckets(track, lo, resumed);
+  }
+
+  // Keeps the first row of each bucket and the last row.
+  Status ReadEveryRow(const TrackSummary& track, std::int64_t lo, bool resumed) {
+    forward->Reset().Bind(1, track.id).Bind(2, lo).Bind(3, to).Bind(4, std::int64_t{-1});
+    std::optional<std::int64_t> bucket;  // of the row before
+    if (resumed && step > 0) bucket = api::DecimationBucket(cursor->time_ms, from, step);
+    std::optional<TrackSample> pending;  // a row not first in its bucket: kept if it is last
+    while (true) {
+      Result<bool> r = forward->Step();
+      if (!r.ok()) return r.status();
+      if (!*r) break;
+      pending.reset();
+      TrackSample s = ReadSample(*forward);
+      std::int64_t b = step > 0 ? api::DecimationBucket(s.time_ms, from, step) : 0;
+      if (step == 0 || !bucket || b != *bucket) {
+        if (!page->Add(track, std::move(s))) break;
+      } else {
+        pending = std::move(s);
+      }
+      bucket = b;
+    }
+    if (pending && !page->full()) page->Add(track, std::move(*pending));
+    return Status::Ok();
+  }
+
+  // The last row of the window first, then the first row of each bucket.
+  Status SeekBuckets(const TrackSummary& track, std::int64_t lo, bool resumed) {
+    backward->Reset().Bind(1, track.id).Bind(2, lo).Bind(3, to);
+    Result<bool> has_last = backward->Step();
+    if (!has_last.ok()) return has_last.status();
+    if (!*has_last) return Status::Ok();
+    TrackSample last = ReadSample(*backward);
+    std::int64_t t =
+        resumed ? from + (api::DecimationBucket(cursor->time_ms, from, step) + 1) * step : from;
+    bool last_added = false;
+    while (t <= last.time_ms) {
+      forward->Reset().Bind(1, track.id).Bind(2, t).Bind(3, last.time_ms).Bind(4, std::int64_t{1});
+      Result<bool> r = forward->Step();
+      if (!r.ok()) return r.status();
+      if (!*r) break;
+      TrackSample s = ReadSample(*forward);
+      last_added = s.time_ms == last.time_ms;
+      t = from + (api::DecimationBucket(s.time_ms, from, step) + 1) * step;
+      if (!page->Add(track, std::move(s))) break;
+    }
+    if (!last_added && !page->full()) page->Add(track, std::move(last));
+    return Status::Ok();
+  }
+};
+
 }  // namespace
 
 Result<TrackPage> SqliteTrackStore::List(const TrackQuery& query) {
@@ -154,9 +221,9 @@ Result<TrackPage> SqliteTrackStore::List(const TrackQuery& query) {
   if (!query.IsValid(&error)) return engine::InvalidArgument(error);
   const std::int64_t after = query.cursor ? *api::DecodeTrackCursor(*query.cursor) : 0;
 
-  std::lock_guard lock(*mutex_);
-  auto stmt = Stmt::Prepare(
-      db_, SelectTracksSql(query.from_ms, query.to_ms, query.bbox, query.camera, false));
+  MutexLock lock(mutex_);
+  auto stmt =
+      db_->Prepare(SelectTracksSql(query.from_ms, query.to_ms, query.bbox, query.camera, false));
   if (!stmt.ok()) return stmt.status();
   // One more than asked says whether another page follows.
   BindTrackFilters(&*stmt, after, query.from_ms, query.to_ms, query.bbox, query.camera,
@@ -183,92 +250,42 @@ Result<api::PointsPage> SqliteTrackStore::Points(const api::PointsQuery& query) 
   if (query.cursor) cursor = api::DecodePointsCursor(*query.cursor);
   const std::int64_t from = query.from_ms, to = query.to_ms, step = query.step_ms;
 
-  std::lock_guard lock(*mutex_);
+  MutexLock lock(mutex_);
   // The first track whose span can reach `from`: the smallest id with last_ms or end_ms at or
   // after it (two index ranges, tracks_by_last and tracks_by_end: about the tracks of the window
   // and after it), so that a recent window does not walk every older track by id. (INDEXED BY:
   // left alone, SQLite answers min(id) by walking the primary key from the oldest track.)
-  auto first = Stmt::Prepare(db_,
-                             "SELECT min(id) FROM (SELECT min(id) AS id FROM tracks INDEXED BY"
-                             " tracks_by_last WHERE last_ms >= ?1 UNION ALL SELECT min(id) FROM"
-                             " tracks INDEXED BY tracks_by_end WHERE end_ms >= ?1)");
+  auto first = db_->Prepare(
+      "SELECT min(id) FROM (SELECT min(id) AS id FROM tracks INDEXED BY"
+      " tracks_by_last WHERE last_ms >= ?1 UNION ALL SELECT min(id) FROM"
+      " tracks INDEXED BY tracks_by_end WHERE end_ms >= ?1)");
   if (!first.ok()) return first.status();
   first->Bind(1, from);
   Result<bool> has_first = first->Step();
   if (!has_first.ok()) return has_first.status();
-  if (first->IsNull(0)) return api::PointsPage{};  // no track reaches the window
-  const std::int64_t first_id = std::max(first->Int(0), cursor ? cursor->track_id : 0);
-  auto tracks = Stmt::Prepare(db_, SelectTracksSql(from, to, query.bbox, query.camera, true));
+  if (first->ColumnIsNull(0)) return api::PointsPage{};  // no track reaches the window
+  const std::int64_t first_id = std::max(first->ColumnInt(0), cursor ? cursor->track_id : 0);
+  auto tracks = db_->Prepare(SelectTracksSql(from, to, query.bbox, query.camera, true));
   if (!tracks.ok()) return tracks.status();
   BindTrackFilters(&*tracks, first_id, from, to, query.bbox, query.camera,
                    -1);  // (a negative LIMIT: no limit; the page stops reading when full)
   // Rows of one track from ?2 to ?3 by time, at most ?4 of them; and its last row in a window.
-  auto forward = Stmt::Prepare(db_, std::string("SELECT ") + kPointColumns +
-                                        " FROM track_points WHERE track_id = ?1 AND t_ms >= ?2"
-                                        " AND t_ms <= ?3 ORDER BY t_ms LIMIT ?4");
+  auto forward = db_->Prepare(std::string("SELECT ") + kPointColumns +
+                              " FROM track_points WHERE track_id = ?1 AND t_ms >= ?2"
+                              " AND t_ms <= ?3 ORDER BY t_ms LIMIT ?4");
   if (!forward.ok()) return forward.status();
-  auto backward = Stmt::Prepare(db_, std::string("SELECT ") + kPointColumns +
-                                         " FROM track_points WHERE track_id = ?1 AND t_ms >= ?2"
-                                         " AND t_ms <= ?3 ORDER BY t_ms DESC LIMIT 1");
+  auto backward = db_->Prepare(std::string("SELECT ") + kPointColumns +
+                               " FROM track_points WHERE track_id = ?1 AND t_ms >= ?2"
+                               " AND t_ms <= ?3 ORDER BY t_ms DESC LIMIT 1");
   if (!backward.ok()) return backward.status();
 
   PageBuilder page(query.limit);
+  TrackPointsReader reader{from, to, step, cursor, &*forward, &*backward, &page};
   while (!page.full()) {
     Result<bool> row = tracks->Step();
     if (!row.ok()) return row.status();
     if (!*row) break;
-    const TrackSummary track = ReadSummary(*tracks);
-    // Where this track starts: after the cursor's point when the page before ended inside it.
-    const bool resumed = cursor && cursor->track_id == track.id;
-    const std::int64_t lo = resumed ? std::max(from, cursor->time_ms + 1) : from;
-    if (lo > to) continue;
-
-    if (step == 0 ||
-        static_cast<double>(track.points) * static_cast<double>(step) <
-            kSeekRowsPerBucket * static_cast<double>(track.last_ms - track.start_ms + 1)) {
-      // Read every row: keep the first of each bucket and the last row.
-      forward->Reset().Bind(1, track.id).Bind(2, lo).Bind(3, to).Bind(4, std::int64_t{-1});
-      std::optional<std::int64_t> bucket;  // of the row before
-      if (resumed && step > 0) bucket = api::DecimationBucket(cursor->time_ms, from, step);
-      std::optional<TrackSample> pending;  // a row not first in its bucket: kept if it is last
-      while (true) {
-        Result<bool> r = forward->Step();
-        if (!r.ok()) return r.status();
-        if (!*r) break;
-        pending.reset();
-        TrackSample s = ReadSample(*forward);
-        std::int64_t b = step > 0 ? api::DecimationBucket(s.time_ms, from, step) : 0;
-        if (step == 0 || !bucket || b != *bucket) {
-          if (!page.Add(track, std::move(s))) break;
-        } else {
-          pending = std::move(s);
-        }
-        bucket = b;
-      }
-      if (pending && !page.full()) page.Add(track, std::move(*pending));
-      continue;
-    }
-
-    // Seek: the last row of the window first, then the first row of each bucket.
-    backward->Reset().Bind(1, track.id).Bind(2, lo).Bind(3, to);
-    Result<bool> has_last = backward->Step();
-    if (!has_last.ok()) return has_last.status();
-    if (!*has_last) continue;
-    TrackSample last = ReadSample(*backward);
-    std::int64_t t =
-        resumed ? from + (api::DecimationBucket(cursor->time_ms, from, step) + 1) * step : from;
-    bool last_added = false;
-    while (t <= last.time_ms) {
-      forward->Reset().Bind(1, track.id).Bind(2, t).Bind(3, last.time_ms).Bind(4, std::int64_t{1});
-      Result<bool> r = forward->Step();
-      if (!r.ok()) return r.status();
-      if (!*r) break;
-      TrackSample s = ReadSample(*forward);
-      last_added = s.time_ms == last.time_ms;
-      t = from + (api::DecimationBucket(s.time_ms, from, step) + 1) * step;
-      if (!page.Add(track, std::move(s))) break;
-    }
-    if (!last_added && !page.full()) page.Add(track, std::move(last));
+    if (Status s = reader.Read(ReadSummary(*tracks)); !s.ok()) return s;
   }
   return std::move(page).Finish();
 }
@@ -276,9 +293,9 @@ Result<api::PointsPage> SqliteTrackStore::Points(const api::PointsQuery& query) 
 Result<TrackDetail> SqliteTrackStore::Get(std::int64_t id, std::optional<std::int64_t> from_ms,
                                           std::optional<std::int64_t> to_ms, int max_points) {
   if (max_points < 1) return engine::InvalidArgument("max_points must be at least 1");
-  std::lock_guard lock(*mutex_);
-  auto track = Stmt::Prepare(
-      db_, std::string("SELECT ") + kSummaryColumns + " FROM tracks t WHERE t.id = ?1");
+  MutexLock lock(mutex_);
+  auto track =
+      db_->Prepare(std::string("SELECT ") + kSummaryColumns + " FROM tracks t WHERE t.id = ?1");
   if (!track.ok()) return track.status();
   track->Bind(1, id);
   Result<bool> found = track->Step();
@@ -288,9 +305,9 @@ Result<TrackDetail> SqliteTrackStore::Get(std::int64_t id, std::optional<std::in
   TrackDetail detail;
   detail.track = ReadSummary(*track);
   auto points =
-      Stmt::Prepare(db_,
-                    "SELECT t_ms, x, y, cov_xx, cov_xy, cov_yy, height, cameras FROM track_points"
-                    " WHERE track_id = ?1 AND t_ms >= ?2 AND t_ms <= ?3 ORDER BY t_ms LIMIT ?4");
+      db_->Prepare(std::string("SELECT ") + kPointColumns +
+                   " FROM track_points"
+                   " WHERE track_id = ?1 AND t_ms >= ?2 AND t_ms <= ?3 ORDER BY t_ms LIMIT ?4");
   if (!points.ok()) return points.status();
   points->Bind(1, id)
       .Bind(2, from_ms.value_or(std::numeric_limits<std::int64_t>::min()))
@@ -309,4 +326,4 @@ Result<TrackDetail> SqliteTrackStore::Get(std::int64_t id, std::optional<std::in
   return detail;
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::store

@@ -5,13 +5,10 @@
 #include <map>
 #include <set>
 
-#include "server/store/track_sql.hpp"
-
-namespace campos::server {
+namespace campos::server::store {
 
 using engine::Result;
 using engine::Status;
-using track_sql::Stmt;
 
 namespace {
 
@@ -41,13 +38,11 @@ bool IsValidPoint(const TrackPoint& p) {
          !std::isinf(p.height_m);
 }
 
-// What one batch adds to one track's row.
-struct TrackDelta {
-  std::int64_t start_ms = 0, last_ms = 0;
-  double min_x = 0, min_y = 0, max_x = 0, max_y = 0;
-  std::int64_t inserted = 0;
-  std::set<std::int64_t> cameras;
-};
+// `column` set to `aggregate` over the track's points that are left, or kept when none is left.
+std::string FromPointsLeft(const std::string& column, const std::string& aggregate) {
+  return " " + column + " = coalesce((SELECT " + aggregate +
+         " FROM track_points p WHERE p.track_id = tracks.id), " + column + ")";
+}
 
 }  // namespace
 
@@ -75,70 +70,91 @@ bool TrackWriterOptions::IsValid(std::string* error) const {
   return true;
 }
 
-// The writer's prepared statements, reused for every batch.
+// What one batch adds to one track's row.
+struct TrackWriter::TrackDelta {
+  std::int64_t start_ms = 0, last_ms = 0;
+  double min_x = 0, min_y = 0, max_x = 0, max_y = 0;
+  std::int64_t inserted = 0;
+  std::set<std::int64_t> cameras;
+
+  // Widens the delta by a point that was inserted.
+  void Add(const TrackPoint& p) {
+    if (inserted++ == 0) {
+      start_ms = last_ms = p.time_ms;
+      min_x = max_x = p.x_m;
+      min_y = max_y = p.y_m;
+    } else {
+      start_ms = std::min(start_ms, p.time_ms);
+      last_ms = std::max(last_ms, p.time_ms);
+      min_x = std::min(min_x, p.x_m);
+      max_x = std::max(max_x, p.x_m);
+      min_y = std::min(min_y, p.y_m);
+      max_y = std::max(max_y, p.y_m);
+    }
+    cameras.insert(p.cameras.begin(), p.cameras.end());
+  }
+};
+
+// The writer's prepared statements, reused for every batch; indexed by Sql.
 class TrackWriter::Statements {
  public:
+  enum Sql {
+    kCreateTrack,
+    kGrowTrack,
+    kInsertPoint,
+    kInsertCamera,
+    kEndTrack,
+    kExpirePoints,
+    kRefreshTracks,
+    kDeleteEmpty,
+    kCount
+  };
+
   static Result<std::unique_ptr<Statements>> Prepare(Database* db) {
-    auto create = Stmt::Prepare(
-        db,
+    const std::string sql[kCount] = {
+        // kCreateTrack
         "INSERT INTO tracks (id, start_ms, last_ms, points, min_x, min_y, max_x, max_y)"
-        " VALUES (?1, ?2, ?2, 0, ?3, ?4, ?3, ?4) ON CONFLICT (id) DO NOTHING");
-    if (!create.ok()) return create.status();
-    auto grow =
-        Stmt::Prepare(db,
-                      "UPDATE tracks SET"
-                      " start_ms = min(start_ms, ?2), last_ms = max(last_ms, ?3),"
-                      " min_x = min(min_x, ?4), min_y = min(min_y, ?5),"
-                      " max_x = max(max_x, ?6), max_y = max(max_y, ?7), points = points + ?8"
-                      " WHERE id = ?1");
-    if (!grow.ok()) return grow.status();
-    auto point = Stmt::Prepare(
-        db,
-        "INSERT INTO track_points (track_id, t_ms, x, y, cov_xx, cov_xy, cov_yy, height, cameras)"
-        " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) ON CONFLICT DO NOTHING");
-    if (!point.ok()) return point.status();
-    auto camera = Stmt::Prepare(
-        db, "INSERT OR IGNORE INTO track_cameras (track_id, camera_id) VALUES (?1, ?2)");
-    if (!camera.ok()) return camera.status();
-    auto end = Stmt::Prepare(db, "UPDATE tracks SET end_ms = ?2 WHERE id = ?1");
-    if (!end.ok()) return end.status();
-    auto expire = Stmt::Prepare(
-        db,
-        "DELETE FROM track_points WHERE (track_id, t_ms) IN"
-        " (SELECT track_id, t_ms FROM track_points WHERE t_ms < ?1 ORDER BY t_ms LIMIT ?2)");
-    if (!expire.ok()) return expire.status();
-    // Tracks that had points expire get their counts, start and box from what is left.
-    auto refresh = Stmt::Prepare(
-        db,
+        " VALUES (?1, ?2, ?2, 0, ?3, ?4, ?3, ?4) ON CONFLICT (id) DO NOTHING",
+        // kGrowTrack
         "UPDATE tracks SET"
-        " points = (SELECT count(*) FROM track_points p WHERE p.track_id = tracks.id),"
-        " start_ms = coalesce((SELECT min(t_ms) FROM track_points p"
-        "                      WHERE p.track_id = tracks.id), start_ms),"
-        " min_x = coalesce((SELECT min(x) FROM track_points p WHERE p.track_id = tracks.id), "
-        "min_x),"
-        " min_y = coalesce((SELECT min(y) FROM track_points p WHERE p.track_id = tracks.id), "
-        "min_y),"
-        " max_x = coalesce((SELECT max(x) FROM track_points p WHERE p.track_id = tracks.id), "
-        "max_x),"
-        " max_y = coalesce((SELECT max(y) FROM track_points p WHERE p.track_id = tracks.id), max_y)"
-        " WHERE start_ms < ?1");
-    if (!refresh.ok()) return refresh.status();
-    auto empty = Stmt::Prepare(db, "DELETE FROM tracks WHERE start_ms < ?1 AND points = 0");
-    if (!empty.ok()) return empty.status();
-    return std::unique_ptr<Statements>(
-        new Statements{std::move(create).value(), std::move(point).value(), std::move(grow).value(),
-                       std::move(camera).value(), std::move(end).value(), std::move(expire).value(),
-                       std::move(refresh).value(), std::move(empty).value()});
+        " start_ms = min(start_ms, ?2), last_ms = max(last_ms, ?3),"
+        " min_x = min(min_x, ?4), min_y = min(min_y, ?5),"
+        " max_x = max(max_x, ?6), max_y = max(max_y, ?7), points = points + ?8"
+        " WHERE id = ?1",
+        // kInsertPoint
+        "INSERT INTO track_points (track_id, t_ms, x, y, cov_xx, cov_xy, cov_yy, height, cameras)"
+        " VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9) ON CONFLICT DO NOTHING",
+        // kInsertCamera
+        "INSERT OR IGNORE INTO track_cameras (track_id, camera_id) VALUES (?1, ?2)",
+        // kEndTrack
+        "UPDATE tracks SET end_ms = ?2 WHERE id = ?1",
+        // kExpirePoints
+        "DELETE FROM track_points WHERE (track_id, t_ms) IN"
+        " (SELECT track_id, t_ms FROM track_points WHERE t_ms < ?1 ORDER BY t_ms LIMIT ?2)",
+        // kRefreshTracks: tracks that had points expire get their counts, start and box from what
+        // is left.
+        "UPDATE tracks SET"
+        " points = (SELECT count(*) FROM track_points p WHERE p.track_id = tracks.id)," +
+            FromPointsLeft("start_ms", "min(t_ms)") + "," + FromPointsLeft("min_x", "min(x)") +
+            "," + FromPointsLeft("min_y", "min(y)") + "," + FromPointsLeft("max_x", "max(x)") +
+            "," + FromPointsLeft("max_y", "max(y)") + " WHERE start_ms < ?1",
+        // kDeleteEmpty
+        "DELETE FROM tracks WHERE start_ms < ?1 AND points = 0",
+    };
+    auto statements = std::unique_ptr<Statements>(new Statements);
+    for (const std::string& text : sql) {
+      auto statement = db->Prepare(text);
+      if (!statement.ok()) return statement.status();
+      statements->statements_.push_back(std::move(statement).value());
+    }
+    return statements;
   }
 
-  Stmt create_track;
-  Stmt insert_point;
-  Stmt grow_track;
-  Stmt insert_camera;
-  Stmt end_track;
-  Stmt expire_points;
-  Stmt refresh_tracks;
-  Stmt delete_empty;
+  Statement& operator[](Sql sql) { return statements_[static_cast<std::size_t>(sql)]; }
+
+ private:
+  Statements() = default;
+  std::vector<Statement> statements_;
 };
 
 Result<std::unique_ptr<TrackWriter>> TrackWriter::Open(const std::string& db_path,
@@ -171,7 +187,7 @@ TrackWriter::TrackWriter(std::unique_ptr<Database> db, std::unique_ptr<Statement
 TrackWriter::~TrackWriter() { Stop(); }
 
 void TrackWriter::Submit(std::vector<TrackPoint> points, std::vector<TrackEnd> ends) {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   if (stopping_) return;
   if (points_.empty() && ends_.empty()) first_queued_ = Clock::now();
   for (TrackPoint& p : points) {
@@ -186,7 +202,7 @@ void TrackWriter::Submit(std::vector<TrackPoint> points, std::vector<TrackEnd> e
   }
   ++submitted_;
   DropOldestLocked();
-  wake_.notify_one();
+  wake_.NotifyOne();
 }
 
 void TrackWriter::DropOldestLocked() {
@@ -202,40 +218,40 @@ void TrackWriter::DropOldestLocked() {
 }
 
 void TrackWriter::Flush() {
-  std::unique_lock lock(mutex_);
+  MutexLock lock(&mutex_);
   if (finished_) return;
-  std::uint64_t target = submitted_;
-  std::uint64_t failures = failures_;
+  const std::uint64_t target = submitted_;
+  const std::uint64_t failures = failures_;
   ++flush_waiters_;
-  wake_.notify_one();
-  done_.wait(lock, [&] { return committed_ >= target || failures_ > failures || finished_; });
+  wake_.NotifyOne();
+  while (committed_ < target && failures_ <= failures && !finished_) done_.Wait(lock);
   --flush_waiters_;
 }
 
 void TrackWriter::Stop() {
   std::call_once(stop_once_, [this] {
     {
-      std::lock_guard lock(mutex_);
+      MutexLock lock(&mutex_);
       stopping_ = true;
-      wake_.notify_one();
+      wake_.NotifyOne();
     }
     thread_.join();
   });
 }
 
 void TrackWriter::RunOnConnection(const std::function<void(Database*)>& fn) {
-  std::unique_lock lock(mutex_);
+  MutexLock lock(&mutex_);
   // One task at a time.
-  done_.wait(lock, [&] { return task_ == nullptr || finished_; });
+  while (task_ != nullptr && !finished_) done_.Wait(lock);
   if (finished_) return;
   task_ = &fn;
-  std::uint64_t ticket = tasks_done_ + 1;
-  wake_.notify_one();
-  done_.wait(lock, [&] { return tasks_done_ >= ticket || finished_; });
+  const std::uint64_t ticket = tasks_done_ + 1;
+  wake_.NotifyOne();
+  while (tasks_done_ < ticket && !finished_) done_.Wait(lock);
 }
 
 TrackWriterStats TrackWriter::Stats() const {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   TrackWriterStats s = stats_;
   s.queue_depth = points_.size();
   if (!latencies_.empty()) {
@@ -275,68 +291,52 @@ Status TrackWriter::WriteBatch(const std::vector<TrackPoint>& points,
   Transaction tx(db_.get());
   if (!tx.begin_status().ok()) return tx.begin_status();
   Statements& s = *statements_;
+  Statement& create = s[Statements::kCreateTrack];
+  Statement& insert = s[Statements::kInsertPoint];
   // Each track's row must exist before its points (their foreign key); a new one starts as its
   // first point in this batch (which is then inserted: a new track has no point to repeat).
   std::map<std::int64_t, TrackDelta> deltas;
   for (const TrackPoint& p : points) {
     if (!deltas.try_emplace(p.track_id).second) continue;
-    s.create_track.Reset().Bind(1, p.track_id).Bind(2, p.time_ms).Bind(3, p.x_m).Bind(4, p.y_m);
-    if (Status st = s.create_track.Run(); !st.ok()) return st;
+    create.Reset().Bind(1, p.track_id).Bind(2, p.time_ms).Bind(3, p.x_m).Bind(4, p.y_m);
+    if (Status st = create.Run(); !st.ok()) return st;
   }
   for (const TrackPoint& p : points) {
-    s.insert_point.Reset()
-        .Bind(1, p.track_id)
-        .Bind(2, p.time_ms)
-        .Bind(3, p.x_m)
-        .Bind(4, p.y_m)
-        .Bind(5, p.cov_xx)
-        .Bind(6, p.cov_xy)
-        .Bind(7, p.cov_yy)
-        .BindOrNull(8, p.height_m)
+    insert.Reset()
+        .BindAll(p.track_id, p.time_ms, p.x_m, p.y_m, p.cov_xx, p.cov_xy, p.cov_yy)
         .Bind(9, JoinIds(p.cameras));
-    if (Status st = s.insert_point.Run(); !st.ok()) return st;
+    if (!std::isnan(p.height_m)) insert.Bind(8, p.height_m);  // else NULL: unknown
+    if (Status st = insert.Run(); !st.ok()) return st;
     // 0 when this track already has a point at this millisecond (a repeat is ignored): it
     // changes neither the count nor the box.
     if (db_->Changes() == 0) continue;
     ++*inserted;
-    TrackDelta& d = deltas[p.track_id];
-    if (d.inserted++ == 0) {
-      d.start_ms = d.last_ms = p.time_ms;
-      d.min_x = d.max_x = p.x_m;
-      d.min_y = d.max_y = p.y_m;
-    } else {
-      d.start_ms = std::min(d.start_ms, p.time_ms);
-      d.last_ms = std::max(d.last_ms, p.time_ms);
-      d.min_x = std::min(d.min_x, p.x_m);
-      d.max_x = std::max(d.max_x, p.x_m);
-      d.min_y = std::min(d.min_y, p.y_m);
-      d.max_y = std::max(d.max_y, p.y_m);
-    }
-    d.cameras.insert(p.cameras.begin(), p.cameras.end());
+    deltas[p.track_id].Add(p);
   }
   for (const auto& [id, d] : deltas) {
-    if (d.inserted > 0) {
-      s.grow_track.Reset()
-          .Bind(1, id)
-          .Bind(2, d.start_ms)
-          .Bind(3, d.last_ms)
-          .Bind(4, d.min_x)
-          .Bind(5, d.min_y)
-          .Bind(6, d.max_x)
-          .Bind(7, d.max_y)
-          .Bind(8, d.inserted);
-      if (Status st = s.grow_track.Run(); !st.ok()) return st;
-    }
-    for (std::int64_t camera : d.cameras) {
-      s.insert_camera.Reset().Bind(1, id).Bind(2, camera);
-      if (Status st = s.insert_camera.Run(); !st.ok()) return st;
-    }
+    if (Status st = GrowTrack(id, d); !st.ok()) return st;
   }
+  Statement& end = s[Statements::kEndTrack];
   for (const TrackEnd& e : ends) {
-    s.end_track.Reset().Bind(1, e.track_id).Bind(2, e.time_ms);
-    if (Status st = s.end_track.Run(); !st.ok()) return st;
+    end.Reset().Bind(1, e.track_id).Bind(2, e.time_ms);
+    if (Status st = end.Run(); !st.ok()) return st;
   }
   return tx.Commit();
+}
+
+Status TrackWriter::GrowTrack(std::int64_t id, const TrackDelta& d) {
+  Statements& s = *statements_;
+  if (d.inserted > 0) {
+    Statement& grow = s[Statements::kGrowTrack];
+    grow.Reset().BindAll(id, d.start_ms, d.last_ms, d.min_x, d.min_y, d.max_x, d.max_y, d.inserted);
+    if (Status st = grow.Run(); !st.ok()) return st;
+  }
+  Statement& camera = s[Statements::kInsertCamera];
+  for (std::int64_t c : d.cameras) {
+    camera.Reset().Bind(1, id).Bind(2, c);
+    if (Status st = camera.Run(); !st.ok()) return st;
+  }
+  return Status::Ok();
 }
 
 Status TrackWriter::RetentionChunk(long* deleted, bool* more) {
@@ -346,14 +346,15 @@ Status TrackWriter::RetentionChunk(long* deleted, bool* more) {
   Transaction tx(db_.get());
   if (!tx.begin_status().ok()) return tx.begin_status();
   Statements& s = *statements_;
-  s.expire_points.Reset().Bind(1, cutoff).Bind(2, std::int64_t{kRetentionChunk});
-  if (Status st = s.expire_points.Run(); !st.ok()) return st;
+  Statement& expire = s[Statements::kExpirePoints];
+  expire.Reset().Bind(1, cutoff).Bind(2, std::int64_t{kRetentionChunk});
+  if (Status st = expire.Run(); !st.ok()) return st;
   int gone = db_->Changes();
   if (gone > 0) {
-    s.refresh_tracks.Reset().Bind(1, cutoff);
-    if (Status st = s.refresh_tracks.Run(); !st.ok()) return st;
-    s.delete_empty.Reset().Bind(1, cutoff);
-    if (Status st = s.delete_empty.Run(); !st.ok()) return st;
+    for (Statements::Sql sql : {Statements::kRefreshTracks, Statements::kDeleteEmpty}) {
+      s[sql].Reset().Bind(1, cutoff);
+      if (Status st = s[sql].Run(); !st.ok()) return st;
+    }
   }
   if (Status st = tx.Commit(); !st.ok()) return st;
   *deleted = gone;
@@ -361,132 +362,152 @@ Status TrackWriter::RetentionChunk(long* deleted, bool* more) {
   return Status::Ok();
 }
 
+// The writer thread: NextWork decides under the lock, the work runs without it, and a Finish
+// records its outcome under the lock again.
 void TrackWriter::Run() {
-  const bool retention = options_.retention_days > 0;
-  Clock::time_point next_retention = Clock::now();  // once at start, then every interval
-  bool retention_more = false;
-  Clock::time_point retry_at{};
-  bool failing = false;  // the last attempt failed: wait retry_delay before the next
-
-  std::unique_lock lock(mutex_);
+  Schedule schedule;
+  schedule.next_retention = Clock::now();  // once at start, then every interval
   while (true) {
-    if (task_ != nullptr) {
-      const std::function<void(Database*)>* task = task_;
-      lock.unlock();
-      (*task)(db_.get());
-      lock.lock();
-      task_ = nullptr;
-      ++tasks_done_;
-      done_.notify_all();
-      continue;
+    Work work = NextWork(&schedule);
+    if (work.kind == Work::kStop) break;
+    if (work.kind == Work::kTask) {
+      (*work.task)(db_.get());
+      FinishTask();
+    } else if (work.kind == Work::kBatch) {
+      long inserted = 0;
+      const auto started = Clock::now();
+      Status status = WriteBatch(work.points, work.ends, &inserted);
+      const double ms = std::chrono::duration<double, std::milli>(Clock::now() - started).count();
+      if (!FinishBatch(&work, status, inserted, ms, &schedule)) break;
+    } else {
+      long deleted = 0;
+      bool more = false;
+      Status status = RetentionChunk(&deleted, &more);
+      FinishRetention(status, deleted, more, &schedule);
     }
+  }
+  MutexLock lock(&mutex_);
+  finished_ = true;
+  done_.NotifyAll();
+}
+
+TrackWriter::Work TrackWriter::NextWork(Schedule* schedule) {
+  const bool retention = options_.retention_days > 0;
+  MutexLock lock(&mutex_);
+  while (true) {
+    if (task_ != nullptr) return Work(Work::kTask, task_);
 
     const Clock::time_point now = Clock::now();
     const bool have = !points_.empty() || !ends_.empty();
     if (!have) {
       committed_ = submitted_;  // nothing left: every Submit so far is written or dropped
-      done_.notify_all();
-      if (stopping_) break;
+      done_.NotifyAll();
+      if (stopping_) return Work(Work::kStop);
     }
     // A Flush hurries a batch, but not a retry: a failing disk gets retry_delay between tries.
-    const bool urgent = stopping_ || (flush_waiters_ > 0 && !failing);
+    const bool urgent = stopping_ || (flush_waiters_ > 0 && !schedule->failing);
     // After a failure the kept points are overdue: the retry comes after retry_delay.
     const Clock::time_point batch_at =
-        failing ? retry_at : first_queued_ + options_.max_batch_delay;
+        schedule->failing ? schedule->retry_at : first_queued_ + options_.max_batch_delay;
 
     if (have && (urgent || now >= batch_at)) {
-      std::vector<TrackPoint> points(std::make_move_iterator(points_.begin()),
-                                     std::make_move_iterator(points_.end()));
+      Work work(Work::kBatch);
+      work.points.assign(std::make_move_iterator(points_.begin()),
+                         std::make_move_iterator(points_.end()));
       points_.clear();
-      std::vector<TrackEnd> ends = std::move(ends_);
+      work.ends = std::move(ends_);
       ends_.clear();
-      const std::uint64_t taken = submitted_;
-      lock.unlock();
-
-      long inserted = 0;
-      const auto started = Clock::now();
-      Status status = WriteBatch(points, ends, &inserted);
-      const double ms = std::chrono::duration<double, std::milli>(Clock::now() - started).count();
-
-      lock.lock();
-      if (status.ok()) {
-        failing = false;
-        ++stats_.batches;
-        stats_.points_written += inserted;
-        stats_.last_error.clear();
-        RecordLatencyLocked(ms);
-        committed_ = std::max(committed_, taken);
-        // Items that arrived during the write start their own delay now.
-        if (!points_.empty() || !ends_.empty()) first_queued_ = Clock::now();
-      } else {
-        failing = true;
-        ++failures_;
-        ++stats_.write_errors;
-        stats_.last_error = status.message();
-        retry_at = Clock::now() + options_.retry_delay;
-        if (logger_ != nullptr) {
-          logger_->Error("track_write_failed", {{"error", status.message()},
-                                                {"points", points.size()},
-                                                {"ends", ends.size()},
-                                                {"retry_ms", options_.retry_delay.count()}});
-        }
-        if (stopping_) {
-          // The last chance has gone: say what is lost rather than hang the shutdown.
-          if (logger_ != nullptr) {
-            logger_->Error("track_points_lost_at_stop",
-                           {{"points", points.size() + points_.size()}});
-          }
-          points_.clear();
-          ends_.clear();
-          committed_ = submitted_;
-          done_.notify_all();
-          break;
-        }
-        // Back at the front, oldest first; the bound then drops the oldest.
-        points_.insert(points_.begin(), std::make_move_iterator(points.begin()),
-                       std::make_move_iterator(points.end()));
-        ends_.insert(ends_.begin(), ends.begin(), ends.end());
-        DropOldestLocked();
-        first_queued_ = Clock::now();
-      }
-      done_.notify_all();
-      continue;
+      work.taken = submitted_;
+      return work;
     }
-
-    if (retention && !stopping_ && (retention_more || now >= next_retention)) {
-      lock.unlock();
-      long deleted = 0;
-      bool more = false;
-      Status status = RetentionChunk(&deleted, &more);
-      lock.lock();
-      if (status.ok()) {
-        stats_.points_deleted_by_retention += deleted;
-        retention_more = more;
-        if (deleted > 0 && logger_ != nullptr) {
-          logger_->Debug("track_retention", {{"points_deleted", deleted}});
-        }
-      } else {
-        retention_more = false;
-        stats_.last_error = status.message();
-        if (logger_ != nullptr) {
-          logger_->Warn("track_retention_failed", {{"error", status.message()}});
-        }
-      }
-      if (!retention_more) next_retention = Clock::now() + options_.retention_interval;
-      continue;
+    if (retention && !stopping_ && (schedule->retention_more || now >= schedule->next_retention)) {
+      return Work(Work::kRetention);
     }
 
     Clock::time_point wake_at = Clock::time_point::max();
     if (have) wake_at = batch_at;
-    if (retention) wake_at = std::min(wake_at, next_retention);
+    if (retention) wake_at = std::min(wake_at, schedule->next_retention);
     if (wake_at == Clock::time_point::max()) {
-      wake_.wait(lock);
+      wake_.Wait(lock);
     } else {
-      wake_.wait_until(lock, wake_at);
+      wake_.WaitUntil(lock, wake_at);
     }
   }
-  finished_ = true;
-  done_.notify_all();
 }
 
-}  // namespace campos::server
+void TrackWriter::FinishTask() {
+  MutexLock lock(&mutex_);
+  task_ = nullptr;
+  ++tasks_done_;
+  done_.NotifyAll();
+}
+
+bool TrackWriter::FinishBatch(Work* work, const Status& status, long inserted, double ms,
+                              Schedule* schedule) {
+  MutexLock lock(&mutex_);
+  if (status.ok()) {
+    schedule->failing = false;
+    ++stats_.batches;
+    stats_.points_written += inserted;
+    stats_.last_error.clear();
+    RecordLatencyLocked(ms);
+    committed_ = std::max(committed_, work->taken);
+    // Items that arrived during the write start their own delay now.
+    if (!points_.empty() || !ends_.empty()) first_queued_ = Clock::now();
+    done_.NotifyAll();
+    return true;
+  }
+  schedule->failing = true;
+  ++failures_;
+  ++stats_.write_errors;
+  stats_.last_error = status.message();
+  schedule->retry_at = Clock::now() + options_.retry_delay;
+  if (logger_ != nullptr) {
+    logger_->Error("track_write_failed", {{"error", status.message()},
+                                          {"points", work->points.size()},
+                                          {"ends", work->ends.size()},
+                                          {"retry_ms", options_.retry_delay.count()}});
+  }
+  if (stopping_) {
+    // The last chance has gone: say what is lost rather than hang the shutdown.
+    if (logger_ != nullptr) {
+      logger_->Error("track_points_lost_at_stop",
+                     {{"points", work->points.size() + points_.size()}});
+    }
+    points_.clear();
+    ends_.clear();
+    committed_ = submitted_;
+    done_.NotifyAll();
+    return false;
+  }
+  // Back at the front, oldest first; the bound then drops the oldest.
+  points_.insert(points_.begin(), std::make_move_iterator(work->points.begin()),
+                 std::make_move_iterator(work->points.end()));
+  ends_.insert(ends_.begin(), work->ends.begin(), work->ends.end());
+  DropOldestLocked();
+  first_queued_ = Clock::now();
+  done_.NotifyAll();
+  return true;
+}
+
+void TrackWriter::FinishRetention(const Status& status, long deleted, bool more,
+                                  Schedule* schedule) {
+  MutexLock lock(&mutex_);
+  if (status.ok()) {
+    stats_.points_deleted_by_retention += deleted;
+    schedule->retention_more = more;
+    if (deleted > 0 && logger_ != nullptr) {
+      logger_->Debug("track_retention", {{"points_deleted", deleted}});
+    }
+  } else {
+    schedule->retention_more = false;
+    stats_.last_error = status.message();
+    if (logger_ != nullptr) {
+      logger_->Warn("track_retention_failed", {{"error", status.message()}});
+    }
+  }
+  if (!schedule->retention_more)
+    schedule->next_retention = Clock::now() + options_.retention_interval;
+}
+
+}  // namespace campos::server::store

@@ -15,22 +15,22 @@
 #pragma once
 
 #include <chrono>
-#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
+#include "engine/thread_annotations.hpp"
 
 #include "engine/status.hpp"
+#include "engine/thread_annotations.hpp"
 #include "server/log.hpp"
 #include "server/store/sqlite.hpp"
 
-namespace campos::server {
+namespace campos::server::store {
 
 // One position of a world track. Metres in the world frame; Unix milliseconds.
 struct TrackPoint {
@@ -93,21 +93,21 @@ class TrackWriter {
 
   // Queues points and ends. Never blocks on the database; when the queue is over its bound the
   // oldest points are dropped and counted. Ignored after Stop.
-  void Submit(std::vector<TrackPoint> points, std::vector<TrackEnd> ends = {});
+  void Submit(std::vector<TrackPoint> points, std::vector<TrackEnd> ends = {}) EXCLUDES(mutex_);
 
   // Blocks until everything submitted before the call is committed (or dropped by the queue
   // bound). When a write fails meanwhile it returns after that failure, so that a broken disk
   // cannot hang the caller: Stats().last_error then says why.
-  void Flush();
+  void Flush() EXCLUDES(mutex_);
 
   // Flushes, then ends the thread (the SIGTERM path). Idempotent.
-  void Stop();
+  void Stop() EXCLUDES(mutex_);
 
-  TrackWriterStats Stats() const;
+  TrackWriterStats Stats() const EXCLUDES(mutex_);
 
   // Runs `fn` on the writer's thread with its connection, between batches, and waits for it.
   // A maintenance and test seam (for example PRAGMA max_page_count to simulate a full disk).
-  void RunOnConnection(const std::function<void(Database*)>& fn);
+  void RunOnConnection(const std::function<void(Database*)>& fn) EXCLUDES(mutex_);
 
   // The largest track id stored (0 when none): the service numbers new tracks after it so ids
   // stay unique across restarts. Uses `db` only for this query (the caller holds its mutex).
@@ -115,45 +115,77 @@ class TrackWriter {
 
  private:
   class Statements;
+  struct TrackDelta;
   using Clock = std::chrono::steady_clock;
+
+  // What the writer thread does next (NextWork decides it under the lock).
+  struct Work {
+    enum Kind { kTask, kBatch, kRetention, kStop };
+    explicit Work(Kind k, const std::function<void(Database*)>* t = nullptr) : kind(k), task(t) {}
+    Kind kind;
+    const std::function<void(Database*)>* task = nullptr;  // kTask: RunOnConnection's
+    std::vector<TrackPoint> points;                        // kBatch: taken from the queue
+    std::vector<TrackEnd> ends;
+    std::uint64_t taken = 0;  // kBatch: submitted_ when they were taken
+  };
+  // The writer thread's own timing; only that thread touches it.
+  struct Schedule {
+    Clock::time_point next_retention{};
+    bool retention_more = false;  // the last chunk was full: more may be expired
+    Clock::time_point retry_at{};
+    bool failing = false;  // the last attempt failed: wait retry_delay before the next
+  };
 
   TrackWriter(std::unique_ptr<Database> db, std::unique_ptr<Statements> statements,
               TrackWriterOptions options, const Logger* logger);
-  void Run();
-  // Writes one batch in one transaction; on failure nothing of it is stored.
+  void Run() EXCLUDES(mutex_);
+  // Waits until there is something to do; a batch takes the queued items with it.
+  Work NextWork(Schedule* schedule) EXCLUDES(mutex_);
+  void FinishTask() EXCLUDES(mutex_);
+  // Records a batch's outcome; a failed one goes back into the queue. False: the thread ends
+  // (the batch failed while stopping).
+  bool FinishBatch(Work* work, const engine::Status& status, long inserted, double ms,
+                   Schedule* schedule) EXCLUDES(mutex_);
+  void FinishRetention(const engine::Status& status, long deleted, bool more, Schedule* schedule)
+      EXCLUDES(mutex_);
+  // Writes one batch in one transaction; on failure nothing of it is stored. Writer thread only.
   engine::Status WriteBatch(const std::vector<TrackPoint>& points,
                             const std::vector<TrackEnd>& ends, long* inserted);
+  // A track's row grown by what this batch inserted, and its cameras. Inside WriteBatch's
+  // transaction.
+  engine::Status GrowTrack(std::int64_t id, const TrackDelta& delta);
   // Deletes one chunk of expired points; sets *more when a full chunk went (more may remain).
   engine::Status RetentionChunk(long* deleted, bool* more);
-  void DropOldestLocked();
-  void RecordLatencyLocked(double ms);
+  void DropOldestLocked() REQUIRES(mutex_);
+  void RecordLatencyLocked(double ms) REQUIRES(mutex_);
 
   std::unique_ptr<Database> db_;  // used only by the writer thread (and RunOnConnection's fn)
-  std::unique_ptr<Statements> statements_;
+  std::unique_ptr<Statements> statements_;  // db_'s; writer thread only
   const TrackWriterOptions options_;
   const Logger* logger_;
 
-  mutable std::mutex mutex_;
-  std::condition_variable wake_;  // the writer waits on it for work
-  std::condition_variable done_;  // Flush and RunOnConnection wait on it
-  // Guarded by mutex_:
-  std::deque<TrackPoint> points_;  // oldest first; retried points go back at the front
-  std::vector<TrackEnd> ends_;
-  Clock::time_point first_queued_{};  // when the oldest queued item arrived
-  std::uint64_t submitted_ = 0;       // Submit calls so far
-  std::uint64_t committed_ = 0;       // Submit calls whose items are committed or dropped
-  std::uint64_t failures_ = 0;        // failed attempts so far
-  int flush_waiters_ = 0;
-  bool stopping_ = false;
-  bool finished_ = false;                                 // the thread has left its loop
-  const std::function<void(Database*)>* task_ = nullptr;  // RunOnConnection's, while pending
-  std::uint64_t tasks_done_ = 0;
-  TrackWriterStats stats_;
-  std::vector<double> latencies_;  // ring of the last kLatencyWindow batch durations
-  std::size_t latency_next_ = 0;
+  mutable Mutex mutex_;
+  CondVar wake_;                                      // the writer waits on it for work
+  CondVar done_;                                      // Flush and RunOnConnection wait on it
+  std::deque<TrackPoint> points_ GUARDED_BY(mutex_);  // oldest first; retried ones at the front
+  std::vector<TrackEnd> ends_ GUARDED_BY(mutex_);
+  Clock::time_point first_queued_ GUARDED_BY(mutex_){};  // when the oldest queued item arrived
+  std::uint64_t submitted_ GUARDED_BY(mutex_) = 0;       // Submit calls so far
+  std::uint64_t committed_ GUARDED_BY(mutex_) =
+      0;  // Submit calls whose items are written or dropped
+  std::uint64_t failures_ GUARDED_BY(mutex_) = 0;  // failed attempts so far
+  int flush_waiters_ GUARDED_BY(mutex_) = 0;
+  bool stopping_ GUARDED_BY(mutex_) = false;
+  bool finished_ GUARDED_BY(mutex_) = false;  // the thread has left its loop
+  // RunOnConnection's, while pending.
+  const std::function<void(Database*)>* task_ GUARDED_BY(mutex_) = nullptr;
+  std::uint64_t tasks_done_ GUARDED_BY(mutex_) = 0;
+  TrackWriterStats stats_ GUARDED_BY(mutex_);
+  std::vector<double> latencies_ GUARDED_BY(mutex_);  // the last kLatencyWindow batch durations
+  std::size_t latency_next_ GUARDED_BY(mutex_) = 0;
 
   std::once_flag stop_once_;
   std::thread thread_;
 };
 
-}  // namespace campos::server
+}  // namespace campos::server::store

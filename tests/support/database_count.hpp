@@ -11,7 +11,7 @@
 namespace campos::testing {
 
 // The first column of the first row of `sql` (a count), with a test failure when it fails.
-inline int CountRows(server::Database* db, const std::string& sql) {
+inline int CountRows(server::store::Database* db, const std::string& sql) {
   auto stmt = db->Prepare(sql);
   EXPECT_TRUE(stmt.ok()) << stmt.status().message();
   if (!stmt.ok()) return -1;

@@ -30,7 +30,7 @@ class LiveServiceTest : public ::testing::Test {
  protected:
   LiveServiceTest() : logger_(LogLevel::kError) {}
 
-  void Start(TrackWriter* writer = nullptr) {
+  void Start(store::TrackWriter* writer = nullptr) {
     LiveServiceOptions options;
     options.workers = 2;
     live_ = std::make_unique<LiveService>(options, &cameras_, &calibrations_, nullptr, writer,
@@ -112,11 +112,11 @@ TEST_F(LiveServiceTest, CalibratedCamerasReachTheWriterAndActivationRestartsThem
   testing::TempDir dir;
   const std::string path = dir.File("live.db");
   {
-    auto db = Database::Open(path);
+    auto db = store::Database::Open(path);
     ASSERT_TRUE(db.ok());
-    ASSERT_TRUE(ApplyMigrations(db->get(), BuiltinMigrations()).ok());
+    ASSERT_TRUE(store::ApplyMigrations(db->get(), store::BuiltinMigrations()).ok());
   }
-  auto writer = TrackWriter::Open(path, {}, &logger_);
+  auto writer = store::TrackWriter::Open(path, {}, &logger_);
   ASSERT_TRUE(writer.ok()) << writer.status().ToString();
   auto demo = SetUpDemo(&store_, &calibration_store_, nullptr, "");
   ASSERT_TRUE(demo.ok()) << demo.status().ToString();

@@ -10,13 +10,13 @@
 #include <thread>
 
 #include "server/store/camera_store.hpp"
-#include "server/store/migrations.hpp"
+#include "tests/server/store/migrated_database.hpp"
 #include "tests/support/database_count.hpp"
 #include "tests/support/memory_calibration_repository.hpp"
 #include "tests/support/memory_camera_repository.hpp"
 #include "tests/support/temp_dir.hpp"
 
-namespace campos::server {
+namespace campos::server::store {
 namespace {
 
 using engine::Status;
@@ -55,22 +55,17 @@ class MemoryCalibrationStoreFixture : public CalibrationStoreFixture {
 class SqliteCalibrationStoreFixture : public CalibrationStoreFixture {
  public:
   SqliteCalibrationStoreFixture() {
-    auto db = Database::Open(dir_.File("calibrations.db"));
-    EXPECT_TRUE(db.ok()) << db.status().message();
-    db_ = std::move(db).value();
-    auto migrated = ApplyMigrations(db_.get(), BuiltinMigrations());
-    EXPECT_TRUE(migrated.ok()) << migrated.status().message();
-    cameras_ = std::make_unique<SqliteCameraStore>(db_.get(), &mutex_, [this] { return ++now_; });
-    store_ =
-        std::make_unique<SqliteCalibrationStore>(db_.get(), &mutex_, [this] { return ++now_; });
+    cameras_ =
+        std::make_unique<SqliteCameraStore>(db_->db.get(), &db_->mutex, [this] { return ++now_; });
+    store_ = std::make_unique<SqliteCalibrationStore>(db_->db.get(), &db_->mutex,
+                                                      [this] { return ++now_; });
   }
   api::CameraRepository* cameras() override { return cameras_.get(); }
   api::CalibrationRepository* repo() override { return store_.get(); }
 
  private:
   testing::TempDir dir_;
-  std::unique_ptr<Database> db_;
-  std::mutex mutex_;
+  std::unique_ptr<MigratedDatabase> db_ = OpenMigrated(dir_.File("calibrations.db"));
   std::int64_t now_ = 1'700'000'000'000;
   std::unique_ptr<SqliteCameraStore> cameras_;
   std::unique_ptr<SqliteCalibrationStore> store_;
@@ -248,21 +243,6 @@ INSTANTIATE_TEST_SUITE_P(
 
 // --- SQLite only ---------------------------------------------------------------------------
 
-struct Opened {
-  std::unique_ptr<Database> db;
-  std::mutex mutex;
-};
-
-std::unique_ptr<Opened> OpenMigrated(const std::string& path) {
-  auto out = std::make_unique<Opened>();
-  auto db = Database::Open(path);
-  EXPECT_TRUE(db.ok()) << db.status().message();
-  out->db = std::move(db).value();
-  auto migrated = ApplyMigrations(out->db.get(), BuiltinMigrations());
-  EXPECT_TRUE(migrated.ok()) << migrated.status().message();
-  return out;
-}
-
 using ::campos::testing::CountRows;
 
 TEST(SqliteCalibrationStore, DeletingTheCameraDeletesItsCalibrations) {
@@ -352,4 +332,4 @@ TEST(SqliteCalibrationStore, ARowChangedBehindItsBackIsReportedAsDataLoss) {
 }
 
 }  // namespace
-}  // namespace campos::server
+}  // namespace campos::server::store

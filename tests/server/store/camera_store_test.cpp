@@ -7,11 +7,11 @@
 
 #include <thread>
 
-#include "server/store/migrations.hpp"
+#include "tests/server/store/migrated_database.hpp"
 #include "tests/support/memory_camera_repository.hpp"
 #include "tests/support/temp_dir.hpp"
 
-namespace campos::server {
+namespace campos::server::store {
 namespace {
 
 using engine::StatusCode;
@@ -33,18 +33,14 @@ class MemoryCameraStoreFixture : public CameraStoreFixture {
 class SqliteCameraStoreFixture : public CameraStoreFixture {
  public:
   SqliteCameraStoreFixture() {
-    auto db = Database::Open(dir_.File("cameras.db"));
-    EXPECT_TRUE(db.ok()) << db.status().message();
-    db_ = std::move(db).value();
-    EXPECT_TRUE(ApplyMigrations(db_.get(), BuiltinMigrations()).ok());
-    store_ = std::make_unique<SqliteCameraStore>(db_.get(), &mutex_, [this] { return ++now_; });
+    store_ =
+        std::make_unique<SqliteCameraStore>(db_->db.get(), &db_->mutex, [this] { return ++now_; });
   }
   api::CameraRepository* repo() override { return store_.get(); }
 
  private:
   testing::TempDir dir_;
-  std::unique_ptr<Database> db_;
-  std::mutex mutex_;
+  std::unique_ptr<MigratedDatabase> db_ = OpenMigrated(dir_.File("cameras.db"));
   std::int64_t now_ = 1'700'000'000'000;
   std::unique_ptr<SqliteCameraStore> store_;
 };
@@ -217,18 +213,16 @@ TEST(SqliteCameraStore, SurvivesReopening) {
   testing::TempDir dir;
   std::int64_t id = 0;
   {
-    auto db = std::move(Database::Open(dir.File("c.db"))).value();
-    ASSERT_TRUE(ApplyMigrations(db.get(), BuiltinMigrations()).ok());
-    std::mutex m;
-    SqliteCameraStore store(db.get(), &m);
+    auto opened = OpenMigrated(dir.File("c.db"));
+    ASSERT_NE(opened->db, nullptr);
+    SqliteCameraStore store(opened->db.get(), &opened->mutex);
     auto c = store.Create({"yard", "rtsp://cam/yard", false, "über die Mauer", {}});
     ASSERT_TRUE(c.ok());
     id = c->id;
   }
-  auto db = std::move(Database::Open(dir.File("c.db"))).value();
-  ASSERT_TRUE(ApplyMigrations(db.get(), BuiltinMigrations()).ok());
-  std::mutex m;
-  SqliteCameraStore store(db.get(), &m);
+  auto opened = OpenMigrated(dir.File("c.db"));
+  ASSERT_NE(opened->db, nullptr);
+  SqliteCameraStore store(opened->db.get(), &opened->mutex);
   auto c = store.Get(id);
   ASSERT_TRUE(c.ok());
   EXPECT_EQ(c->name, "yard");
@@ -237,4 +231,4 @@ TEST(SqliteCameraStore, SurvivesReopening) {
 }
 
 }  // namespace
-}  // namespace campos::server
+}  // namespace campos::server::store

@@ -8,7 +8,7 @@
 #include "tests/support/database_count.hpp"
 #include "tests/support/temp_dir.hpp"
 
-namespace campos::server {
+namespace campos::server::store {
 namespace {
 
 using ::testing::ElementsAre;
@@ -169,4 +169,4 @@ TEST(Migrations, CamerasFromBeforeTheOptionsGetTheDefaults) {
 }
 
 }  // namespace
-}  // namespace campos::server
+}  // namespace campos::server::store

@@ -4,26 +4,21 @@
 
 #include <gtest/gtest.h>
 
-#include "server/store/migrations.hpp"
+#include "tests/server/store/migrated_database.hpp"
 #include "tests/support/temp_dir.hpp"
 
-namespace campos::server {
+namespace campos::server::store {
 namespace {
 
 struct OpenSite {
-  std::unique_ptr<Database> db;
-  std::mutex mutex;
+  std::unique_ptr<MigratedDatabase> migrated;
   std::unique_ptr<SqliteSiteStore> store;
 };
 
 std::unique_ptr<OpenSite> Open(const std::string& path) {
   auto out = std::make_unique<OpenSite>();
-  auto db = Database::Open(path);
-  EXPECT_TRUE(db.ok()) << db.status().ToString();
-  out->db = std::move(*db);
-  auto migrated = ApplyMigrations(out->db.get(), BuiltinMigrations());
-  EXPECT_TRUE(migrated.ok()) << migrated.status().ToString();
-  out->store = std::make_unique<SqliteSiteStore>(out->db.get(), &out->mutex,
+  out->migrated = OpenMigrated(path);
+  out->store = std::make_unique<SqliteSiteStore>(out->migrated->db.get(), &out->migrated->mutex,
                                                  [] { return std::int64_t{1766275200000}; });
   return out;
 }
@@ -70,4 +65,4 @@ TEST(SqliteSiteStore, StoresAreasAndPlanAcrossAReopen) {
 }
 
 }  // namespace
-}  // namespace campos::server
+}  // namespace campos::server::store

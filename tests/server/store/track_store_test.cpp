@@ -9,12 +9,12 @@
 #include <functional>
 #include <set>
 
-#include "server/store/migrations.hpp"
 #include "server/store/track_writer.hpp"
+#include "tests/server/store/migrated_database.hpp"
 #include "tests/support/memory_track_repository.hpp"
 #include "tests/support/temp_dir.hpp"
 
-namespace campos::server {
+namespace campos::server::store {
 namespace {
 
 using ::testing::ElementsAre;
@@ -87,17 +87,12 @@ class MemoryTrackStoreFixture : public TrackStoreFixture {
 class SqliteTrackStoreFixture : public TrackStoreFixture {
  public:
   SqliteTrackStoreFixture() {
-    auto db = Database::Open(dir_.File("tracks.db"));
-    EXPECT_TRUE(db.ok()) << db.status().message();
-    db_ = std::move(db).value();
-    auto migrated = ApplyMigrations(db_.get(), BuiltinMigrations());
-    EXPECT_TRUE(migrated.ok()) << migrated.status().message();
     TrackWriterOptions options;
     options.retention_days = 0;
     auto writer = TrackWriter::Open(dir_.File("tracks.db"), options, nullptr);
     EXPECT_TRUE(writer.ok()) << writer.status().message();
     writer_ = std::move(writer).value();
-    store_ = std::make_unique<SqliteTrackStore>(db_.get(), &mutex_);
+    store_ = std::make_unique<SqliteTrackStore>(db_->db.get(), &db_->mutex);
   }
   void Add(std::int64_t id, std::vector<api::TrackSample> points,
            std::optional<std::int64_t> end_ms) override {
@@ -116,8 +111,7 @@ class SqliteTrackStoreFixture : public TrackStoreFixture {
 
  private:
   testing::TempDir dir_;
-  std::unique_ptr<Database> db_;
-  std::mutex mutex_;
+  std::unique_ptr<MigratedDatabase> db_ = OpenMigrated(dir_.File("tracks.db"));
   std::unique_ptr<TrackWriter> writer_;
   std::unique_ptr<SqliteTrackStore> store_;
 };
@@ -453,4 +447,4 @@ INSTANTIATE_TEST_SUITE_P(
     [](const auto& param_info) { return param_info.param.name; });
 
 }  // namespace
-}  // namespace campos::server
+}  // namespace campos::server::store

@@ -15,7 +15,7 @@
 #include "tests/support/temp_dir.hpp"
 #include "tests/support/wait_for.hpp"
 
-namespace campos::server {
+namespace campos::server::store {
 namespace {
 
 using ::testing::HasSubstr;
@@ -320,4 +320,4 @@ TEST_F(TrackWriterTest, KillNineLeavesAnIntactDatabase) {
 }
 
 }  // namespace
-}  // namespace campos::server
+}  // namespace campos::server::store
