@@ -69,8 +69,10 @@ add_custom_command(
 add_library(campos_log log.cpp)
 target_link_libraries(campos_log PUBLIC campos::engine PRIVATE campos_warnings)
 
-# server/store: the SQLite connection and statements, migrations, repositories, track writer.
+# server/store: the SQLite connection and statements, migrations, repositories, track writer,
+# backup.
 add_library(campos_store
+  store/backup.cpp
   store/calibration_store.cpp
   store/camera_store.cpp
   store/migrations.cpp

@@ -131,6 +131,7 @@ add_executable(server_tests
   server/live/ingest/source_url_test.cpp
   server/live/ingest/stream_failure_test.cpp
   server/live/live_service_test.cpp
+  server/store/backup_test.cpp
   server/store/calibration_store_test.cpp
   server/store/camera_store_test.cpp
   server/store/migrations_test.cpp
