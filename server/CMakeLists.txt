@@ -67,7 +67,7 @@ add_custom_command(
 # The rooms of server/, one library each (docs/architecture.md): a forbidden dependency between
 # them fails to link, and scripts/check-layers fails on a forbidden include.
 add_library(campos_log log.cpp)
-target_link_libraries(campos_log PUBLIC campos::engine PRIVATE campos_warnings)
+target_link_libraries(campos_log PUBLIC campos::engine campos::api PRIVATE campos_warnings)
 
 # server/store: the SQLite connection and statements, migrations, repositories, track writer,
 # backup.
