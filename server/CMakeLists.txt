@@ -42,7 +42,9 @@ elseif(CAMPOS_BUILD_WEB)
     src/api.ts src/cameras_cache.ts src/coverage.ts src/geometry.ts src/main.ts src/site.ts src/stream.ts
     src/style.css src/types.ts src/ui.ts src/worldmap.ts
     src/views/calibrate.ts src/views/cameras.ts src/views/history.ts src/views/live.ts
-    src/views/site.ts src/views/view.ts src/views/view3d.ts)
+    src/views/site.ts src/views/view.ts src/views/view3d.ts
+    src/views/history/faint_lines.ts src/views/history/heatmap.ts src/views/history/replay.ts
+    src/views/history/track_export.ts src/views/history/track_list.ts src/views/history/tracks.ts)
   list(TRANSFORM web_inputs PREPEND ${web_dir}/)
   add_custom_command(
     OUTPUT ${web_dist}/index.html
