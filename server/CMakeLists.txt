@@ -43,6 +43,10 @@ elseif(CAMPOS_BUILD_WEB)
     src/style.css src/types.ts src/ui.ts src/worldmap.ts
     src/views/calibrate.ts src/views/cameras.ts src/views/history.ts src/views/live.ts
     src/views/site.ts src/views/view.ts src/views/view3d.ts
+    src/views/calibrate/draft.ts src/views/calibrate/lines.ts src/views/calibrate/paint.ts
+    src/views/calibrate/pair_map.ts src/views/calibrate/points.ts src/views/calibrate/report.ts
+    src/views/calibrate/results.ts src/views/calibrate/snapshot.ts src/views/calibrate/snapshot_canvas.ts
+    src/views/calibrate/state.ts
     src/views/history/faint_lines.ts src/views/history/heatmap.ts src/views/history/replay.ts
     src/views/history/track_export.ts src/views/history/track_list.ts src/views/history/tracks.ts)
   list(TRANSFORM web_inputs PREPEND ${web_dir}/)
