@@ -8,12 +8,11 @@
 //   and saying so when the calibration was not solved here.
 // Screenshots go to CAMPOS_WEB_ARTIFACTS (calibrate-*.png).
 import { execFileSync } from "node:child_process";
-import { mkdtempSync, readFileSync, rmSync } from "node:fs";
-import { tmpdir } from "node:os";
+import { readFileSync } from "node:fs";
 import path from "node:path";
-import { after, before, describe, test } from "node:test";
+import { describe, test } from "node:test";
 import assert from "node:assert/strict";
-import { artifacts, assertClean, bin, groundAt, launchBrowser, openPage as open, project, repo, rest, startCampos, stopCampos, until } from "./support.mjs";
+import { artifacts, assertClean, bin, groundAt, openPage as open, project, repo, rest, until, useCampos } from "./support.mjs";
 
 // Ground points (z = 0) seen at these fractions of the image, at centimetre world coordinates,
 // and their exact pixels through the true calibration.
@@ -32,21 +31,9 @@ function centreDistance(a, b) {
 }
 
 describe("calibration wizard against the map", () => {
-  let dir, server, browser;
+  const fx = useCampos("campos-web-calib-", ["--demo", "true", "--demo-video", "none", "--workers", "2"]);
 
-  before(async () => {
-    dir = mkdtempSync(path.join(tmpdir(), "campos-web-calib-"));
-    server = await startCampos(["--demo", "true", "--demo-video", "none", "--workers", "2"], dir);
-    browser = await launchBrowser();
-  });
-
-  after(async () => {
-    await browser?.close();
-    await stopCampos(server);
-    if (dir) rmSync(dir, { recursive: true, force: true });
-  });
-
-  const openPage = (hash, size) => open(browser, `${server.url}/${hash}`, size);
+  const openPage = (hash, size) => open(fx.browser, `${fx.server.url}/${hash}`, size);
 
   // The wizard of a camera, its snapshot on the canvas and its map built.
   async function openWizard(cameraId, size) {
@@ -159,13 +146,13 @@ describe("calibration wizard against the map", () => {
     const rms = Number(await until("the quality report", () => page.locator("#calib-report").getAttribute("data-rms-px"), 30000));
     await page.click("#calib-apply");
     await page.waitForSelector("#calib-applied");
-    const stored = await rest(server, "GET", `/api/v1/cameras/${cameraId}/calibration`);
+    const stored = await rest(fx.server, "GET", `/api/v1/cameras/${cameraId}/calibration`);
     assert.equal(stored.status, 200);
     return { rms, stored: stored.json };
   }
 
   test("camera 1 is calibrated by clicking pixel/map pairs only (1400x900); the pairs can be dragged and removed", async () => {
-    const truth = (await rest(server, "GET", "/api/v1/cameras/1/calibration")).json;
+    const truth = (await rest(fx.server, "GET", "/api/v1/cameras/1/calibration")).json;
     const points = groundPoints(truth.calibration, SPREAD.slice(0, 6));
     const extra = groundPoints(truth.calibration, SPREAD.slice(6));
     const { page, context, ...seen } = await openWizard(1, { width: 1400, height: 900 });
@@ -240,7 +227,7 @@ describe("calibration wizard against the map", () => {
   });
 
   test("the narrow layout (1000x800) keeps the snapshot and the map side by side; camera 2 by pairs", async () => {
-    const truth = (await rest(server, "GET", "/api/v1/cameras/2/calibration")).json;
+    const truth = (await rest(fx.server, "GET", "/api/v1/cameras/2/calibration")).json;
     const points = groundPoints(truth.calibration, SPREAD.slice(0, 6));
     const { page, context, ...seen } = await openWizard(2, { width: 1000, height: 800 });
     const c = await page.locator("#calib-canvas").boundingBox(), m = await page.locator("#calib-map").boundingBox();
@@ -260,7 +247,7 @@ describe("calibration wizard against the map", () => {
   });
 
   test("the wizard opens with the active calibration's inputs: points", async () => {
-    const stored = (await rest(server, "GET", "/api/v1/cameras/1/calibration")).json;
+    const stored = (await rest(fx.server, "GET", "/api/v1/cameras/1/calibration")).json;
     assert.equal(stored.method, "points", "the first test applied a points calibration");
     const { page, context, ...seen } = await openWizard(1);
     await until("the inputs in the table", async () => (await rows(page).count()) === stored.inputs.correspondences.length, 10000);
@@ -284,14 +271,14 @@ describe("calibration wizard against the map", () => {
 
   test("re-editing keeps the solve fields the wizard does not edit", async () => {
     // A points solve made through the API with ground_z_m: the wizard lists it and sends it again.
-    const truth = (await rest(server, "GET", "/api/v1/cameras/2/calibration")).json.calibration;
+    const truth = (await rest(fx.server, "GET", "/api/v1/cameras/2/calibration")).json.calibration;
     const correspondences = groundPoints(truth, SPREAD.slice(0, 6)).map((p) => ({ u: p.pixel[0], v: p.pixel[1], x: p.world[0], y: p.world[1], z: 0 }));
     const applied = Date.now();
-    const solved = await rest(server, "POST", "/api/v1/cameras/2/calibration/solve",
+    const solved = await rest(fx.server, "POST", "/api/v1/cameras/2/calibration/solve",
       { method: "points", image_size: truth.image_size, correspondences, ground_z_m: 0, apply: true });
     assert.equal(solved.status, 200, JSON.stringify(solved.json));
     await until("camera 2 restarted and streaming", async () => {
-      const st = await rest(server, "GET", "/api/v1/cameras/2/status");
+      const st = await rest(fx.server, "GET", "/api/v1/cameras/2/status");
       return st.status === 200 && st.json.state === "streaming" && Date.parse(st.json.since) >= applied - 1000;
     }, 60000);
     const { page, context, ...seen } = await openWizard(2);
@@ -311,7 +298,7 @@ describe("calibration wizard against the map", () => {
     // Lines on the ground along two perpendicular directions 45 degrees either side of camera
     // 3's view, through a ground point in the lower middle of its image (the origin), projected
     // exactly; the scale from the camera's height.
-    const truth = (await rest(server, "GET", "/api/v1/cameras/3/calibration")).json.calibration;
+    const truth = (await rest(fx.server, "GET", "/api/v1/cameras/3/calibration")).json.calibration;
     const { width, height } = truth.image_size;
     const R = truth.camera_from_world.rotation;
     const f = Math.hypot(R[2][0], R[2][1]);
@@ -331,11 +318,11 @@ describe("calibration wizard against the map", () => {
       assert.ok(s.every((c, i) => c >= 0 && c < (i % 2 === 0 ? width : height)), `segment ${s} in the image`);
     }
     const applied = Date.now();
-    const solved = await rest(server, "POST", "/api/v1/cameras/3/calibration/solve", { method: "vanishing", image_size: { width, height }, lines, apply: true });
+    const solved = await rest(fx.server, "POST", "/api/v1/cameras/3/calibration/solve", { method: "vanishing", image_size: { width, height }, lines, apply: true });
     assert.equal(solved.status, 200, JSON.stringify(solved.json));
     // A new calibration restarts the camera: open the wizard once it streams again.
     await until("camera 3 restarted and streaming", async () => {
-      const st = await rest(server, "GET", "/api/v1/cameras/3/status");
+      const st = await rest(fx.server, "GET", "/api/v1/cameras/3/status");
       return st.status === 200 && st.json.state === "streaming" && st.json.frame_size && Date.parse(st.json.since) >= applied - 1000;
     }, 60000);
     const { page, context, ...seen } = await openPage("#/calibrate/3");
@@ -371,14 +358,14 @@ describe("calibration wizard against the map", () => {
   test("the grid projects through the calibration's lens model (Tsai's, PETS 2009 View_001)", async () => {
     // The published PETS calibration (Tsai's radial distortion) given to camera 4, whose images
     // have the same size: the wizard's projection must be the engine's (campos project).
-    const cal = path.join(dir, "pets.json");
+    const cal = path.join(fx.dir, "pets.json");
     execFileSync(bin, ["calibration", "import", "--tsai", path.join(repo, "tests/data/calib/pets2009/View_001.xml"), "--out", cal], { stdio: "ignore" });
     const pets = JSON.parse(readFileSync(cal, "utf8"));
     assert.equal(pets.distortion.model, "tsai");
     const applied = Date.now();
-    assert.equal((await rest(server, "PUT", "/api/v1/cameras/4/calibration", pets)).status, 201);
+    assert.equal((await rest(fx.server, "PUT", "/api/v1/cameras/4/calibration", pets)).status, 201);
     await until("camera 4 restarted and streaming", async () => {
-      const st = await rest(server, "GET", "/api/v1/cameras/4/status");
+      const st = await rest(fx.server, "GET", "/api/v1/cameras/4/status");
       return st.status === 200 && st.json.state === "streaming" && Date.parse(st.json.since) >= applied - 1000;
     }, 60000);
     // Ground points and points 1.5 m up around the point the image centre sees.

@@ -2,27 +2,13 @@
 // not there (a missing file, a simulator camera its scene lacks) is refused at the door, the url
 // field is marked with the server's own words and nothing is stored; editing the field clears
 // the mark; the edit form (PATCH) does the same. Screenshots go into CAMPOS_WEB_ARTIFACTS.
-import { mkdtempSync, rmSync } from "node:fs";
-import { tmpdir } from "node:os";
 import path from "node:path";
-import { after, before, describe, test } from "node:test";
+import { describe, test } from "node:test";
 import assert from "node:assert/strict";
-import { artifacts, assertClean, launchBrowser, openPage as open, rest, startCampos, stopCampos, until } from "./support.mjs";
+import { artifacts, assertClean, openPage as open, rest, until, useCampos } from "./support.mjs";
 
 describe("camera form", () => {
-  let dir, server, browser;
-
-  before(async () => {
-    dir = mkdtempSync(path.join(tmpdir(), "campos-web-form-"));
-    server = await startCampos(["--workers", "1"], dir);
-    browser = await launchBrowser();
-  });
-
-  after(async () => {
-    await browser?.close();
-    await stopCampos(server);
-    if (dir) rmSync(dir, { recursive: true, force: true });
-  });
+  const fx = useCampos("campos-web-form-", ["--workers", "1"]);
 
   // What the url field shows: whether it is marked, its outline, and the words beside it.
   const urlField = (page) => page.evaluate(() => {
@@ -47,7 +33,7 @@ describe("camera form", () => {
   };
 
   test("adding a camera whose source is not there marks the url field with the server's words and stores nothing", async () => {
-    const { page, context, ...seen } = await open(browser, `${server.url}/#/cameras`);
+    const { page, context, ...seen } = await open(fx.browser, `${fx.server.url}/#/cameras`);
     await page.waitForSelector("#camera-rows");
     await page.click("#camera-add");
 
@@ -72,16 +58,16 @@ describe("camera form", () => {
     assert.equal(cam9.marks, 1);
     await page.screenshot({ path: path.join(artifacts, "camera-form-sim-cam9.png"), fullPage: true });
 
-    const stored = await rest(server, "GET", "/api/v1/cameras");
+    const stored = await rest(fx.server, "GET", "/api/v1/cameras");
     assert.deepEqual(stored.json.cameras, [], "nothing is stored");
     assertClean(seen, [{ method: "POST", path: "/api/v1/cameras", status: 400 }]);
     await context.close();
   });
 
   test("editing a camera to a source that is not there is refused the same way and changes nothing", async () => {
-    const created = await rest(server, "POST", "/api/v1/cameras", { name: "Gate", url: "sim://demo?camera=cam1" });
+    const created = await rest(fx.server, "POST", "/api/v1/cameras", { name: "Gate", url: "sim://demo?camera=cam1" });
     assert.equal(created.status, 201);
-    const { page, context, ...seen } = await open(browser, `${server.url}/#/cameras`);
+    const { page, context, ...seen } = await open(fx.browser, `${fx.server.url}/#/cameras`);
     await page.waitForSelector('#camera-rows tr:has-text("Gate")');
     await page.click('#camera-rows tr:has-text("Gate") [data-action="edit"]');
     await page.fill('#camera-form [data-field="url"]', "sim://demo?camera=cam9");
@@ -90,7 +76,7 @@ describe("camera form", () => {
     const field = await urlField(page);
     assert.equal(field.note, "url no camera 'cam9' in the scene 'demo' (cameras: cam1, cam2, cam3, cam4)");
     await page.screenshot({ path: path.join(artifacts, "camera-form-edit-cam9.png"), fullPage: true });
-    const after = await rest(server, "GET", `/api/v1/cameras/${created.json.id}`);
+    const after = await rest(fx.server, "GET", `/api/v1/cameras/${created.json.id}`);
     assert.equal(after.json.url, "sim://demo?camera=cam1", "the stored camera is unchanged");
     assert.equal(after.json.updated_at, created.json.updated_at);
     assertClean(seen, [{ method: "PATCH", path: `/api/v1/cameras/${created.json.id}`, status: 400 }]);

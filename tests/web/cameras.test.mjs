@@ -5,12 +5,10 @@
 // requests still get through; a click enlarges one; a camera without frames shows a placeholder
 // and is not asked for its stream; leaving the view closes the streams on the server.
 // Screenshots go to CAMPOS_WEB_ARTIFACTS.
-import { mkdtempSync, rmSync } from "node:fs";
-import { tmpdir } from "node:os";
 import path from "node:path";
-import { after, before, describe, test } from "node:test";
+import { describe, test } from "node:test";
 import assert from "node:assert/strict";
-import { artifacts, assertClean, launchBrowser, openPage, rest, startCampos, stopCampos, until } from "./support.mjs";
+import { artifacts, assertClean, openPage, rest, until, useCampos } from "./support.mjs";
 
 const TOKEN = "grid-t0ken";
 
@@ -32,37 +30,26 @@ const liveRequests = (log) => log.split("\n").filter((l) => l.includes('"http_re
 const liveClosed = (log) => log.split("\n").filter((l) => l.includes('"mjpeg_closed"'));
 
 describe("cameras view: live pictures", () => {
-  let dir, server, browser;
   let log = "";  // the server's log from its start on (support's log() stops at "listening")
-
-  before(async () => {
-    dir = mkdtempSync(path.join(tmpdir(), "campos-web-cameras-"));
-    server = await startCampos(["--demo", "true", "--demo-video", "none", "--workers", "2", "--api-token", TOKEN], dir);
+  const fx = useCampos("campos-web-cameras-", ["--demo", "true", "--demo-video", "none", "--workers", "2", "--api-token", TOKEN], ({ server }) => {
     log = server.log();
     server.child.stdout.on("data", (chunk) => { log += chunk.toString(); });
     server.child.stderr.on("data", (chunk) => { log += chunk.toString(); });
-    browser = await launchBrowser();
-  });
-
-  after(async () => {
-    await browser?.close();
-    await stopCampos(server);
-    if (dir) rmSync(dir, { recursive: true, force: true });
   });
 
   test("every camera's live thumbnail shows and changes; one enlarges; the streams close after", async () => {
     // A camera that never gives a frame (nothing listens on port 9): a placeholder, no stream.
-    const nowhere = await rest(server, "POST", "/api/v1/cameras", { name: "Nowhere", url: "rtsp://127.0.0.1:9/none" }, TOKEN);
+    const nowhere = await rest(fx.server, "POST", "/api/v1/cameras", { name: "Nowhere", url: "rtsp://127.0.0.1:9/none" }, TOKEN);
     assert.equal(nowhere.status, 201);
     // One more than the page streams at once: its thumbnail is the snapshot, refreshed.
-    const extra = await rest(server, "POST", "/api/v1/cameras", { name: "Gate (extra)", url: "sim://demo?camera=cam2" }, TOKEN);
+    const extra = await rest(fx.server, "POST", "/api/v1/cameras", { name: "Gate (extra)", url: "sim://demo?camera=cam2" }, TOKEN);
     assert.equal(extra.status, 201);
-    const cameras = (await rest(server, "GET", "/api/v1/cameras")).json.cameras;
+    const cameras = (await rest(fx.server, "GET", "/api/v1/cameras")).json.cameras;
     const live = cameras.filter((c) => c.id !== nowhere.json.id);
     assert.ok(live.length >= 5, `the demo's cameras and the extra one (${cameras.length})`);
 
     // The dashboard knows the token, as after a user typed it once.
-    const seen = await openPage(browser, `${server.url}/#/cameras`, { token: TOKEN });
+    const seen = await openPage(fx.browser, `${fx.server.url}/#/cameras`, { token: TOKEN });
     const { page, context } = seen;
     // What the server was asked for a camera's live picture (its log, with the token redacted).
     const askedOf = (id) => log.split("\n").filter((l) => l.includes('"http_request"') && l.includes(`/cameras/${id}/live.mjpeg`));
@@ -117,7 +104,7 @@ describe("cameras view: live pictures", () => {
 
     // Leaving the view ends every stream it opened: the server logs each closed.
     const opened = liveRequests(log).length;
-    await page.goto(`${server.url}/#/history`);
+    await page.goto(`${fx.server.url}/#/history`);
     await until("the server to close every live stream", () => liveClosed(log).length >= opened, 30000);
     assertClean(seen);
     await context.close();

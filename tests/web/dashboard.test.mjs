@@ -1,29 +1,15 @@
 // End-to-end tests of the dashboard (web/) in headless Chromium against the real campos binary
 // serving its demo site of simulated cameras. Each view is photographed into CAMPOS_WEB_ARTIFACTS.
 // What the tests share is in support.mjs.
-import { mkdtempSync, rmSync } from "node:fs";
-import { tmpdir } from "node:os";
 import path from "node:path";
-import { after, before, describe, test } from "node:test";
+import { describe, test } from "node:test";
 import assert from "node:assert/strict";
-import { artifacts, assertClean, groundAt, launchBrowser, openPage as open, project, rest, startCampos, stopCampos, until } from "./support.mjs";
+import { artifacts, assertClean, groundAt, openPage as open, project, rest, stopCampos, until, useCampos } from "./support.mjs";
 
 describe("dashboard", () => {
-  let dir, server, browser;
+  const fx = useCampos("campos-web-", ["--demo", "true", "--demo-video", "none", "--workers", "2"]);
 
-  before(async () => {
-    dir = mkdtempSync(path.join(tmpdir(), "campos-web-"));
-    server = await startCampos(["--demo", "true", "--demo-video", "none", "--workers", "2"], dir);
-    browser = await launchBrowser();
-  });
-
-  after(async () => {
-    await browser?.close();
-    await stopCampos(server);
-    if (dir) rmSync(dir, { recursive: true, force: true });
-  });
-
-  const openPage = (hash, size) => open(browser, `${server.url}/${hash}`, size);
+  const openPage = (hash, size) => open(fx.browser, `${fx.server.url}/${hash}`, size);
 
   test("the live map loads with no console errors, and targets appear and move", async () => {
     const { page, context, ...seen } = await openPage("#/live");
@@ -59,7 +45,7 @@ describe("dashboard", () => {
     await page.fill('#camera-form [data-field="url"]', "sim://demo?camera=cam2");
     await page.click("#camera-save");
     await page.waitForSelector('#camera-rows tr:has-text("Entrance (UI)")');
-    const list = await rest(server, "GET", "/api/v1/cameras");
+    const list = await rest(fx.server, "GET", "/api/v1/cameras");
     const added = list.json.cameras.find((c) => c.name === "Entrance (UI)");
     assert.ok(added, "the camera is stored");
     assert.equal(added.url, "sim://demo?camera=cam2");
@@ -80,7 +66,7 @@ describe("dashboard", () => {
     await page.fill('#camera-form [data-field="url"]', "gopher://nowhere");
     await page.click("#camera-save");
     await until("the form's error", async () => ((await page.locator("#camera-form-error").textContent()) ?? "").length > 0);
-    const after = await rest(server, "GET", "/api/v1/cameras");
+    const after = await rest(fx.server, "GET", "/api/v1/cameras");
     assert.equal(after.json.cameras.length, list.json.cameras.length);
     await page.screenshot({ path: path.join(artifacts, "cameras.png"), fullPage: true });
     assertClean(seen, [{ method: "POST", path: "/api/v1/cameras", status: 400 }]);
@@ -88,7 +74,7 @@ describe("dashboard", () => {
   });
 
   test("the calibration wizard solves from control points and applies", async () => {
-    const before = await rest(server, "GET", "/api/v1/cameras/1/calibration");
+    const before = await rest(fx.server, "GET", "/api/v1/cameras/1/calibration");
     assert.equal(before.status, 200);
     const truth = before.json.calibration;
     const { width, height } = truth.image_size;
@@ -125,7 +111,7 @@ describe("dashboard", () => {
     await page.screenshot({ path: path.join(artifacts, "calibrate.png"), fullPage: true });
     await page.click("#calib-apply");
     await page.waitForSelector("#calib-applied");
-    const now = await rest(server, "GET", "/api/v1/cameras/1/calibration");
+    const now = await rest(fx.server, "GET", "/api/v1/cameras/1/calibration");
     assert.equal(now.json.method, "points");
     assert.ok(now.json.version > before.json.version);
     // The solved camera sits where the true one is, to a few centimetres.
@@ -137,7 +123,7 @@ describe("dashboard", () => {
 
   test("the history view replays a stored track", async () => {
     const stored = await until("a stored track of 20 points", async () => {
-      const r = await rest(server, "GET", "/api/v1/tracks?limit=1000");
+      const r = await rest(fx.server, "GET", "/api/v1/tracks?limit=1000");
       return r.json.tracks.find((t) => t.point_count >= 20) ?? null;
     }, 120000, 1000);
     const { page, context, ...seen } = await openPage("#/history");
@@ -173,29 +159,19 @@ describe("dashboard", () => {
 });
 
 describe("dashboard against a server with a token", () => {
-  let dir, server, browser;
-  before(async () => {
-    dir = mkdtempSync(path.join(tmpdir(), "campos-web-token-"));
-    server = await startCampos(["--api-token", "s3cret-token"], dir);
-    browser = await launchBrowser();
-  });
-  after(async () => {
-    await browser?.close();
-    await stopCampos(server);
-    if (dir) rmSync(dir, { recursive: true, force: true });
-  });
+  const fx = useCampos("campos-web-token-", ["--api-token", "s3cret-token"]);
 
   test("asks for the token, then streams; says so when the server goes away", async () => {
-    const context = await browser.newContext();
+    const context = await fx.browser.newContext();
     const page = await context.newPage();
-    await page.goto(`${server.url}/#/live`);
+    await page.goto(`${fx.server.url}/#/live`);
     await page.waitForSelector('.dialog-form input[name="token"]', { timeout: 30000 });
     await page.fill('.dialog-form input[name="token"]', "s3cret-token");
     await page.click('.dialog-form button[type="submit"]');
     await until("the stream to open", () => page.evaluate(() => window.campos.stream.status === "open"), 30000);
     assert.equal(await page.locator("#connection").textContent(), "live");
     await page.screenshot({ path: path.join(artifacts, "token.png") });
-    await stopCampos(server);
+    await stopCampos(fx.server);
     await until("the indicator to say the stream is down", async () =>
       (await page.locator("#connection").getAttribute("class"))?.includes("down"), 30000);
     await page.screenshot({ path: path.join(artifacts, "unreachable.png") });

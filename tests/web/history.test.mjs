@@ -4,12 +4,10 @@
 // of the server's rate limit is waited out (Retry-After) and the load still completes.
 // Screenshots go to CAMPOS_WEB_ARTIFACTS (history-window.png, history-heatmap.png,
 // history-retry.png, history-retried.png).
-import { mkdtempSync, rmSync } from "node:fs";
-import { tmpdir } from "node:os";
 import path from "node:path";
-import { after, before, describe, test } from "node:test";
+import { describe, test } from "node:test";
 import assert from "node:assert/strict";
-import { artifacts, assertClean, launchBrowser, openPage as open, rest, startCampos, stopCampos, until } from "./support.mjs";
+import { artifacts, assertClean, openPage as open, rest, until, useCampos } from "./support.mjs";
 
 // The limit the 429 test drains: 4 requests a second sustained, 60 at once (enough for the
 // page's own start: the dashboard's files, the stream, the cameras and the site).
@@ -28,13 +26,8 @@ const inkedPixels = (page) => page.evaluate(() => {
 });
 
 describe("history", () => {
-  let dir, server, browser;
-
-  before(async () => {
-    dir = mkdtempSync(path.join(tmpdir(), "campos-web-history-"));
-    server = await startCampos(["--demo", "true", "--demo-video", "none", "--workers", "2",
-      "--rate-limit", String(RATE), "--rate-burst", String(BURST)], dir);
-    browser = await launchBrowser();
+  const fx = useCampos("campos-web-history-", ["--demo", "true", "--demo-video", "none", "--workers", "2",
+    "--rate-limit", String(RATE), "--rate-burst", String(BURST)], async ({ server }) => {
     // Stored tracks to look at: a handful with some length.
     await until("stored tracks", async () => {
       const r = await rest(server, "GET", "/api/v1/tracks?limit=1000");
@@ -42,13 +35,7 @@ describe("history", () => {
     }, 180000, 2000);
   });
 
-  after(async () => {
-    await browser?.close();
-    await stopCampos(server);
-    if (dir) rmSync(dir, { recursive: true, force: true });
-  });
-
-  const openPage = (hash) => open(browser, `${server.url}/${hash}`);
+  const openPage = (hash) => open(fx.browser, `${fx.server.url}/${hash}`);
   // Waits for the load to finish; the summary's data.
   const loaded = async (page) => {
     await until("the window loaded", async () => (await page.locator("#history-summary").getAttribute("data-state")) === "done", 60000);
@@ -68,7 +55,7 @@ describe("history", () => {
     assert.ok(requests.length >= 1 && requests.every((p) => p === "/api/v1/tracks/points"), `requests: ${JSON.stringify(requests)}`);
 
     // The same window by REST: the tracks the view counts are the ones the server answers.
-    const body = (await rest(server, "GET", `/api/v1/tracks/points?from=${d.from}&to=${d.to}&limit=100000`)).json;
+    const body = (await rest(fx.server, "GET", `/api/v1/tracks/points?from=${d.from}&to=${d.to}&limit=100000`)).json;
     assert.equal(body.next_cursor, null);
     assert.equal(body.step_ms, Number(d.step));
     assert.ok(body.tracks.length >= Number(d.tracks), `${body.tracks.length} tracks by REST, ${d.tracks} in the view`);
@@ -105,7 +92,7 @@ describe("history", () => {
     let draining = true, shot = false, refusedOnce = false;
     const drain = (async () => {
       while (draining) {
-        const r = await fetch(`${server.url}/healthz`);
+        const r = await fetch(`${fx.server.url}/healthz`);
         await r.arrayBuffer();
         if (r.status === 429) refusedOnce = true;
       }

@@ -4,12 +4,10 @@
 // simulator's plan and fitted, footprints of each camera's useful ground that can be hidden,
 // labels that do not overlap, and targets greyed then dropped when the server goes away.
 import { execFileSync } from "node:child_process";
-import { mkdtempSync, rmSync } from "node:fs";
-import { tmpdir } from "node:os";
 import path from "node:path";
-import { after, before, describe, test } from "node:test";
+import { describe, test } from "node:test";
 import assert from "node:assert/strict";
-import { artifacts, assertClean, launchBrowser, openPage, repo, rest, startCampos, stopCampos, until } from "./support.mjs";
+import { artifacts, assertClean, openPage, repo, rest, stopCampos, until, useCampos } from "./support.mjs";
 
 // Ray casting: is (x, y) inside the polygon?
 function inside([x, y], polygon) {
@@ -41,20 +39,12 @@ function overlapping(boxes) {
 }
 
 describe("the live map of the demo", () => {
-  let dir, server, browser, site;
-
-  before(async () => {
+  let site;
+  const fx = useCampos("campos-map-", () => {
     const video = execFileSync(path.join(repo, "scripts/fetch-vtest"), { encoding: "utf8" }).trim();
-    dir = mkdtempSync(path.join(tmpdir(), "campos-map-"));
-    server = await startCampos(["--demo", "true", "--demo-video", video, "--workers", "2"], dir);
-    browser = await launchBrowser();
+    return ["--demo", "true", "--demo-video", video, "--workers", "2"];
+  }, async ({ server }) => {
     site = (await rest(server, "GET", "/api/v1/site")).json;
-  });
-
-  after(async () => {
-    await browser?.close();
-    await stopCampos(server);
-    if (dir) rmSync(dir, { recursive: true, force: true });
   });
 
   test("the demo's site has the yard and the PETS camera's ground, and a plan", () => {
@@ -68,7 +58,7 @@ describe("the live map of the demo", () => {
   // it took (8-10 s on an idle machine of this kind).
   test("the PETS camera's people reach the map: at least 3 in its area", async () => {
     const pets = site.areas[1].outline;
-    const seen = await openPage(browser, `${server.url}/#/live`);
+    const seen = await openPage(fx.browser, `${fx.server.url}/#/live`);
     const { page, context } = seen;
     await until("the stream to open", () => page.evaluate(() => window.campos.stream.status === "open"), 30000);
     const opened = Date.now();
@@ -88,7 +78,7 @@ describe("the live map of the demo", () => {
   });
 
   test("the site is outlined over its plan, and the first view fits the site", async () => {
-    const seen = await openPage(browser, `${server.url}/#/live`);
+    const seen = await openPage(fx.browser, `${fx.server.url}/#/live`);
     const { page, context } = seen;
     await page.waitForSelector("#live-map .site-area", { state: "attached" });
     assert.equal(await page.locator("#live-map path.site-area").count(), 2);
@@ -117,7 +107,7 @@ describe("the live map of the demo", () => {
   });
 
   test("footprints show each camera's useful ground and can be hidden, and stay hidden", async () => {
-    const seen = await openPage(browser, `${server.url}/#/live`);
+    const seen = await openPage(fx.browser, `${fx.server.url}/#/live`);
     const { page, context } = seen;
     await until("five footprints", async () => (await page.locator("#live-map path.camera-footprint").count()) === 5, 30000);
     // The simulated cameras' footprints end at their 25 m range: none reaches the PETS area's far side.
@@ -141,7 +131,7 @@ describe("the live map of the demo", () => {
   });
 
   test("target labels do not overlap, zoomed in or out", async () => {
-    const seen = await openPage(browser, `${server.url}/#/live`);
+    const seen = await openPage(fx.browser, `${fx.server.url}/#/live`);
     const { page, context } = seen;
     await until("targets", () => page.evaluate(() => window.campos.stream.targets.length >= 5), 60000);
     for (const zoom of [0, -1, -2]) {
@@ -164,11 +154,11 @@ describe("the live map of the demo", () => {
 
   // Last: it stops the server.
   test("when the server goes away, targets grey, camera states are unknown, then targets go", async () => {
-    const seen = await openPage(browser, `${server.url}/#/live`);
+    const seen = await openPage(fx.browser, `${fx.server.url}/#/live`);
     const { page, context } = seen;
     await until("targets", async () => (await page.locator(".target-dot").count()) > 0, 60000);
     assertClean(seen);
-    await stopCampos(server);
+    await stopCampos(fx.server);
     await until("greyed targets", async () => (await page.locator(".target-dot.stale").count()) > 0, 10000);
     const states = await page.locator("#live-cameras li").evaluateAll((lis) => lis.map((li) => li.dataset.state));
     assert.ok(states.length === 5 && states.every((s) => s === "unknown"), JSON.stringify(states));

@@ -7,9 +7,11 @@
 // CAMPOS_NODE_MODULES); by hand:
 //   CAMPOS_BIN=build/release/campos node --test tests/web/dashboard.test.mjs
 import { spawn } from "node:child_process";
-import { mkdirSync } from "node:fs";
+import { mkdirSync, mkdtempSync, rmSync } from "node:fs";
 import { createRequire } from "node:module";
+import { tmpdir } from "node:os";
 import path from "node:path";
+import { after, before } from "node:test";
 import { fileURLToPath } from "node:url";
 
 const here = path.dirname(fileURLToPath(import.meta.url));
@@ -56,6 +58,29 @@ export function stopCampos(server) {
     server.child.once("exit", () => resolve());
     server.child.kill("SIGTERM");
   });
+}
+
+// What the tests of one describe block share: a campos server started in a fresh temporary
+// folder and a headless browser. Registers the block's before and after hooks and returns the
+// fixture, whose dir, server and browser are set once `before` has run. `args` are the server's
+// arguments (or a function giving them, called in `before`); `started(fixture)`, when given, runs
+// once the server listens and before the browser starts (to follow its log, or wait for data).
+// `after` closes the browser, stops the server (if a test has not) and removes the folder.
+export function useCampos(prefix, args, started) {
+  const fixture = { dir: null, server: null, browser: null };
+  before(async () => {
+    const serverArgs = typeof args === "function" ? args() : args;
+    fixture.dir = mkdtempSync(path.join(tmpdir(), prefix));
+    fixture.server = await startCampos(serverArgs, fixture.dir);
+    if (started) await started(fixture);
+    fixture.browser = await launchBrowser();
+  });
+  after(async () => {
+    await fixture.browser?.close();
+    await stopCampos(fixture.server);
+    if (fixture.dir) rmSync(fixture.dir, { recursive: true, force: true });
+  });
+  return fixture;
 }
 
 export async function rest(server, method, p, body, token) {
