@@ -15,12 +15,12 @@ import { projectToImage } from "../geometry";
 import type { Camera, StoredCalibration } from "../types";
 import { append, clear, errorText, h } from "../ui";
 import { draftFromInputs, emptyDraft, isFiniteNumber, isRecord, parseDraft, type Draft, type Method } from "./calibrate/draft";
-import { createLinesStep } from "./calibrate/lines";
-import { createPairMap } from "./calibrate/pair_map";
-import { createPointsStep } from "./calibrate/points";
-import { createResults } from "./calibrate/results";
-import { createSnapshot } from "./calibrate/snapshot";
-import { createSnapshotCanvas } from "./calibrate/snapshot_canvas";
+import { LinesStep } from "./calibrate/lines";
+import { PairMap } from "./calibrate/pair_map";
+import { PointsStep } from "./calibrate/points";
+import { Results } from "./calibrate/results";
+import { Snapshot } from "./calibrate/snapshot";
+import { SnapshotCanvas } from "./calibrate/snapshot_canvas";
 import { Wizard, type WizardActions } from "./calibrate/state";
 import type { View } from "./view";
 
@@ -36,173 +36,125 @@ export const calibrateView: View = (root, params) => {
       h("p", {}, h("a", { href: "#/cameras" }, "Choose a camera in Cameras")));
     return () => undefined;
   }
-  const wiz = new Wizard(Number(idText));
-  let missing = false;  // campos has no such camera
+  return new CalibrationPage(page, Number(idText)).unmount;
+};
 
-  // --- restore the unsaved draft
-  try {
-    const saved = localStorage.getItem(wiz.draftKey);
-    const parsed = saved ? parseDraft(JSON.parse(saved)) : null;
-    if (parsed) {
-      wiz.draft = parsed;
-      wiz.restoredDraft = true;
-    }
-  } catch {
-    // unreadable draft: start empty
-  }
+// One wizard page: it owns the parts and binds what they ask of each other (act), the method
+// panel, the active calibration's card and the draft's note, and the ResizeObserver on the
+// canvas; the state they share is `wiz`. Runs on the page's (only) thread; unmount() stops it all.
+class CalibrationPage {
+  private readonly wiz: Wizard;
+  private missing = false;  // campos has no such camera
 
   // --- the parts, and what they ask of each other
-  const act: WizardActions = {
-    changed: (rerenderPanel) => changed(rerenderPanel),
-    draw: () => snapshotCanvas.draw(),
+  private readonly act: WizardActions = {
+    changed: (rerenderPanel) => this.changed(rerenderPanel),
+    draw: () => this.snapshotCanvas.draw(),
     select: (i) => {
-      points.markRow(i);
-      map.markSelected(i);
-      snapshotCanvas.draw();
+      this.points.markRow(i);
+      this.map.markSelected(i);
+      this.snapshotCanvas.draw();
     },
-    removePoint: (i) => points.removePoint(i),
-    updatePointRow: (i) => points.updatePointRow(i),
-    drawMapPoints: () => map.drawMapPoints(),
-    drawMapCameras: () => map.drawMapCameras(),
-    updateDraftNote: () => updateDraftNote(),
-    loadActive: () => loadActive(),
-    watchRestart: (before) => snapshot.watchRestart(before),
+    removePoint: (i) => this.points.removePoint(i),
+    updatePointRow: (i) => this.points.updatePointRow(i),
+    drawMapPoints: () => this.map.drawMapPoints(),
+    drawMapCameras: () => this.map.drawMapCameras(),
+    updateDraftNote: () => this.updateDraftNote(),
+    loadActive: () => this.loadActive(),
+    watchRestart: (before) => this.snapshot.watchRestart(before),
   };
-  const canvas = h("canvas", { id: "calib-canvas", class: "calib-canvas", width: 640, height: 480, "aria-label": "The camera's snapshot: click to add inputs" });
-  const panel = h("div", { class: "calib-panel" });
-  const results = createResults(wiz, act, canvas);
-  const map = createPairMap(wiz, act, canvas);
-  const points = createPointsStep(wiz, act, panel, () => map.ready());
-  const lines = createLinesStep(wiz, act, panel);
-  const snapshotCanvas = createSnapshotCanvas(wiz, act, canvas, {
-    step: () => (wiz.draft.method === "points" ? points.step : lines.step), results, map,
-  });
-  const snapshot = createSnapshot(wiz, act, () => snapshotCanvas.fitCanvas());
+  private readonly canvas = h("canvas", { id: "calib-canvas", class: "calib-canvas", width: 640, height: 480, "aria-label": "The camera's snapshot: click to add inputs" });
+  private readonly panel = h("div", { class: "calib-panel" });
+  private readonly results: Results;
+  private readonly map: PairMap;
+  private readonly points: PointsStep;
+  private readonly lines: LinesStep;
+  private readonly snapshotCanvas: SnapshotCanvas;
+  private readonly snapshot: Snapshot;
 
   // --- the page
-  const title = h("h2", { class: "calib-title", id: "calib-title" }, `Calibrate camera ${wiz.id}`);
-  const views = h("div", { class: "calib-views" }, h("div", { class: "calib-canvas-box" }, canvas), map.mapBox);
-  const activeCard = h("div", { class: "card small", id: "calib-active" }, "Reading the active calibration…");
-  const draftNote = h("p", { class: "muted small", id: "calib-draft-note" });
-  const methodRadios: Record<Method, HTMLInputElement> = {
+  private readonly title: HTMLHeadingElement;
+  private readonly views: HTMLDivElement;
+  private readonly activeCard = h("div", { class: "card small", id: "calib-active" }, "Reading the active calibration…");
+  private readonly draftNote = h("p", { class: "muted small", id: "calib-draft-note" });
+  private readonly methodRadios: Record<Method, HTMLInputElement> = {
     points: h("input", { type: "radio", name: "calib-method", value: "points", "data-method": "points" }),
     vanishing: h("input", { type: "radio", name: "calib-method", value: "vanishing", "data-method": "vanishing" }),
   };
-  append(page,
-    h("div", { class: "toolbar" }, h("a", { href: "#/cameras" }, "← Cameras"), title),
-    snapshot.statusLine,
-    h("div", { class: "calib-layout" },
-      h("div", { class: "calib-image" },
-        h("div", { class: "toolbar" }, snapshot.refreshButton,
-          h("label", { class: "inline", title: "Fetch a new snapshot every 2 s" }, snapshot.liveToggle, "Live"),
-          h("label", { class: "inline", title: "The ground grid and world axes of the calibration, drawn over the snapshot" }, snapshotCanvas.gridToggle, "Grid and axes"),
-          h("label", { class: "inline" }, results.heatToggle, "Ground-error map"),
-          h("label", { class: "inline" }, results.residualToggle, "Residuals and solved axes"),
-          snapshot.snapshotMsg),
-        map.pairHint,
-        views,
-        h("div", { class: "toolbar" }, snapshotCanvas.cursorLine, snapshotCanvas.gridNote),
-        results.legend),
-      h("div", { class: "calib-side" },
-        activeCard,
-        h("div", { class: "card" },
-          h("div", { class: "calib-tabs", role: "radiogroup", "aria-label": "Method" },
-            h("label", { class: "inline" }, methodRadios.points, "Control points"),
-            h("label", { class: "inline" }, methodRadios.vanishing, "Vanishing lines")),
-          draftNote,
-          panel),
-        h("div", { class: "toolbar" }, results.solveButton, results.applyButton, results.clearButton, results.appliedSlot),
-        results.errorBox)),
-    results.report);
 
-  const resize = new ResizeObserver(() => {
-    snapshotCanvas.draw();
-    map.resized();
+  private readonly resize = new ResizeObserver(() => {
+    this.snapshotCanvas.draw();
+    this.map.resized();
   });
-  resize.observe(canvas);
 
   // --- draft persistence and change propagation
 
-  // --- draft persistence and change propagation
-
-  const saveDraft = () => {
+  private readonly saveDraft = () => {
     try {
-      localStorage.setItem(wiz.draftKey, JSON.stringify(wiz.draft));
+      localStorage.setItem(this.wiz.draftKey, JSON.stringify(this.wiz.draft));
     } catch {
       // storage full or disabled: the inputs stay on the page
     }
   };
 
   // After any change of the inputs: keep the draft, mark a shown result as stale, redraw.
-  const changed = (rerenderPanel: boolean) => {
-    wiz.touched = true;
-    saveDraft();
-    if (wiz.result && !wiz.stale) {
-      wiz.stale = true;
-      results.renderReport();
+  private readonly changed = (rerenderPanel: boolean) => {
+    this.wiz.touched = true;
+    this.saveDraft();
+    if (this.wiz.result && !this.wiz.stale) {
+      this.wiz.stale = true;
+      this.results.renderReport();
     }
-    if (rerenderPanel) renderPanel();
-    else lines.updateVanishingHints();
-    results.renderLegend();
-    results.renderButtons();
-    snapshotCanvas.draw();
-    map.drawMapPoints();
+    if (rerenderPanel) this.renderPanel();
+    else this.lines.updateVanishingHints();
+    this.results.renderLegend();
+    this.results.renderButtons();
+    this.snapshotCanvas.draw();
+    this.map.drawMapPoints();
   };
 
   // The method panel: the current method's step.
-  const renderPanel = () => {
-    methodRadios.points.checked = wiz.draft.method === "points";
-    methodRadios.vanishing.checked = wiz.draft.method === "vanishing";
-    clear(panel);
-    if (wiz.draft.method === "points") points.renderPanel();
-    else lines.renderPanel();
+  private readonly renderPanel = () => {
+    this.methodRadios.points.checked = this.wiz.draft.method === "points";
+    this.methodRadios.vanishing.checked = this.wiz.draft.method === "vanishing";
+    clear(this.panel);
+    if (this.wiz.draft.method === "points") this.points.renderPanel();
+    else this.lines.renderPanel();
   };
 
   // The snapshot alone (vanishing lines) or the snapshot and the map side by side (points).
-  const renderViews = () => map.show(views);
-
-  for (const m of ["points", "vanishing"] as const) {
-    methodRadios[m].addEventListener("change", () => {
-      if (!methodRadios[m].checked) return;
-      wiz.draft.method = m;
-      wiz.pending = null;
-      wiz.pendingWorld = null;
-      wiz.selected = null;
-      changed(true);
-      renderViews();
-    });
-  }
+  private readonly renderViews = () => this.map.show(this.views);
 
   // --- the active calibration
 
   // The active calibration's card: version, method, time, and a way back to its inputs.
-  const renderActive = (problem = "") => {
-    clear(activeCard);
-    activeCard.hidden = missing;
-    append(activeCard, h("b", {}, "Active calibration"), " ");
+  private readonly renderActive = (problem = "") => {
+    clear(this.activeCard);
+    this.activeCard.hidden = this.missing;
+    append(this.activeCard, h("b", {}, "Active calibration"), " ");
     if (problem) {
-      append(activeCard, h("span", { class: "err" }, problem));
+      append(this.activeCard, h("span", { class: "err" }, problem));
       return;
     }
-    if (!wiz.active) {
-      append(activeCard, h("span", { class: "muted", id: "calib-active-none" }, "none yet: this camera is not calibrated."));
+    if (!this.wiz.active) {
+      append(this.activeCard, h("span", { class: "muted", id: "calib-active-none" }, "none yet: this camera is not calibrated."));
       return;
     }
-    const created = new Date(wiz.active.created_at);
-    append(activeCard,
-      h("span", { id: "calib-active-version", "data-version": wiz.active.version }, `version ${wiz.active.version}`),
-      ` · ${wiz.active.method} · ${Number.isNaN(created.getTime()) ? wiz.active.created_at : created.toLocaleString()}`);
-    const fromInputs = draftFromInputs(wiz.active.inputs);
+    const created = new Date(this.wiz.active.created_at);
+    append(this.activeCard,
+      h("span", { id: "calib-active-version", "data-version": this.wiz.active.version }, `version ${this.wiz.active.version}`),
+      ` · ${this.wiz.active.method} · ${Number.isNaN(created.getTime()) ? this.wiz.active.created_at : created.toLocaleString()}`);
+    const fromInputs = draftFromInputs(this.wiz.active.inputs);
     if (fromInputs) {
-      append(activeCard, " ", h("button", {
+      append(this.activeCard, " ", h("button", {
         type: "button", class: "small", id: "calib-load-inputs", title: "Replace the inputs on this page with the ones this version was solved from",
         onclick: () => {
           // Read anew each time: the draft taken last time may have been edited since.
-          const again = wiz.active ? draftFromInputs(wiz.active.inputs) : null;
-          if (!wiz.active || !again) return;
-          takeInputs(again, wiz.active);
-          changed(true);
-          map.refit();
+          const again = this.wiz.active ? draftFromInputs(this.wiz.active.inputs) : null;
+          if (!this.wiz.active || !again) return;
+          this.takeInputs(again, this.wiz.active);
+          this.changed(true);
+          this.map.refit();
         },
       }, "Load its inputs"));
     }
@@ -210,136 +162,202 @@ export const calibrateView: View = (root, params) => {
 
   // --- loading: the camera, its status (retried until it streams), the snapshot, the calibration
 
-  const loadCamera = async () => {
+  private readonly loadCamera = async () => {
     try {
-      wiz.camera = await api.get<Camera>(wiz.base);
-      if (wiz.disposed) return;
-      title.textContent = `Calibrate ${wiz.camera.name}`;
+      this.wiz.camera = await api.get<Camera>(this.wiz.base);
+      if (this.wiz.disposed) return;
+      this.title.textContent = `Calibrate ${this.wiz.camera.name}`;
       // A server that says the camera has no calibration is not asked for it (that answers 404).
-      if (wiz.camera.calibration_version === null) renderActive();
-      else void loadActive();
-      void snapshot.pollStatus();  // it fetches the first snapshot once the camera has frames
+      if (this.wiz.camera.calibration_version === null) this.renderActive();
+      else void this.loadActive();
+      void this.snapshot.pollStatus();  // it fetches the first snapshot once the camera has frames
     } catch (e) {
-      if (wiz.disposed) return;
+      if (this.wiz.disposed) return;
       if (e instanceof ApiError && e.status === 404) {
-        missing = true;
-        renderActive();
-        snapshot.statusLine.className = "small err";
-        snapshot.statusLine.textContent = `campos has no camera ${wiz.id}: ${errorText(e)}`;
+        this.missing = true;
+        this.renderActive();
+        this.snapshot.statusLine.className = "small err";
+        this.snapshot.statusLine.textContent = `campos has no camera ${this.wiz.id}: ${errorText(e)}`;
         return;
       }
-      snapshot.statusLine.className = "small err";
-      snapshot.statusLine.textContent = `Cannot read camera ${wiz.id}: ${errorText(e)}. Retrying every 2 s…`;
-      wiz.later(loadCamera, RETRY_MS);
+      this.snapshot.statusLine.className = "small err";
+      this.snapshot.statusLine.textContent = `Cannot read camera ${this.wiz.id}: ${errorText(e)}. Retrying every 2 s…`;
+      this.wiz.later(this.loadCamera, RETRY_MS);
     }
   };
 
   // The note on where the inputs came from, with a warning when they were clicked on images of
   // another size than this camera's frames now.
-  const updateDraftNote = () => {
-    if (!wiz.loadedFrom) return;
-    const was = wiz.loadedFrom.image_size, now = wiz.imageSize();
-    draftNote.className = "muted small";
-    draftNote.textContent = `Inputs of the active calibration (version ${wiz.loadedFrom.version}).`;
+  private readonly updateDraftNote = () => {
+    if (!this.wiz.loadedFrom) return;
+    const was = this.wiz.loadedFrom.image_size, now = this.wiz.imageSize();
+    this.draftNote.className = "muted small";
+    this.draftNote.textContent = `Inputs of the active calibration (version ${this.wiz.loadedFrom.version}).`;
     if (was && now && (was.width !== now.width || was.height !== now.height)) {
-      draftNote.className = "err small";
-      draftNote.textContent += ` They were clicked on ${was.width}×${was.height} images; this camera's frames are ${now.width}×${now.height} now: check every input.`;
+      this.draftNote.className = "err small";
+      this.draftNote.textContent += ` They were clicked on ${was.width}×${was.height} images; this camera's frames are ${now.width}×${now.height} now: check every input.`;
     }
   };
 
   // The inputs of the active calibration become the draft.
-  const takeInputs = (from: Draft, stored: StoredCalibration) => {
-    wiz.draft = from;
-    wiz.pending = null;
-    wiz.pendingWorld = null;
-    wiz.selected = null;
+  private readonly takeInputs = (from: Draft, stored: StoredCalibration) => {
+    this.wiz.draft = from;
+    this.wiz.pending = null;
+    this.wiz.pendingWorld = null;
+    this.wiz.selected = null;
     const size = isRecord(stored.inputs) && isRecord(stored.inputs.image_size) ? stored.inputs.image_size : null;
-    wiz.loadedFrom = {
+    this.wiz.loadedFrom = {
       version: stored.version,
       image_size: size && isFiniteNumber(size.width) && isFiniteNumber(size.height) ? { width: size.width, height: size.height } : null,
     };
-    updateDraftNote();
-    renderPanel();
-    renderViews();
+    this.updateDraftNote();
+    this.renderPanel();
+    this.renderViews();
   };
 
-  const loadActive = async () => {
+  private readonly loadActive = async () => {
     try {
-      wiz.active = await api.get<StoredCalibration>(`${wiz.base}/calibration`);
-      if (wiz.disposed) return;
-      renderActive();
+      this.wiz.active = await api.get<StoredCalibration>(`${this.wiz.base}/calibration`);
+      if (this.wiz.disposed) return;
+      this.renderActive();
     } catch (e) {
-      if (wiz.disposed) return;
-      wiz.active = null;
-      renderActive(e instanceof ApiError && e.status === 404 ? "" : `cannot be read: ${errorText(e)}`);
+      if (this.wiz.disposed) return;
+      this.wiz.active = null;
+      this.renderActive(e instanceof ApiError && e.status === 404 ? "" : `cannot be read: ${errorText(e)}`);
       return;
     }
     // Re-editing: with no draft and nothing changed yet, start from the inputs it was solved
     // from, whatever its method; a calibration set otherwise (imported, simulated, PUT) has none.
-    if (!wiz.touched && !wiz.restoredDraft) {
-      const fromInputs = draftFromInputs(wiz.active.inputs);
+    if (!this.wiz.touched && !this.wiz.restoredDraft) {
+      const fromInputs = draftFromInputs(this.wiz.active.inputs);
       if (fromInputs) {
-        takeInputs(fromInputs, wiz.active);
+        this.takeInputs(fromInputs, this.wiz.active);
       } else {
-        draftNote.className = "muted small";
-        draftNote.textContent = `The active calibration (version ${wiz.active.version}, method ${wiz.active.method}) was not solved from inputs made here: there are none to re-edit. Its ground grid is drawn over the snapshot.`;
+        this.draftNote.className = "muted small";
+        this.draftNote.textContent = `The active calibration (version ${this.wiz.active.version}, method ${this.wiz.active.method}) was not solved from inputs made here: there are none to re-edit. Its ground grid is drawn over the snapshot.`;
       }
     }
-    snapshotCanvas.draw();
-    map.drawMapCameras();
-    map.drawMapPoints();
-    map.refit();
+    this.snapshotCanvas.draw();
+    this.map.drawMapCameras();
+    this.map.drawMapPoints();
+    this.map.refit();
   };
-
-  // --- wiring and first render
-
-  results.clearButton.addEventListener("click", () => {
-    try { localStorage.removeItem(wiz.draftKey); } catch { /* ignore */ }
-    wiz.draft = emptyDraft(wiz.draft.method);
-    wiz.pending = null;
-    wiz.pendingWorld = null;
-    wiz.loadedFrom = null;
-    wiz.selected = null;
-    results.forget();
-    wiz.touched = true;
-    draftNote.textContent = "";
-    renderPanel();
-    results.renderReport();
-    results.renderButtons();
-    snapshotCanvas.draw();
-    map.drawMapPoints();
-    map.drawMapCameras();
-  });
-
-  if (wiz.restoredDraft) draftNote.textContent = "Restored the unsaved inputs kept in this browser (Clear removes them).";
-  renderPanel();
-  results.renderReport();
-  results.renderButtons();
-  renderViews();
-  snapshotCanvas.draw();
-  void loadCamera();  // then the active calibration
 
   // For the browser tests and the curious: where a world point (metres) or an image pixel is on
   // the page (client pixels), so that clicks can be aimed; null while the map is not there.
-  const hook = {
-    worldToPage: (x: number, y: number): [number, number] | null => map.worldToPage(x, y),
-    imageToPage: (u: number, v: number): [number, number] => snapshotCanvas.imageToPage(u, v),
-    mapReady: () => map.ready(),
+  private readonly hook = {
+    worldToPage: (x: number, y: number): [number, number] | null => this.map.worldToPage(x, y),
+    imageToPage: (u: number, v: number): [number, number] => this.snapshotCanvas.imageToPage(u, v),
+    mapReady: () => this.map.ready(),
     // A world point (metres) in image pixels through the calibration the grid is drawn with.
     project: (x: number, y: number, z: number): [number, number] | null => {
-      const g = snapshotCanvas.gridCalibration();
+      const g = this.snapshotCanvas.gridCalibration();
       return g ? projectToImage(g.cal, [x, y, z]) : null;
     },
   };
-  const globals = window as unknown as { campos?: Record<string, unknown> };
-  if (globals.campos) globals.campos.calibrate = hook;
+  private readonly globals = window as unknown as { campos?: Record<string, unknown> };
 
-  return () => {
-    wiz.dispose();
-    snapshotCanvas.stop();
-    resize.disconnect();
-    map.remove();
-    if (globals.campos?.calibrate === hook) delete globals.campos.calibrate;
-    snapshot.release();
+  // At unmount: timers, listeners, the map and the image go.
+  readonly unmount = () => {
+    this.wiz.dispose();
+    this.snapshotCanvas.stop();
+    this.resize.disconnect();
+    this.map.remove();
+    if (this.globals.campos?.calibrate === this.hook) delete this.globals.campos.calibrate;
+    this.snapshot.release();
   };
-};
+
+  constructor(private readonly page: HTMLElement, id: number) {
+    this.wiz = new Wizard(id);
+    this.results = new Results(this.wiz, this.act, this.canvas);
+    this.map = new PairMap(this.wiz, this.act, this.canvas);
+    this.points = new PointsStep(this.wiz, this.act, this.panel, () => this.map.ready());
+    this.lines = new LinesStep(this.wiz, this.act, this.panel);
+    this.snapshotCanvas = new SnapshotCanvas(this.wiz, this.act, this.canvas, {
+      step: () => (this.wiz.draft.method === "points" ? this.points.step : this.lines.step), results: this.results, map: this.map,
+    });
+    this.snapshot = new Snapshot(this.wiz, this.act, () => this.snapshotCanvas.fitCanvas());
+    this.title = h("h2", { class: "calib-title", id: "calib-title" }, `Calibrate camera ${id}`);
+    this.views = h("div", { class: "calib-views" }, h("div", { class: "calib-canvas-box" }, this.canvas), this.map.mapBox);
+
+    // --- restore the unsaved draft
+    try {
+      const saved = localStorage.getItem(this.wiz.draftKey);
+      const parsed = saved ? parseDraft(JSON.parse(saved)) : null;
+      if (parsed) {
+        this.wiz.draft = parsed;
+        this.wiz.restoredDraft = true;
+      }
+    } catch {
+      // unreadable draft: start empty
+    }
+    append(this.page,
+      h("div", { class: "toolbar" }, h("a", { href: "#/cameras" }, "← Cameras"), this.title),
+      this.snapshot.statusLine,
+      h("div", { class: "calib-layout" },
+        h("div", { class: "calib-image" },
+          h("div", { class: "toolbar" }, this.snapshot.refreshButton,
+            h("label", { class: "inline", title: "Fetch a new snapshot every 2 s" }, this.snapshot.liveToggle, "Live"),
+            h("label", { class: "inline", title: "The ground grid and world axes of the calibration, drawn over the snapshot" }, this.snapshotCanvas.gridToggle, "Grid and axes"),
+            h("label", { class: "inline" }, this.results.heatToggle, "Ground-error map"),
+            h("label", { class: "inline" }, this.results.residualToggle, "Residuals and solved axes"),
+            this.snapshot.snapshotMsg),
+          this.map.pairHint,
+          this.views,
+          h("div", { class: "toolbar" }, this.snapshotCanvas.cursorLine, this.snapshotCanvas.gridNote),
+          this.results.legend),
+        h("div", { class: "calib-side" },
+          this.activeCard,
+          h("div", { class: "card" },
+            h("div", { class: "calib-tabs", role: "radiogroup", "aria-label": "Method" },
+              h("label", { class: "inline" }, this.methodRadios.points, "Control points"),
+              h("label", { class: "inline" }, this.methodRadios.vanishing, "Vanishing lines")),
+            this.draftNote,
+            this.panel),
+          h("div", { class: "toolbar" }, this.results.solveButton, this.results.applyButton, this.results.clearButton, this.results.appliedSlot),
+          this.results.errorBox)),
+      this.results.report);
+    this.resize.observe(this.canvas);
+
+    for (const m of ["points", "vanishing"] as const) {
+      this.methodRadios[m].addEventListener("change", () => {
+        if (!this.methodRadios[m].checked) return;
+        this.wiz.draft.method = m;
+        this.wiz.pending = null;
+        this.wiz.pendingWorld = null;
+        this.wiz.selected = null;
+        this.changed(true);
+        this.renderViews();
+      });
+    }
+
+    // --- wiring and first render
+
+    this.results.clearButton.addEventListener("click", () => {
+      try { localStorage.removeItem(this.wiz.draftKey); } catch { /* ignore */ }
+      this.wiz.draft = emptyDraft(this.wiz.draft.method);
+      this.wiz.pending = null;
+      this.wiz.pendingWorld = null;
+      this.wiz.loadedFrom = null;
+      this.wiz.selected = null;
+      this.results.forget();
+      this.wiz.touched = true;
+      this.draftNote.textContent = "";
+      this.renderPanel();
+      this.results.renderReport();
+      this.results.renderButtons();
+      this.snapshotCanvas.draw();
+      this.map.drawMapPoints();
+      this.map.drawMapCameras();
+    });
+
+    if (this.wiz.restoredDraft) this.draftNote.textContent = "Restored the unsaved inputs kept in this browser (Clear removes them).";
+    this.renderPanel();
+    this.results.renderReport();
+    this.results.renderButtons();
+    this.renderViews();
+    this.snapshotCanvas.draw();
+    void this.loadCamera();  // then the active calibration
+    if (this.globals.campos) this.globals.campos.calibrate = this.hook;
+  }
+}

@@ -147,60 +147,54 @@ class LivePicture {
   }
 }
 
-export const camerasView: View = (root) => {
-  const table = h("tbody", { id: "camera-rows" });
-  const formBox = h("div", { id: "camera-form-box" });
-  const snapshotBox = h("div", { id: "snapshot-box" });
-  const grid = h("div", { id: "camera-grid", class: "camera-grid" });
-  const addButton = h("button", { class: "primary", id: "camera-add", onclick: () => showForm(null) }, "Add camera");
-  append(root, h("div", { class: "page" },
-    h("div", { class: "toolbar" }, h("h2", { style: "margin:0" }, "Cameras"), addButton),
-    formBox,
-    h("table", { id: "camera-table" },
-      h("thead", {}, h("tr", {},
-        h("th", {}, "Name"), h("th", {}, "State"), h("th", { class: "num" }, "fps in / out"),
-        h("th", { class: "num" }, "Dropped"), h("th", { class: "num" }, "Latency"),
-        h("th", {}, "Positioning"), h("th", {}, ""))),
-      table),
-    snapshotBox,
-    grid));
+export const camerasView: View = (root) => new CamerasPage(root).unmount;
 
-  let cameras: Camera[] = [];
-  const statuses = new Map<number, CameraStatus | string>();
-  let snapshotCamera: number | null = null;
-  let enlarged: LivePicture | null = null;
-  const slots = new StreamSlots(MAX_STREAMS);
-  const tiles = new Map<number, { tile: HTMLElement; state: HTMLElement; picture: LivePicture }>();
-  let stopped = false;
+// The cameras page: it owns the table of cameras and their last statuses, the form, the enlarged
+// live picture, the grid of tiles and the stream slots they share, and the status timer. Runs on
+// the page's (only) thread; unmount() stops it all.
+class CamerasPage {
+  private readonly table = h("tbody", { id: "camera-rows" });
+  private readonly formBox = h("div", { id: "camera-form-box" });
+  private readonly snapshotBox = h("div", { id: "snapshot-box" });
+  private readonly grid = h("div", { id: "camera-grid", class: "camera-grid" });
+  private readonly addButton = h("button", { class: "primary", id: "camera-add", onclick: () => this.showForm(null) }, "Add camera");
 
-  const load = async () => {
+  private cameras: Camera[] = [];
+  private readonly statuses = new Map<number, CameraStatus | string>();
+  private snapshotCamera: number | null = null;
+  private enlarged: LivePicture | null = null;
+  private readonly slots = new StreamSlots(MAX_STREAMS);
+  private readonly tiles = new Map<number, { tile: HTMLElement; state: HTMLElement; picture: LivePicture }>();
+  private stopped = false;
+
+  private readonly load = async () => {
     try {
-      cameras = (await api.get<{ cameras: Camera[] }>("/api/v1/cameras")).cameras;
-      render();
-      await refreshStatuses();
+      this.cameras = (await api.get<{ cameras: Camera[] }>("/api/v1/cameras")).cameras;
+      this.render();
+      await this.refreshStatuses();
     } catch (e) {
       notify(`Cannot read the cameras: ${errorText(e)}`, "error");
     }
   };
 
-  const refreshStatuses = async () => {
-    await Promise.all(cameras.map(async (c) => {
+  private readonly refreshStatuses = async () => {
+    await Promise.all(this.cameras.map(async (c) => {
       try {
-        statuses.set(c.id, await api.get<CameraStatus>(`/api/v1/cameras/${c.id}/status`));
+        this.statuses.set(c.id, await api.get<CameraStatus>(`/api/v1/cameras/${c.id}/status`));
       } catch (e) {
-        statuses.set(c.id, e instanceof ApiError && e.status === 503 ? "the live service is not running" : errorText(e));
+        this.statuses.set(c.id, e instanceof ApiError && e.status === 503 ? "the live service is not running" : errorText(e));
       }
     }));
-    if (!stopped) render();
+    if (!this.stopped) this.render();
   };
 
-  const render = () => {
-    clear(table);
-    if (cameras.length === 0) {
-      append(table, h("tr", {}, h("td", { colspan: 7, class: "muted" }, "No camera yet: add one with its stream URL (rtsp://, /dev/video0, a file, or sim://demo).")));
+  private readonly render = () => {
+    clear(this.table);
+    if (this.cameras.length === 0) {
+      append(this.table, h("tr", {}, h("td", { colspan: 7, class: "muted" }, "No camera yet: add one with its stream URL (rtsp://, /dev/video0, a file, or sim://demo).")));
     }
-    for (const c of cameras) {
-      const s = statuses.get(c.id);
+    for (const c of this.cameras) {
+      const s = this.statuses.get(c.id);
       const st = typeof s === "object" ? s : null;
       const state = st?.state ?? stream.cameras.get(c.id)?.state ?? (c.enabled ? "connecting" : "disabled");
       const error = st?.last_error || stream.cameras.get(c.id)?.error || (typeof s === "string" ? s : "");
@@ -214,19 +208,19 @@ export const camerasView: View = (root) => {
         h("td", { class: "small" }, st ? (st.positioning ? "yes" : h("span", { class: "muted" }, st.positioning_error || "no calibration")) : "–"),
         h("td", {},
           h("div", { class: "toolbar", style: "margin:0" },
-            h("button", { "data-action": "live", onclick: () => showSnapshot(c.id) }, "Live"),
+            h("button", { "data-action": "live", onclick: () => this.showSnapshot(c.id) }, "Live"),
             h("a", { href: `#/calibrate/${c.id}` }, h("button", { "data-action": "calibrate" }, "Calibrate")),
-            h("button", { "data-action": "edit", onclick: () => showForm(c) }, "Edit"),
-            h("button", { "data-action": "toggle", onclick: () => toggle(c) }, c.enabled ? "Disable" : "Enable"),
-            h("button", { class: "danger", "data-action": "delete", onclick: () => remove(c) }, "Delete"))));
-      append(table, row);
+            h("button", { "data-action": "edit", onclick: () => this.showForm(c) }, "Edit"),
+            h("button", { "data-action": "toggle", onclick: () => this.toggle(c) }, c.enabled ? "Disable" : "Enable"),
+            h("button", { class: "danger", "data-action": "delete", onclick: () => this.remove(c) }, "Delete"))));
+      append(this.table, row);
     }
-    renderGrid();
+    this.renderGrid();
   };
 
   // What a camera's status says about its pictures: whether it has frames, else why not.
-  const pictureState = (c: Camera): { state: string; hasFrames: boolean; why: string } => {
-    const s = statuses.get(c.id);
+  private readonly pictureState = (c: Camera): { state: string; hasFrames: boolean; why: string } => {
+    const s = this.statuses.get(c.id);
     const st = typeof s === "object" ? s : null;
     const state = st?.state ?? stream.cameras.get(c.id)?.state ?? (c.enabled ? "connecting" : "disabled");
     // A processed frame, not only one read: the snapshot and the MJPEG show processed frames.
@@ -236,34 +230,34 @@ export const camerasView: View = (root) => {
   };
 
   // The grid keeps its tiles (and their open streams) across renders; only their states change.
-  const renderGrid = () => {
+  private readonly renderGrid = () => {
     // The enlarged picture first: it has the first free stream slot.
-    const big = cameras.find((c) => c.id === snapshotCamera);
-    if (enlarged && big) {
-      const p = pictureState(big);
-      if (!big.enabled) enlarged.stop();
-      if (p.hasFrames && !enlarged.streaming) freeSlotFor(big.id);
-      enlarged.update(big.id, p.hasFrames, p.why);
+    const big = this.cameras.find((c) => c.id === this.snapshotCamera);
+    if (this.enlarged && big) {
+      const p = this.pictureState(big);
+      if (!big.enabled) this.enlarged.stop();
+      if (p.hasFrames && !this.enlarged.streaming) this.freeSlotFor(big.id);
+      this.enlarged.update(big.id, p.hasFrames, p.why);
     }
-    const ids = new Set(cameras.map((c) => c.id));
-    for (const [id, t] of tiles) {
+    const ids = new Set(this.cameras.map((c) => c.id));
+    for (const [id, t] of this.tiles) {
       if (ids.has(id)) continue;
       t.picture.stop();
       t.tile.remove();
-      tiles.delete(id);
+      this.tiles.delete(id);
     }
-    for (const c of cameras) {
-      let t = tiles.get(c.id);
+    for (const c of this.cameras) {
+      let t = this.tiles.get(c.id);
       if (!t) {
         const state = h("span", { class: "state" });
         const box = h("div", { class: "tile-picture" });
-        const tile = h("figure", { class: "camera-tile", "data-camera-id": c.id, title: "Click to enlarge", onclick: () => showSnapshot(c.id) },
+        const tile = h("figure", { class: "camera-tile", "data-camera-id": c.id, title: "Click to enlarge", onclick: () => this.showSnapshot(c.id) },
           box, h("figcaption", {}, h("b", { class: "tile-name" }, c.name), state));
-        t = { tile, state, picture: new LivePicture(box, `Live picture of ${c.name}`, THUMBNAIL_FPS, true, "live-thumb", slots) };
-        tiles.set(c.id, t);
-        append(grid, tile);
+        t = { tile, state, picture: new LivePicture(box, `Live picture of ${c.name}`, THUMBNAIL_FPS, true, "live-thumb", this.slots) };
+        this.tiles.set(c.id, t);
+        append(this.grid, tile);
       }
-      const p = pictureState(c);
+      const p = this.pictureState(c);
       t.tile.dataset.state = p.state;
       t.state.className = `state ${p.state}`;
       t.state.textContent = p.state;
@@ -273,31 +267,31 @@ export const camerasView: View = (root) => {
     }
   };
 
-  const toggle = async (c: Camera) => {
+  private readonly toggle = async (c: Camera) => {
     try {
       await api.send("PATCH", `/api/v1/cameras/${c.id}`, { enabled: !c.enabled });
       notify(`${c.name} ${c.enabled ? "disabled" : "enabled"}`);
-      await load();
+      await this.load();
     } catch (e) {
       notify(errorText(e), "error");
     }
   };
 
-  const remove = async (c: Camera) => {
+  private readonly remove = async (c: Camera) => {
     if (!window.confirm(`Delete camera “${c.name}”? Its stored tracks stay; its calibrations go.`)) return;
     try {
       await api.send("DELETE", `/api/v1/cameras/${c.id}`);
       notify(`${c.name} deleted`);
-      if (snapshotCamera === c.id) closeSnapshot();
-      await load();
+      if (this.snapshotCamera === c.id) this.closeSnapshot();
+      await this.load();
     } catch (e) {
       notify(errorText(e), "error");
     }
   };
 
   // The add or edit form; `camera` null adds one.
-  const showForm = (camera: Camera | null) => {
-    clear(formBox);
+  private readonly showForm = (camera: Camera | null) => {
+    clear(this.formBox);
     const o: CameraOptions = camera?.options ?? {};
     const field = (name: string, label: string, value: string, attrs: Record<string, string> = {}) =>
       h("label", {}, label, h("input", { name, value, "data-field": name, ...attrs }));
@@ -320,7 +314,7 @@ export const camerasView: View = (root) => {
       error,
       h("div", { class: "buttons" },
         h("button", { type: "submit", class: "primary", id: "camera-save" }, camera ? "Save" : "Add"),
-        h("button", { type: "button", onclick: () => clear(formBox) }, "Cancel")));
+        h("button", { type: "button", onclick: () => clear(this.formBox) }, "Cancel")));
     // The fields the server found at fault (the problem's errors[].field, JSON pointers such as
     // "/url" or "/options/max_range_m"): each outlined, aria-invalid, its message beside it, until
     // it is edited.
@@ -378,10 +372,10 @@ export const camerasView: View = (root) => {
         const saved = camera
           ? await api.send<Camera>("PATCH", `/api/v1/cameras/${camera.id}`, body)
           : await api.send<Camera>("POST", "/api/v1/cameras", body);
-        clear(formBox);
+        clear(this.formBox);
         notify(camera ? `${body.name} saved` : `${body.name} added`);
-        await load();
-        if (!camera && saved) showSnapshot(saved.id);
+        await this.load();
+        if (!camera && saved) this.showSnapshot(saved.id);
       } catch (e) {
         // The form stays as it was, to be corrected: the fields at fault marked, and the rest of
         // the problem (or all of it, when no field is named) above the buttons.
@@ -391,56 +385,72 @@ export const camerasView: View = (root) => {
           : errorText(e);
       }
     });
-    append(formBox, form);
+    append(this.formBox, form);
     form.querySelector<HTMLInputElement>("input")?.focus();
   };
 
   // The enlarged picture streams first: its thumbnail, or else the last streaming one, gives up
   // its slot.
-  const freeSlotFor = (id: number) => {
-    tiles.get(id)?.picture.yieldSlot();
-    if (slots.used >= slots.max) [...tiles.values()].reverse().find((t) => t.picture.streaming)?.picture.yieldSlot();
+  private readonly freeSlotFor = (id: number) => {
+    this.tiles.get(id)?.picture.yieldSlot();
+    if (this.slots.used >= this.slots.max) [...this.tiles.values()].reverse().find((t) => t.picture.streaming)?.picture.yieldSlot();
   };
 
-  const closeSnapshot = () => {
-    enlarged?.stop();
-    enlarged = null;
-    snapshotCamera = null;
-    clear(snapshotBox);
+  private readonly closeSnapshot = () => {
+    this.enlarged?.stop();
+    this.enlarged = null;
+    this.snapshotCamera = null;
+    clear(this.snapshotBox);
   };
 
   // One camera's live picture, large, at the most the server streams; the overlay can be
   // switched off. (The name stays from the 1 Hz snapshot it replaces: the form opens it.)
-  const showSnapshot = (id: number) => {
-    closeSnapshot();
-    snapshotCamera = id;
-    const cam = cameras.find((c) => c.id === id);
+  private readonly showSnapshot = (id: number) => {
+    this.closeSnapshot();
+    this.snapshotCamera = id;
+    const cam = this.cameras.find((c) => c.id === id);
     const overlay = h("input", { type: "checkbox", checked: true, id: "live-view-overlay" });
     const box = h("div", { class: "live-view-picture" });
-    freeSlotFor(id);
-    append(snapshotBox, h("div", { class: "card", id: "live-view-card", "data-camera-id": id },
+    this.freeSlotFor(id);
+    append(this.snapshotBox, h("div", { class: "card", id: "live-view-card", "data-camera-id": id },
       h("div", { class: "toolbar" }, h("h2", { style: "margin:0" }, `Live: ${cam?.name ?? id}`),
         h("label", { class: "inline" }, overlay, "Detections (orange) and tracks (green)"),
         h("span", { class: "muted small" }, `${ENLARGED_FPS} frames a second at most`),
-        h("button", { id: "live-view-close", onclick: closeSnapshot }, "Close")),
+        h("button", { id: "live-view-close", onclick: this.closeSnapshot }, "Close")),
       box));
-    enlarged = new LivePicture(box, `Live picture of ${cam?.name ?? id}`, ENLARGED_FPS, true, "snapshot", slots);
-    enlarged.img.id = "live-view-image";
-    overlay.addEventListener("change", () => enlarged?.setOverlay(overlay.checked));
+    this.enlarged = new LivePicture(box, `Live picture of ${cam?.name ?? id}`, ENLARGED_FPS, true, "snapshot", this.slots);
+    this.enlarged.img.id = "live-view-image";
+    overlay.addEventListener("change", () => this.enlarged?.setOverlay(overlay.checked));
     if (cam) {
-      const p = pictureState(cam);
-      enlarged.update(id, p.hasFrames, p.why);
+      const p = this.pictureState(cam);
+      this.enlarged.update(id, p.hasFrames, p.why);
     }
-    snapshotBox.scrollIntoView({ block: "nearest" });
+    this.snapshotBox.scrollIntoView({ block: "nearest" });
   };
 
-  const statusTimer = window.setInterval(() => void refreshStatuses(), STATUS_PERIOD_MS);
-  void load();
-  return () => {
-    stopped = true;
-    window.clearInterval(statusTimer);
-    closeSnapshot();
-    for (const t of tiles.values()) t.picture.stop();
-    tiles.clear();
+  private readonly statusTimer = window.setInterval(() => void this.refreshStatuses(), STATUS_PERIOD_MS);
+
+  // At unmount: the timer stops and every picture closes.
+  readonly unmount = () => {
+    this.stopped = true;
+    window.clearInterval(this.statusTimer);
+    this.closeSnapshot();
+    for (const t of this.tiles.values()) t.picture.stop();
+    this.tiles.clear();
   };
-};
+
+  constructor(root: HTMLElement) {
+    append(root, h("div", { class: "page" },
+      h("div", { class: "toolbar" }, h("h2", { style: "margin:0" }, "Cameras"), this.addButton),
+      this.formBox,
+      h("table", { id: "camera-table" },
+        h("thead", {}, h("tr", {},
+          h("th", {}, "Name"), h("th", {}, "State"), h("th", { class: "num" }, "fps in / out"),
+          h("th", { class: "num" }, "Dropped"), h("th", { class: "num" }, "Latency"),
+          h("th", {}, "Positioning"), h("th", {}, ""))),
+        this.table),
+      this.snapshotBox,
+      this.grid));
+    void this.load();
+  }
+}

@@ -35,130 +35,113 @@ const HEAT_REFRESH_MS = 1000;  // while loading, the heatmap is redrawn at most 
 // Thrown inside a load that a newer load (or leaving the view) made pointless.
 class Superseded extends Error {}
 
-export const historyView: View = (root, params) => {
+export const historyView: View = (root, params) => new HistoryPage(root, params).unmount;
+
+// One history page: it owns the window inputs, the load (one at a time: a newer load or leaving
+// the view stops the one running), its progress and summary, and the parts it composes over the
+// loaded window they share. Runs on the page's (only) thread; unmount() stops it all.
+class HistoryPage {
   // ---- the page: its frame first, so that the map is made at its size; the parts fill it ----
-  const now = Date.now();
-  const fromInput = h("input", { type: "datetime-local", id: "history-from", step: 1, value: toLocalInput(now - DEFAULT_WINDOW_MS) });
-  const toInput = h("input", { type: "datetime-local", id: "history-to", step: 1, value: toLocalInput(now) });
-  const cameraSelect = h("select", { id: "history-camera" }, h("option", { value: "" }, "all cameras"));
-  const loadButton = h("button", { id: "history-load", class: "primary", type: "button" }, "Load");
-  const quick = h("div", { class: "toolbar history-quick" }, ...([
+  private readonly now = Date.now();
+  private readonly fromInput = h("input", { type: "datetime-local", id: "history-from", step: 1, value: toLocalInput(this.now - DEFAULT_WINDOW_MS) });
+  private readonly toInput = h("input", { type: "datetime-local", id: "history-to", step: 1, value: toLocalInput(this.now) });
+  private readonly cameraSelect = h("select", { id: "history-camera" }, h("option", { value: "" }, "all cameras"));
+  private readonly loadButton = h("button", { id: "history-load", class: "primary", type: "button" }, "Load");
+  private readonly quick = h("div", { class: "toolbar history-quick" }, ...([
     ["last 5 min", 5 * 60_000], ["15 min", 15 * 60_000], ["1 h", 3_600_000], ["24 h", 86_400_000],
   ] as [string, number][]).map(([label, span]) =>
-    h("button", { type: "button", "data-span-ms": span, title: `The last ${duration(span)}, loaded at once`, onclick: () => quickWindow(span) }, label)));
-  const progressBar = h("progress", { id: "history-progress-bar", max: 1, value: 0, hidden: true });
-  const progress = h("p", { id: "history-progress", class: "muted small", "aria-live": "polite" });
-  const errorEl = h("p", { id: "history-error", class: "err", role: "alert", hidden: true });
-  const summaryEl = h("p", { id: "history-summary", class: "small" }, "Choose a window and press Load.");
-  const mapEl = h("div", { class: "map", id: "history-map", "aria-label": "Map of the stored tracks, metres" });
-  const main = h("div", { class: "history-main" }, mapEl);
-  const side = h("aside", { class: "side history-side" });
-  append(root, h("div", { class: "split" }, main, side));
+    h("button", { type: "button", "data-span-ms": span, title: `The last ${duration(span)}, loaded at once`, onclick: () => this.quickWindow(span) }, label)));
+  private readonly progressBar = h("progress", { id: "history-progress-bar", max: 1, value: 0, hidden: true });
+  private readonly progress = h("p", { id: "history-progress", class: "muted small", "aria-live": "polite" });
+  private readonly errorEl = h("p", { id: "history-error", class: "err", role: "alert", hidden: true });
+  private readonly summaryEl = h("p", { id: "history-summary", class: "small" }, "Choose a window and press Load.");
+  private readonly mapEl = h("div", { class: "map", id: "history-map", "aria-label": "Map of the stored tracks, metres" });
+  private readonly main = h("div", { class: "history-main" }, this.mapEl);
+  private readonly side = h("aside", { class: "side history-side" });
 
   // ---- the map and the parts, their layers in drawing order ----
-  const world = new WorldMap(mapEl, loadSite());
-  const data = new LoadedWindow();
-  let generation = 0;        // counts loads; a load whose number is stale stops
-  let disposed = false;
-  const heatmap = new Heatmap(world);
-  const lines = new FaintLines((x, y) => world.ll(x, y)).addTo(world.map) as FaintLines;
-  const list = new TrackList(data, world);
-  const replay = new Replay(data, world, (id) => list.select(id, true));
-  const resize = new ResizeObserver(() => world.map.invalidateSize());
-  resize.observe(mapEl);
+  // (made in the constructor, once the frame is in the page)
+  private readonly world: WorldMap;
+  private readonly data = new LoadedWindow();
+  private generation = 0;        // counts loads; a load whose number is stale stops
+  private disposed = false;
+  private readonly heatmap: Heatmap;
+  private readonly lines: FaintLines;
+  private readonly list: TrackList;
+  private readonly replay: Replay;
+  private readonly resize = new ResizeObserver(() => this.world.map.invalidateSize());
 
   // Shows an error in words, or hides the error line when text is empty.
-  const showError = (text: string) => {
-    errorEl.textContent = text;
-    errorEl.hidden = text === "";
+  private readonly showError = (text: string) => {
+    this.errorEl.textContent = text;
+    this.errorEl.hidden = text === "";
   };
 
   // The window of the inputs, or null (with the reason shown) when they do not make one.
-  const readWindow = (): TimeWindow | null => {
-    const from = fromLocalInput(fromInput.value), to = fromLocalInput(toInput.value);
+  private readonly readWindow = (): TimeWindow | null => {
+    const from = fromLocalInput(this.fromInput.value), to = fromLocalInput(this.toInput.value);
     if (from === null) {
-      showError("The start time is not a complete date and time.");
+      this.showError("The start time is not a complete date and time.");
       return null;
     }
     if (to === null) {
-      showError("The end time is not a complete date and time.");
+      this.showError("The end time is not a complete date and time.");
       return null;
     }
     if (from >= to) {
-      showError("The start time must be before the end time.");
+      this.showError("The start time must be before the end time.");
       return null;
     }
-    return { from, to, camera: cameraSelect.value ? Number(cameraSelect.value) : null };
+    return { from, to, camera: this.cameraSelect.value ? Number(this.cameraSelect.value) : null };
   };
 
   // Fills the camera filter from the camera cache, keeping the choice.
-  const fillCameras = () => {
-    const chosen = cameraSelect.value;
-    clear(cameraSelect);
-    append(cameraSelect, h("option", { value: "" }, "all cameras"));
-    for (const c of cameraCache.cameras) append(cameraSelect, h("option", { value: c.id }, `${c.name} (#${c.id})`));
-    cameraSelect.value = cameraCache.cameras.some((c) => String(c.id) === chosen) ? chosen : "";
+  private readonly fillCameras = () => {
+    const chosen = this.cameraSelect.value;
+    clear(this.cameraSelect);
+    append(this.cameraSelect, h("option", { value: "" }, "all cameras"));
+    for (const c of cameraCache.cameras) append(this.cameraSelect, h("option", { value: c.id }, `${c.name} (#${c.id})`));
+    this.cameraSelect.value = cameraCache.cameras.some((c) => String(c.id) === chosen) ? chosen : "";
   };
 
   // A 429's wait, shown where the load's progress is.
-  const retryNote = (what: string) => (waitMs: number, attempt: number) => {
-    if (disposed) return;
-    progress.textContent = `${what}: the server is rate-limiting this browser; retrying in ${Math.ceil(waitMs / 1000)} s (attempt ${attempt + 1})…`;
-    progress.dataset.retrying = String(attempt);
+  private readonly retryNote = (what: string) => (waitMs: number, attempt: number) => {
+    if (this.disposed) return;
+    this.progress.textContent = `${what}: the server is rate-limiting this browser; retrying in ${Math.ceil(waitMs / 1000)} s (attempt ${attempt + 1})…`;
+    this.progress.dataset.retrying = String(attempt);
   };
 
-  const exporter = new TrackExport(readWindow, showError, () => disposed);
-
-  append(main, replay.bar);
-  append(side,
-    h("h2", {}, "Time window"),
-    h("label", {}, "From (local time)", fromInput),
-    h("label", {}, "To (local time)", toInput),
-    quick,
-    h("label", {}, "Camera", cameraSelect),
-    h("div", { class: "toolbar" }, loadButton),
-    progressBar,
-    progress,
-    errorEl,
-    summaryEl,
-    h("label", { class: "history-heat-toggle" }, heatmap.toggle, " Heatmap of occupancy"),
-    heatmap.legend);
-  exporter.appendTo(side);
-  append(side,
-    h("h2", {}, "Tracks"),
-    list.list,
-    list.note,
-    h("p", { class: "muted small" }, "Faint lines: each track in the window; dots: the targets at the replay time with the last 10 s of their path. Click a track, here or on the map, to highlight it."));
+  private readonly exporter = new TrackExport(this.readWindow, this.showError, () => this.disposed);
 
   // ---- loading ----
 
   // Reads the window page after page, drawing each as it comes; on failure shows why.
-  const load = async () => {
-    const w = readWindow();
+  private readonly load = async () => {
+    const w = this.readWindow();
     if (!w) return;
-    const gen = ++generation;
+    const gen = ++this.generation;
     const check = () => {
-      if (disposed || gen !== generation) throw new Superseded();
+      if (this.disposed || gen !== this.generation) throw new Superseded();
     };
     const started = performance.now();
-    showError("");
-    summaryEl.dataset.state = "loading";
-    delete summaryEl.dataset.firstPaintMs;
-    delete summaryEl.dataset.loadedMs;
-    delete progress.dataset.retrying;
-    progress.textContent = "Reading the tracks…";
-    progressBar.hidden = false;
-    progressBar.value = 0;
-    replay.pause();
+    this.showError("");
+    this.summaryEl.dataset.state = "loading";
+    delete this.summaryEl.dataset.firstPaintMs;
+    delete this.summaryEl.dataset.loadedMs;
+    delete this.progress.dataset.retrying;
+    this.progress.textContent = "Reading the tracks…";
+    this.progressBar.hidden = false;
+    this.progressBar.value = 0;
+    this.replay.pause();
     const r: LoadResult = { from: w.from, to: w.to, camera: w.camera, step: 0, tracks: [], points: 0, first: NaN, last: NaN, complete: false };
-    clearResult(r);
+    this.clearResult(r);
     let next: string | null = null, pages = 0, fitted = false;
     // One page's request; the next one is asked for as soon as this one's headers are in (its
     // Link header has the cursor), so the server reads page k + 1 while this page is parsed and drawn.
     const request = (limit: number, cursor: string | null): Promise<Response> => {
       let path = `/api/v1/tracks/points?${windowQuery(w)}&limit=${limit}`;
       if (cursor) path += `&cursor=${encodeURIComponent(cursor)}`;
-      return api.raw("GET", path, undefined, "application/json", { onRetry: retryNote("Reading the tracks") });
+      return api.raw("GET", path, undefined, "application/json", { onRetry: this.retryNote("Reading the tracks") });
     };
     let pending: Promise<Response> | null = request(FIRST_PAGE_POINTS, null);
     try {
@@ -171,86 +154,86 @@ export const historyView: View = (root, params) => {
         pending?.catch(() => {});  // (its failure is met when awaited)
         const page = (await res.json()) as PointsPage;
         check();
-        delete progress.dataset.retrying;
+        delete this.progress.dataset.retrying;
         r.step = page.step_ms;
-        lines.add(data.ingest(page));
+        this.lines.add(this.data.ingest(page));
         pages++;
         next = page.next_cursor;
         if (next && !pending) pending = request(PAGE_POINTS, next);  // (no Link header: from the body)
         // Tracks come by id, which grows with their start: the last one's start says how far.
         const reached = r.tracks.length ? r.tracks[r.tracks.length - 1].t[0] : w.to;
         const fraction = next ? Math.min(0.99, Math.max(0, (reached - w.from) / (w.to - w.from))) : 1;
-        progressBar.value = fraction;
-        progress.textContent = `Reading the tracks: ${r.tracks.length} tracks, ${r.points} points (${Math.round(fraction * 100)} % of the window)…`;
+        this.progressBar.value = fraction;
+        this.progress.textContent = `Reading the tracks: ${r.tracks.length} tracks, ${r.points} points (${Math.round(fraction * 100)} % of the window)…`;
         if (!fitted && r.tracks.length > 0) {
-          fitAll(r);
+          this.fitAll(r);
           fitted = true;
         }
-        renderSummary();
-        if (heatmap.on && performance.now() - heatmap.drawnAt > HEAT_REFRESH_MS) heatmap.draw(r);
+        this.renderSummary();
+        if (this.heatmap.on && performance.now() - this.heatmap.drawnAt > HEAT_REFRESH_MS) this.heatmap.draw(r);
         if (pages === 1) {
           // The first paint: once the browser has drawn the first page.
           await new Promise((resolve) => requestAnimationFrame(() => resolve(null)));
-          summaryEl.dataset.firstPaintMs = String(Math.round(performance.now() - started));
+          this.summaryEl.dataset.firstPaintMs = String(Math.round(performance.now() - started));
         }
       } while (next);
       r.complete = true;
-      fitAll(r);
-      finish(r);
-      progress.textContent = "";
-      progressBar.hidden = true;
-      summaryEl.dataset.state = "done";
+      this.fitAll(r);
+      this.finish(r);
+      this.progress.textContent = "";
+      this.progressBar.hidden = true;
+      this.summaryEl.dataset.state = "done";
       await new Promise((resolve) => requestAnimationFrame(() => resolve(null)));
-      summaryEl.dataset.loadedMs = String(Math.round(performance.now() - started));
+      this.summaryEl.dataset.loadedMs = String(Math.round(performance.now() - started));
     } catch (e) {
-      if (e instanceof Superseded || disposed || gen !== generation) return;  // a newer load owns the page
-      progress.textContent = "";
-      progressBar.hidden = true;
-      summaryEl.dataset.state = "error";
-      finish(r);
-      showError(`The tracks could not all be loaded: ${errorText(e)}.${r.tracks.length ? ` The ${r.tracks.length} tracks read before stay shown.` : ""}`);
+      if (e instanceof Superseded || this.disposed || gen !== this.generation) return;  // a newer load owns the page
+      this.progress.textContent = "";
+      this.progressBar.hidden = true;
+      this.summaryEl.dataset.state = "error";
+      this.finish(r);
+      this.showError(`The tracks could not all be loaded: ${errorText(e)}.${r.tracks.length ? ` The ${r.tracks.length} tracks read before stay shown.` : ""}`);
     }
   };
 
   // Sets the window to the last span ms up to now and loads it.
-  const quickWindow = (span: number) => {
+  private readonly quickWindow = (span: number) => {
     const end = Date.now();
-    fromInput.value = toLocalInput(end - span);
-    toInput.value = toLocalInput(end);
-    void load();
+    this.fromInput.value = toLocalInput(end - span);
+    this.toInput.value = toLocalInput(end);
+    void this.load();
   };
   // ---- showing a result ----
 
   // Removes what a previous load drew; r (the load starting) becomes the result.
-  const clearResult = (r: LoadResult) => {
-    data.reset(r);
-    list.clear();
-    lines.clear();
-    replay.clear();
-    heatmap.clear();
+  private readonly clearResult = (r: LoadResult) => {
+    this.data.reset(r);
+    this.list.clear();
+    this.lines.clear();
+    this.replay.clear();
+    this.heatmap.clear();
   };
 
   // Fits the map to every loaded point.
-  const fitAll = (r: LoadResult) => {
+  private readonly fitAll = (r: LoadResult) => {
     const [minX, minY, maxX, maxY] = boundsOf(r.tracks);
-    if (Number.isFinite(minX)) world.fitWorld(minX, minY, maxX, maxY);
+    if (Number.isFinite(minX)) this.world.fitWorld(minX, minY, maxX, maxY);
   };
 
   // Once the pages are in (or the load stopped): list, summary, slider, heatmap.
-  const finish = (r: LoadResult) => {
-    list.render();
-    renderSummary();
-    if (heatmap.on) heatmap.draw(data.result);
-    replay.open(r);
+  private readonly finish = (r: LoadResult) => {
+    this.list.render();
+    this.renderSummary();
+    if (this.heatmap.on) this.heatmap.draw(this.data.result);
+    this.replay.open(r);
   };
 
   // The summary line: tracks, points, the window, the decimation and the span of the points.
-  const renderSummary = () => {
-    const r = data.result;
+  private readonly renderSummary = () => {
+    const r = this.data.result;
     if (!r) return;
     const multiDay = localDate(r.from) !== localDate(r.to);
-    clear(summaryEl);
-    append(summaryEl,
+    clear(this.summaryEl);
+    append(this.summaryEl,
       h("b", {}, `${r.tracks.length} tracks, ${r.points} points`),
       ` in ${localTime(r.from, true)} – ${localTime(r.to, multiDay)} (${duration(r.to - r.from)})`,
       r.camera !== null ? ` seen by ${cameraCache.name(r.camera)}` : "",
@@ -259,41 +242,73 @@ export const historyView: View = (root, params) => {
         ? `Points from ${localTime(r.first, multiDay)} to ${localTime(r.last, multiDay)} (${duration(r.last - r.first)}).`
         : "No point in this window.",
       r.step > 0 ? ` At most one point per track every ${r.step >= 2000 ? `${(r.step / 1000).toFixed(r.step % 1000 ? 1 : 0)} s` : `${r.step} ms`} (the server decimates long windows), with each track's first and last.` : "");
-    summaryEl.dataset.tracks = String(r.tracks.length);
-    summaryEl.dataset.points = String(r.points);
-    summaryEl.dataset.from = String(r.from);
-    summaryEl.dataset.to = String(r.to);
-    summaryEl.dataset.step = String(r.step);
+    this.summaryEl.dataset.tracks = String(r.tracks.length);
+    this.summaryEl.dataset.points = String(r.points);
+    this.summaryEl.dataset.from = String(r.from);
+    this.summaryEl.dataset.to = String(r.to);
+    this.summaryEl.dataset.step = String(r.step);
   };
 
-  // ---- wiring ----
-  loadButton.addEventListener("click", () => void load());
-  fromInput.addEventListener("keydown", (ev) => { if (ev.key === "Enter") void load(); });
-  toInput.addEventListener("keydown", (ev) => { if (ev.key === "Enter") void load(); });
-  heatmap.toggle.addEventListener("change", () => heatmap.draw(data.result));
-  world.map.on("click", (ev) => list.pick(ev));
+  // At unmount: the load stops, the replay pauses, the map goes.
+  readonly unmount = () => {
+    this.disposed = true;
+    this.generation++;
+    this.replay.pause();
+    this.resize.disconnect();
+    this.world.remove();
+  };
 
-  fillCameras();
-  cameraCache.refresh().then(() => {
-    if (disposed) return;
-    fillCameras();
-    list.render();  // camera names may have arrived
-    renderSummary();
-  }, (e) => notify(`Cannot read the cameras: ${errorText(e)}`, "error"));
+  constructor(root: HTMLElement, params: string[]) {
+    append(root, h("div", { class: "split" }, this.main, this.side));
+    this.world = new WorldMap(this.mapEl, loadSite());
+    this.heatmap = new Heatmap(this.world);
+    this.lines = new FaintLines((x, y) => this.world.ll(x, y)).addTo(this.world.map) as FaintLines;
+    this.list = new TrackList(this.data, this.world);
+    this.replay = new Replay(this.data, this.world, (id) => this.list.select(id, true));
+    this.resize.observe(this.mapEl);
 
-  // #/history/<from ms>/<to ms>: that window, loaded at once.
-  const fromParam = Number(params[0]), toParam = Number(params[1]);
-  if (params.length >= 2 && Number.isFinite(fromParam) && Number.isFinite(toParam) && fromParam < toParam) {
-    fromInput.value = toLocalInput(fromParam);
-    toInput.value = toLocalInput(toParam);
-    void load();
+    append(this.main, this.replay.bar);
+    append(this.side,
+      h("h2", {}, "Time window"),
+      h("label", {}, "From (local time)", this.fromInput),
+      h("label", {}, "To (local time)", this.toInput),
+      this.quick,
+      h("label", {}, "Camera", this.cameraSelect),
+      h("div", { class: "toolbar" }, this.loadButton),
+      this.progressBar,
+      this.progress,
+      this.errorEl,
+      this.summaryEl,
+      h("label", { class: "history-heat-toggle" }, this.heatmap.toggle, " Heatmap of occupancy"),
+      this.heatmap.legend);
+    this.exporter.appendTo(this.side);
+    append(this.side,
+      h("h2", {}, "Tracks"),
+      this.list.list,
+      this.list.note,
+      h("p", { class: "muted small" }, "Faint lines: each track in the window; dots: the targets at the replay time with the last 10 s of their path. Click a track, here or on the map, to highlight it."));
+
+    // ---- wiring ----
+    this.loadButton.addEventListener("click", () => void this.load());
+    this.fromInput.addEventListener("keydown", (ev) => { if (ev.key === "Enter") void this.load(); });
+    this.toInput.addEventListener("keydown", (ev) => { if (ev.key === "Enter") void this.load(); });
+    this.heatmap.toggle.addEventListener("change", () => this.heatmap.draw(this.data.result));
+    this.world.map.on("click", (ev) => this.list.pick(ev));
+
+    this.fillCameras();
+    cameraCache.refresh().then(() => {
+      if (this.disposed) return;
+      this.fillCameras();
+      this.list.render();  // camera names may have arrived
+      this.renderSummary();
+    }, (e) => notify(`Cannot read the cameras: ${errorText(e)}`, "error"));
+
+    // #/history/<from ms>/<to ms>: that window, loaded at once.
+    const fromParam = Number(params[0]), toParam = Number(params[1]);
+    if (params.length >= 2 && Number.isFinite(fromParam) && Number.isFinite(toParam) && fromParam < toParam) {
+      this.fromInput.value = toLocalInput(fromParam);
+      this.toInput.value = toLocalInput(toParam);
+      void this.load();
+    }
   }
-
-  return () => {
-    disposed = true;
-    generation++;
-    replay.pause();
-    resize.disconnect();
-    world.remove();
-  };
-};
+}

@@ -28,7 +28,6 @@ function heatColour(metresPerPx: number): [number, number, number] {
   return [0, 1, 2].map((i) => Math.round(a[i] + (b[i] - a[i]) * f)) as [number, number, number];
 }
 
-
 // A small offscreen canvas of the quality grid, one canvas pixel per cell (row-major as the API
 // sends it), coloured by heatColour; transparent where the cell does not see the ground.
 function heatImage(grid: QualityReport["error_grid"]): HTMLCanvasElement | null {
@@ -49,33 +48,32 @@ function heatImage(grid: QualityReport["error_grid"]): HTMLCanvasElement | null 
   return off;
 }
 
-
 // The results step: it owns the overlay toggles, the legend, the action buttons, the error line
 // and the report's element, whether a request is running, and the ground-error image of the last
 // solve. Runs on the page's (only) thread. canvas: the snapshot canvas it draws its overlays on.
-export function createResults(wiz: Wizard, act: WizardActions, canvas: HTMLCanvasElement) {
-  const heatToggle = h("input", { type: "checkbox", id: "calib-heat", checked: true });
-  const residualToggle = h("input", { type: "checkbox", id: "calib-residuals", checked: true });
-  const legend = h("div", { class: "calib-legend small", id: "calib-legend" });
-  const solveButton = h("button", { class: "primary", id: "calib-solve", type: "button" }, "Solve");
-  const applyButton = h("button", { id: "calib-apply", type: "button", disabled: true, title: "Store this result as the camera's next calibration version and use it" }, "Apply");
-  const clearButton = h("button", { id: "calib-clear", type: "button", class: "danger", title: "Remove all inputs and the unsaved draft" }, "Clear");
-  const appliedSlot = h("span", { class: "calib-applied-slot" });
-  const errorBox = h("div", { class: "err", id: "calib-error", role: "alert" });
-  const report = h("div", { class: "card calib-report", id: "calib-report" });
-  let heat: HTMLCanvasElement | null = null;
-  let busy = false;
+export class Results {
+  readonly heatToggle = h("input", { type: "checkbox", id: "calib-heat", checked: true });
+  readonly residualToggle = h("input", { type: "checkbox", id: "calib-residuals", checked: true });
+  readonly legend = h("div", { class: "calib-legend small", id: "calib-legend" });
+  readonly solveButton = h("button", { class: "primary", id: "calib-solve", type: "button" }, "Solve");
+  readonly applyButton = h("button", { id: "calib-apply", type: "button", disabled: true, title: "Store this result as the camera's next calibration version and use it" }, "Apply");
+  readonly clearButton = h("button", { id: "calib-clear", type: "button", class: "danger", title: "Remove all inputs and the unsaved draft" }, "Clear");
+  readonly appliedSlot = h("span", { class: "calib-applied-slot" });
+  readonly errorBox = h("div", { class: "err", id: "calib-error", role: "alert" });
+  readonly report = h("div", { class: "card calib-report", id: "calib-report" });
+  private heat: HTMLCanvasElement | null = null;
+  private busy = false;
 
   // The solve request from the inputs, or what is wrong with them, in words.
-  const buildRequest = (): { request: SolveRequest } | { problem: string } => {
-    const size = wiz.imageSize();
+  private readonly buildRequest = (): { request: SolveRequest } | { problem: string } => {
+    const size = this.wiz.imageSize();
     if (!size) return { problem: "There is no image yet: wait for the camera's first frame." };
     const image_size: ImageSize = { width: size.width, height: size.height };
-    if (wiz.draft.method === "points") {
-      const n = wiz.draft.points.length;
+    if (this.wiz.draft.method === "points") {
+      const n = this.wiz.draft.points.length;
       if (n < 4) return { problem: `Add at least 4 control points (there ${n === 1 ? "is" : "are"} ${n}); 6 when they are not all at one height.` };
       const correspondences: Correspondence[] = [];
-      for (const [i, p] of wiz.draft.points.entries()) {
+      for (const [i, p] of this.wiz.draft.points.entries()) {
         const who = p.name ? `Point ${i + 1} (${p.name})` : `Point ${i + 1}`;
         const x = parseNumber(p.x), y = parseNumber(p.y), z = p.z.trim() === "" ? 0 : parseNumber(p.z);
         if (x === null) return { problem: `${who}: type its world X in metres.` };
@@ -85,15 +83,15 @@ export function createResults(wiz: Wizard, act: WizardActions, canvas: HTMLCanva
         if (p.name.trim()) c.name = p.name.trim();
         correspondences.push(c);
       }
-      const request: SolveRequest = { ...(wiz.draft.carried as Partial<SolveRequest>), method: "points", image_size, correspondences, ransac: wiz.draft.ransac };
-      if (wiz.draft.ransac) {
-        const t = parseNumber(wiz.draft.threshold);
+      const request: SolveRequest = { ...(this.wiz.draft.carried as Partial<SolveRequest>), method: "points", image_size, correspondences, ransac: this.wiz.draft.ransac };
+      if (this.wiz.draft.ransac) {
+        const t = parseNumber(this.wiz.draft.threshold);
         if (t === null || t <= 0) return { problem: "The RANSAC threshold must be a positive number of pixels." };
         request.threshold_px = t;
       }
       return { request };
     }
-    const van = wiz.draft.vanishing;
+    const van = this.wiz.draft.vanishing;
     const missing = missingVanishing(van);
     if (missing.length > 0) return { problem: `The vanishing-line inputs are not complete: still needed ${missing.join(", ")}.` };
     let reference: VanishingLines["reference"];
@@ -113,88 +111,88 @@ export function createResults(wiz: Wizard, act: WizardActions, canvas: HTMLCanva
   };
 
   // Sends a solve (apply false) or stores the last solved request (apply true).
-  const submit = async (apply: boolean) => {
-    if (busy) return;
+  private readonly submit = async (apply: boolean) => {
+    if (this.busy) return;
     let request: SolveRequest;
     if (apply) {
-      if (!wiz.solvedRequest) return;
-      request = wiz.solvedRequest;
+      if (!this.wiz.solvedRequest) return;
+      request = this.wiz.solvedRequest;
     } else {
-      const built = buildRequest();
+      const built = this.buildRequest();
       if ("problem" in built) {
-        errorBox.textContent = built.problem;
+        this.errorBox.textContent = built.problem;
         return;
       }
       request = built.request;
     }
-    busy = true;
-    errorBox.textContent = "";
-    renderButtons(apply ? "Applying…" : "Solving…");
-    const liveBefore = stream.cameras.get(wiz.id);  // the camera's last state message before the request
+    this.busy = true;
+    this.errorBox.textContent = "";
+    this.renderButtons(apply ? "Applying…" : "Solving…");
+    const liveBefore = stream.cameras.get(this.wiz.id);  // the camera's last state message before the request
     try {
-      const answer = await api.send<SolveResult>("POST", `${wiz.base}/calibration/solve`, { ...request, apply });
-      if (wiz.disposed) return;
+      const answer = await api.send<SolveResult>("POST", `${this.wiz.base}/calibration/solve`, { ...request, apply });
+      if (this.wiz.disposed) return;
       if (!answer) throw new Error("campos answered without a result");
-      wiz.result = answer;
-      wiz.solvedRequest = request;
-      wiz.stale = false;
-      heat = heatImage(answer.quality.error_grid);
-      wiz.appliedVersion = answer.applied && answer.version !== undefined ? answer.version : null;
+      this.wiz.result = answer;
+      this.wiz.solvedRequest = request;
+      this.wiz.stale = false;
+      this.heat = heatImage(answer.quality.error_grid);
+      this.wiz.appliedVersion = answer.applied && answer.version !== undefined ? answer.version : null;
       if (apply) {
-        act.watchRestart(liveBefore);
+        this.act.watchRestart(liveBefore);
         notify(`Calibration applied as version ${answer.version ?? "?"}`);
-        await act.loadActive();
+        await this.act.loadActive();
         cameraCache.refresh().catch(() => undefined);  // the map's footprints follow
         // The server keeps the inputs with the version: the draft is no longer needed.
-        if (wiz.active?.inputs) {
-          try { localStorage.removeItem(wiz.draftKey); } catch { /* ignore */ }
-          wiz.loadedFrom = { version: wiz.active.version, image_size: request.image_size };
-          act.updateDraftNote();
+        if (this.wiz.active?.inputs) {
+          try { localStorage.removeItem(this.wiz.draftKey); } catch { /* ignore */ }
+          this.wiz.loadedFrom = { version: this.wiz.active.version, image_size: request.image_size };
+          this.act.updateDraftNote();
         }
       }
-      renderReport();
-      act.draw();
-      act.drawMapCameras();
+      this.renderReport();
+      this.act.draw();
+      this.act.drawMapCameras();
     } catch (e) {
-      if (wiz.disposed) return;
-      errorBox.textContent = `${apply ? "Apply" : "Solve"} failed: ${errorText(e)}`;
+      if (this.wiz.disposed) return;
+      this.errorBox.textContent = `${apply ? "Apply" : "Solve"} failed: ${errorText(e)}`;
     } finally {
-      busy = false;
-      if (!wiz.disposed) renderButtons();
+      this.busy = false;
+      if (!this.wiz.disposed) this.renderButtons();
     }
   };
 
   // The action buttons' states; `working` names the running request.
-  const renderButtons = (working?: string) => {
-    solveButton.disabled = busy;
-    solveButton.textContent = working === "Solving…" ? working : "Solve";
-    applyButton.disabled = busy || !wiz.result || wiz.stale || wiz.appliedVersion !== null;
-    applyButton.textContent = working === "Applying…" ? working : "Apply";
-    applyButton.title = !wiz.result ? "Solve first"
-      : wiz.stale ? "The inputs changed: solve again"
-        : wiz.appliedVersion !== null ? `Applied as version ${wiz.appliedVersion}`
+  readonly renderButtons = (working?: string) => {
+    this.solveButton.disabled = this.busy;
+    this.solveButton.textContent = working === "Solving…" ? working : "Solve";
+    this.applyButton.disabled = this.busy || !this.wiz.result || this.wiz.stale || this.wiz.appliedVersion !== null;
+    this.applyButton.textContent = working === "Applying…" ? working : "Apply";
+    this.applyButton.title = !this.wiz.result ? "Solve first"
+      : this.wiz.stale ? "The inputs changed: solve again"
+        : this.wiz.appliedVersion !== null ? `Applied as version ${this.wiz.appliedVersion}`
           : "Store this result as the camera's next calibration version and use it";
-    clearButton.disabled = busy;
-    clear(appliedSlot);
-    if (wiz.appliedVersion !== null) {
-      append(appliedSlot, h("span", { id: "calib-applied", class: "calib-applied", "data-version": wiz.appliedVersion }, `Applied as version ${wiz.appliedVersion}`));
+    this.clearButton.disabled = this.busy;
+    clear(this.appliedSlot);
+    if (this.wiz.appliedVersion !== null) {
+      append(this.appliedSlot, h("span", { id: "calib-applied", class: "calib-applied", "data-version": this.wiz.appliedVersion }, `Applied as version ${this.wiz.appliedVersion}`));
     }
   };
 
   // The quality report of the last solve (summary, errors, points, segments, vanishing points).
   // The quality report of the last solve, and the heat map's legend with it.
-  const renderReport = () => {
-    renderLegend();
-    fillReport(report, wiz);
+  readonly renderReport = () => {
+    this.renderLegend();
+    fillReport(this.report, this.wiz);
   };
 
   // The heat map's legend: the colour scale in metres of ground per pixel and this grid's range.
-  const renderLegend = () => {
-    clear(legend);
-    if (!wiz.result || !heatToggle.checked || wiz.solvedRequest?.method !== wiz.draft.method) return;
-    const values = wiz.result.quality.error_grid.metres_per_px.filter((v): v is number => v !== null && Number.isFinite(v));
+  readonly renderLegend = () => {
+    clear(this.legend);
+    if (!this.wiz.result || !this.heatToggle.checked || this.wiz.solvedRequest?.method !== this.wiz.draft.method) return;
+    const values = this.wiz.result.quality.error_grid.metres_per_px.filter((v): v is number => v !== null && Number.isFinite(v));
     if (values.length === 0) {
-      append(legend, h("span", { class: "muted" }, "Ground-error map: no cell of the image sees the ground."));
+      append(this.legend, h("span", { class: "muted" }, "Ground-error map: no cell of the image sees the ground."));
       return;
     }
     const stops = [0, 0.25, 0.5, 0.75, 1].map((t) => {
@@ -202,7 +200,7 @@ export function createResults(wiz: Wizard, act: WizardActions, canvas: HTMLCanva
       return `rgb(${r},${g},${b}) ${t * 100}%`;
     });
     const mid = Math.sqrt(HEAT_MIN * HEAT_MAX);
-    append(legend,
+    append(this.legend,
       h("div", {}, "Ground error per pixel of image error (metres of ground per px):"),
       h("div", { class: "calib-legend-bar", style: `background: linear-gradient(to right, ${stops.join(", ")})` }),
       h("div", { class: "calib-legend-ticks" },
@@ -214,7 +212,7 @@ export function createResults(wiz: Wizard, act: WizardActions, canvas: HTMLCanva
 
   // Each reported point's reprojection: a line from the clicked pixel to where the solved
   // calibration projects its world point, and a cross there (cyan inliers, red outliers).
-  const drawResiduals = (ctx: CanvasRenderingContext2D, k: number, quality: QualityReport) => {
+  private readonly drawResiduals = (ctx: CanvasRenderingContext2D, k: number, quality: QualityReport) => {
     for (const p of quality.points) {
       const a = readPixel(p.pixel), b = readPixel(p.projected_px);
       if (!a || !b) continue;
@@ -237,9 +235,9 @@ export function createResults(wiz: Wizard, act: WizardActions, canvas: HTMLCanva
   // The solved world axes from the origin, each a few metres long (a round length that shows
   // well), projected with the solved calibration (clipped to the view): X red, Y green, Z blue,
   // dashed.
-  const drawAxes = (ctx: CanvasRenderingContext2D, k: number, cal: Calibration) => {
+  private readonly drawAxes = (ctx: CanvasRenderingContext2D, k: number, cal: Calibration) => {
     const box = imageNormalisedBox(cal);
-    const sx = canvas.width / cal.image_size.width;
+    const sx = this.canvas.width / cal.image_size.width;
     let length = 50;
     for (const len of [0.5, 1, 2, 5, 10, 20, 50]) {
       const spans = ([[len, 0, 0], [0, len, 0]] as Vec3[]).map((tip) => {
@@ -248,7 +246,7 @@ export function createResults(wiz: Wizard, act: WizardActions, canvas: HTMLCanva
         const [a, b] = [line[0], line[line.length - 1]];
         return Math.hypot(b[0] - a[0], b[1] - a[1]) * sx;
       });
-      if (Math.max(...spans) >= 0.12 * canvas.width) {
+      if (Math.max(...spans) >= 0.12 * this.canvas.width) {
         length = len;
         break;
       }
@@ -258,7 +256,7 @@ export function createResults(wiz: Wizard, act: WizardActions, canvas: HTMLCanva
     ctx.setLineDash([8 * k, 4 * k]);
     for (const [a, X] of ends) {
       ctx.beginPath();
-      const e = traceWorld(ctx, canvas, cal, box, [0, 0, 0], X);
+      const e = traceWorld(ctx, this.canvas, cal, box, [0, 0, 0], X);
       if (!e) continue;
       ctx.lineWidth = 2.5 * k;
       ctx.strokeStyle = AXIS_COLOUR[a];
@@ -269,45 +267,40 @@ export function createResults(wiz: Wizard, act: WizardActions, canvas: HTMLCanva
   };
 
   // Under the inputs: the ground-error map of the shown result.
-  const drawHeat = (ctx: CanvasRenderingContext2D, W: number, H: number) => {
-    if (wiz.shownResult() && heat && heatToggle.checked) {
+  readonly drawHeat = (ctx: CanvasRenderingContext2D, W: number, H: number) => {
+    if (this.wiz.shownResult() && this.heat && this.heatToggle.checked) {
       ctx.save();
       ctx.globalAlpha = HEAT_ALPHA;
       ctx.imageSmoothingEnabled = true;
-      ctx.drawImage(heat, 0, 0, W, H);
+      ctx.drawImage(this.heat, 0, 0, W, H);
       ctx.restore();
     }
   };
 
   // Over the inputs: the shown result's residuals and its axes (unless the grid, drawn with the
   // solved calibration, already shows them).
-  const drawOverlays = (ctx: CanvasRenderingContext2D, k: number, gridIsSolved: boolean) => {
-    const shown = wiz.shownResult();
-    if (shown && residualToggle.checked) {
-      drawResiduals(ctx, k, shown.quality);
-      if (!gridIsSolved) drawAxes(ctx, k, shown.calibration);
+  readonly drawOverlays = (ctx: CanvasRenderingContext2D, k: number, gridIsSolved: boolean) => {
+    const shown = this.wiz.shownResult();
+    if (shown && this.residualToggle.checked) {
+      this.drawResiduals(ctx, k, shown.quality);
+      if (!gridIsSolved) this.drawAxes(ctx, k, shown.calibration);
     }
   };
 
   // Forgets the last solve (Clear).
-  const forget = () => {
-    wiz.result = null;
-    wiz.solvedRequest = null;
-    wiz.stale = false;
-    wiz.appliedVersion = null;
-    heat = null;
-    errorBox.textContent = "";
+  readonly forget = () => {
+    this.wiz.result = null;
+    this.wiz.solvedRequest = null;
+    this.wiz.stale = false;
+    this.wiz.appliedVersion = null;
+    this.heat = null;
+    this.errorBox.textContent = "";
   };
 
-  solveButton.addEventListener("click", () => { void submit(false); });
-  applyButton.addEventListener("click", () => { void submit(true); });
-  heatToggle.addEventListener("change", () => { renderLegend(); act.draw(); });
-  residualToggle.addEventListener("change", () => act.draw());
-
-  return {
-    heatToggle, residualToggle, legend, solveButton, applyButton, clearButton, appliedSlot, errorBox, report,
-    renderButtons, renderReport, renderLegend, drawHeat, drawOverlays, forget,
-  };
+  constructor(private readonly wiz: Wizard, private readonly act: WizardActions, private readonly canvas: HTMLCanvasElement) {
+    this.solveButton.addEventListener("click", () => { void this.submit(false); });
+    this.applyButton.addEventListener("click", () => { void this.submit(true); });
+    this.heatToggle.addEventListener("change", () => { this.renderLegend(); this.act.draw(); });
+    this.residualToggle.addEventListener("change", () => this.act.draw());
+  }
 }
-
-export type Results = ReturnType<typeof createResults>;

@@ -30,46 +30,45 @@ export interface CanvasLayers {
 // and the press being dragged; its mouse and key listeners are on the canvas and the window
 // until stop(). Runs on the page's (only) thread. canvas: the element (the view's, shared with
 // the parts that draw on it).
-export function createSnapshotCanvas(wiz: Wizard, act: WizardActions, canvas: HTMLCanvasElement, layers: CanvasLayers) {
-  const cursorLine = h("span", { class: "muted small calib-cursor" }, "");
-  const gridToggle = h("input", { type: "checkbox", id: "calib-grid", checked: true });
-  const gridNote = h("span", { class: "muted small", id: "calib-grid-note" });
-  let press: { handle: Handle | null; x: number; y: number; dragging: boolean } | null = null;
+export class SnapshotCanvas {
+  readonly cursorLine = h("span", { class: "muted small calib-cursor" }, "");
+  readonly gridToggle = h("input", { type: "checkbox", id: "calib-grid", checked: true });
+  readonly gridNote = h("span", { class: "muted small", id: "calib-grid-note" });
+  private press: { handle: Handle | null; x: number; y: number; dragging: boolean } | null = null;
 
   // Sizes the canvas to the image (canvas units = image pixels).
-  const fitCanvas = () => {
-    const s = wiz.imageSize();
+  readonly fitCanvas = () => {
+    const s = this.wiz.imageSize();
     if (!s) return;
-    if (canvas.width !== s.width) canvas.width = s.width;
-    if (canvas.height !== s.height) canvas.height = s.height;
+    if (this.canvas.width !== s.width) this.canvas.width = s.width;
+    if (this.canvas.height !== s.height) this.canvas.height = s.height;
   };
 
   // Canvas units per screen pixel: to draw lines and labels of a constant on-screen size.
-  const unitsPerScreenPx = (): number => {
-    const w = canvas.getBoundingClientRect().width;
-    return w > 0 ? canvas.width / w : 1;
+  private readonly unitsPerScreenPx = (): number => {
+    const w = this.canvas.getBoundingClientRect().width;
+    return w > 0 ? this.canvas.width / w : 1;
   };
 
   // A mouse event's position in image pixels: (0, 0) the centre of the top-left pixel.
-  const eventToImage = (ev: MouseEvent): Pixel => {
-    const r = canvas.getBoundingClientRect();
-    const u = ((ev.clientX - r.left) * canvas.width) / (r.width || 1) - 0.5;
-    const v = ((ev.clientY - r.top) * canvas.height) / (r.height || 1) - 0.5;
+  private readonly eventToImage = (ev: MouseEvent): Pixel => {
+    const r = this.canvas.getBoundingClientRect();
+    const u = ((ev.clientX - r.left) * this.canvas.width) / (r.width || 1) - 0.5;
+    const v = ((ev.clientY - r.top) * this.canvas.height) / (r.height || 1) - 0.5;
     return [u, v];
   };
 
   // An image pixel clamped to the image and rounded to 1/100 px.
-  const clampToImage = (p: Pixel): Pixel => [
-    roundPx(Math.min(canvas.width - 0.5, Math.max(-0.5, p[0]))),
-    roundPx(Math.min(canvas.height - 0.5, Math.max(-0.5, p[1]))),
+  private readonly clampToImage = (p: Pixel): Pixel => [
+    roundPx(Math.min(this.canvas.width - 0.5, Math.max(-0.5, p[0]))),
+    roundPx(Math.min(this.canvas.height - 0.5, Math.max(-0.5, p[1]))),
   ];
 
-
   // The handle nearest to an image pixel within HIT_SCREEN_PX, or null.
-  const hit = (p: Pixel): Handle | null => {
-    const reach = HIT_SCREEN_PX * unitsPerScreenPx();
+  private readonly hit = (p: Pixel): Handle | null => {
+    const reach = HIT_SCREEN_PX * this.unitsPerScreenPx();
     let best: Handle | null = null, bestD = reach;
-    for (const hd of layers.step().handles()) {
+    for (const hd of this.layers.step().handles()) {
       const d = Math.hypot(hd.at[0] - p[0], hd.at[1] - p[1]);
       if (d <= bestD) {
         best = hd;
@@ -81,15 +80,15 @@ export function createSnapshotCanvas(wiz: Wizard, act: WizardActions, canvas: HT
 
   // --- drawing (canvas units: image pixel + 0.5)
 
-  const draw = () => {
-    const ctx = canvas.getContext("2d");
+  readonly draw = () => {
+    const ctx = this.canvas.getContext("2d");
     if (!ctx) return;
-    const W = canvas.width, H = canvas.height;
-    const k = unitsPerScreenPx();
+    const W = this.canvas.width, H = this.canvas.height;
+    const k = this.unitsPerScreenPx();
     ctx.setTransform(1, 0, 0, 1, 0, 0);
     ctx.clearRect(0, 0, W, H);
-    if (wiz.image) {
-      ctx.drawImage(wiz.image, 0, 0, W, H);
+    if (this.wiz.image) {
+      ctx.drawImage(this.wiz.image, 0, 0, W, H);
     } else {
       ctx.fillStyle = "#1b1f26";
       ctx.fillRect(0, 0, W, H);
@@ -100,26 +99,26 @@ export function createSnapshotCanvas(wiz: Wizard, act: WizardActions, canvas: HT
       ctx.textAlign = "start";
     }
     // The last result's overlays, unless it was solved by the other method.
-    layers.results.drawHeat(ctx, W, H);
-    const grid = gridCalibration();
-    if (grid && gridToggle.checked) drawGrid(ctx, k, grid.cal, grid.what);
+    this.layers.results.drawHeat(ctx, W, H);
+    const grid = this.gridCalibration();
+    if (grid && this.gridToggle.checked) this.drawGrid(ctx, k, grid.cal, grid.what);
     else {
-      canvas.dataset.gridLines = "0";
-      gridNote.textContent = gridToggle.checked && !grid ? "Grid: no calibration yet." : "";
+      this.canvas.dataset.gridLines = "0";
+      this.gridNote.textContent = this.gridToggle.checked && !grid ? "Grid: no calibration yet." : "";
     }
-    canvas.dataset.grid = grid && gridToggle.checked ? grid.source : "off";
-    layers.step().draw(ctx, k, W + H);
-    layers.results.drawOverlays(ctx, k, grid?.source === "solved" && gridToggle.checked);
-    layers.map.renderPairHint();
+    this.canvas.dataset.grid = grid && this.gridToggle.checked ? grid.source : "off";
+    this.layers.step().draw(ctx, k, W + H);
+    this.layers.results.drawOverlays(ctx, k, grid?.source === "solved" && this.gridToggle.checked);
+    this.layers.map.renderPairHint();
   };
 
   // The calibration whose grid is drawn: the last solve's while it is shown and up to date (what
   // Apply would store), else the active one.
-  const gridCalibration = (): { cal: Calibration; source: "solved" | "active"; what: string } | null => {
-    if (wiz.result && !wiz.stale && wiz.solvedRequest?.method === wiz.draft.method) {
-      return { cal: wiz.result.calibration, source: "solved", what: wiz.appliedVersion !== null ? `this solve (version ${wiz.appliedVersion})` : "this solve (not applied)" };
+  readonly gridCalibration = (): { cal: Calibration; source: "solved" | "active"; what: string } | null => {
+    if (this.wiz.result && !this.wiz.stale && this.wiz.solvedRequest?.method === this.wiz.draft.method) {
+      return { cal: this.wiz.result.calibration, source: "solved", what: this.wiz.appliedVersion !== null ? `this solve (version ${this.wiz.appliedVersion})` : "this solve (not applied)" };
     }
-    if (wiz.active) return { cal: wiz.active.calibration, source: "active", what: `the active calibration (version ${wiz.active.version})` };
+    if (this.wiz.active) return { cal: this.wiz.active.calibration, source: "active", what: `the active calibration (version ${this.wiz.active.version})` };
     return null;
   };
 
@@ -127,11 +126,11 @@ export function createSnapshotCanvas(wiz: Wizard, act: WizardActions, canvas: HT
   // 1 m unless the view needs coarser or finer) and its world axes from the origin: X red, Y
   // green along the ground, Z blue up. The canvas says how many grid lines it drew
   // (data-grid-lines) and their spacing (data-grid-step).
-  const drawGrid = (ctx: CanvasRenderingContext2D, k: number, cal: Calibration, what: string) => {
+  private readonly drawGrid = (ctx: CanvasRenderingContext2D, k: number, cal: Calibration, what: string) => {
     const grid = groundGrid(cal);
     if (!grid) {
-      canvas.dataset.gridLines = "0";
-      gridNote.textContent = `Grid: ${what} sees no ground.`;
+      this.canvas.dataset.gridLines = "0";
+      this.gridNote.textContent = `Grid: ${what} sees no ground.`;
       return;
     }
     const box = imageNormalisedBox(cal);
@@ -144,11 +143,11 @@ export function createSnapshotCanvas(wiz: Wizard, act: WizardActions, canvas: HT
     ctx.beginPath();
     for (let i = 0; x0 + i * step <= x1 + 1e-9; i++) {
       const x = x0 + i * step;
-      if (traceWorld(ctx, canvas, cal, box, [x, y0, z], [x, y1, z])) drawn++;
+      if (traceWorld(ctx, this.canvas, cal, box, [x, y0, z], [x, y1, z])) drawn++;
     }
     for (let i = 0; y0 + i * step <= y1 + 1e-9; i++) {
       const y = y0 + i * step;
-      if (traceWorld(ctx, canvas, cal, box, [x0, y, z], [x1, y, z])) drawn++;
+      if (traceWorld(ctx, this.canvas, cal, box, [x0, y, z], [x1, y, z])) drawn++;
     }
     ctx.lineJoin = "round";
     ctx.lineWidth = 2.5 * k;
@@ -163,7 +162,7 @@ export function createSnapshotCanvas(wiz: Wizard, act: WizardActions, canvas: HT
     const axes: [Axis, Vec3][] = [["x", [reach(x1), 0, 0]], ["y", [0, reach(y1), 0]], ["z", [0, 0, 2 * step]]];
     for (const [a, tip] of axes) {
       ctx.beginPath();
-      const end = traceWorld(ctx, canvas, cal, box, [0, 0, 0], tip);
+      const end = traceWorld(ctx, this.canvas, cal, box, [0, 0, 0], tip);
       if (!end) continue;
       ctx.lineCap = "round";
       ctx.lineWidth = 5 * k;
@@ -175,100 +174,99 @@ export function createSnapshotCanvas(wiz: Wizard, act: WizardActions, canvas: HT
       label(ctx, k, a.toUpperCase(), end[0] + 5 * k, end[1] - 5 * k, AXIS_COLOUR[a]);
     }
     ctx.restore();
-    canvas.dataset.gridLines = String(drawn);
-    canvas.dataset.gridStep = String(step);
-    gridNote.textContent = `Grid: ${step} m squares on the ground of ${what}; X red, Y green, Z blue from the origin.`;
+    this.canvas.dataset.gridLines = String(drawn);
+    this.canvas.dataset.gridStep = String(step);
+    this.gridNote.textContent = `Grid: ${step} m squares on the ground of ${what}; X red, Y green, Z blue from the origin.`;
   };
-
 
   // --- mouse and keys
 
-  const onMouseDown = (ev: MouseEvent) => {
+  private readonly onMouseDown = (ev: MouseEvent) => {
     if (ev.button !== 0) return;
     ev.preventDefault();
-    const p = eventToImage(ev);
-    press = { handle: hit(p), x: ev.clientX, y: ev.clientY, dragging: false };
+    const p = this.eventToImage(ev);
+    this.press = { handle: this.hit(p), x: ev.clientX, y: ev.clientY, dragging: false };
   };
 
-  const onMouseMove = (ev: MouseEvent) => {
-    if (press?.handle) {
-      if (!press.dragging && Math.hypot(ev.clientX - press.x, ev.clientY - press.y) > DRAG_SCREEN_PX) {
-        press.dragging = true;
-        if (press.handle.pointIndex !== undefined) act.select(press.handle.pointIndex);
+  private readonly onMouseMove = (ev: MouseEvent) => {
+    if (this.press?.handle) {
+      if (!this.press.dragging && Math.hypot(ev.clientX - this.press.x, ev.clientY - this.press.y) > DRAG_SCREEN_PX) {
+        this.press.dragging = true;
+        if (this.press.handle.pointIndex !== undefined) this.act.select(this.press.handle.pointIndex);
       }
-      if (press.dragging) {
-        const p = clampToImage(eventToImage(ev));
-        press.handle.move(p);
-        press.handle.at = p;
-        wiz.hover = p;
-        draw();
+      if (this.press.dragging) {
+        const p = this.clampToImage(this.eventToImage(ev));
+        this.press.handle.move(p);
+        this.press.handle.at = p;
+        this.wiz.hover = p;
+        this.draw();
         return;
       }
     }
-    if (ev.target !== canvas) return;
-    wiz.hover = eventToImage(ev);
-    cursorLine.textContent = `u ${wiz.hover[0].toFixed(1)}, v ${wiz.hover[1].toFixed(1)} px`;
-    if (wiz.pending || wiz.pendingWorld) draw();
+    if (ev.target !== this.canvas) return;
+    this.wiz.hover = this.eventToImage(ev);
+    this.cursorLine.textContent = `u ${this.wiz.hover[0].toFixed(1)}, v ${this.wiz.hover[1].toFixed(1)} px`;
+    if (this.wiz.pending || this.wiz.pendingWorld) this.draw();
   };
 
-  const onMouseUp = (ev: MouseEvent) => {
-    if (!press || ev.button !== 0) return;
-    const p = press;
-    press = null;
+  private readonly onMouseUp = (ev: MouseEvent) => {
+    if (!this.press || ev.button !== 0) return;
+    const p = this.press;
+    this.press = null;
     if (p.dragging) {
-      act.changed(wiz.draft.method === "vanishing");
+      this.act.changed(this.wiz.draft.method === "vanishing");
       return;
     }
-    if (ev.target !== canvas) return;
-    layers.step().click(clampToImage(eventToImage(ev)), p.handle);
+    if (ev.target !== this.canvas) return;
+    this.layers.step().click(this.clampToImage(this.eventToImage(ev)), p.handle);
   };
 
-  const onMouseLeave = () => {
-    wiz.hover = null;
-    cursorLine.textContent = "";
-    if (wiz.pending || wiz.pendingWorld) draw();
+  private readonly onMouseLeave = () => {
+    this.wiz.hover = null;
+    this.cursorLine.textContent = "";
+    if (this.wiz.pending || this.wiz.pendingWorld) this.draw();
   };
 
   // A click (no drag) at an image pixel: adds a point or selects the one clicked, or feeds the
 
   // Esc drops the half-drawn line or the map half waiting for its pixel; Delete removes the
   // selected control point (unless a field has the keyboard).
-  const onKey = (ev: KeyboardEvent) => {
-    if (ev.key === "Escape" && (wiz.pending || wiz.pendingWorld)) {
-      wiz.pending = null;
-      wiz.pendingWorld = null;
-      draw();
-      act.drawMapPoints();
+  private readonly onKey = (ev: KeyboardEvent) => {
+    if (ev.key === "Escape" && (this.wiz.pending || this.wiz.pendingWorld)) {
+      this.wiz.pending = null;
+      this.wiz.pendingWorld = null;
+      this.draw();
+      this.act.drawMapPoints();
       return;
     }
     const typing = ev.target instanceof HTMLElement && ev.target.closest("input, textarea, select, [contenteditable]");
-    if ((ev.key === "Delete" || ev.key === "Backspace") && !typing && wiz.draft.method === "points" && wiz.selected !== null) {
+    if ((ev.key === "Delete" || ev.key === "Backspace") && !typing && this.wiz.draft.method === "points" && this.wiz.selected !== null) {
       ev.preventDefault();
-      act.removePoint(wiz.selected);
+      this.act.removePoint(this.wiz.selected);
     }
   };
 
-  canvas.addEventListener("mousedown", onMouseDown);
-  canvas.addEventListener("mouseleave", onMouseLeave);
-  window.addEventListener("mousemove", onMouseMove);
-  window.addEventListener("mouseup", onMouseUp);
-  window.addEventListener("keydown", onKey);
-  gridToggle.addEventListener("change", () => draw());
-
   // Where an image pixel is on the page (client pixels).
-  const imageToPage = (u: number, v: number): [number, number] => {
-    const r = canvas.getBoundingClientRect();
-    return [r.left + ((u + 0.5) * r.width) / canvas.width, r.top + ((v + 0.5) * r.height) / canvas.height];
+  readonly imageToPage = (u: number, v: number): [number, number] => {
+    const r = this.canvas.getBoundingClientRect();
+    return [r.left + ((u + 0.5) * r.width) / this.canvas.width, r.top + ((v + 0.5) * r.height) / this.canvas.height];
   };
 
   // At unmount.
-  const stop = () => {
-    canvas.removeEventListener("mousedown", onMouseDown);
-    canvas.removeEventListener("mouseleave", onMouseLeave);
-    window.removeEventListener("mousemove", onMouseMove);
-    window.removeEventListener("mouseup", onMouseUp);
-    window.removeEventListener("keydown", onKey);
+  readonly stop = () => {
+    this.canvas.removeEventListener("mousedown", this.onMouseDown);
+    this.canvas.removeEventListener("mouseleave", this.onMouseLeave);
+    window.removeEventListener("mousemove", this.onMouseMove);
+    window.removeEventListener("mouseup", this.onMouseUp);
+    window.removeEventListener("keydown", this.onKey);
   };
 
-  return { cursorLine, gridToggle, gridNote, fitCanvas, draw, gridCalibration, imageToPage, stop };
+  constructor(private readonly wiz: Wizard, private readonly act: WizardActions, private readonly canvas: HTMLCanvasElement, private readonly layers: CanvasLayers) {
+    this.canvas.addEventListener("mousedown", this.onMouseDown);
+    this.canvas.addEventListener("mouseleave", this.onMouseLeave);
+    window.addEventListener("mousemove", this.onMouseMove);
+    window.addEventListener("mouseup", this.onMouseUp);
+    window.addEventListener("keydown", this.onKey);
+    this.gridToggle.addEventListener("change", () => this.draw());
+  }
 }
