@@ -21,7 +21,8 @@ ENV DEBIAN_FRONTEND=noninteractive
 RUN apt-get update -q \
  && apt-get install -y -q --no-install-recommends \
       build-essential cmake ninja-build pkg-config \
-      libboost-dev libopencv-dev libavutil-dev libeigen3-dev nlohmann-json3-dev libsqlite3-dev \
+      libboost-dev libopencv-dev libavutil-dev libeigen3-dev nlohmann-json3-dev libcli11-dev \
+      libsqlite3-dev \
       nodejs npm ca-certificates \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src

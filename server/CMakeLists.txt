@@ -13,15 +13,6 @@ campos_embed_migrations(
     0006_tracks_by_end.sql
 )
 
-include(${PROJECT_SOURCE_DIR}/cmake/embed_files.cmake)
-# The demo's PETS calibration, carried by the binary.
-campos_embed_files(
-  OUTPUT ${CMAKE_BINARY_DIR}/generated/server/demo_files.cpp
-  FUNCTION DemoFile
-  BASE ${PROJECT_SOURCE_DIR}/tests/data/calib/pets2009
-  FILES View_001.xml
-)
-
 # The dashboard (web/), built with Vite into the build tree, then embedded: the binary serves it at
 # / and needs no folder beside it. Without CAMPOS_BUILD_WEB a one-line page says so.
 # CAMPOS_WEB_DIST takes a dashboard another build folder has built (scripts/test gives the
@@ -115,15 +106,19 @@ target_link_libraries(campos_live
          campos_http campos_store
   PRIVATE PkgConfig::LIBAVUTIL campos_warnings)
 
-# server/cli and serve.cpp: every subcommand, and `serve` wiring the rooms together.
+# server/cli and serve.cpp: every subcommand, and `serve` wiring the rooms together. Every
+# command parses its flags with CLI11 (cli/flags.hpp; Debian's libcli11-dev, header-only).
+find_package(CLI11 CONFIG REQUIRED)
 add_library(campos_server
   cli/backup_command.cpp
   cli/calibrate_command.cpp
+  cli/calibration_files.cpp
   cli/cli.cpp
   cli/config.cpp
   cli/demo.cpp
   cli/detect_command.cpp
   cli/eval_command.cpp
+  cli/flags.cpp
   cli/fuse_command.cpp
   cli/health_command.cpp
   cli/offline_io.cpp
@@ -131,19 +126,17 @@ add_library(campos_server
   cli/simulate_command.cpp
   cli/track_command.cpp
   serve.cpp
-  ${CMAKE_BINARY_DIR}/generated/server/demo_files.cpp
 )
 add_library(campos::server ALIAS campos_server)
 target_link_libraries(campos_server
   PUBLIC campos::api campos_store campos_http campos_live opencv_videoio opencv_imgcodecs
-         Boost::headers SQLite::SQLite3 Threads::Threads
+         Boost::headers SQLite::SQLite3 Threads::Threads CLI11::CLI11
   PRIVATE campos_warnings)
 target_compile_definitions(campos_server PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
 # The embedded files are string literals longer than the 65536 characters the standard asks
 # compilers to support; g++ and clang take them, and clang's -Wpedantic says so.
 set_source_files_properties(
   ${CMAKE_BINARY_DIR}/generated/server/migrations_embedded.cpp
-  ${CMAKE_BINARY_DIR}/generated/server/demo_files.cpp
   ${CMAKE_BINARY_DIR}/generated/server/web_files.cpp
   PROPERTIES COMPILE_OPTIONS -Wno-overlength-strings)
 

@@ -33,6 +33,16 @@
 
 namespace campos::server {
 
+// serve's configuration and demo live with the other commands, in server/cli.
+using cli::ConfigInputs;
+using cli::ProcessEnvironment;
+using cli::ReadTextFile;
+using cli::ResolveServeConfig;
+using cli::ServeCommandLine;
+using cli::ServeConfig;
+using cli::ServeUsage;
+using cli::SetUpDemo;
+
 namespace {
 
 // The demo's PETS video: the --demo-video path, or build/data/vtest.avi of the source tree this

@@ -119,6 +119,7 @@ gtest_discover_tests(api_tests DISCOVERY_TIMEOUT 60 NO_PRETTY_VALUES)
 add_executable(server_tests
   server/cli/config_test.cpp
   server/cli/demo_test.cpp
+  server/cli/flags_test.cpp
   server/cli/health_command_test.cpp
   server/http/mjpeg_test.cpp
   server/http/rate_limiter_test.cpp

@@ -10,8 +10,9 @@
 #include <thread>
 
 #include "server/cli/config.hpp"
+#include "server/cli/flags.hpp"
 
-namespace campos::server {
+namespace campos::server::cli {
 namespace {
 
 constexpr char kUsage[] =
@@ -58,30 +59,15 @@ int Fail(const std::string& message, const std::filesystem::path& partial) {
 }  // namespace
 
 int RunBackup(const std::vector<std::string>& args) {
-  std::string out;
+  std::vector<std::string> outs;
   std::string db_path;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "-h" || a == "--help") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    } else if (a == "--db") {
-      if (i + 1 >= args.size() || args[i + 1].empty()) {
-        std::fputs("campos backup: --db needs a path\n", stderr);
-        return 2;
-      }
-      db_path = args[++i];
-    } else if (!a.empty() && a[0] != '-' && out.empty()) {
-      out = a;
-    } else {
-      std::fprintf(stderr, "campos backup: unexpected argument '%s'\n\n%s", a.c_str(), kUsage);
-      return 2;
-    }
-  }
-  if (out.empty()) {
-    std::fprintf(stderr, "campos backup: where to? (OUT is required)\n\n%s", kUsage);
-    return 2;
-  }
+  Flags flags("backup", kUsage);
+  flags.Text("--db", "needs a path", &db_path, /*empty_ok=*/false);
+  flags.Positionals("OUT", &outs);
+  if (auto exit = flags.ParseOrExit(args)) return *exit;
+  if (outs.size() > 1) return flags.UsageError("unexpected argument '" + outs[1] + "'");
+  if (outs.empty()) return flags.UsageError("where to? (OUT is required)");
+  const std::string& out = outs.front();
   if (db_path.empty()) {
     auto config = ResolveServeConfig(ConfigInputs{{}, ProcessEnvironment(), ReadTextFile});
     if (!config.ok()) {
@@ -153,4 +139,4 @@ int RunBackup(const std::vector<std::string>& args) {
   return 0;
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

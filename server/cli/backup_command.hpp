@@ -5,9 +5,9 @@
 #include <string>
 #include <vector>
 
-namespace campos::server {
+namespace campos::server::cli {
 
 // 0: OUT written and checked; 1: it could not be (OUT is left as it was); 2: a usage error.
 int RunBackup(const std::vector<std::string>& args);
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

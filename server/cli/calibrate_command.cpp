@@ -1,7 +1,5 @@
 #include "server/cli/calibrate_command.hpp"
 
-#include <unistd.h>
-
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -21,9 +19,11 @@
 #include "engine/calib/import.hpp"
 #include "engine/calib/points_solver.hpp"
 #include "engine/calib/vanishing.hpp"
+#include "server/cli/calibration_files.hpp"
 #include "server/cli/config.hpp"  // ReadTextFile
+#include "server/cli/flags.hpp"
 
-namespace campos::server {
+namespace campos::server::cli {
 namespace {
 
 using engine::Result;
@@ -41,7 +41,6 @@ struct Args {
   std::map<std::string, std::string> values;
   std::set<std::string> flags;
   std::vector<std::string> positional;
-  bool help = false;
 
   bool Has(const std::string& key) const { return values.count(key) || flags.count(key); }
   std::string Get(const std::string& key) const {
@@ -50,180 +49,34 @@ struct Args {
   }
 };
 
-Result<Args> ParseArgs(const std::vector<std::string>& args, std::size_t from,
-                       const std::set<std::string>& with_value,
-                       const std::set<std::string>& switches, bool positional_allowed) {
-  Args out;
-  for (std::size_t i = from; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "-h" || a == "--help") {
-      out.help = true;
-    } else if (with_value.count(a)) {
-      if (i + 1 >= args.size()) return engine::InvalidArgument(a + " needs a value");
-      out.values[a] = args[++i];
-    } else if (switches.count(a)) {
-      out.flags.insert(a);
-    } else if (!a.empty() && a[0] == '-') {
-      return engine::InvalidArgument("unknown option '" + a + "'");
-    } else if (positional_allowed) {
-      out.positional.push_back(a);
-    } else {
-      return engine::InvalidArgument("unexpected argument '" + a + "'");
-    }
+// Parses argv from `from` on with the shared flags parser (flags.hpp); `command` as in Usage.
+// nullopt: *out is filled, run the command; else its exit code (the help printed, or the usage
+// error).
+std::optional<int> ParseArgs(const std::vector<std::string>& argv, std::size_t from,
+                             const std::string& command, const char* usage,
+                             const std::set<std::string>& with_value,
+                             const std::set<std::string>& switches, bool positional_allowed,
+                             Args* out) {
+  Flags flags(command.substr(std::string_view("campos ").size()), usage);
+  for (const std::string& key : with_value) {
+    flags.Value(key, "needs a value", [out, key](const std::string& v) {
+      out->values[key] = v;
+      return true;
+    });
   }
-  return out;
+  std::map<std::string, bool> given;
+  for (const std::string& key : switches) flags.Switch(key, &given[key]);
+  if (positional_allowed) flags.Positionals("IMAGE", &out->positional);
+  if (auto exit =
+          flags.ParseOrExit({argv.begin() + static_cast<std::ptrdiff_t>(from), argv.end()})) {
+    return exit;
+  }
+  for (const auto& [key, on] : given) {
+    if (on) out->flags.insert(key);
+  }
+  return std::nullopt;
 }
 
-Result<double> ParseNumber(const std::string& text, const std::string& what) {
-  double v = 0;
-  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(v)) {
-    return engine::InvalidArgument(what + " needs a number, not '" + text + "'");
-  }
-  return v;
-}
-
-Result<cv::Size> ParseSize(const std::string& text, const std::string& what) {
-  int w = 0;
-  int h = 0;
-  char x = 0;
-  char rest = 0;
-  if (std::sscanf(text.c_str(), "%d%c%d%c", &w, &x, &h, &rest) != 3 || x != 'x' || w < 1 || h < 1 ||
-      w > 100000 || h > 100000) {
-    return engine::InvalidArgument(what + " needs WIDTHxHEIGHT, such as 1280x720; not '" + text +
-                                   "'");
-  }
-  return cv::Size(w, h);
-}
-
-// --- files -------------------------------------------------------------------------------------
-
-// Writes the whole text or nothing: a temporary file beside the target, then a rename.
-Status WriteFileAtomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp." + std::to_string(::getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return engine::Unavailable("cannot write " + path + " (cannot create " + tmp + ")");
-    out << text;
-    out.flush();
-    if (!out) {
-      std::remove(tmp.c_str());
-      return engine::ResourceExhausted("cannot write " + path + " (disk full?)");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    return engine::Unavailable("cannot write " + path);
-  }
-  return Status::Ok();
-}
-
-Result<Calibration> ReadCalibration(const std::string& path) {
-  auto text = ReadTextFile(path);
-  if (!text.ok()) return text.status();
-  json j = json::parse(text.value(), nullptr, false);
-  if (j.is_discarded()) return engine::InvalidArgument(path + " is not valid JSON");
-  std::vector<api::FieldError> errors;
-  auto c = api::ParseCalibration(j, &errors);
-  if (!c) {
-    std::string what = path + " is not a campos calibration:";
-    for (const auto& e : errors)
-      what += " " + (e.field.empty() ? "" : e.field + ": ") + e.detail + ";";
-    return engine::InvalidArgument(what);
-  }
-  return *c;
-}
-
-// A CSV row: its fields (trimmed), its numbers (the first `numbers` fields), its line number.
-struct CsvRow {
-  std::vector<std::string> fields;
-  double numbers[5] = {0, 0, 0, 0, 0};
-  std::string where;  // "FILE line N", for messages
-  int line = 0;
-};
-
-// Reads rows of `min_fields` to `max_fields` comma-separated fields whose first `numbers` (<= 5)
-// are numbers. Blank lines, '#' comments and a first row whose first field is not a number (a
-// header) are skipped; any other malformed row fails, naming the line and what it expects.
-Result<std::vector<CsvRow>> ReadCsv(const std::string& path, std::size_t min_fields,
-                                    std::size_t max_fields, int numbers,
-                                    const std::string& expected) {
-  auto text = ReadTextFile(path);
-  if (!text.ok()) return text.status();
-  std::vector<CsvRow> rows;
-  std::istringstream in(text.value());
-  std::string line;
-  int number = 0;
-  while (std::getline(in, line)) {
-    ++number;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.find_first_not_of(" \t") == std::string::npos || line[0] == '#') continue;
-    CsvRow row;
-    row.line = number;
-    row.where = path + " line " + std::to_string(number);
-    std::stringstream fields(line);
-    std::string field;
-    while (std::getline(fields, field, ',')) {
-      field.erase(0, field.find_first_not_of(" \t"));
-      field.erase(field.find_last_not_of(" \t") + 1);
-      row.fields.push_back(field);
-    }
-    if (number == 1 && !row.fields.empty() && !ParseNumber(row.fields[0], "").ok()) continue;
-    if (row.fields.size() < min_fields || row.fields.size() > max_fields) {
-      return engine::InvalidArgument(row.where + ": expected " + expected);
-    }
-    for (int k = 0; k < numbers; ++k) {
-      auto n = ParseNumber(row.fields[static_cast<std::size_t>(k)], "");
-      if (!n.ok()) {
-        return engine::InvalidArgument(row.where + ": field " + std::to_string(k + 1) +
-                                       " is not a number");
-      }
-      row.numbers[k] = n.value();
-    }
-    rows.push_back(std::move(row));
-  }
-  return rows;
-}
-
-// Rows "u,v,x,y,z[,name]" (pixels, metres).
-Result<std::vector<Correspondence>> ReadCorrespondences(const std::string& path) {
-  auto rows = ReadCsv(path, 5, 6, 5, "u,v,x,y,z[,name] (pixels, metres)");
-  if (!rows.ok()) return rows.status();
-  std::vector<Correspondence> out;
-  for (const CsvRow& r : rows.value()) {
-    const double* v = r.numbers;
-    out.push_back({{v[0], v[1]},
-                   {v[2], v[3], v[4]},
-                   r.fields.size() == 6 ? r.fields[5] : "line " + std::to_string(r.line)});
-  }
-  return out;
-}
-
-// Rows "u1,v1,u2,v2,length_m[,ground|vertical[,name]]": known lengths for the quality report
-// (both ends on the ground, or a vertical one from its foot (u1, v1) up to (u2, v2)).
-Result<std::vector<engine::calib::KnownSegment>> ReadSegments(const std::string& path) {
-  auto rows = ReadCsv(path, 5, 7, 5, "u1,v1,u2,v2,length_m[,ground|vertical[,name]]");
-  if (!rows.ok()) return rows.status();
-  std::vector<engine::calib::KnownSegment> out;
-  for (const CsvRow& r : rows.value()) {
-    const double* v = r.numbers;
-    if (!(v[4] > 0)) return engine::InvalidArgument(r.where + ": the length must be positive");
-    const std::string kind = r.fields.size() >= 6 ? r.fields[5] : "ground";
-    if (kind != "ground" && kind != "vertical") {
-      return engine::InvalidArgument(r.where + ": the 6th field is 'ground' or 'vertical'");
-    }
-    engine::calib::KnownSegment s;
-    s.a_px = {v[0], v[1]};
-    s.b_px = {v[2], v[3]};
-    s.length_m = v[4];
-    s.vertical = kind == "vertical";
-    s.name = r.fields.size() == 7 ? r.fields[6] : "line " + std::to_string(r.line);
-    out.push_back(s);
-  }
-  return out;
-}
-
-// Known segments (--segments FILE), measured through the calibration and added to the report.
 Status AddSegments(const Args& args, const Calibration& calibration,
                    engine::calib::QualityReport* quality) {
   if (!args.Has("--segments")) return Status::Ok();
@@ -266,9 +119,9 @@ int Fail(const std::string& command, const std::string& message) {
   return 1;
 }
 
-int Usage(const std::string& command, const std::string& message, const char* usage) {
-  std::fprintf(stderr, "%s: %s\n\n%s", command.c_str(), message.c_str(), usage);
-  return 2;
+// A usage error of `command` ("campos calibrate points") in the shared form (flags.hpp).
+int Usage(const std::string& command, const std::string& message) {
+  return UsageError(command.substr(std::string_view("campos ").size()), message);
 }
 
 // --- campos calibrate points ---------------------------------------------------------------
@@ -299,48 +152,46 @@ constexpr const char* kPointsUsage =
 
 int CalibratePoints(const std::vector<std::string>& argv) {
   const std::string cmd = "campos calibrate points";
-  auto args = ParseArgs(
-      argv, 1,
-      {"--image-size", "--correspondences", "--intrinsics", "--threshold", "--ground-z", "--out"},
-      {"--ransac"}, false);
-  if (!args.ok()) return Usage(cmd, args.status().message(), kPointsUsage);
-  if (args->help) {
-    std::fputs(kPointsUsage, stdout);
-    return 0;
+  Args args;
+  if (auto exit = ParseArgs(argv, 1, cmd, kPointsUsage,
+                            {"--image-size", "--correspondences", "--intrinsics", "--threshold",
+                             "--ground-z", "--out"},
+                            {"--ransac"}, false, &args)) {
+    return *exit;
   }
-  if (!args->Has("--image-size")) return Usage(cmd, "--image-size is required", kPointsUsage);
-  if (!args->Has("--correspondences")) {
-    return Usage(cmd, "--correspondences is required", kPointsUsage);
+  if (!args.Has("--image-size")) return Usage(cmd, "--image-size is required");
+  if (!args.Has("--correspondences")) {
+    return Usage(cmd, "--correspondences is required");
   }
-  auto size = ParseSize(args->Get("--image-size"), "--image-size");
-  if (!size.ok()) return Usage(cmd, size.status().message(), kPointsUsage);
+  auto size = ParseSize(args.Get("--image-size"), "--image-size");
+  if (!size.ok()) return Usage(cmd, size.status().message());
   engine::calib::PointsOptions options;
-  options.ransac = args->Has("--ransac");
-  if (args->Has("--threshold")) {
-    auto t = ParseNumber(args->Get("--threshold"), "--threshold");
-    if (!t.ok()) return Usage(cmd, t.status().message(), kPointsUsage);
+  options.ransac = args.Has("--ransac");
+  if (args.Has("--threshold")) {
+    auto t = ParseNumber(args.Get("--threshold"), "--threshold");
+    if (!t.ok()) return Usage(cmd, t.status().message());
     options.ransac_threshold_px = t.value();
   }
-  if (args->Has("--ground-z")) {
-    auto z = ParseNumber(args->Get("--ground-z"), "--ground-z");
-    if (!z.ok()) return Usage(cmd, z.status().message(), kPointsUsage);
+  if (args.Has("--ground-z")) {
+    auto z = ParseNumber(args.Get("--ground-z"), "--ground-z");
+    if (!z.ok()) return Usage(cmd, z.status().message());
     options.ground_z_m = z.value();
   }
-  auto points = ReadCorrespondences(args->Get("--correspondences"));
+  auto points = ReadCorrespondences(args.Get("--correspondences"));
   if (!points.ok()) return Fail(cmd, points.status().message());
   std::optional<Calibration> intrinsics;
-  if (args->Has("--intrinsics")) {
-    auto c = ReadCalibration(args->Get("--intrinsics"));
+  if (args.Has("--intrinsics")) {
+    auto c = ReadCalibration(args.Get("--intrinsics"));
     if (!c.ok()) return Fail(cmd, c.status().message());
     intrinsics = c.value();
   }
   auto solved = engine::calib::SolvePoints(size.value(), points.value(),
                                            intrinsics ? &intrinsics->camera : nullptr, options);
   if (!solved.ok()) return Fail(cmd, solved.status().message());
-  if (Status st = AddSegments(args.value(), solved->calibration, &solved->quality); !st.ok()) {
+  if (Status st = AddSegments(args, solved->calibration, &solved->quality); !st.ok()) {
     return Fail(cmd, st.message());
   }
-  return Emit(cmd, solved->calibration, &solved->summary, solved->quality, args->Get("--out"));
+  return Emit(cmd, solved->calibration, &solved->summary, solved->quality, args.Get("--out"));
 }
 
 // --- campos calibration import -------------------------------------------------------------
@@ -368,91 +219,60 @@ constexpr const char* kImportUsage =
     "  --segments FILE      known lengths to check (u1,v1,u2,v2,length_m[,ground|vertical])\n"
     "  --out CAL.json       write the calibration (else it is printed with the report)\n";
 
-Result<Eigen::Matrix3d> ReadHomography(const std::string& path) {
-  auto text = ReadTextFile(path);
-  if (!text.ok()) return text.status();
-  std::string t = text.value();
-  for (char& c : t) {
-    if (c == ',' || c == ';' || c == '[' || c == ']') c = ' ';
-  }
-  std::istringstream in(t);
-  std::vector<double> v;
-  std::string token;
-  while (in >> token) {
-    if (token[0] == '#') {
-      std::getline(in, token);
-      continue;
-    }
-    auto n = ParseNumber(token, path);
-    if (!n.ok()) return engine::InvalidArgument(path + ": '" + token + "' is not a number");
-    v.push_back(n.value());
-  }
-  if (v.size() != 9) {
-    return engine::InvalidArgument(path + ": a homography is 9 numbers (3 rows of 3); found " +
-                                   std::to_string(v.size()));
-  }
-  Eigen::Matrix3d h;
-  h << v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8];
-  return h;
-}
-
 int CalibrationImport(const std::vector<std::string>& argv) {
   const std::string cmd = "campos calibration import";
-  auto args =
-      ParseArgs(argv, 1,
-                {"--tsai", "--opencv-intrinsics", "--opencv-extrinsics", "--extrinsics-unit",
-                 "--homography", "--image-size", "--ground-z", "--check", "--segments", "--out"},
-                {}, false);
-  if (!args.ok()) return Usage(cmd, args.status().message(), kImportUsage);
-  if (args->help) {
-    std::fputs(kImportUsage, stdout);
-    return 0;
+  Args args;
+  if (auto exit = ParseArgs(
+          argv, 1, cmd, kImportUsage,
+          {"--tsai", "--opencv-intrinsics", "--opencv-extrinsics", "--extrinsics-unit",
+           "--homography", "--image-size", "--ground-z", "--check", "--segments", "--out"},
+          {}, false, &args)) {
+    return *exit;
   }
   std::vector<Correspondence> check;
-  if (args->Has("--check")) {
-    auto c = ReadCorrespondences(args->Get("--check"));
+  if (args.Has("--check")) {
+    auto c = ReadCorrespondences(args.Get("--check"));
     if (!c.ok()) return Fail(cmd, c.status().message());
     check = c.value();
   }
   engine::calib::PointsOptions options;
-  if (args->Has("--ground-z")) {
-    auto z = ParseNumber(args->Get("--ground-z"), "--ground-z");
-    if (!z.ok()) return Usage(cmd, z.status().message(), kImportUsage);
+  if (args.Has("--ground-z")) {
+    auto z = ParseNumber(args.Get("--ground-z"), "--ground-z");
+    if (!z.ok()) return Usage(cmd, z.status().message());
     options.ground_z_m = z.value();
   }
-  const int sources = static_cast<int>(args->Has("--tsai")) +
-                      static_cast<int>(args->Has("--opencv-intrinsics")) +
-                      static_cast<int>(args->Has("--homography"));
+  const int sources = static_cast<int>(args.Has("--tsai")) +
+                      static_cast<int>(args.Has("--opencv-intrinsics")) +
+                      static_cast<int>(args.Has("--homography"));
   if (sources != 1) {
-    return Usage(cmd, "say what to import: one of --tsai, --opencv-intrinsics, --homography",
-                 kImportUsage);
+    return Usage(cmd, "say what to import: one of --tsai, --opencv-intrinsics, --homography");
   }
-  if (args->Has("--homography")) {
-    if (!args->Has("--image-size")) {
-      return Usage(cmd, "--homography needs --image-size", kImportUsage);
+  if (args.Has("--homography")) {
+    if (!args.Has("--image-size")) {
+      return Usage(cmd, "--homography needs --image-size");
     }
-    auto size = ParseSize(args->Get("--image-size"), "--image-size");
-    if (!size.ok()) return Usage(cmd, size.status().message(), kImportUsage);
-    auto h = ReadHomography(args->Get("--homography"));
+    auto size = ParseSize(args.Get("--image-size"), "--image-size");
+    if (!size.ok()) return Usage(cmd, size.status().message());
+    auto h = ReadHomography(args.Get("--homography"));
     if (!h.ok()) return Fail(cmd, h.status().message());
     auto solved = engine::calib::FromHomography(size.value(), h.value(), options);
     if (!solved.ok()) return Fail(cmd, solved.status().message());
     auto quality =
         check.empty() ? solved->quality : engine::calib::Assess(solved->calibration, check, {});
-    if (Status st = AddSegments(args.value(), solved->calibration, &quality); !st.ok()) {
+    if (Status st = AddSegments(args, solved->calibration, &quality); !st.ok()) {
       return Fail(cmd, st.message());
     }
-    return Emit(cmd, solved->calibration, &solved->summary, quality, args->Get("--out"));
+    return Emit(cmd, solved->calibration, &solved->summary, quality, args.Get("--out"));
   }
   Result<Calibration> imported = engine::InvalidArgument("nothing imported");
-  if (args->Has("--tsai")) {
-    const std::string path = args->Get("--tsai");
+  if (args.Has("--tsai")) {
+    const std::string path = args.Get("--tsai");
     auto text = ReadTextFile(path);
     if (!text.ok()) return Fail(cmd, text.status().message());
     imported = engine::calib::ImportTsaiXml(text.value(), path);
   } else {
     engine::calib::OpenCvImportOptions o;
-    const std::string unit = args->Has("--extrinsics-unit") ? args->Get("--extrinsics-unit") : "m";
+    const std::string unit = args.Has("--extrinsics-unit") ? args.Get("--extrinsics-unit") : "m";
     if (unit == "m") {
       o.translation_unit_m = 1;
     } else if (unit == "cm") {
@@ -460,19 +280,19 @@ int CalibrationImport(const std::vector<std::string>& argv) {
     } else if (unit == "mm") {
       o.translation_unit_m = 0.001;
     } else {
-      return Usage(cmd, "--extrinsics-unit is m, cm or mm", kImportUsage);
+      return Usage(cmd, "--extrinsics-unit is m, cm or mm");
     }
-    if (args->Has("--image-size")) {
-      auto size = ParseSize(args->Get("--image-size"), "--image-size");
-      if (!size.ok()) return Usage(cmd, size.status().message(), kImportUsage);
+    if (args.Has("--image-size")) {
+      auto size = ParseSize(args.Get("--image-size"), "--image-size");
+      if (!size.ok()) return Usage(cmd, size.status().message());
       o.image_size = size.value();
     }
-    o.intrinsics_name = args->Get("--opencv-intrinsics");
+    o.intrinsics_name = args.Get("--opencv-intrinsics");
     auto intrinsics = ReadTextFile(o.intrinsics_name);
     if (!intrinsics.ok()) return Fail(cmd, intrinsics.status().message());
     std::string extrinsics;
-    if (args->Has("--opencv-extrinsics")) {
-      o.extrinsics_name = args->Get("--opencv-extrinsics");
+    if (args.Has("--opencv-extrinsics")) {
+      o.extrinsics_name = args.Get("--opencv-extrinsics");
       auto e = ReadTextFile(o.extrinsics_name);
       if (!e.ok()) return Fail(cmd, e.status().message());
       extrinsics = e.value();
@@ -482,10 +302,10 @@ int CalibrationImport(const std::vector<std::string>& argv) {
   if (!imported.ok()) return Fail(cmd, imported.status().message());
   imported->ground_z_m = options.ground_z_m;
   auto quality = engine::calib::Assess(imported.value(), check, {});
-  if (Status st = AddSegments(args.value(), imported.value(), &quality); !st.ok()) {
+  if (Status st = AddSegments(args, imported.value(), &quality); !st.ok()) {
     return Fail(cmd, st.message());
   }
-  return Emit(cmd, imported.value(), nullptr, quality, args->Get("--out"));
+  return Emit(cmd, imported.value(), nullptr, quality, args.Get("--out"));
 }
 
 // --- campos project ------------------------------------------------------------------------
@@ -500,22 +320,21 @@ constexpr const char* kProjectUsage =
 
 int Project(const std::vector<std::string>& argv) {
   const std::string cmd = "campos project";
-  auto args = ParseArgs(argv, 0, {"--calibration", "--in"}, {"--inverse"}, false);
-  if (!args.ok()) return Usage(cmd, args.status().message(), kProjectUsage);
-  if (args->help) {
-    std::fputs(kProjectUsage, stdout);
-    return 0;
+  Args args;
+  if (auto exit = ParseArgs(argv, 0, cmd, kProjectUsage, {"--calibration", "--in"}, {"--inverse"},
+                            false, &args)) {
+    return *exit;
   }
-  if (!args->Has("--calibration")) return Usage(cmd, "--calibration is required", kProjectUsage);
-  auto cal = ReadCalibration(args->Get("--calibration"));
+  if (!args.Has("--calibration")) return Usage(cmd, "--calibration is required");
+  auto cal = ReadCalibration(args.Get("--calibration"));
   if (!cal.ok()) return Fail(cmd, cal.status().message());
-  const bool inverse = args->Has("--inverse");
+  const bool inverse = args.Has("--inverse");
   std::ifstream file;
-  if (args->Has("--in")) {
-    file.open(args->Get("--in"));
-    if (!file) return Fail(cmd, "cannot read " + args->Get("--in"));
+  if (args.Has("--in")) {
+    file.open(args.Get("--in"));
+    if (!file) return Fail(cmd, "cannot read " + args.Get("--in"));
   }
-  std::istream& input = args->Has("--in") ? static_cast<std::istream&>(file) : std::cin;
+  std::istream& input = args.Has("--in") ? static_cast<std::istream&>(file) : std::cin;
   std::string line;
   int number = 0;
   int failed = 0;
@@ -573,36 +392,35 @@ constexpr const char* kVanishingUsage =
 
 int CalibrateVanishing(const std::vector<std::string>& argv) {
   const std::string cmd = "campos calibrate vanishing";
-  auto args = ParseArgs(argv, 1, {"--image-size", "--lines", "--segments", "--out"}, {}, false);
-  if (!args.ok()) return Usage(cmd, args.status().message(), kVanishingUsage);
-  if (args->help) {
-    std::fputs(kVanishingUsage, stdout);
-    return 0;
+  Args args;
+  if (auto exit = ParseArgs(argv, 1, cmd, kVanishingUsage,
+                            {"--image-size", "--lines", "--segments", "--out"}, {}, false, &args)) {
+    return *exit;
   }
-  if (!args->Has("--image-size") || !args->Has("--lines")) {
-    return Usage(cmd, "--image-size and --lines are required", kVanishingUsage);
+  if (!args.Has("--image-size") || !args.Has("--lines")) {
+    return Usage(cmd, "--image-size and --lines are required");
   }
-  auto size = ParseSize(args->Get("--image-size"), "--image-size");
-  if (!size.ok()) return Usage(cmd, size.status().message(), kVanishingUsage);
-  auto text = ReadTextFile(args->Get("--lines"));
+  auto size = ParseSize(args.Get("--image-size"), "--image-size");
+  if (!size.ok()) return Usage(cmd, size.status().message());
+  auto text = ReadTextFile(args.Get("--lines"));
   if (!text.ok()) return Fail(cmd, text.status().message());
   json body = json::parse(text.value(), nullptr, false);
-  if (body.is_discarded()) return Fail(cmd, args->Get("--lines") + " is not valid JSON");
+  if (body.is_discarded()) return Fail(cmd, args.Get("--lines") + " is not valid JSON");
   std::vector<api::FieldError> errors;
   auto input = api::ParseVanishingLines(body, size.value(), &errors);
   if (!input) {
-    std::string what = args->Get("--lines") + ":";
+    std::string what = args.Get("--lines") + ":";
     for (const auto& e : errors) what += " " + e.field + ": " + e.detail + ";";
     return Fail(cmd, what);
   }
   auto solved = engine::calib::SolveFromVanishingPoints(*input);
   if (!solved.ok()) return Fail(cmd, solved.status().message());
-  if (Status st = AddSegments(args.value(), solved->calibration, &solved->quality); !st.ok()) {
+  if (Status st = AddSegments(args, solved->calibration, &solved->quality); !st.ok()) {
     return Fail(cmd, st.message());
   }
   ordered_json extra;
   extra["vanishing"] = api::VanishingReportToJson(solved.value());
-  return Emit(cmd, solved->calibration, &solved->summary, solved->quality, args->Get("--out"),
+  return Emit(cmd, solved->calibration, &solved->summary, solved->quality, args.Get("--out"),
               extra);
 }
 
@@ -616,26 +434,25 @@ constexpr const char* kChessboardUsage =
 
 int CalibrateChessboard(const std::vector<std::string>& argv) {
   const std::string cmd = "campos calibrate chessboard";
-  auto args = ParseArgs(argv, 1, {"--board", "--square", "--out"}, {}, true);
-  if (!args.ok()) return Usage(cmd, args.status().message(), kChessboardUsage);
-  if (args->help) {
-    std::fputs(kChessboardUsage, stdout);
-    return 0;
+  Args args;
+  if (auto exit = ParseArgs(argv, 1, cmd, kChessboardUsage, {"--board", "--square", "--out"}, {},
+                            true, &args)) {
+    return *exit;
   }
   engine::calib::ChessboardOptions options;
-  if (args->Has("--board")) {
-    auto board = ParseSize(args->Get("--board"), "--board");
-    if (!board.ok()) return Usage(cmd, board.status().message(), kChessboardUsage);
+  if (args.Has("--board")) {
+    auto board = ParseSize(args.Get("--board"), "--board");
+    if (!board.ok()) return Usage(cmd, board.status().message());
     options.inner_corners = board.value();
   }
-  if (args->Has("--square")) {
-    auto sq = ParseNumber(args->Get("--square"), "--square");
-    if (!sq.ok()) return Usage(cmd, sq.status().message(), kChessboardUsage);
+  if (args.Has("--square")) {
+    auto sq = ParseNumber(args.Get("--square"), "--square");
+    if (!sq.ok()) return Usage(cmd, sq.status().message());
     options.square_size_m = sq.value();
   }
-  if (args->positional.empty()) return Usage(cmd, "no images given", kChessboardUsage);
+  if (args.positional.empty()) return Usage(cmd, "no images given");
   std::vector<cv::Mat> images;
-  for (const std::string& path : args->positional) {
+  for (const std::string& path : args.positional) {
     cv::Mat image = cv::imread(path, cv::IMREAD_GRAYSCALE);
     if (image.empty()) return Fail(cmd, "cannot read the image " + path);
     images.push_back(image);
@@ -644,19 +461,19 @@ int CalibrateChessboard(const std::vector<std::string>& argv) {
   if (!solved.ok()) return Fail(cmd, solved.status().message());
   ordered_json views = ordered_json::array();
   for (const auto& v : solved->views) {
-    views.push_back({{"image", args->positional[static_cast<std::size_t>(v.image_index)]},
+    views.push_back({{"image", args.positional[static_cast<std::size_t>(v.image_index)]},
                      {"rms_px", v.rms_px}});
   }
   ordered_json skipped = ordered_json::array();
   for (int i : solved->images_without_board) {
-    skipped.push_back(args->positional[static_cast<std::size_t>(i)]);
+    skipped.push_back(args.positional[static_cast<std::size_t>(i)]);
   }
   ordered_json extra;
   extra["views"] = views;
   extra["images_without_board"] = skipped;
   engine::calib::QualityReport quality;
   quality.rms_px = solved->summary.final_rms_px;
-  return Emit(cmd, solved->calibration, &solved->summary, quality, args->Get("--out"), extra);
+  return Emit(cmd, solved->calibration, &solved->summary, quality, args.Get("--out"), extra);
 }
 
 constexpr const char* kCalibrateUsage =
@@ -674,13 +491,13 @@ int RunCalibrationImport(const std::vector<std::string>& args) {
       std::fputs(kImportUsage, stdout);
       return 0;
     }
-    return Usage("campos calibration", "the only subcommand is 'import'", kImportUsage);
+    return Usage("campos calibration", "the only subcommand is 'import'");
   }
   return CalibrationImport(args);
 }
 
 int RunCalibrate(const std::vector<std::string>& args) {
-  if (args.empty()) return Usage("campos calibrate", "say which method", kCalibrateUsage);
+  if (args.empty()) return Usage("campos calibrate", "say which method");
   if (args[0] == "-h" || args[0] == "--help") {
     std::fputs(kCalibrateUsage, stdout);
     return 0;
@@ -688,9 +505,9 @@ int RunCalibrate(const std::vector<std::string>& args) {
   if (args[0] == "points") return CalibratePoints(args);
   if (args[0] == "vanishing") return CalibrateVanishing(args);
   if (args[0] == "chessboard") return CalibrateChessboard(args);
-  return Usage("campos calibrate", "unknown method '" + args[0] + "'", kCalibrateUsage);
+  return Usage("campos calibrate", "unknown method '" + args[0] + "'");
 }
 
 int RunProject(const std::vector<std::string>& args) { return Project(args); }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

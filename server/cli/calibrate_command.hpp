@@ -11,10 +11,10 @@
 #include <string>
 #include <vector>
 
-namespace campos::server {
+namespace campos::server::cli {
 
 int RunCalibrationImport(const std::vector<std::string>& args);  // after "calibration"
 int RunCalibrate(const std::vector<std::string>& args);
 int RunProject(const std::vector<std::string>& args);
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

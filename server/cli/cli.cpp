@@ -14,7 +14,7 @@
 #include "server/cli/track_command.hpp"
 #include "server/serve.hpp"
 
-namespace campos::server {
+namespace campos::server::cli {
 namespace {
 
 struct Command {
@@ -81,4 +81,4 @@ int RunCli(const std::vector<std::string>& args) {
   return 2;
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -4,9 +4,9 @@
 #include <string>
 #include <vector>
 
-namespace campos::server {
+namespace campos::server::cli {
 
 // argv without the program name. Returns the exit code.
 int RunCli(const std::vector<std::string>& args);
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

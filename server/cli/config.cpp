@@ -6,9 +6,11 @@
 #include <sstream>
 #include <thread>
 
+#include "server/cli/flags.hpp"
+
 extern char** environ;
 
-namespace campos::server {
+namespace campos::server::cli {
 
 using engine::InvalidArgument;
 using engine::Result;
@@ -172,34 +174,24 @@ Result<ServeCommandLine> ResolveServeConfig(const ConfigInputs& inputs) {
   ServeCommandLine result;
   // Flags first, into a map, so that precedence is applied in one place below.
   std::map<std::string, std::string> flags;
-  for (std::size_t i = 0; i < inputs.args.size(); ++i) {
-    const std::string& arg = inputs.args[i];
-    if (arg == "-h" || arg == "--help") {
-      result.help = true;
-      return result;
+  Flags parser("serve", ServeUsage());
+  for (const OptionSpec& o : kServeOptions) {
+    auto keep = [&flags, name = std::string(o.flag)](const std::string& value) {
+      flags[name] = value;
+      return true;
+    };
+    const std::string names = std::string("--") + o.flag;
+    if (std::string_view(o.flag) == "demo") {
+      parser.OptionalValue(names, "needs a value", "true", keep);  // --demo alone: --demo=true
+    } else {
+      parser.Value(names, "needs a value", keep);
     }
-    if (arg.rfind("--", 0) != 0) return InvalidArgument("unexpected argument '" + arg + "'");
-    std::string name = arg.substr(2);
-    std::string value;
-    bool has_value = false;
-    if (std::size_t eq = name.find('='); eq != std::string::npos) {
-      value = name.substr(eq + 1);
-      name = name.substr(0, eq);
-      has_value = true;
-    }
-    if (FindOption(name) == nullptr) return InvalidArgument("unknown option '--" + name + "'");
-    // --demo alone means --demo=true.
-    if (!has_value && name == "demo" &&
-        (i + 1 >= inputs.args.size() || inputs.args[i + 1].rfind("--", 0) == 0)) {
-      value = "true";
-      has_value = true;
-    }
-    if (!has_value) {
-      if (i + 1 >= inputs.args.size())
-        return InvalidArgument("option '--" + name + "' needs a value");
-      value = inputs.args[++i];
-    }
-    flags[name] = value;
+  }
+  engine::Result<bool> help = parser.Parse(inputs.args);
+  if (!help.ok()) return help.status();
+  if (*help) {
+    result.help = true;
+    return result;
   }
 
   // The config file, named by flag or environment.
@@ -289,4 +281,4 @@ Result<std::string> ReadTextFile(const std::string& path) {
   return content.str();
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

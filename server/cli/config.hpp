@@ -12,7 +12,7 @@
 #include "engine/status.hpp"
 #include "server/log.hpp"
 
-namespace campos::server {
+namespace campos::server::cli {
 
 struct ServeConfig {
   std::string listen_host = "0.0.0.0";
@@ -69,4 +69,4 @@ std::string ServeUsage();
 std::map<std::string, std::string> ProcessEnvironment();
 engine::Result<std::string> ReadTextFile(const std::string& path);
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -4,21 +4,75 @@
 #include <optional>
 #include <string_view>
 
+#include <nlohmann/json.hpp>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "engine/calib/import.hpp"
+#include "api/calibration_json.hpp"
 #include "engine/fuse/coverage.hpp"
 #include "engine/sim/plan.hpp"
 #include "server/live/ingest/frame_source.hpp"
 #include "server/live/ingest/source_url.hpp"
 
-namespace campos::server {
-
-// Generated from tests/data/calib/pets2009 (server/CMakeLists.txt).
-std::optional<std::string_view> DemoFile(std::string_view path);
+namespace campos::server::cli {
 
 namespace {
+
+// PETS 2009 S2L1 View_001's published Tsai calibration (View_001.xml of the PETS 2009 benchmark
+// data, University of Reading; free for research with acknowledgement of PETS 2009), as
+// `campos calibration import --tsai View_001.xml` writes it in our calibration JSON
+// (api/calibration_json.hpp): the binary carries these numbers, not the test fixture. The test
+// DemoSite.PetsCalibrationIsTheImportedFixture checks that they are what importing
+// tests/data/calib/pets2009/View_001.xml gives.
+constexpr std::string_view kPetsView001Calibration = R"json({
+  "version": 1,
+  "source": "tsai View_001.xml",
+  "image_size": {
+    "width": 768,
+    "height": 576
+  },
+  "intrinsics": {
+    "fx": 1185.0013005117698,
+    "fy": 1194.6060867526883,
+    "cx": 324.22149053,
+    "cy": 282.56650051,
+    "skew": 0.0
+  },
+  "distortion": {
+    "model": "tsai",
+    "k1": 0.1577201186065001,
+    "k2": 0.0,
+    "p1": 0.0,
+    "p2": 0.0,
+    "k3": 0.0
+  },
+  "camera_from_world": {
+    "rotation": [
+      [
+        0.5695786714284309,
+        -0.8203123526929572,
+        -0.05165056701691645
+      ],
+      [
+        -0.2616077659883548,
+        -0.12135625670168282,
+        -0.9575145094117046
+      ],
+      [
+        0.7791928604834657,
+        0.5588920315934919,
+        -0.283722017462328
+      ]
+    ],
+    "translation_m": [
+      0.82873214225,
+      -3.1754796051,
+      35.469298547
+    ]
+  },
+  "ground_z_m": 0.0
+})json";
 
 constexpr double kDemoSimulatedRangeM = 25;
 
@@ -82,6 +136,14 @@ engine::Status SetUpDemoSite(api::SiteRepository* site, const engine::sim::Scene
 
 }  // namespace
 
+engine::Result<engine::calib::Calibration> PetsView001Calibration() {
+  const nlohmann::json body = nlohmann::json::parse(kPetsView001Calibration, nullptr, false);
+  std::vector<api::FieldError> errors;
+  auto parsed = api::ParseCalibration(body, &errors);
+  if (!parsed) return engine::Internal("the demo's View_001 calibration does not parse");
+  return *parsed;
+}
+
 engine::Result<DemoSummary> SetUpDemo(api::CameraRepository* cameras,
                                       api::CalibrationRepository* calibrations,
                                       api::SiteRepository* site, const std::string& pets_video) {
@@ -118,9 +180,7 @@ engine::Result<DemoSummary> SetUpDemo(api::CameraRepository* cameras,
                         "' (scripts/fetch-vtest fetches it): the demo has simulated cameras only";
     return summary;
   }
-  auto xml = DemoFile("View_001.xml");
-  if (!xml) return engine::Internal("the embedded View_001.xml is missing");
-  auto imported = engine::calib::ImportTsaiXml(std::string(*xml), "View_001.xml");
+  auto imported = PetsView001Calibration();
   if (!imported.ok()) return imported.status();
   api::CameraCreate create;
   create.name = "pets-view001";
@@ -139,4 +199,4 @@ engine::Result<DemoSummary> SetUpDemo(api::CameraRepository* cameras,
   return summary;
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

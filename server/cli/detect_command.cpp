@@ -1,7 +1,6 @@
 #include "server/cli/detect_command.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -9,10 +8,11 @@
 #include <opencv2/videoio.hpp>
 
 #include "engine/detect/detector.hpp"
+#include "server/cli/flags.hpp"
 #include "server/cli/offline_io.hpp"
 #include "server/cli/progress.hpp"
 
-namespace campos::server {
+namespace campos::server::cli {
 namespace {
 
 constexpr const char* kUsage =
@@ -34,71 +34,39 @@ constexpr const char* kUsage =
     "  --out FILE               write the rows to FILE (default: standard output)\n"
     "  -h, --help               show this help\n";
 
-bool ParseInt(const std::string& text, long lo, long hi, long* out) {
-  long v = 0;
-  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || end != text.data() + text.size() || v < lo || v > hi) return false;
-  *out = v;
-  return true;
-}
-
-int UsageError(const std::string& message) {
-  return CommandUsageError("detect", "detect", message);
-}
-
 }  // namespace
 
 int RunDetect(const std::vector<std::string>& args) {
-  std::string video;
+  std::vector<std::string> videos;
   std::string model_name = "ours";
   std::string shadow_name = "both";
   std::string out_path;
   engine::detect::VibeOptions vibe;
   engine::detect::Mog2Options mog2;
   long max_frames = -1;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&](std::string* into) {
-      if (i + 1 >= args.size()) return false;
-      *into = args[++i];
-      return true;
-    };
-    std::string v;
-    long n = 0;
-    if (a == "-h" || a == "--help") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    } else if (a == "--model") {
-      if (!value(&model_name)) return UsageError("--model needs a value");
-    } else if (a == "--shadow") {
-      if (!value(&shadow_name)) return UsageError("--shadow needs a value");
-    } else if (a == "--out") {
-      if (!value(&out_path)) return UsageError("--out needs a value");
-    } else if (a == "--grey" || a == "--gray") {
-      vibe.colour = false;
-    } else if (a == "--threads") {
-      if (!value(&v) || !ParseInt(v, 1, 64, &n)) return UsageError("--threads needs 1 to 64");
-      vibe.threads = static_cast<int>(n);
-    } else if (a == "--seed") {
-      if (!value(&v) || !ParseInt(v, 0, 4294967295L, &n))
-        return UsageError("--seed needs a number");
-      vibe.seed = static_cast<std::uint32_t>(n);
-    } else if (a == "--max-frames") {
-      if (!value(&v) || !ParseInt(v, 1, 1L << 40, &n))
-        return UsageError("--max-frames needs a number");
-      max_frames = n;
-    } else if (!a.empty() && a[0] == '-') {
-      return UsageError("unknown option '" + a + "'");
-    } else if (video.empty()) {
-      video = a;
-    } else {
-      return UsageError("one video at a time");
-    }
-  }
-  if (video.empty()) return UsageError("no video given");
+  long seed = vibe.seed;
+  bool grey = false;
+  Flags flags("detect", kUsage);
+  flags.Text("--model", "needs a value", &model_name);
+  flags.Text("--shadow", "needs a value", &shadow_name);
+  flags.Text("--out", "needs a value", &out_path);
+  flags.Switch("--grey,--gray", &grey);
+  flags.Number("--threads", "needs 1 to 64", &vibe.threads,
+               [](int n) { return n >= 1 && n <= 64; });
+  flags.Number("--seed", "needs a number", &seed,
+               [](long n) { return n >= 0 && n <= 4294967295L; });
+  flags.Number("--max-frames", "needs a number", &max_frames,
+               [](long n) { return n >= 1 && n <= (1L << 40); });
+  flags.Positionals("VIDEO", &videos);
+  if (auto exit = flags.ParseOrExit(args)) return *exit;
+  if (videos.size() > 1) return flags.UsageError("one video at a time");
+  if (videos.empty()) return flags.UsageError("no video given");
+  const std::string& video = videos.front();
+  vibe.colour = !grey;
+  vibe.seed = static_cast<std::uint32_t>(seed);
 
   auto detector = engine::detect::CreateDetector(model_name, shadow_name, vibe, mog2);
-  if (!detector.ok()) return UsageError(detector.status().message());
+  if (!detector.ok()) return flags.UsageError(detector.status().message());
 
   OfflineRun io;
   if (engine::Status s = OpenOfflineRun(video, out_path, max_frames, &io); !s.ok()) {
@@ -157,4 +125,4 @@ int RunDetect(const std::vector<std::string>& args) {
   return 0;
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-namespace campos::server {
+namespace campos::server::cli {
 
 int RunDetect(const std::vector<std::string>& args);
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -2,15 +2,17 @@
 
 #include <charconv>
 #include <cstdio>
+#include <optional>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
 #include "engine/eval/ground_metrics.hpp"
 #include "engine/eval/mot_metrics.hpp"
 #include "server/cli/config.hpp"  // ReadTextFile
-#include "server/cli/offline_io.hpp"
+#include "server/cli/flags.hpp"
 
-namespace campos::server {
+namespace campos::server::cli {
 namespace {
 
 constexpr const char* kUsage =
@@ -36,10 +38,6 @@ constexpr const char* kGroundUsage =
     "median_error_m p90_error_m rmse_m idf1 num_switches (and the counts). MODP is the mean of\n"
     "1 - d / R over the matches. --frames A-B scores frames A to B only (both included).\n";
 
-int UsageError(const std::string& message) {
-  return CommandUsageError("eval", "eval mot", message);
-}
-
 // "A-B" with A <= B into *first and *last.
 bool ParseFrameRange(const std::string& v, long* first, long* last) {
   const std::size_t dash = v.find('-');
@@ -51,60 +49,70 @@ bool ParseFrameRange(const std::string& v, long* first, long* last) {
          parse(std::string_view(v).substr(dash + 1), last) && *first <= *last;
 }
 
-int RunEvalGround(const std::vector<std::string>& args) {
+// The flags both evaluations take: --gt, --pred and --frames A-B (both included).
+struct EvalInputs {
   std::string gt_path;
   std::string pred_path;
-  double radius = 0.5;
   long first = 0;
-  long last = -1;  // all frames
-  for (std::size_t i = 1; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "-h" || a == "--help") {
-      std::fputs(kGroundUsage, stdout);
-      return 0;
-    }
-    if (i + 1 >= args.size()) return UsageError("option '" + a + "' needs a value");
-    const std::string& v = args[++i];
-    if (a == "--gt") {
-      gt_path = v;
-    } else if (a == "--pred") {
-      pred_path = v;
-    } else if (a == "--frames") {
-      if (!ParseFrameRange(v, &first, &last)) {
-        return UsageError("--frames must be A-B with A <= B, not '" + v + "'");
-      }
-    } else if (a == "--radius") {
-      char* end = nullptr;
-      radius = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(radius > 0 && radius < 1000)) {
-        return UsageError("--radius must be a positive number of metres");
-      }
-    } else {
-      return UsageError("unknown option '" + a + "'");
-    }
+  long last = -1;  // last < first: all frames
+
+  void Declare(Flags* flags) {
+    flags->Text("--gt", "needs a value", &gt_path);
+    flags->Text("--pred", "needs a value", &pred_path);
+    flags->Value("--frames", "must be A-B with A <= B",
+                 [this](const std::string& v) { return ParseFrameRange(v, &first, &last); });
   }
-  if (gt_path.empty() || pred_path.empty()) return UsageError("both --gt and --pred are needed");
-  auto load =
-      [&](const std::string& path) -> engine::Result<std::vector<engine::eval::GroundPoint>> {
+
+  // Parses the command line (after the flags of the evaluation's own); nullopt: run.
+  std::optional<int> Parse(Flags* flags, const std::vector<std::string>& args) {
+    if (auto exit = flags->ParseOrExit(args)) return exit;
+    if (gt_path.empty() || pred_path.empty()) {
+      return flags->UsageError("both --gt and --pred are needed");
+    }
+    return std::nullopt;
+  }
+
+  // Parses a file's rows with `parse`, keeping the frames asked for.
+  template <typename Row, typename Parse>
+  engine::Result<std::vector<Row>> Load(const std::string& path, Parse parse) const {
     auto text = ReadTextFile(path);
     if (!text.ok()) return text.status();
-    auto points = engine::eval::ParseGroundCsv(*text);
-    if (!points.ok()) return engine::InvalidArgument(path + ": " + points.status().message());
-    if (last < first) return points;
-    std::vector<engine::eval::GroundPoint> kept;
-    for (const auto& p : *points) {
-      if (p.frame >= first && p.frame <= last) kept.push_back(p);
+    engine::Result<std::vector<Row>> rows = parse(*text);
+    if (!rows.ok()) return engine::InvalidArgument(path + ": " + rows.status().message());
+    if (last < first) return rows;
+    std::vector<Row> kept;
+    for (const Row& r : *rows) {
+      if (r.frame >= first && r.frame <= last) kept.push_back(r);
     }
     return kept;
-  };
-  auto gt = load(gt_path);
-  auto pred = gt.ok() ? load(pred_path) : gt;
-  if (!gt.ok() || !pred.ok()) {
-    std::fprintf(stderr, "campos eval: %s\n",
-                 (!gt.ok() ? gt.status() : pred.status()).message().c_str());
-    return 1;
   }
-  engine::eval::GroundMetrics m = engine::eval::EvaluateGround(*gt, *pred, radius);
+
+  // Both files, or the first failure (said on stderr) as an exit code.
+  template <typename Row, typename Parse>
+  std::optional<int> LoadBoth(Parse parse, std::vector<Row>* gt, std::vector<Row>* pred) const {
+    for (auto [path, into] : {std::pair{&gt_path, gt}, std::pair{&pred_path, pred}}) {
+      auto rows = Load<Row>(*path, parse);
+      if (!rows.ok()) {
+        std::fprintf(stderr, "campos eval: %s\n", rows.status().message().c_str());
+        return 1;
+      }
+      *into = std::move(rows).value();
+    }
+    return std::nullopt;
+  }
+};
+
+int RunEvalGround(const std::vector<std::string>& args) {
+  EvalInputs in;
+  double radius = 0.5;
+  Flags flags("eval ground", kGroundUsage);
+  in.Declare(&flags);
+  flags.Number("--radius", "must be a positive number of metres", &radius,
+               [](double r) { return r > 0 && r < 1000; });
+  if (auto exit = in.Parse(&flags, args)) return *exit;
+  std::vector<engine::eval::GroundPoint> gt, pred;
+  if (auto failed = in.LoadBoth(engine::eval::ParseGroundCsv, &gt, &pred)) return *failed;
+  engine::eval::GroundMetrics m = engine::eval::EvaluateGround(gt, pred, radius);
   nlohmann::ordered_json out = {
       {"moda", m.moda},
       {"modp", m.modp},
@@ -132,68 +140,21 @@ int RunEval(const std::vector<std::string>& args) {
     std::fputs(kUsage, args.empty() ? stderr : stdout);
     return args.empty() ? 2 : 0;
   }
-  if (args[0] == "ground") return RunEvalGround(args);
+  const std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (args[0] == "ground") return RunEvalGround(rest);
   if (args[0] != "mot") {
-    return UsageError("unknown evaluation '" + args[0] + "'; try 'mot' or 'ground'");
+    return UsageError("eval", "unknown evaluation '" + args[0] + "'; try 'mot' or 'ground'");
   }
-  std::string gt_path;
-  std::string pred_path;
-  long first = 0;
-  long last = -1;
+  EvalInputs in;
   double iou = 0.5;
-  for (std::size_t i = 1; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "-h" || a == "--help") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-    if (i + 1 >= args.size()) return UsageError("option '" + a + "' needs a value");
-    const std::string& v = args[++i];
-    if (a == "--gt") {
-      gt_path = v;
-    } else if (a == "--pred") {
-      pred_path = v;
-    } else if (a == "--frames") {
-      if (!ParseFrameRange(v, &first, &last)) {
-        return UsageError("--frames must be A-B with A <= B, not '" + v + "'");
-      }
-    } else if (a == "--iou") {
-      char* end = nullptr;
-      iou = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(iou > 0 && iou <= 1)) {
-        return UsageError("--iou must be a number above 0 and at most 1");
-      }
-    } else {
-      return UsageError("unknown option '" + a + "'");
-    }
-  }
-  if (gt_path.empty() || pred_path.empty()) return UsageError("both --gt and --pred are needed");
-
-  auto load = [&](const std::string& path) -> engine::Result<std::vector<engine::eval::MotBox>> {
-    auto text = ReadTextFile(path);
-    if (!text.ok()) return text.status();
-    auto boxes = engine::eval::ParseMot(*text);
-    if (!boxes.ok()) return engine::InvalidArgument(path + ": " + boxes.status().message());
-    if (last >= first && last >= 0) {
-      std::vector<engine::eval::MotBox> kept;
-      for (const auto& b : *boxes) {
-        if (b.frame >= first && b.frame <= last) kept.push_back(b);
-      }
-      return kept;
-    }
-    return boxes;
-  };
-  auto gt = load(gt_path);
-  if (!gt.ok()) {
-    std::fprintf(stderr, "campos eval: %s\n", gt.status().message().c_str());
-    return 1;
-  }
-  auto pred = load(pred_path);
-  if (!pred.ok()) {
-    std::fprintf(stderr, "campos eval: %s\n", pred.status().message().c_str());
-    return 1;
-  }
-  engine::eval::MotMetrics m = engine::eval::EvaluateMot(*gt, *pred, iou);
+  Flags flags("eval mot", kUsage);
+  in.Declare(&flags);
+  flags.Number("--iou", "must be a number above 0 and at most 1", &iou,
+               [](double t) { return t > 0 && t <= 1; });
+  if (auto exit = in.Parse(&flags, rest)) return *exit;
+  std::vector<engine::eval::MotBox> gt, pred;
+  if (auto failed = in.LoadBoth(engine::eval::ParseMot, &gt, &pred)) return *failed;
+  engine::eval::MotMetrics m = engine::eval::EvaluateMot(gt, pred, iou);
   nlohmann::ordered_json out = {
       {"mota", m.mota},
       {"motp", m.motp},
@@ -220,4 +181,4 @@ int RunEval(const std::vector<std::string>& args) {
   return 0;
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <limits>
 #include <map>
+#include <utility>
 
 #include <nlohmann/json.hpp>
 
@@ -18,9 +19,10 @@
 #include "engine/position/ground_positioner.hpp"
 #include "engine/track/tracker.hpp"
 #include "server/cli/config.hpp"  // ReadTextFile
+#include "server/cli/flags.hpp"
 #include "server/cli/offline_io.hpp"
 
-namespace campos::server {
+namespace campos::server::cli {
 namespace {
 
 constexpr const char* kUsage =
@@ -64,8 +66,6 @@ constexpr const char* kUsage =
     "  --body-sigma M, --acceleration A, --gate-chi2 X, --sticky-chi2 X, --recover-chi2 X,\n"
     "  --merge-chi2 X, --distance-weight W, --world-min-hits N\n"
     "                       fusion's options, documented in engine/fuse/world_tracker.hpp\n";
-
-int UsageError(const std::string& message) { return CommandUsageError("fuse", "fuse", message); }
 
 int Fail(const std::string& message) {
   std::fprintf(stderr, "campos fuse: %s\n", message.c_str());
@@ -154,186 +154,180 @@ engine::Result<std::vector<Camera>> LoadSite(const std::string& site_path,
   return cameras;
 }
 
-}  // namespace
-
-int RunFuse(const std::vector<std::string>& args) {
+// Everything the flags set.
+struct FuseOptions {
   std::string site_path;
   std::string detections_dir;
   std::string out_path;
   double fps = 10;
   int min_hits = 1;
+  double world_min_hits = engine::fuse::FusionOptions{}.min_hits;  // a number, cast as before
   engine::pipeline::ObservationOptions observation;
-  double& foot_sigma_px = observation.foot_sigma_px;
-  double& foot_sigma_rel = observation.foot_sigma_rel;
-  double& upright_height = observation.upright_height_m;
   engine::fuse::ReportOptions report;
   engine::fuse::CoverageOptions coverage;
   engine::fuse::FusionOptions fusion;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "-h" || a == "--help") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    }
-    if (i + 1 >= args.size()) return UsageError("option '" + a + "' needs a value");
-    const std::string& v = args[++i];
-    char* end = nullptr;
-    if (a == "--site") {
-      site_path = v;
-    } else if (a == "--detections") {
-      detections_dir = v;
-    } else if (a == "--out") {
-      out_path = v;
-    } else if (a == "--fps") {
-      fps = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(fps > 0 && fps <= 1000)) {
-        return UsageError("--fps must be above 0 and at most 1000");
-      }
-    } else if (a == "--foot-sigma") {
-      foot_sigma_px = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(foot_sigma_px > 0 && foot_sigma_px < 1000)) {
-        return UsageError("--foot-sigma must be a positive number of pixels");
-      }
-    } else if (a == "--body-sigma" || a == "--acceleration" || a == "--merge-chi2" ||
-               a == "--gate-chi2" || a == "--distance-weight" || a == "--sticky-chi2" ||
-               a == "--recover-chi2" || a == "--world-min-hits") {
-      const double x = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0') return UsageError(a + " needs a number");
-      if (a == "--world-min-hits") {
-        fusion.min_hits = static_cast<int>(x);
-        continue;
-      }
-      (a == "--body-sigma"     ? fusion.body_sigma_m
-       : a == "--acceleration" ? fusion.acceleration_sigma
-       : a == "--merge-chi2"   ? fusion.merge_chi2
-       : a == "--gate-chi2"    ? fusion.gate_chi2
-       : a == "--sticky-chi2"  ? fusion.sticky_gate_chi2
-       : a == "--recover-chi2" ? fusion.recover_chi2
-                               : fusion.distance_weight) = x;
-    } else if (a == "--foot-sigma-rel") {
-      foot_sigma_rel = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(foot_sigma_rel >= 0 && foot_sigma_rel < 1)) {
-        return UsageError("--foot-sigma-rel must be from 0 to below 1 (of the box height)");
-      }
-    } else if (a == "--upright") {
-      upright_height = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(upright_height >= 0 && upright_height < 10)) {
-        return UsageError("--upright needs a height in metres (0: off)");
-      }
-    } else if (a == "--min-views") {
-      report.min_views = static_cast<int>(std::strtol(v.c_str(), &end, 10));
-      if (end == v.c_str() || *end != '\0' || report.min_views < 1 || report.min_views > 100) {
-        return UsageError("--min-views must be from 1 to 100");
-      }
-    } else if (a == "--held-sigma") {
-      report.held_max_sigma_m = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' ||
-          !(report.held_max_sigma_m > 0 && report.held_max_sigma_m <= 100)) {
-        return UsageError("--held-sigma must be above 0 and at most 100 metres");
-      }
-    } else if (a == "--min-person-px") {
-      coverage.min_person_px = std::strtod(v.c_str(), &end);
-      std::string why;
-      if (end == v.c_str() || *end != '\0' || !coverage.IsValid(&why)) {
-        return UsageError("--min-person-px must be from 1 to 10000 pixels");
-      }
-    } else if (a == "--hold") {
-      report.hold_s = std::strtod(v.c_str(), &end);
-      if (end == v.c_str() || *end != '\0' || !(report.hold_s >= 0 && report.hold_s <= 3600)) {
-        return UsageError("--hold must be from 0 to 3600 seconds");
-      }
-    } else if (a == "--min-hits") {
-      min_hits = static_cast<int>(std::strtol(v.c_str(), &end, 10));
-      if (end == v.c_str() || *end != '\0' || min_hits < 1 || min_hits > 100) {
-        return UsageError("--min-hits must be from 1 to 100");
-      }
-    } else {
-      return UsageError("unknown option '" + a + "'");
-    }
-  }
-  if (site_path.empty() || detections_dir.empty()) {
-    return UsageError("--site and --detections are required");
-  }
-  Bounds bounds;
-  auto cameras = LoadSite(site_path, detections_dir, &bounds);
-  if (!cameras.ok()) return Fail(cameras.status().message());
+};
 
-  std::vector<engine::track::Tracker> trackers;
-  std::vector<engine::position::GroundPositioner> positioners;
+void DeclareFlags(Flags* flags, FuseOptions* o) {
+  flags->Text("--site", "needs a value", &o->site_path);
+  flags->Text("--detections", "needs a value", &o->detections_dir);
+  flags->Text("--out", "needs a value", &o->out_path);
+  flags->Number("--fps", "must be above 0 and at most 1000", &o->fps,
+                [](double v) { return v > 0 && v <= 1000; });
+  flags->Number("--foot-sigma", "must be a positive number of pixels",
+                &o->observation.foot_sigma_px, [](double v) { return v > 0 && v < 1000; });
+  flags->Number("--foot-sigma-rel", "must be from 0 to below 1 (of the box height)",
+                &o->observation.foot_sigma_rel, [](double v) { return v >= 0 && v < 1; });
+  flags->Number("--upright", "needs a height in metres (0: off)", &o->observation.upright_height_m,
+                [](double v) { return v >= 0 && v < 10; });
+  flags->Number("--min-views", "must be from 1 to 100", &o->report.min_views,
+                [](int v) { return v >= 1 && v <= 100; });
+  flags->Number("--held-sigma", "must be above 0 and at most 100 metres",
+                &o->report.held_max_sigma_m, [](double v) { return v > 0 && v <= 100; });
+  flags->Number("--min-person-px", "must be from 1 to 10000 pixels", &o->coverage.min_person_px,
+                [](double v) {
+                  engine::fuse::CoverageOptions c;
+                  c.min_person_px = v;
+                  std::string why;
+                  return c.IsValid(&why);
+                });
+  flags->Number("--hold", "must be from 0 to 3600 seconds", &o->report.hold_s,
+                [](double v) { return v >= 0 && v <= 3600; });
+  flags->Number("--min-hits", "must be from 1 to 100", &o->min_hits,
+                [](int v) { return v >= 1 && v <= 100; });
+  // Fusion's own options: any number here, FusionOptions::IsValid judges them together.
+  engine::fuse::FusionOptions& f = o->fusion;
+  for (auto [name, into] :
+       {std::pair{"--body-sigma", &f.body_sigma_m},
+        std::pair{"--acceleration", &f.acceleration_sigma},
+        std::pair{"--merge-chi2", &f.merge_chi2}, std::pair{"--gate-chi2", &f.gate_chi2},
+        std::pair{"--sticky-chi2", &f.sticky_gate_chi2},
+        std::pair{"--recover-chi2", &f.recover_chi2},
+        std::pair{"--distance-weight", &f.distance_weight},
+        std::pair{"--world-min-hits", &o->world_min_hits}}) {
+    flags->Number(name, "needs a number", into);
+  }
+}
+
+// What the run counts, for the summary line.
+struct FuseCounts {
+  long refused = 0;  // foot points above the horizon or too far
+  long clipped = 0;  // boxes cut by the image's edge
+  long outside = 0;  // points outside the site's bounds
+};
+
+// One camera's stages: its tracker and the positioning through its calibration.
+struct CameraStages {
+  engine::track::Tracker tracker;
+  engine::position::GroundPositioner positioner;
+};
+
+engine::Result<std::vector<CameraStages>> MakeStages(const std::vector<Camera>& cameras,
+                                                     int min_hits) {
   engine::track::TrackerOptions track_options;
   track_options.min_hits = min_hits;
-  long first = std::numeric_limits<long>::max();  // the frames any camera has detections in
-  long last = std::numeric_limits<long>::min();
-  for (const Camera& c : cameras.value()) {
-    trackers.emplace_back(track_options);
+  std::vector<CameraStages> stages;
+  for (const Camera& c : cameras) {
     engine::position::PositionOptions position_options;
-    position_options.pixel_sigma_px = 1;  // scaled per observation below
+    position_options.pixel_sigma_px = 1;  // scaled per observation (ObserveBox)
     auto p = engine::position::GroundPositioner::Create(c.calibration, position_options);
-    if (!p.ok()) return Fail(c.name + ": " + p.status().message());
-    positioners.push_back(p.value());
-    if (!c.boxes.empty()) {
-      first = std::min(first, c.boxes.begin()->first);
-      last = std::max(last, c.boxes.rbegin()->first);
+    if (!p.ok()) return engine::InvalidArgument(c.name + ": " + p.status().message());
+    stages.push_back({engine::track::Tracker(track_options), p.value()});
+  }
+  return stages;
+}
+
+// The frames any camera has detections in; [1, 0] (none) when there are none.
+std::pair<long, long> FrameSpan(const std::vector<Camera>& cameras) {
+  long first = std::numeric_limits<long>::max();
+  long last = std::numeric_limits<long>::min();
+  for (const Camera& c : cameras) {
+    if (c.boxes.empty()) continue;
+    first = std::min(first, c.boxes.begin()->first);
+    last = std::max(last, c.boxes.rbegin()->first);
+  }
+  if (first > last) return {1, 0};  // no detections at all: nothing to fuse, an empty output
+  return {first, last};
+}
+
+// One camera's scan of a frame: its tracks updated by a detection now, on the ground.
+std::vector<engine::fuse::WorldObservation> Observe(const Camera& cam, CameraStages* stages,
+                                                    const FuseOptions& o, const Bounds& bounds,
+                                                    long frame, double t, FuseCounts* counts) {
+  auto it = cam.boxes.find(frame);
+  const std::vector<cv::Rect2f> none;
+  const std::vector<cv::Rect2f>& boxes = it == cam.boxes.end() ? none : it->second;
+  std::vector<engine::fuse::WorldObservation> scan;
+  for (const auto& tr : stages->tracker.Update(boxes)) {
+    // The measured box, not the camera filter's estimate: the filtering is fusion's, on the
+    // ground, where all cameras' evidence meets. Tracks not updated by a detection now
+    // (coasting, standing) give no observation.
+    if (tr.detection < 0) continue;
+    bool was_clipped = false;
+    bool was_refused = false;
+    auto obs = engine::pipeline::ObserveBox(stages->positioner, o.observation,
+                                            boxes[static_cast<std::size_t>(tr.detection)], tr.id,
+                                            cam.name, t, &was_clipped, &was_refused);
+    counts->clipped += was_clipped;
+    counts->refused += was_refused;
+    if (!obs) continue;
+    if (!bounds.Contains(obs->xy_m)) {
+      ++counts->outside;
+      continue;
     }
+    scan.push_back(std::move(*obs));
   }
-  if (first > last) {  // no detections at all: nothing to fuse, an empty output
-    first = 1;
-    last = 0;
+  return scan;
+}
+
+// Rows frame,id,x,y,cov_xx,cov_xy,cov_yy,cameras (cameras joined by ';').
+void WriteRows(std::ostream& out, long frame, const std::vector<engine::fuse::WorldTrack>& tracks) {
+  for (const auto& w : tracks) {
+    std::string names;
+    for (const auto& n : w.cameras) names += (names.empty() ? "" : ";") + n;
+    char line[256];
+    std::snprintf(line, sizeof line, "%ld,%ld,%.4f,%.4f,%.6g,%.6g,%.6g,", frame, w.id, w.xy_m.x(),
+                  w.xy_m.y(), w.covariance_m2(0, 0), w.covariance_m2(0, 1), w.covariance_m2(1, 1));
+    out << line << names << "\n";
   }
+}
+
+}  // namespace
+
+int RunFuse(const std::vector<std::string>& args) {
+  FuseOptions o;
+  Flags flags("fuse", kUsage);
+  DeclareFlags(&flags, &o);
+  if (auto exit = flags.ParseOrExit(args)) return *exit;
+  o.fusion.min_hits = static_cast<int>(o.world_min_hits);
+  if (o.site_path.empty() || o.detections_dir.empty()) {
+    return flags.UsageError("--site and --detections are required");
+  }
+  Bounds bounds;
+  auto cameras = LoadSite(o.site_path, o.detections_dir, &bounds);
+  if (!cameras.ok()) return Fail(cameras.status().message());
+  auto stages = MakeStages(*cameras, o.min_hits);
+  if (!stages.ok()) return Fail(stages.status().message());
+  const auto [first, last] = FrameSpan(*cameras);
   RowOutput output;
-  if (engine::Status s = output.Open(out_path); !s.ok()) return Fail(s.message());
+  if (engine::Status s = output.Open(o.out_path); !s.ok()) return Fail(s.message());
   std::ostream& out = output.stream();
   std::string why;
-  if (!fusion.IsValid(&why)) return UsageError(why);
-  engine::fuse::WorldTracker world(fusion);
+  if (!o.fusion.IsValid(&why)) return flags.UsageError(why);
+  engine::fuse::WorldTracker world(o.fusion);
   // How many cameras see a person at a ground point (coverage.hpp).
   std::vector<engine::fuse::CameraCoverage> views;
-  for (const Camera& c : *cameras) views.emplace_back(c.calibration, 0.0, coverage);
+  for (const Camera& c : *cameras) views.emplace_back(c.calibration, 0.0, o.coverage);
   const engine::fuse::CoverageFn covering = [&](const Eigen::Vector2d& xy) {
     return engine::fuse::CountSeeing(views, xy);
   };
-  long refused = 0;
-  long clipped = 0;
-  long outside = 0;
+  FuseCounts counts;
   for (long frame = first; frame <= last; ++frame) {
-    const double t = static_cast<double>(frame - 1) / fps;
+    const double t = static_cast<double>(frame - 1) / o.fps;
     for (std::size_t k = 0; k < cameras->size(); ++k) {
-      const Camera& cam = (*cameras)[k];
-      auto it = cam.boxes.find(frame);
-      const std::vector<cv::Rect2f> none;
-      const std::vector<cv::Rect2f>& boxes = it == cam.boxes.end() ? none : it->second;
-      auto tracks = trackers[k].Update(boxes);
-      std::vector<engine::fuse::WorldObservation> scan;
-      for (const auto& tr : tracks) {
-        // The measured box, not the camera filter's estimate: the filtering is fusion's, on the
-        // ground, where all cameras' evidence meets. Tracks not updated by a detection now
-        // (coasting, standing) give no observation.
-        if (tr.detection < 0) continue;
-        bool was_clipped = false;
-        bool was_refused = false;
-        auto o = engine::pipeline::ObserveBox(positioners[k], observation,
-                                              boxes[static_cast<std::size_t>(tr.detection)], tr.id,
-                                              cam.name, t, &was_clipped, &was_refused);
-        clipped += was_clipped;
-        refused += was_refused;
-        if (!o) continue;
-        if (!bounds.Contains(o->xy_m)) {
-          ++outside;
-          continue;
-        }
-        scan.push_back(std::move(*o));
-      }
-      world.AddScan(scan);
+      world.AddScan(Observe((*cameras)[k], &(*stages)[k], o, bounds, frame, t, &counts));
     }
-    for (const auto& w : engine::fuse::SelectReported(world.Tracks(t), t, covering, report)) {
-      std::string names;
-      for (const auto& n : w.cameras) names += (names.empty() ? "" : ";") + n;
-      char line[256];
-      std::snprintf(line, sizeof line, "%ld,%ld,%.4f,%.4f,%.6g,%.6g,%.6g,", frame, w.id, w.xy_m.x(),
-                    w.xy_m.y(), w.covariance_m2(0, 0), w.covariance_m2(0, 1),
-                    w.covariance_m2(1, 1));
-      out << line << names << "\n";
-    }
+    WriteRows(out, frame, engine::fuse::SelectReported(world.Tracks(t), t, covering, o.report));
   }
   out.flush();
   std::fprintf(stderr,
@@ -342,9 +336,9 @@ int RunFuse(const std::vector<std::string>& args) {
                "image edge, %ld points outside the site's bounds; %ld tracks merged, %ld "
                "observations recovered a drifted track\n",
                cameras->size(), first, last, world.stats().tracks_confirmed,
-               world.stats().observations, refused, clipped, outside, world.stats().merged,
-               world.stats().recovered);
+               world.stats().observations, counts.refused, counts.clipped, counts.outside,
+               world.stats().merged, world.stats().recovered);
   return out ? 0 : 1;
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -11,8 +11,9 @@
 #include <cstdio>
 
 #include "server/cli/config.hpp"
+#include "server/cli/flags.hpp"
 
-namespace campos::server {
+namespace campos::server::cli {
 namespace {
 
 namespace asio = boost::asio;
@@ -93,37 +94,11 @@ Result<HealthTarget> LocalHealthTarget(const std::string& listen_host, int liste
 int RunHealth(const std::vector<std::string>& args) {
   std::string url;
   double timeout_s = 3;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&](const char* flag) -> const std::string* {
-      if (i + 1 >= args.size()) {
-        std::fprintf(stderr, "campos health: %s needs a value\n", flag);
-        return nullptr;
-      }
-      return &args[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    } else if (a == "--url") {
-      const std::string* v = value("--url");
-      if (!v) return 2;
-      url = *v;
-    } else if (a == "--timeout") {
-      const std::string* v = value("--timeout");
-      if (!v) return 2;
-      auto [end, ec] = std::from_chars(v->data(), v->data() + v->size(), timeout_s);
-      if (ec != std::errc() || end != v->data() + v->size() || !(timeout_s >= 0.1) ||
-          timeout_s > 60) {
-        std::fprintf(stderr, "campos health: --timeout must be 0.1 to 60 seconds, not '%s'\n",
-                     v->c_str());
-        return 2;
-      }
-    } else {
-      std::fprintf(stderr, "campos health: unexpected argument '%s'\n\n%s", a.c_str(), kUsage);
-      return 2;
-    }
-  }
+  Flags flags("health", kUsage);
+  flags.Text("--url", "needs a value", &url);
+  flags.Number("--timeout", "must be 0.1 to 60 seconds", &timeout_s,
+               [](double t) { return t >= 0.1 && t <= 60; });
+  if (auto exit = flags.ParseOrExit(args)) return *exit;
 
   Result<HealthTarget> target = [&]() -> Result<HealthTarget> {
     if (!url.empty()) return ParseHealthUrl(url);
@@ -181,4 +156,4 @@ int RunHealth(const std::vector<std::string>& args) {
   }
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

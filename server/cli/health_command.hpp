@@ -7,7 +7,7 @@
 
 #include "engine/status.hpp"
 
-namespace campos::server {
+namespace campos::server::cli {
 
 struct HealthTarget {
   std::string host;
@@ -25,4 +25,4 @@ engine::Result<HealthTarget> LocalHealthTarget(const std::string& listen_host, i
 // 0: ready (HTTP 200); 1: not ready, not answering or too slow; 2: a usage error.
 int RunHealth(const std::vector<std::string>& args);
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

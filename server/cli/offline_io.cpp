@@ -2,13 +2,7 @@
 
 #include <cstdio>
 
-namespace campos::server {
-
-int CommandUsageError(const std::string& who, const std::string& help, const std::string& message) {
-  std::fprintf(stderr, "campos %s: %s\nTry 'campos %s --help'.\n", who.c_str(), message.c_str(),
-               help.c_str());
-  return 2;
-}
+namespace campos::server::cli {
 
 engine::Status OpenVideo(const std::string& video, cv::VideoCapture* capture) {
   std::string path = video.rfind("file://", 0) == 0 ? video.substr(7) : video;
@@ -40,4 +34,4 @@ engine::Status OpenOfflineRun(const std::string& video, const std::string& out_p
   return engine::Status::Ok();
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -10,11 +10,7 @@
 
 #include "engine/status.hpp"
 
-namespace campos::server {
-
-// A usage error of an offline command: "campos WHO: MESSAGE" and "Try 'campos HELP --help'." on
-// stderr; returns 2, the exit code of a usage error.
-int CommandUsageError(const std::string& who, const std::string& help, const std::string& message);
+namespace campos::server::cli {
 
 // Opens a file (optionally file://) with FFmpeg, or an image sequence ("frames/%06d.png") with
 // OpenCV's image reader. The backend is named: without one OpenCV probes GStreamer first, which is
@@ -43,4 +39,4 @@ struct OfflineRun {
 engine::Status OpenOfflineRun(const std::string& video, const std::string& out_path,
                               long max_frames, OfflineRun* run);
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -4,7 +4,7 @@
 
 #include <cstdio>
 
-namespace campos::server {
+namespace campos::server::cli {
 
 Progress::Progress(std::string label, long total)
     : label_(std::move(label)),
@@ -53,4 +53,4 @@ void Progress::Draw(long done, bool final) {
   std::fflush(stderr);
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

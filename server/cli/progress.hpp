@@ -5,7 +5,7 @@
 #include <chrono>
 #include <string>
 
-namespace campos::server {
+namespace campos::server::cli {
 
 class Progress {
  public:
@@ -25,4 +25,4 @@ class Progress {
   std::chrono::steady_clock::time_point last_draw_;
 };
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -1,7 +1,6 @@
 #include "server/cli/simulate_command.hpp"
 
 #include <algorithm>
-#include <charconv>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -23,11 +22,10 @@
 #include "api/scene_json.hpp"
 #include "engine/sim/live_scene.hpp"
 #include "engine/sim/scene.hpp"
-#include "server/cli/config.hpp"  // ReadTextFile
-#include "server/cli/offline_io.hpp"
+#include "server/cli/flags.hpp"
 #include "server/cli/progress.hpp"
 
-namespace campos::server {
+namespace campos::server::cli {
 namespace {
 
 namespace fs = std::filesystem;
@@ -117,32 +115,9 @@ constexpr const char* kUsage =
     "     \"texels_per_m\": 40, \"margin_m\": 10}}\n"
     "Exit codes: 0 done, 1 a file could not be read or written, 2 bad arguments or scene.\n";
 
-int UsageError(const std::string& message) {
-  return CommandUsageError("simulate", "simulate", message);
-}
-
 int Failure(const std::string& message) {
   std::fprintf(stderr, "campos simulate: %s\n", message.c_str());
   return 1;
-}
-
-bool ParseLong(const std::string& text, long lo, long hi, long* out) {
-  long v = 0;
-  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || end != text.data() + text.size() || v < lo || v > hi) return false;
-  *out = v;
-  return true;
-}
-
-bool ParseDouble(const std::string& text, double lo, double hi, double* out) {
-  double v = 0;
-  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || end != text.data() + text.size() || !std::isfinite(v) || v <= lo ||
-      v > hi) {
-    return false;
-  }
-  *out = v;
-  return true;
 }
 
 bool ParseSize(const std::string& text, cv::Size* out) {
@@ -234,7 +209,7 @@ Status WriteSite(const sim::LiveScene& live, const fs::path& dir,
 // Ends with 0 when stdout closes.
 int StreamCamera(const sim::LiveScene& live, const fs::path& dir, const std::string& name) {
   auto index = live.CameraIndex(name);
-  if (!index.ok()) return UsageError(index.status().message());
+  if (!index.ok()) return UsageError("simulate", index.status().message());
   std::vector<std::string> videos(static_cast<std::size_t>(live.camera_count()), "");
   videos[static_cast<std::size_t>(*index)] = "-";
   if (Status s = WriteSite(live, dir, videos, false); !s.ok()) return Failure(s.message());
@@ -265,9 +240,8 @@ int StreamCamera(const sim::LiveScene& live, const fs::path& dir, const std::str
   }
 }
 
-}  // namespace
-
-int RunSimulate(const std::vector<std::string>& args) {
+// Everything the flags set; -1 (or an empty size): not given, the scene's value stands.
+struct SimulateOptions {
   std::string out_dir;
   std::string scene_path;
   long cameras = -1, targets = -1, seed = -1;
@@ -275,209 +249,222 @@ int RunSimulate(const std::vector<std::string>& args) {
   cv::Size size;
   bool masks = false, images = false;
   std::string stream_camera;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    std::string v;
-    auto value = [&]() {
-      if (i + 1 >= args.size()) return false;
-      v = args[++i];
-      return true;
-    };
-    if (a == "-h" || a == "--help") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    } else if (a == "--out") {
-      if (!value() || v.empty()) return UsageError("--out needs a directory");
-      out_dir = v;
-    } else if (a == "--scene") {
-      if (!value() || v.empty()) return UsageError("--scene needs a file");
-      scene_path = v;
-    } else if (a == "--cameras") {
-      if (!value() || !ParseLong(v, 1, 64, &cameras)) return UsageError("--cameras needs 1 to 64");
-    } else if (a == "--targets") {
-      if (!value() || !ParseLong(v, 0, 200, &targets)) {
-        return UsageError("--targets needs 0 to 200");
-      }
-    } else if (a == "--seconds") {
-      if (!value() || !ParseDouble(v, 0, 86400, &seconds)) {
-        return UsageError("--seconds needs a duration in (0, 86400]");
-      }
-    } else if (a == "--fps") {
-      if (!value() || !ParseDouble(v, 0, 240, &fps)) return UsageError("--fps needs (0, 240]");
-    } else if (a == "--size") {
-      if (!value() || !ParseSize(v, &size)) {
-        return UsageError("--size needs WIDTHxHEIGHT, 16 to 8192 pixels a side, such as 640x480");
-      }
-    } else if (a == "--seed") {
-      if (!value() || !ParseLong(v, 0, 4294967295L, &seed)) {
-        return UsageError("--seed needs a number in [0, 4294967295]");
-      }
-    } else if (a == "--masks") {
-      masks = true;
-    } else if (a == "--images") {
-      images = true;
-    } else if (a == "--stream") {
-      if (!value() || v.empty()) return UsageError("--stream needs a camera name");
-      stream_camera = v;
-    } else {
-      return UsageError("unexpected argument '" + a + "'");
-    }
-  }
-  if (out_dir.empty()) return UsageError("--out DIR is required");
-  if (!stream_camera.empty() && (images || masks)) {
-    return UsageError("--stream writes frames to stdout: not with --images or --masks");
-  }
+};
 
-  // The scene: the default one, or the file's, then the options over it.
+void DeclareFlags(Flags* flags, SimulateOptions* o) {
+  flags->Text("--out", "needs a directory", &o->out_dir, /*empty_ok=*/false);
+  flags->Text("--scene", "needs a file", &o->scene_path, /*empty_ok=*/false);
+  flags->Number("--cameras", "needs 1 to 64", &o->cameras,
+                [](long v) { return v >= 1 && v <= 64; });
+  flags->Number("--targets", "needs 0 to 200", &o->targets,
+                [](long v) { return v >= 0 && v <= 200; });
+  flags->Number("--seconds", "needs a duration in (0, 86400]", &o->seconds,
+                [](double v) { return v > 0 && v <= 86400; });
+  flags->Number("--fps", "needs (0, 240]", &o->fps, [](double v) { return v > 0 && v <= 240; });
+  flags->Value("--size", "needs WIDTHxHEIGHT, 16 to 8192 pixels a side, such as 640x480",
+               [o](const std::string& v) { return ParseSize(v, &o->size); });
+  flags->Number("--seed", "needs a number in [0, 4294967295]", &o->seed,
+                [](long v) { return v >= 0 && v <= 4294967295L; });
+  flags->Switch("--masks", &o->masks);
+  flags->Switch("--images", &o->images);
+  flags->Text("--stream", "needs a camera name", &o->stream_camera, /*empty_ok=*/false);
+}
+
+// The scene: the default one, or the file's, then the options over it. kInvalidArgument: the
+// options or the scene are wrong (a usage error); anything else: the file could not be read.
+Result<sim::Scene> MakeScene(const SimulateOptions& o) {
   sim::Scene scene;
-  if (scene_path.empty()) {
-    scene = sim::DefaultScene(
-        cameras > 0 ? static_cast<int>(cameras) : 4, targets >= 0 ? static_cast<int>(targets) : 5,
-        seconds > 0 ? seconds : 30, fps > 0 ? fps : 10, size.area() > 0 ? size : cv::Size(640, 480),
-        seed >= 0 ? static_cast<std::uint32_t>(seed) : 1);
+  if (o.scene_path.empty()) {
+    scene = sim::DefaultScene(o.cameras > 0 ? static_cast<int>(o.cameras) : 4,
+                              o.targets >= 0 ? static_cast<int>(o.targets) : 5,
+                              o.seconds > 0 ? o.seconds : 30, o.fps > 0 ? o.fps : 10,
+                              o.size.area() > 0 ? o.size : cv::Size(640, 480),
+                              o.seed >= 0 ? static_cast<std::uint32_t>(o.seed) : 1);
   } else {
-    auto read = api::ReadSceneFile(scene_path, static_cast<int>(std::max(0L, cameras)), size);
-    if (!read.ok()) {
-      if (read.status().code() == engine::StatusCode::kInvalidArgument) {
-        return UsageError(read.status().message());
-      }
-      return Failure(read.status().message());
-    }
+    auto read = api::ReadSceneFile(o.scene_path, static_cast<int>(std::max(0L, o.cameras)), o.size);
+    if (!read.ok()) return read.status();
     scene = std::move(read).value();
-    if (targets >= 0) scene.targets.count = static_cast<int>(targets);
-    if (seconds > 0) scene.duration_s = seconds;
-    if (fps > 0) scene.fps = fps;
-    if (seed >= 0) scene.seed = static_cast<std::uint32_t>(seed);
+    if (o.targets >= 0) scene.targets.count = static_cast<int>(o.targets);
+    if (o.seconds > 0) scene.duration_s = o.seconds;
+    if (o.fps > 0) scene.fps = o.fps;
+    if (o.seed >= 0) scene.seed = static_cast<std::uint32_t>(o.seed);
   }
   std::string why;
   if (!scene.IsValid(&why)) {
-    return UsageError((scene_path.empty() ? "" : "scene " + scene_path + ": ") + why);
+    return engine::InvalidArgument((o.scene_path.empty() ? "" : "scene " + o.scene_path + ": ") +
+                                   why);
   }
+  return scene;
+}
 
-  // The directories first: a bad --out fails before any rendering.
-  const fs::path dir(out_dir);
+// The directories, then scene.json: a bad --out fails before any rendering.
+Status PrepareDirectory(const sim::Scene& scene, const SimulateOptions& o, const fs::path& dir) {
   std::error_code ec;
-  fs::create_directories(stream_camera.empty() ? dir / "gt" : dir, ec);
-  if (ec) return Failure("cannot make " + (dir / "gt").string() + ": " + ec.message());
+  fs::create_directories(o.stream_camera.empty() ? dir / "gt" : dir, ec);
+  if (ec) return engine::Unavailable("cannot make " + (dir / "gt").string() + ": " + ec.message());
   for (const sim::SimCamera& c : scene.cameras) {
-    if (images) fs::create_directories(dir / c.name, ec);
-    if (!ec && masks) fs::create_directories(dir / "gt" / (c.name + "-mask"), ec);
-    if (ec) return Failure("cannot make the directories of camera " + c.name + ": " + ec.message());
+    if (o.images) fs::create_directories(dir / c.name, ec);
+    if (!ec && o.masks) fs::create_directories(dir / "gt" / (c.name + "-mask"), ec);
+    if (ec) {
+      return engine::Unavailable("cannot make the directories of camera " + c.name + ": " +
+                                 ec.message());
+    }
   }
-  if (Status s = WriteText(dir / "scene.json", api::SceneToJson(scene).dump(2) + "\n"); !s.ok()) {
-    return Failure(s.message());
-  }
+  return WriteText(dir / "scene.json", api::SceneToJson(scene).dump(2) + "\n");
+}
 
-  auto live = sim::LiveScene::Create(scene);
-  if (!live.ok()) return UsageError(live.status().message());
-  if (!stream_camera.empty()) return StreamCamera(*live, dir, stream_camera);
-
-  // One output per camera; the first camera finds the best codec this machine can write.
-  std::vector<std::unique_ptr<CameraOutput>> outputs;
-  const Codec* codec = nullptr;
-  for (int c = 0; c < live->camera_count(); ++c) {
-    auto o = std::make_unique<CameraOutput>();
-    const sim::SimCamera& cam = live->camera(c);
-    o->name = cam.name;
-    if (images) {
-      o->frames_dir = dir / cam.name;
-      o->video = cam.name + "/%06d.png";
+// One output per camera; the first camera finds the best codec this machine can write (*codec;
+// null with --images).
+Status OpenOutputs(const sim::LiveScene& live, const SimulateOptions& o, const fs::path& dir,
+                   std::vector<std::unique_ptr<CameraOutput>>* outputs, const Codec** codec) {
+  for (int c = 0; c < live.camera_count(); ++c) {
+    auto out = std::make_unique<CameraOutput>();
+    const sim::SimCamera& cam = live.camera(c);
+    out->name = cam.name;
+    if (o.images) {
+      out->frames_dir = dir / cam.name;
+      out->video = cam.name + "/%06d.png";
     } else {
       for (const Codec& k : kCodecs) {
-        if (codec != nullptr && &k != codec) continue;
+        if (*codec != nullptr && &k != *codec) continue;
         const fs::path path = dir / (cam.name + k.extension);
-        o->writer = OpenWriter(path, k, scene.fps, cam.model.image_size);
-        if (o->writer.isOpened()) {
-          if (codec == nullptr && &k != &kCodecs[0]) {
+        out->writer = OpenWriter(path, k, live.fps(), cam.model.image_size);
+        if (out->writer.isOpened()) {
+          if (*codec == nullptr && &k != &kCodecs[0]) {
             std::fprintf(stderr,
                          "campos simulate: the H.264 (avc1) writer does not open on this "
                          "machine; writing %s\n",
                          k.name);
           }
-          codec = &k;
-          o->video = cam.name + k.extension;
+          *codec = &k;
+          out->video = cam.name + k.extension;
           break;
         }
         std::error_code ignored;
         fs::remove(path, ignored);
       }
-      if (!o->writer.isOpened()) {
-        return Failure("cannot open a video writer for " + (dir / cam.name).string() +
-                       " (tried H.264, MPEG-4 and Motion JPEG through FFmpeg)");
+      if (!out->writer.isOpened()) {
+        return engine::Unavailable("cannot open a video writer for " + (dir / cam.name).string() +
+                                   " (tried H.264, MPEG-4 and Motion JPEG through FFmpeg)");
       }
     }
-    if (masks) o->mask_dir = dir / "gt" / (cam.name + "-mask");
-    o->gt.open(dir / "gt" / (cam.name + ".txt"), std::ios::trunc);
-    if (!o->gt) return Failure("cannot write " + (dir / "gt" / (cam.name + ".txt")).string());
-    outputs.push_back(std::move(o));
+    if (o.masks) out->mask_dir = dir / "gt" / (cam.name + "-mask");
+    out->gt.open(dir / "gt" / (cam.name + ".txt"), std::ios::trunc);
+    if (!out->gt) {
+      return engine::Unavailable("cannot write " + (dir / "gt" / (cam.name + ".txt")).string());
+    }
+    outputs->push_back(std::move(out));
   }
+  return Status::Ok();
+}
 
-  // site.json: what the rest of campos needs to use the output as a site.
-  std::vector<std::string> videos;
-  for (const auto& o : outputs) videos.push_back(o->video);
-  if (Status s = WriteSite(*live, dir, videos, true); !s.ok()) return Failure(s.message());
-  std::ofstream world(dir / "gt" / "world.csv", std::ios::trunc);
-  if (!world) return Failure("cannot write " + (dir / "gt" / "world.csv").string());
-  world << "frame,id,x,y,height\n";
-
-  const long frames = live->frame_count();
-  Progress progress("simulate", frames * live->camera_count());
-  std::vector<double> ms;
-  ms.reserve(static_cast<std::size_t>(frames * live->camera_count()));
+// What the rendering did, for the summary line.
+struct RenderStats {
   long boxes = 0;
+  std::vector<double> ms;  // per frame and camera
+};
+
+// Every frame of every camera: its image (or video frame), mask, MOT ground truth, and the
+// people's world positions into `world`.
+Status RenderAll(const sim::LiveScene& live, const SimulateOptions& o,
+                 std::vector<std::unique_ptr<CameraOutput>>& outputs, std::ostream& world,
+                 RenderStats* stats) {
+  const long frames = live.frame_count();
+  Progress progress("simulate", frames * live.camera_count());
+  stats->ms.reserve(static_cast<std::size_t>(frames * live.camera_count()));
   char line[200];
-  const sim::RenderOptions options{masks};
+  const sim::RenderOptions options{o.masks};
   for (long k = 0; k < frames; ++k) {
-    for (const sim::TargetState& p : live->People(k)) {
+    for (const sim::TargetState& p : live.People(k)) {
       std::snprintf(line, sizeof line, "%ld,%d,%.4f,%.4f,%.3f\n", k + 1, p.id, p.position_m.x(),
                     p.position_m.y(), p.height_m);
       world << line;
     }
-    for (int c = 0; c < live->camera_count(); ++c) {
-      CameraOutput& o = *outputs[static_cast<std::size_t>(c)];
+    for (int c = 0; c < live.camera_count(); ++c) {
+      CameraOutput& out = *outputs[static_cast<std::size_t>(c)];
       const auto t0 = std::chrono::steady_clock::now();
-      auto f = live->Render(c, k, options);
-      ms.push_back(
+      auto f = live.Render(c, k, options);
+      stats->ms.push_back(
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-      if (!f.ok()) return Failure("frame " + std::to_string(k + 1) + ": " + f.status().message());
-      if (images) {
-        if (!cv::imwrite(FramePath(o.frames_dir, k + 1), f->image)) {
-          return Failure("cannot write " + FramePath(o.frames_dir, k + 1));
+      if (!f.ok()) {
+        return engine::Internal("frame " + std::to_string(k + 1) + ": " + f.status().message());
+      }
+      if (o.images) {
+        if (!cv::imwrite(FramePath(out.frames_dir, k + 1), f->image)) {
+          return engine::Unavailable("cannot write " + FramePath(out.frames_dir, k + 1));
         }
       } else {
-        o.writer.write(f->image);
+        out.writer.write(f->image);
       }
-      if (masks && !cv::imwrite(FramePath(o.mask_dir, k + 1), f->mask)) {
-        return Failure("cannot write " + FramePath(o.mask_dir, k + 1));
+      if (o.masks && !cv::imwrite(FramePath(out.mask_dir, k + 1), f->mask)) {
+        return engine::Unavailable("cannot write " + FramePath(out.mask_dir, k + 1));
       }
       for (const sim::TargetTruth& t : f->truth) {
         std::snprintf(line, sizeof line, "%ld,%d,%.2f,%.2f,%.2f,%.2f,1,-1,-1,%.3f\n", k + 1, t.id,
                       t.box_px.x, t.box_px.y, t.box_px.width, t.box_px.height, t.visibility);
-        o.gt << line;
-        ++boxes;
+        out.gt << line;
+        ++stats->boxes;
       }
-      progress.Update(k * live->camera_count() + c + 1);
+      progress.Update(k * live.camera_count() + c + 1);
     }
   }
-  progress.Finish(frames * live->camera_count());
-  for (auto& o : outputs) {
-    o->writer.release();
-    o->gt.flush();
-    if (!o->gt) return Failure("writing gt/" + o->name + ".txt failed");
+  progress.Finish(frames * live.camera_count());
+  for (auto& out : outputs) {
+    out->writer.release();
+    out->gt.flush();
+    if (!out->gt) return engine::Unavailable("writing gt/" + out->name + ".txt failed");
   }
+  return Status::Ok();
+}
+
+}  // namespace
+
+int RunSimulate(const std::vector<std::string>& args) {
+  SimulateOptions o;
+  Flags flags("simulate", kUsage);
+  DeclareFlags(&flags, &o);
+  if (auto exit = flags.ParseOrExit(args)) return *exit;
+  if (o.out_dir.empty()) return flags.UsageError("--out DIR is required");
+  if (!o.stream_camera.empty() && (o.images || o.masks)) {
+    return flags.UsageError("--stream writes frames to stdout: not with --images or --masks");
+  }
+  auto scene = MakeScene(o);
+  if (!scene.ok()) {
+    return scene.status().code() == engine::StatusCode::kInvalidArgument
+               ? flags.UsageError(scene.status().message())
+               : Failure(scene.status().message());
+  }
+  const fs::path dir(o.out_dir);
+  if (Status s = PrepareDirectory(*scene, o, dir); !s.ok()) return Failure(s.message());
+  auto live = sim::LiveScene::Create(*scene);
+  if (!live.ok()) return flags.UsageError(live.status().message());
+  if (!o.stream_camera.empty()) return StreamCamera(*live, dir, o.stream_camera);
+
+  std::vector<std::unique_ptr<CameraOutput>> outputs;
+  const Codec* codec = nullptr;
+  if (Status s = OpenOutputs(*live, o, dir, &outputs, &codec); !s.ok()) return Failure(s.message());
+  // site.json: what the rest of campos needs to use the output as a site.
+  std::vector<std::string> videos;
+  for (const auto& out : outputs) videos.push_back(out->video);
+  if (Status s = WriteSite(*live, dir, videos, true); !s.ok()) return Failure(s.message());
+  std::ofstream world(dir / "gt" / "world.csv", std::ios::trunc);
+  if (!world) return Failure("cannot write " + (dir / "gt" / "world.csv").string());
+  world << "frame,id,x,y,height\n";
+  RenderStats stats;
+  if (Status s = RenderAll(*live, o, outputs, world, &stats); !s.ok()) return Failure(s.message());
   world.flush();
   if (!world) return Failure("writing gt/world.csv failed");
-  std::sort(ms.begin(), ms.end());
-  const double median = ms.empty() ? 0 : ms[ms.size() / 2];
+  std::sort(stats.ms.begin(), stats.ms.end());
+  const double median = stats.ms.empty() ? 0 : stats.ms[stats.ms.size() / 2];
   const cv::Size first = live->camera(0).model.image_size;
   std::fprintf(stderr,
                "campos simulate: %d cameras x %ld frames (%dx%d, %g fps) in %s: %s, %ld "
                "ground-truth boxes, %d people; rendering %.2f ms per frame (median)\n",
-               live->camera_count(), frames, first.width, first.height, scene.fps,
+               live->camera_count(), live->frame_count(), first.width, first.height, scene->fps,
                dir.string().c_str(),
-               images ? "PNG image sequences" : (std::string(codec->name) + " videos").c_str(),
-               boxes, live->world().people(), median);
+               o.images ? "PNG image sequences" : (std::string(codec->name) + " videos").c_str(),
+               stats.boxes, live->world().people(), median);
   return 0;
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-namespace campos::server {
+namespace campos::server::cli {
 
 int RunSimulate(const std::vector<std::string>& args);
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -1,6 +1,5 @@
 #include "server/cli/track_command.hpp"
 
-#include <charconv>
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -12,10 +11,11 @@
 #include "engine/eval/mot_metrics.hpp"
 #include "engine/track/tracker.hpp"
 #include "server/cli/config.hpp"  // ReadTextFile
+#include "server/cli/flags.hpp"
 #include "server/cli/offline_io.hpp"
 #include "server/cli/progress.hpp"
 
-namespace campos::server {
+namespace campos::server::cli {
 namespace {
 
 constexpr const char* kUsage =
@@ -40,12 +40,44 @@ constexpr const char* kUsage =
     "  --out FILE               write the rows to FILE (default: standard output)\n"
     "  -h, --help               show this help\n";
 
-int UsageError(const std::string& message) { return CommandUsageError("track", "track", message); }
+// Detections given as MOT rows (frame,-1,left,top,width,height,score,...), by frame; rows scoring
+// under min_score are left out.
+using GivenDetections = std::map<long, std::vector<std::pair<cv::Rect2f, double>>>;
+
+engine::Result<GivenDetections> ReadGivenDetections(const std::string& path, double min_score) {
+  auto text = ReadTextFile(path);
+  if (!text.ok()) return text.status();
+  GivenDetections given;
+  // MOT rows; the score is the 7th column.
+  std::size_t start = 0;
+  long line = 0;
+  while (start < text->size()) {
+    std::size_t end = text->find('\n', start);
+    if (end == std::string::npos) end = text->size();
+    std::string row = text->substr(start, end - start);
+    start = end + 1;
+    ++line;
+    if (row.find_first_not_of(" \r") == std::string::npos) continue;
+    double f[7] = {0, 0, 0, 0, 0, 0, 1};
+    int got = std::sscanf(row.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%lf", &f[0], &f[1], &f[2], &f[3],
+                          &f[4], &f[5], &f[6]);
+    if (got < 6 || f[4] < 0 || f[5] < 0) {
+      return engine::InvalidArgument(path + " line " + std::to_string(line) +
+                                     ": expected frame,id,left,top,width,height,score");
+    }
+    if (f[6] < min_score) continue;
+    given[static_cast<long>(f[0])].push_back(
+        {cv::Rect2f(static_cast<float>(f[2]), static_cast<float>(f[3]), static_cast<float>(f[4]),
+                    static_cast<float>(f[5])),
+         f[6]});
+  }
+  return given;
+}
 
 }  // namespace
 
 int RunTrack(const std::vector<std::string>& args) {
-  std::string video;
+  std::vector<std::string> videos;
   std::string model_name = "ours";
   std::string shadow_name = "both";
   std::string detections_path;
@@ -53,101 +85,44 @@ int RunTrack(const std::vector<std::string>& args) {
   double min_score = 0;
   long max_frames = -1;
   engine::track::TrackerOptions tracker_options;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&](std::string* into) {
-      if (i + 1 >= args.size()) return false;
-      *into = args[++i];
-      return true;
-    };
-    std::string v;
-    if (a == "-h" || a == "--help") {
-      std::fputs(kUsage, stdout);
-      return 0;
-    } else if (a == "--model") {
-      if (!value(&model_name)) return UsageError("--model needs a value");
-    } else if (a == "--shadow") {
-      if (!value(&shadow_name)) return UsageError("--shadow needs a value");
-    } else if (a == "--detections") {
-      if (!value(&detections_path)) return UsageError("--detections needs a file");
-    } else if (a == "--out") {
-      if (!value(&out_path)) return UsageError("--out needs a file");
-    } else if (a == "--min-score") {
-      char* end = nullptr;
-      if (!value(&v) || (min_score = std::strtod(v.c_str(), &end), *end != '\0')) {
-        return UsageError("--min-score needs a number");
-      }
-    } else if (a == "--flow") {
-      tracker_options.optical_flow = true;
-    } else if (a == "--min-hits" || a == "--max-coast" || a == "--max-flow" ||
-               a == "--max-standing" || a == "--report-coasting") {
-      int n = 0;
-      if (!value(&v) || std::from_chars(v.data(), v.data() + v.size(), n).ec != std::errc()) {
-        return UsageError(a + " needs a number");
-      }
-      (a == "--min-hits"       ? tracker_options.min_hits
-       : a == "--max-coast"    ? tracker_options.max_coast_frames
-       : a == "--max-flow"     ? tracker_options.max_flow_frames
-       : a == "--max-standing" ? tracker_options.max_standing_frames
-                               : tracker_options.report_coasting_frames) = n;
-    } else if (a == "--max-frames") {
-      if (!value(&v)) return UsageError("--max-frames needs a number");
-      auto [end, ec] = std::from_chars(v.data(), v.data() + v.size(), max_frames);
-      if (ec != std::errc() || end != v.data() + v.size() || max_frames < 1) {
-        return UsageError("--max-frames needs a positive number");
-      }
-    } else if (!a.empty() && a[0] == '-') {
-      return UsageError("unknown option '" + a + "'");
-    } else if (video.empty()) {
-      video = a;
-    } else {
-      return UsageError("one video at a time");
-    }
-  }
-  if (video.empty()) return UsageError("no video given");
+  Flags flags("track", kUsage);
+  flags.Text("--model", "needs a value", &model_name);
+  flags.Text("--shadow", "needs a value", &shadow_name);
+  flags.Text("--detections", "needs a file", &detections_path);
+  flags.Text("--out", "needs a file", &out_path);
+  flags.Number("--min-score", "needs a number", &min_score);
+  flags.Switch("--flow", &tracker_options.optical_flow);
+  flags.Number("--min-hits", "needs a number", &tracker_options.min_hits);
+  flags.Number("--max-coast", "needs a number", &tracker_options.max_coast_frames);
+  flags.Number("--max-flow", "needs a number", &tracker_options.max_flow_frames);
+  flags.Number("--max-standing", "needs a number", &tracker_options.max_standing_frames);
+  flags.Number("--report-coasting", "needs a number", &tracker_options.report_coasting_frames);
+  flags.Number("--max-frames", "needs a positive number", &max_frames,
+               [](long n) { return n >= 1; });
+  flags.Positionals("VIDEO", &videos);
+  if (auto exit = flags.ParseOrExit(args)) return *exit;
+  if (videos.size() > 1) return flags.UsageError("one video at a time");
+  if (videos.empty()) return flags.UsageError("no video given");
+  const std::string& video = videos.front();
 
-  std::map<long, std::vector<std::pair<cv::Rect2f, double>>> given;
+  GivenDetections given;
   if (!detections_path.empty()) {
-    auto text = ReadTextFile(detections_path);
-    if (!text.ok()) {
-      std::fprintf(stderr, "campos track: %s\n", text.status().message().c_str());
+    auto read = ReadGivenDetections(detections_path, min_score);
+    if (!read.ok()) {
+      std::fprintf(stderr, "campos track: %s\n", read.status().message().c_str());
       return 1;
     }
-    // MOT rows; the score is the 7th column.
-    std::size_t start = 0;
-    long line = 0;
-    while (start < text->size()) {
-      std::size_t end = text->find('\n', start);
-      if (end == std::string::npos) end = text->size();
-      std::string row = text->substr(start, end - start);
-      start = end + 1;
-      ++line;
-      if (row.find_first_not_of(" \r") == std::string::npos) continue;
-      double f[7] = {0, 0, 0, 0, 0, 0, 1};
-      int got = std::sscanf(row.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%lf", &f[0], &f[1], &f[2], &f[3],
-                            &f[4], &f[5], &f[6]);
-      if (got < 6 || f[4] < 0 || f[5] < 0) {
-        std::fprintf(stderr,
-                     "campos track: %s line %ld: expected frame,id,left,top,width,height,score\n",
-                     detections_path.c_str(), line);
-        return 1;
-      }
-      if (f[6] < min_score) continue;
-      given[static_cast<long>(f[0])].push_back(
-          {cv::Rect2f(static_cast<float>(f[2]), static_cast<float>(f[3]), static_cast<float>(f[4]),
-                      static_cast<float>(f[5])),
-           f[6]});
-    }
+    given = std::move(read).value();
   }
 
   std::unique_ptr<engine::detect::Detector> detector;
   if (detections_path.empty()) {
     auto made = engine::detect::CreateDetector(model_name, shadow_name, {}, {});
-    if (!made.ok()) return UsageError(made.status().message());
+    if (!made.ok()) return flags.UsageError(made.status().message());
     detector = std::move(*made);
   }
   std::string error;
-  if (!tracker_options.IsValid(&error)) return UsageError(error);
+  if (!tracker_options.IsValid(&error)) return flags.UsageError(error);
   engine::track::Tracker tracker(tracker_options);
 
   OfflineRun io;
@@ -207,4 +182,4 @@ int RunTrack(const std::vector<std::string>& args) {
   return *out ? 0 : 1;
 }
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -4,8 +4,8 @@
 #include <string>
 #include <vector>
 
-namespace campos::server {
+namespace campos::server::cli {
 
 int RunTrack(const std::vector<std::string>& args);
 
-}  // namespace campos::server
+}  // namespace campos::server::cli

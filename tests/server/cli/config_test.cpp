@@ -3,7 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-namespace campos::server {
+namespace campos::server::cli {
 namespace {
 
 using ::testing::HasSubstr;
@@ -146,4 +146,4 @@ TEST(ServeConfig, HelpStopsParsing) {
 }
 
 }  // namespace
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -13,13 +13,17 @@
 
 #include <gtest/gtest.h>
 
+#include "api/calibration_json.hpp"
+#include "engine/calib/import.hpp"
 #include "engine/fuse/coverage.hpp"
 #include "tests/support/memory_calibration_repository.hpp"
 #include "tests/support/memory_camera_repository.hpp"
 #include "tests/support/memory_site_repository.hpp"
+#include "tests/support/read_file.hpp"
 #include "tests/support/temp_dir.hpp"
+#include "tests/support/test_paths.hpp"
 
-namespace campos::server {
+namespace campos::server::cli {
 namespace {
 
 TEST(DemoSite, OnlyThePetsCameraCoversThePetsArea) {
@@ -126,5 +130,18 @@ TEST(DemoSite, ShipsTheYardsOutlineAndPlan) {
   EXPECT_FALSE(operators.Get()->plan);
 }
 
+// The binary carries View_001's calibration as numbers (demo.cpp), not the test fixture: they
+// must stay what importing the published XML gives, to the last bit of every field.
+TEST(DemoSite, PetsCalibrationIsTheImportedFixture) {
+  auto carried = PetsView001Calibration();
+  ASSERT_TRUE(carried.ok()) << carried.status().ToString();
+  const std::string xml =
+      testing::ReadFile(testing::TestDataDir() + "/calib/pets2009/View_001.xml");
+  ASSERT_FALSE(xml.empty());
+  auto imported = engine::calib::ImportTsaiXml(xml, "View_001.xml");
+  ASSERT_TRUE(imported.ok()) << imported.status().ToString();
+  EXPECT_EQ(api::CalibrationToJson(*carried), api::CalibrationToJson(*imported));
+}
+
 }  // namespace
-}  // namespace campos::server
+}  // namespace campos::server::cli

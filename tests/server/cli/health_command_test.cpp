@@ -2,7 +2,7 @@
 
 #include <gtest/gtest.h>
 
-namespace campos::server {
+namespace campos::server::cli {
 namespace {
 
 TEST(ParseHealthUrl, HostPortAndPath) {
@@ -45,4 +45,4 @@ TEST(LocalHealthTarget, WildcardsAreAskedOnLoopback) {
 }
 
 }  // namespace
-}  // namespace campos::server
+}  // namespace campos::server::cli

@@ -118,7 +118,7 @@ TEST_F(LiveServiceTest, CalibratedCamerasReachTheWriterAndActivationRestartsThem
   }
   auto writer = TrackWriter::Open(path, {}, &logger_);
   ASSERT_TRUE(writer.ok()) << writer.status().ToString();
-  auto demo = SetUpDemo(&store_, &calibration_store_, nullptr, "");
+  auto demo = cli::SetUpDemo(&store_, &calibration_store_, nullptr, "");
   ASSERT_TRUE(demo.ok()) << demo.status().ToString();
   EXPECT_EQ(demo->cameras, 4);
   EXPECT_FALSE(demo->pets);
