@@ -83,13 +83,19 @@ TEST(CalibrateCommand, TsaiImportAndPointsSolveAgreeOnPets) {
   }
 }
 
+// PETS View_001's published calibration, imported into DIR/tsai.json; empty when that failed.
+std::filesystem::path ImportPetsView001(const TempDir& dir) {
+  const auto tsai = dir.path() / "tsai.json";
+  RunResult r = RunCampos({"calibration", "import", "--tsai", kCalibData + "pets2009/View_001.xml",
+                           "--out", tsai.string()});
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  return r.exit_code == 0 ? tsai : std::filesystem::path();
+}
+
 TEST(CalibrateCommand, ProjectMapsPixelsToTheGroundAndBack) {
   TempDir dir;
-  const auto tsai = dir.path() / "tsai.json";
-  ASSERT_EQ(RunCampos({"calibration", "import", "--tsai", kCalibData + "pets2009/View_001.xml",
-                       "--out", tsai.string()})
-                .exit_code,
-            0);
+  const auto tsai = ImportPetsView001(dir);
+  ASSERT_FALSE(tsai.empty());
   // First reference row: (-4212.426, -7431.976, 0) mm <-> (514.7109, 232.8581) px.
   std::ofstream(dir.path() / "px.txt") << "514.7109,232.8581\n400,-3000\n";
   RunResult fwd = RunCampos(
@@ -146,11 +152,8 @@ TEST(CalibrateCommand, WildtrackOpenCvImportInCentimetres) {
 // calibration must find that camera again.
 TEST(CalibrateCommand, VanishingLinesRecoverTheCameraTheyWereDrawnWith) {
   TempDir dir;
-  const auto tsai = dir.path() / "tsai.json";
-  ASSERT_EQ(RunCampos({"calibration", "import", "--tsai", kCalibData + "pets2009/View_001.xml",
-                       "--out", tsai.string()})
-                .exit_code,
-            0);
+  const auto tsai = ImportPetsView001(dir);
+  ASSERT_FALSE(tsai.empty());
   json cam = json::parse(ReadFile(tsai));
   cam["distortion"] = {{"model", "none"}};
   cam["intrinsics"]["fx"] = cam["intrinsics"]["fy"];  // square pixels, as the method assumes

@@ -19,6 +19,7 @@
 #include <set>
 #include <sstream>
 
+#include "tests/integration/number_rows.hpp"
 #include "tests/support/campos_process.hpp"
 #include "tests/support/read_file.hpp"
 #include "tests/support/temp_dir.hpp"
@@ -38,21 +39,6 @@ std::vector<std::string> Args(const std::string& out, std::vector<std::string> e
   a.insert(a.end(), kSmall.begin(), kSmall.end());
   a.insert(a.end(), extra.begin(), extra.end());
   return a;
-}
-
-std::vector<std::vector<double>> Rows(const std::string& path, bool header = false) {
-  std::ifstream in(path);
-  std::string line;
-  std::vector<std::vector<double>> rows;
-  if (header) std::getline(in, line);
-  while (std::getline(in, line)) {
-    std::vector<double> v;
-    std::stringstream cells(line);
-    std::string cell;
-    while (std::getline(cells, cell, ',')) v.push_back(std::stod(cell));
-    rows.push_back(v);
-  }
-  return rows;
 }
 
 TEST(SimulateCommand, WritesVideosCalibrationsAndGroundTruth) {
@@ -112,7 +98,7 @@ TEST(SimulateCommand, WritesVideosCalibrationsAndGroundTruth) {
 
     // Its MOT ground truth: frames 1-20, known ids, boxes inside the image, and a mask per frame
     // with people's pixels inside the boxes.
-    const auto rows = Rows(out + "/gt/" + name + ".txt");
+    const auto rows = ReadNumberRows(out + "/gt/" + name + ".txt");
     EXPECT_GE(rows.size(), 20u) << name << " should see the people most of the time";
     std::map<int, std::vector<std::vector<double>>> by_frame;
     for (const auto& v : rows) {
@@ -157,7 +143,7 @@ TEST(SimulateCommand, WritesVideosCalibrationsAndGroundTruth) {
   EXPECT_EQ(names, (std::vector<std::string>{"cam1", "cam2"}));
 
   // gt/world.csv: a header, then frame,id,x,y,height; 3 people at frame 1, on the site.
-  const auto world = Rows(out + "/gt/world.csv", true);
+  const auto world = ReadNumberRows(out + "/gt/world.csv", true);
   EXPECT_THAT(ReadFile(out + "/gt/world.csv"), ::testing::StartsWith("frame,id,x,y,height\n"));
   int at_first = 0;
   std::set<int> ids;

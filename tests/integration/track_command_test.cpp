@@ -8,6 +8,7 @@
 #include <set>
 #include <sstream>
 
+#include "tests/integration/number_rows.hpp"
 #include "tests/support/campos_process.hpp"
 #include "tests/support/temp_dir.hpp"
 
@@ -37,20 +38,6 @@ std::string WriteScene(const TempDir& dir) {
   return dir.path().string() + "/%04d.png";
 }
 
-std::vector<std::vector<double>> ReadRows(const std::string& path) {
-  std::vector<std::vector<double>> rows;
-  std::ifstream in(path);
-  std::string line;
-  while (std::getline(in, line)) {
-    std::vector<double> v;
-    std::stringstream cells(line);
-    std::string cell;
-    while (std::getline(cells, cell, ',')) v.push_back(std::stod(cell));
-    rows.push_back(v);
-  }
-  return rows;
-}
-
 TEST(TrackCommand, TracksTwoTargetsWithTheDetector) {
   TempDir dir;
   std::string pattern = WriteScene(dir);
@@ -58,7 +45,7 @@ TEST(TrackCommand, TracksTwoTargetsWithTheDetector) {
   RunResult r = RunCampos({"track", pattern, "--out", out});
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("50 frames"));
-  auto rows = ReadRows(out);
+  auto rows = ReadNumberRows(out);
   std::set<double> ids;
   for (const auto& v : rows) {
     ASSERT_EQ(v.size(), 10u);
@@ -83,7 +70,7 @@ TEST(TrackCommand, TakesGivenDetections) {
   RunResult r =
       RunCampos({"track", pattern, "--detections", det, "--min-score", "0.5", "--out", out});
   ASSERT_EQ(r.exit_code, 0) << r.output;
-  auto rows = ReadRows(out);
+  auto rows = ReadNumberRows(out);
   ASSERT_EQ(rows.size(), 28u);  // frames 23-50: confirmed at the third hit
   for (const auto& v : rows) {
     EXPECT_EQ(v[1], 1);
