@@ -21,7 +21,7 @@ struct Outcome {
   std::string err;
 };
 
-Outcome Run(const std::vector<std::string>& args) {
+Outcome RunCommand(const std::vector<std::string>& args) {
   Outcome o;
   ::testing::internal::CaptureStdout();
   ::testing::internal::CaptureStderr();
@@ -80,14 +80,14 @@ void ExpectUsageError(const Outcome& o, const Command& c, const std::string& fla
 
 TEST(Flags, AnUnknownFlagIsTheSameUsageErrorInEveryCommand) {
   for (const Command& c : Commands()) {
-    const Outcome o = Run(With(c.prefix, {"--no-such-flag", "1"}));
+    const Outcome o = RunCommand(With(c.prefix, {"--no-such-flag", "1"}));
     ExpectUsageError(o, c, "unknown option '--no-such-flag'", c.name);
   }
 }
 
 TEST(Flags, AMissingValueIsTheSameUsageErrorInEveryCommand) {
   for (const Command& c : Commands()) {
-    const Outcome o = Run(With(c.prefix, {c.value}));
+    const Outcome o = RunCommand(With(c.prefix, {c.value}));
     ExpectUsageError(o, c, c.value, c.name);
   }
 }
@@ -95,9 +95,9 @@ TEST(Flags, AMissingValueIsTheSameUsageErrorInEveryCommand) {
 TEST(Flags, ABadNumberIsTheSameUsageErrorInEitherForm) {
   for (const Command& c : Commands()) {
     if (c.number.empty()) continue;
-    const Outcome apart = Run(With(c.prefix, {c.number, "12abc"}));
+    const Outcome apart = RunCommand(With(c.prefix, {c.number, "12abc"}));
     ExpectUsageError(apart, c, c.number, c.name);
-    const Outcome joined = Run(With(c.prefix, {c.number + "=12abc"}));
+    const Outcome joined = RunCommand(With(c.prefix, {c.number + "=12abc"}));
     EXPECT_EQ(joined.code, apart.code) << c.name;
     EXPECT_EQ(joined.err, apart.err) << c.name;
   }
@@ -105,7 +105,7 @@ TEST(Flags, ABadNumberIsTheSameUsageErrorInEitherForm) {
 
 TEST(Flags, HelpPrintsTheCommandsOwnHelp) {
   for (const Command& c : Commands()) {
-    const Outcome o = Run(With(c.prefix, {"--help"}));
+    const Outcome o = RunCommand(With(c.prefix, {"--help"}));
     EXPECT_EQ(o.code, 0) << c.name << ": " << o.err;
     EXPECT_THAT(o.out, StartsWith("Usage: campos " + c.prefix[0])) << c.name;
     EXPECT_THAT(o.out, HasSubstr(c.value)) << c.name;
