@@ -1,5 +1,5 @@
-# Helpers that put text files into C++ sources as raw string literals; used by embed_files.cmake
-# and embed_migrations.cmake (configure time) and embed_dir.cmake (build time, script mode).
+# Helpers that put text files into C++ sources as raw string literals; used by
+# embed_migrations.cmake (configure time) and embed_dir.cmake (build time, script mode).
 
 # campos_raw_string(VAR path DELIMITER name): VAR = R"name(<the file's text>)name", or a fatal
 # error when the text contains the closing delimiter.
