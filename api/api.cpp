@@ -3,31 +3,9 @@
 #include <nlohmann/json.hpp>
 
 #include "api/problem.hpp"
-#include "api/stream_messages.hpp"
 
 namespace campos::api {
 namespace {
-
-bool IsMutating(std::string_view method) {
-  return method == "POST" || method == "PUT" || method == "PATCH" || method == "DELETE";
-}
-
-// GET /api/v1/cameras/{id}/snapshot.jpg (live_resource.cpp): a picture of the site.
-bool IsSnapshotPath(std::string_view path) {
-  constexpr std::string_view kPrefix = "/api/v1/cameras/";
-  constexpr std::string_view kSuffix = "/snapshot.jpg";
-  return path.size() > kPrefix.size() + kSuffix.size() && path.starts_with(kPrefix) &&
-         path.ends_with(kSuffix);
-}
-
-// GET /api/v1/cameras/{id}/live.mjpeg (live_resource.cpp): the same picture, live. It also takes
-// the token as ?token=, since a browser's <img> cannot send an Authorization header.
-bool IsLiveMjpegPath(std::string_view path) {
-  constexpr std::string_view kPrefix = "/api/v1/cameras/";
-  constexpr std::string_view kSuffix = "/live.mjpeg";
-  return path.size() > kPrefix.size() + kSuffix.size() && path.starts_with(kPrefix) &&
-         path.ends_with(kSuffix);
-}
 
 bool HasBody(std::string_view method) {
   return method == "POST" || method == "PUT" || method == "PATCH";
@@ -102,38 +80,11 @@ Api::Api(const ApiServices& services, ApiOptions options) : options_(std::move(o
   AddSiteRoutes(&router_, services);
 }
 
-bool Api::Authorized(const Request& request) const {
-  return options_.api_token.empty() ||
-         BearerMatches(request.Header("Authorization"), options_.api_token);
-}
-
 Response Api::Handle(const Request& request) const {
   Router::Match match = router_.Find(request.method, PathOf(request.target));
   if (match.handler == nullptr) return std::move(match.error);
-  // Reads are open, but for what shows the site itself: a camera's picture, and the stream (which
-  // needs the token as its WebSocket does, stream_messages.cpp, so that a plain GET of its URL
-  // tells a client whether the token is what its refused upgrade lacked).
-  const std::string_view path = PathOf(request.target);
-  if (path == kStreamPath) {
-    Response rejection;
-    if (!AcceptStreamRequest(request, options_.api_token, &rejection) && rejection.status == 401) {
-      return rejection;
-    }
-  }
-  const bool live = IsLiveMjpegPath(path);
-  const bool guarded = IsMutating(request.method) || IsSnapshotPath(path) || live;
-  const std::optional<std::string> query_token = live ? TargetToken(request.target) : std::nullopt;
-  if (guarded && !Authorized(request) &&
-      !(query_token && TokenMatches(*query_token, options_.api_token))) {
-    Response r = Problem(ProblemKind::kUnauthorized,
-                         request.Header("Authorization").empty() && !query_token
-                             ? (live ? "this request needs the API token: ?token=<token> or "
-                                       "Authorization: Bearer <token>"
-                                     : "this request needs the API token: Authorization: Bearer "
-                                       "<token>")
-                             : "the API token is wrong");
-    r.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"campos\"");
-    return r;
+  if (auto refused = RefuseUnauthorized(request, match.access, options_.api_token)) {
+    return std::move(*refused);
   }
   // A POST without a body (an action such as .../activate) needs no media type.
   if (HasBody(request.method) &&

@@ -23,8 +23,9 @@ namespace campos::api {
 inline constexpr std::string_view kApiPrefix = "/api/v1";
 
 struct ApiOptions {
-  // When not empty, mutating requests (POST, PUT, PATCH, DELETE) need
-  // "Authorization: Bearer <api_token>"; compared in constant time.
+  // When not empty, the routes that say so (router.hpp's Access: every write, a camera's
+  // snapshot and live MJPEG, the stream) need "Authorization: Bearer <api_token>" (the live
+  // MJPEG and the stream also take ?token=); compared in constant time.
   std::string api_token;
 
   bool IsValid(std::string* error) const;
@@ -64,8 +65,6 @@ class Api {
   std::vector<RouteInfo> Routes() const { return router_.Routes(); }
 
  private:
-  bool Authorized(const Request& request) const;
-
   Router router_;
   ApiOptions options_;
 };

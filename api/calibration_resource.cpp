@@ -8,7 +8,6 @@
 // A calibration that cannot be used (not a rotation, a focal length <= 0, a number that is not
 // finite, an image size other than the camera's frames) and a solve that fails are answered 422
 // (application/problem+json naming the field); a refused request changes nothing.
-#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
@@ -40,13 +39,6 @@ using nlohmann::ordered_json;
 // The engine's own tolerance (CameraModel::IsValid): a stored calibration must be one the
 // engine takes.
 constexpr double kRotationTolerance = 1e-6;
-
-std::optional<std::int64_t> ParsePositive(std::string_view text) {
-  std::int64_t v = 0;
-  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (ec != std::errc() || end != text.data() + text.size() || v <= 0) return std::nullopt;
-  return v;
-}
 
 Response NoSuchCamera(std::string_view id) {
   return Problem(ProblemKind::kNotFound, "no camera with id " + std::string(id.substr(0, 32)));
@@ -421,7 +413,7 @@ void AddCalibrationRoutes(Router* router, const ApiServices& services) {
 
   router->Add(
       "PUT", item, [services, calibrations](const Request& request, const PathParams& params) {
-        std::optional<std::int64_t> id = ParsePositive(params.Get("id"));
+        std::optional<std::int64_t> id = ParseId(params.Get("id"));
         if (!id) return NoSuchCamera(params.Get("id"));
         if (engine::Status s = CameraExists(services, *id); !s.ok()) return ProblemFromStatus(s);
         Response error;
@@ -440,7 +432,7 @@ void AddCalibrationRoutes(Router* router, const ApiServices& services) {
       });
 
   router->Add("GET", item, [services, calibrations](const Request&, const PathParams& params) {
-    std::optional<std::int64_t> id = ParsePositive(params.Get("id"));
+    std::optional<std::int64_t> id = ParseId(params.Get("id"));
     if (!id) return NoSuchCamera(params.Get("id"));
     if (engine::Status s = CameraExists(services, *id); !s.ok()) return ProblemFromStatus(s);
     engine::Result<StoredCalibration> active = calibrations->Active(*id);
@@ -457,7 +449,7 @@ void AddCalibrationRoutes(Router* router, const ApiServices& services) {
   });
 
   router->Add("GET", item + "/history", [calibrations](const Request&, const PathParams& params) {
-    std::optional<std::int64_t> id = ParsePositive(params.Get("id"));
+    std::optional<std::int64_t> id = ParseId(params.Get("id"));
     if (!id) return NoSuchCamera(params.Get("id"));
     engine::Result<std::vector<StoredCalibration>> history = calibrations->History(*id);
     if (!history.ok()) return ProblemFromStatus(history.status());
@@ -474,9 +466,9 @@ void AddCalibrationRoutes(Router* router, const ApiServices& services) {
 
   router->Add("POST", item + "/{version}/activate",
               [calibrations](const Request&, const PathParams& params) {
-                std::optional<std::int64_t> id = ParsePositive(params.Get("id"));
+                std::optional<std::int64_t> id = ParseId(params.Get("id"));
                 if (!id) return NoSuchCamera(params.Get("id"));
-                std::optional<std::int64_t> version = ParsePositive(params.Get("version"));
+                std::optional<std::int64_t> version = ParseId(params.Get("version"));
                 if (!version || *version > std::numeric_limits<int>::max()) {
                   return Problem(ProblemKind::kNotFound,
                                  "no calibration version " +
@@ -491,7 +483,7 @@ void AddCalibrationRoutes(Router* router, const ApiServices& services) {
 
   router->Add("POST", item + "/solve",
               [services](const Request& request, const PathParams& params) {
-                std::optional<std::int64_t> id = ParsePositive(params.Get("id"));
+                std::optional<std::int64_t> id = ParseId(params.Get("id"));
                 if (!id) return NoSuchCamera(params.Get("id"));
                 if (engine::Status s = CameraExists(services, *id); !s.ok()) {
                   return ProblemFromStatus(s);

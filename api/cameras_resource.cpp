@@ -1,5 +1,4 @@
 // /api/v1/cameras and /api/v1/cameras/{id}: create, list, get, update, delete.
-#include <charconv>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -12,14 +11,6 @@
 
 namespace campos::api {
 namespace {
-
-// Camera ids are positive 63-bit integers; anything else names no camera.
-std::optional<std::int64_t> ParseId(std::string_view text) {
-  std::int64_t id = 0;
-  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
-  if (ec != std::errc() || end != text.data() + text.size() || id <= 0) return std::nullopt;
-  return id;
-}
 
 Response NoSuchCamera(std::string_view id) {
   return Problem(ProblemKind::kNotFound, "no camera with id " + std::string(id.substr(0, 32)));

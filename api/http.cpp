@@ -1,5 +1,7 @@
 #include "api/http.hpp"
 
+#include <charconv>
+
 namespace campos::api {
 namespace {
 
@@ -32,10 +34,53 @@ bool TokenMatches(std::string_view offered, std::string_view token) {
   return diff == 0 && !token.empty();
 }
 
+std::string_view QueryOf(std::string_view target) {
+  std::size_t question = target.find('?');
+  if (question == std::string_view::npos) return {};
+  std::string_view query = target.substr(question + 1);
+  return query.substr(0, query.find('#'));
+}
+
+std::vector<QueryParam> SplitQuery(std::string_view query) {
+  std::vector<QueryParam> params;
+  while (!query.empty()) {
+    std::size_t amp = query.find('&');
+    std::string_view pair = query.substr(0, amp);
+    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
+    if (pair.empty()) continue;
+    std::size_t eq = pair.find('=');
+    if (eq == std::string_view::npos) {
+      params.push_back({pair, {}, false});
+    } else {
+      params.push_back({pair.substr(0, eq), pair.substr(eq + 1), true});
+    }
+  }
+  return params;
+}
+
+std::optional<std::string> PercentDecode(std::string_view text) {
+  std::string out;
+  out.reserve(text.size());
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '+') {
+      out += ' ';
+    } else if (text[i] != '%') {
+      out += text[i];
+    } else if (i + 2 < text.size() && Hex(text[i + 1]) >= 0 && Hex(text[i + 2]) >= 0) {
+      out += static_cast<char>(Hex(text[i + 1]) * 16 + Hex(text[i + 2]));
+      i += 2;
+    } else {
+      return std::nullopt;
+    }
+  }
+  return out;
+}
+
 std::string RedactTokens(std::string_view target) {
   std::size_t question = target.find('?');
   if (question == std::string_view::npos) return std::string(target);
   std::string out(target.substr(0, question + 1));
+  // Every pair is written back, empty ones too: the log shows the target as it came.
   std::string_view query = target.substr(question + 1);
   bool first = true;
   while (true) {
@@ -43,12 +88,7 @@ std::string RedactTokens(std::string_view target) {
     std::string_view pair = query.substr(0, amp);
     if (!first) out += '&';
     first = false;
-    std::size_t eq = pair.find('=');
-    if (pair.substr(0, eq) == "token" && eq != std::string_view::npos) {
-      out += "token=redacted";
-    } else {
-      out += pair;
-    }
+    out += pair.starts_with("token=") ? std::string_view("token=redacted") : pair;
     if (amp == std::string_view::npos) break;
     query.remove_prefix(amp + 1);
   }
@@ -56,32 +96,18 @@ std::string RedactTokens(std::string_view target) {
 }
 
 std::optional<std::string> TargetToken(std::string_view target) {
-  std::size_t question = target.find('?');
-  if (question == std::string_view::npos) return std::nullopt;
-  std::string_view query = target.substr(question + 1);
-  while (!query.empty()) {
-    std::size_t amp = query.find('&');
-    std::string_view pair = query.substr(0, amp);
-    std::size_t eq = pair.find('=');
-    if (eq != std::string_view::npos && pair.substr(0, eq) == "token") {
-      std::string value;
-      bool ok = true;
-      for (std::size_t i = eq + 1; i < pair.size() && ok; ++i) {
-        if (pair[i] != '%') {
-          value.push_back(pair[i]);
-        } else if (i + 2 < pair.size() && Hex(pair[i + 1]) >= 0 && Hex(pair[i + 2]) >= 0) {
-          value.push_back(static_cast<char>(Hex(pair[i + 1]) * 16 + Hex(pair[i + 2])));
-          i += 2;
-        } else {
-          ok = false;
-        }
-      }
-      if (ok) return value;
-    }
-    if (amp == std::string_view::npos) break;
-    query.remove_prefix(amp + 1);
+  for (const QueryParam& param : SplitQuery(QueryOf(target))) {
+    if (param.name != "token" || !param.has_value) continue;
+    if (std::optional<std::string> value = PercentDecode(param.value)) return value;
   }
   return std::nullopt;
+}
+
+std::optional<std::int64_t> ParseId(std::string_view text) {
+  std::int64_t id = 0;
+  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
+  if (ec != std::errc() || end != text.data() + text.size() || id <= 0) return std::nullopt;
+  return id;
 }
 
 bool BearerMatches(std::string_view authorization, std::string_view token) {

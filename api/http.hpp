@@ -2,6 +2,7 @@
 // gets back. Keeping Beast out of api/ lets the API be tested without sockets (OSRM's split).
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -64,13 +65,41 @@ bool EqualsIgnoreCase(std::string_view a, std::string_view b);
 // the token a byte at a time by timing the answers.
 bool TokenMatches(std::string_view offered, std::string_view token);
 
+// Query strings. Every resource reads its query through SplitQuery and PercentDecode, so that
+// one rule holds everywhere: the one of application/x-www-form-urlencoded (the WHATWG URL
+// standard), which is what browsers send: '+' is a space and %XX the byte XX. A plus sign itself
+// is sent as %2B (encodeURIComponent and URLSearchParams both do so).
+
+// One name=value pair of a query string, as sent: still percent-encoded.
+struct QueryParam {
+  std::string_view name;
+  std::string_view value;  // "" when the pair has no '='
+  bool has_value = false;  // the pair has a '=' ("a=" has one, a bare "a" not)
+};
+
+// The query string of a target: what follows its first '?', without a fragment; "" when none.
+std::string_view QueryOf(std::string_view target);
+
+// The '&'-separated pairs of `query` (without its '?'), in order; empty pairs ("a=1&&b=2") are
+// left out. Nothing is decoded.
+std::vector<QueryParam> SplitQuery(std::string_view query);
+
+// A query's name or value decoded by the rule above; nothing when an escape is malformed ("%",
+// "%4", "%zz").
+std::optional<std::string> PercentDecode(std::string_view text);
+
 // `target` with the value of every `token` query parameter replaced by "redacted": what may be
-// written to a log (the stream takes the API token as ?token=).
+// written to a log (the stream takes the API token as ?token=). The rest stays as sent.
 std::string RedactTokens(std::string_view target);
 
-// The value of the target's `token` query parameter, percent-decoded; nothing when absent or
-// malformed. For what a browser fetches without headers (an <img> of the live MJPEG).
+// The value of the target's first well-formed `token` query parameter, percent-decoded; nothing
+// when there is none. For what a browser opens without headers (an <img> of the live MJPEG, a
+// WebSocket).
 std::optional<std::string> TargetToken(std::string_view target);
+
+// Ids in paths and queries (cameras, tracks, calibration versions): positive 63-bit integers in
+// decimal digits; anything else names nothing.
+std::optional<std::int64_t> ParseId(std::string_view text);
 
 // True when an Authorization header value is "Bearer <token>" (the scheme in any case).
 bool BearerMatches(std::string_view authorization, std::string_view token);

@@ -1,6 +1,5 @@
 // The running cameras: GET /api/v1/cameras/{id}/status, GET /api/v1/cameras/{id}/snapshot.jpg,
 // GET /api/v1/cameras/{id}/live.mjpeg and GET /metrics (Prometheus).
-#include <charconv>
 #include <cmath>
 #include <cstdlib>
 #include <functional>
@@ -42,28 +41,12 @@ engine::Result<LiveFrame> LiveView::LiveJpeg(std::int64_t camera_id, bool overla
 
 namespace {
 
-std::optional<std::int64_t> ParseCameraId(std::string_view text) {
-  std::int64_t id = 0;
-  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), id);
-  if (ec != std::errc() || end != text.data() + text.size() || id <= 0) return std::nullopt;
-  return id;
-}
-
-// The value of `name` in the target's query string ("" when absent; no percent-decoding: the
-// values read here are plain words).
+// The value of the query's first `name` parameter, percent-decoded ("" for a bare "name");
+// nothing when absent. A value with a malformed escape is kept as sent, and then refused as any
+// other value the parameter does not take.
 std::optional<std::string> QueryValue(std::string_view target, std::string_view name) {
-  std::size_t q = target.find('?');
-  if (q == std::string_view::npos) return std::nullopt;
-  std::string_view query = target.substr(q + 1);
-  while (!query.empty()) {
-    std::size_t amp = query.find('&');
-    std::string_view pair = query.substr(0, amp);
-    std::size_t eq = pair.find('=');
-    if (pair.substr(0, eq) == name) {
-      return std::string(eq == std::string_view::npos ? "" : pair.substr(eq + 1));
-    }
-    if (amp == std::string_view::npos) break;
-    query.remove_prefix(amp + 1);
+  for (const QueryParam& param : SplitQuery(QueryOf(target))) {
+    if (param.name == name) return PercentDecode(param.value).value_or(std::string(param.value));
   }
   return std::nullopt;
 }
@@ -124,23 +107,14 @@ class MjpegStream final : public PartStream {
 
 // Only these parameters: a typo ("fsp=2") is told, not ignored.
 std::optional<Response> CheckLiveQuery(std::string_view target) {
-  std::size_t q = target.find('?');
-  if (q == std::string_view::npos) return std::nullopt;
-  std::string_view query = target.substr(q + 1);
-  while (!query.empty()) {
-    std::size_t amp = query.find('&');
-    std::string_view pair = query.substr(0, amp);
-    std::string_view name = pair.substr(0, pair.find('='));
-    if (!name.empty() && name != "fps" && name != "overlay" && name != "token") {
-      std::string shown(name.substr(0, 32));
-      return Problem(ProblemKind::kBadRequest,
-                     "query parameter '" + shown +
-                         "' is not known; live.mjpeg takes fps, "
-                         "overlay and token",
-                     {{shown, "unknown parameter"}});
-    }
-    if (amp == std::string_view::npos) break;
-    query.remove_prefix(amp + 1);
+  for (const QueryParam& param : SplitQuery(QueryOf(target))) {
+    const std::string_view name = param.name;
+    if (name.empty() || name == "fps" || name == "overlay" || name == "token") continue;
+    std::string shown(name.substr(0, 32));
+    return Problem(
+        ProblemKind::kBadRequest,
+        "query parameter '" + shown + "' is not known; live.mjpeg takes fps, overlay and token",
+        {{shown, "unknown parameter"}});
   }
   return std::nullopt;
 }
@@ -187,7 +161,7 @@ void AddLiveRoutes(Router* router, const ApiServices& services) {
 
   // A camera the repository has but the service does not run (yet) is 503, not 404.
   auto lookup = [cameras](const PathParams& params, std::int64_t* id) -> std::optional<Response> {
-    std::optional<std::int64_t> parsed = ParseCameraId(params.Get("id"));
+    std::optional<std::int64_t> parsed = ParseId(params.Get("id"));
     if (!parsed || !cameras->Get(*parsed).ok()) {
       return Problem(ProblemKind::kNotFound,
                      "no camera with id " + std::string(params.Get("id").substr(0, 32)));
@@ -212,7 +186,8 @@ void AddLiveRoutes(Router* router, const ApiServices& services) {
     return JsonResponse(200, StatusToJson(*status));
   });
 
-  router->Add("GET", item + "/snapshot.jpg",
+  // A picture of the site: it needs the token, as the writes do.
+  router->Add("GET", item + "/snapshot.jpg", Access::kToken,
               [live, lookup](const Request& request, const PathParams& params) {
                 std::int64_t id = 0;
                 if (auto error = lookup(params, &id)) return *error;
@@ -234,9 +209,10 @@ void AddLiveRoutes(Router* router, const ApiServices& services) {
                 return r;
               });
 
-  // The token (when one is set) is checked by Api::Handle, from the header or ?token= (an <img>
-  // cannot send a header); the transport caps each client's bandwidth and the number of clients.
-  router->Add("GET", item + "/live.mjpeg",
+  // The same picture, live. The token (when one is set) is checked by Api::Handle, from the
+  // header or ?token= (an <img> cannot send a header); the transport caps each client's
+  // bandwidth and the number of clients.
+  router->Add("GET", item + "/live.mjpeg", Access::kTokenOrQuery,
               [live, cameras, lookup](const Request& request, const PathParams& params) {
                 std::int64_t id = 0;
                 if (auto error = lookup(params, &id)) return *error;

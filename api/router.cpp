@@ -1,7 +1,5 @@
 #include "api/router.hpp"
 
-#include <algorithm>
-
 #include "api/problem.hpp"
 
 namespace campos::api {
@@ -36,17 +34,48 @@ std::string_view PathOf(std::string_view target) {
   return path;
 }
 
+Access DefaultAccess(std::string_view method) {
+  const bool writes =
+      method == "POST" || method == "PUT" || method == "PATCH" || method == "DELETE";
+  return writes ? Access::kToken : Access::kOpen;
+}
+
+std::optional<Response> RefuseUnauthorized(const Request& request, Access access,
+                                           std::string_view api_token) {
+  if (api_token.empty() || access == Access::kOpen) return std::nullopt;
+  const std::string_view header = request.Header("Authorization");
+  if (BearerMatches(header, api_token)) return std::nullopt;
+  const bool in_query = access == Access::kTokenOrQuery;
+  const std::optional<std::string> query_token =
+      in_query ? TargetToken(request.target) : std::nullopt;
+  if (query_token && TokenMatches(*query_token, api_token)) return std::nullopt;
+  Response r = Problem(ProblemKind::kUnauthorized,
+                       header.empty() && !query_token
+                           ? (in_query ? "this request needs the API token: ?token=<token> or "
+                                         "Authorization: Bearer <token>"
+                                       : "this request needs the API token: Authorization: Bearer "
+                                         "<token>")
+                           : "the API token is wrong");
+  r.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"campos\"");
+  return r;
+}
+
 void Router::Add(std::string method, std::string path_template, Handler handler) {
+  const Access access = DefaultAccess(method);
+  Add(std::move(method), std::move(path_template), access, std::move(handler));
+}
+
+void Router::Add(std::string method, std::string path_template, Access access, Handler handler) {
   for (Route& route : routes_) {
     if (route.path_template == path_template) {
-      route.handlers[std::move(method)] = std::move(handler);
+      route.methods[std::move(method)] = {std::move(handler), access};
       return;
     }
   }
   Route route;
   route.segments = SplitPath(path_template);
   route.path_template = std::move(path_template);
-  route.handlers[std::move(method)] = std::move(handler);
+  route.methods[std::move(method)] = {std::move(handler), access};
   routes_.push_back(std::move(route));
 }
 
@@ -71,11 +100,11 @@ Router::Match Router::Find(std::string_view method, std::string_view path) const
       }
     }
     if (!same) continue;
-    auto it = route.handlers.find(std::string(method));
-    if (it == route.handlers.end()) {
+    auto it = route.methods.find(std::string(method));
+    if (it == route.methods.end()) {
       std::string allow;
       // The transport answers HEAD wherever there is a GET (server/http_server.cpp).
-      for (const auto& [m, h] : route.handlers) {
+      for (const auto& [m, entry] : route.methods) {
         allow += (allow.empty() ? "" : ", ") + m;
         if (m == "GET") allow += ", HEAD";
       }
@@ -85,7 +114,8 @@ Router::Match Router::Find(std::string_view method, std::string_view path) const
       match.error.headers.emplace_back("Allow", allow);
       return match;
     }
-    match.handler = &it->second;
+    match.handler = &it->second.handler;
+    match.access = it->second.access;
     match.params = std::move(params);
     return match;
   }
@@ -96,9 +126,12 @@ Router::Match Router::Find(std::string_view method, std::string_view path) const
 std::vector<RouteInfo> Router::Routes() const {
   std::vector<RouteInfo> routes;
   for (const Route& route : routes_) {
-    RouteInfo info{route.path_template, {}};
-    for (const auto& [method, handler] : route.handlers) info.methods.push_back(method);
-    std::sort(info.methods.begin(), info.methods.end());
+    RouteInfo info{route.path_template, {}, {}};
+    // std::map: the methods come sorted.
+    for (const auto& [name, method] : route.methods) {
+      info.methods.push_back(name);
+      info.access.push_back(method.access);
+    }
     routes.push_back(std::move(info));
   }
   return routes;

@@ -1,10 +1,12 @@
 // Matches a request's method and path against path templates ("/api/v1/cameras/{id}") and calls
 // the handler. Answers 404 for an unknown path and 405 (with Allow) for a known path with another
-// method. Built once, then read-only: Match and Routes are thread-safe.
+// method. Each route says who may call it (Access), so that the token check asks the route, not
+// its path. Built once, then read-only: Match and Routes are thread-safe.
 #pragma once
 
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -26,17 +28,38 @@ class PathParams {
 
 using Handler = std::function<Response(const Request&, const PathParams&)>;
 
+// Who may call a route when the server has an API token (ApiOptions::api_token). The OpenAPI
+// document says the same in each operation's "security" (a test holds them together).
+enum class Access {
+  kOpen,   // anyone: the API's reads
+  kToken,  // "Authorization: Bearer <token>": every write, and what shows the site itself
+  // The header, or the token as ?token=: for what a browser opens without headers (an <img>, a
+  // WebSocket).
+  kTokenOrQuery,
+};
+
+// A route added without an Access: writes (POST, PUT, PATCH, DELETE) need the token, reads not.
+Access DefaultAccess(std::string_view method);
+
+// Nothing when `request` may call a route of `access` on a server whose token is `api_token`
+// (none when empty); else the 401 problem to answer. The token is compared in constant time.
+std::optional<Response> RefuseUnauthorized(const Request& request, Access access,
+                                           std::string_view api_token);
+
 struct RouteInfo {
   std::string path;                  // the template, as in the OpenAPI document
   std::vector<std::string> methods;  // sorted
+  std::vector<Access> access;        // each method's, in the order of `methods`
 };
 
 class Router {
  public:
   void Add(std::string method, std::string path_template, Handler handler);
+  void Add(std::string method, std::string path_template, Access access, Handler handler);
 
   struct Match {
     const Handler* handler = nullptr;  // null: `error` holds the 404 or 405 answer
+    Access access = Access::kOpen;     // the matched route's
     PathParams params;
     Response error;
   };
@@ -46,10 +69,14 @@ class Router {
   std::vector<RouteInfo> Routes() const;
 
  private:
+  struct Method {
+    Handler handler;
+    Access access = Access::kOpen;
+  };
   struct Route {
     std::string path_template;
-    std::vector<std::string> segments;        // "{id}" marks a parameter
-    std::map<std::string, Handler> handlers;  // by method
+    std::vector<std::string> segments;      // "{id}" marks a parameter
+    std::map<std::string, Method> methods;  // by method
   };
   std::vector<Route> routes_;
 };

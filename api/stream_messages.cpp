@@ -24,31 +24,6 @@ std::string Dump(const ordered_json& j) {
   return j.dump(-1, ' ', false, json::error_handler_t::replace);
 }
 
-int HexValue(char c) {
-  if (c >= '0' && c <= '9') return c - '0';
-  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-  return -1;
-}
-
-// RFC 3986 percent-decoding. False on a malformed escape.
-bool PercentDecode(std::string_view in, std::string* out) {
-  out->clear();
-  for (std::size_t i = 0; i < in.size(); ++i) {
-    if (in[i] != '%') {
-      out->push_back(in[i]);
-      continue;
-    }
-    if (i + 2 >= in.size()) return false;
-    int hi = HexValue(in[i + 1]);
-    int lo = HexValue(in[i + 2]);
-    if (hi < 0 || lo < 0) return false;
-    out->push_back(static_cast<char>(hi * 16 + lo));
-    i += 2;
-  }
-  return true;
-}
-
 std::vector<std::string_view> Split(std::string_view text, char separator) {
   std::vector<std::string_view> parts;
   std::size_t start = 0;
@@ -58,11 +33,6 @@ std::vector<std::string_view> Split(std::string_view text, char separator) {
     if (end == std::string_view::npos) return parts;
     start = end + 1;
   }
-}
-
-bool ParseCameraId(std::string_view text, std::int64_t* id) {
-  auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), *id);
-  return ec == std::errc() && end == text.data() + text.size() && *id >= 1;
 }
 
 bool ParseNumber(std::string_view text, double* value) {
@@ -90,15 +60,12 @@ ordered_json FilterJson(const StreamFilter& filter) {
   return j;
 }
 
-// The value of the query's `token` parameter, percent-decoded; nothing when absent or malformed.
-std::optional<std::string> QueryToken(std::string_view query) {
-  for (std::string_view pair : Split(query, '&')) {
-    std::size_t eq = pair.find('=');
-    if (pair.substr(0, eq) != "token" || eq == std::string_view::npos) continue;
-    std::string value;
-    if (PercentDecode(pair.substr(eq + 1), &value)) return value;
-  }
-  return std::nullopt;
+// Every message starts with its type and the time it was made.
+ordered_json Message(const char* type, std::int64_t time_ms) {
+  ordered_json j;
+  j["type"] = type;
+  j["time"] = time_ms;
+  return j;
 }
 
 }  // namespace
@@ -133,27 +100,26 @@ bool StreamFilter::PassesTrackEnd(const std::vector<std::int64_t>& track_cameras
 engine::Result<StreamFilter> ParseStreamQuery(std::string_view query) {
   StreamFilter filter;
   if (query.empty()) return filter;
-  for (std::string_view pair : Split(query, '&')) {
-    if (pair.empty()) continue;  // "a=1&&b=2"
-    std::size_t eq = pair.find('=');
-    std::string_view name = pair.substr(0, eq);
-    std::string value;
-    if (eq == std::string_view::npos || !PercentDecode(pair.substr(eq + 1), &value)) {
+  for (const QueryParam& param : SplitQuery(query)) {
+    const std::string_view name = param.name;
+    std::optional<std::string> decoded = PercentDecode(param.value);
+    if (!param.has_value || !decoded) {
       return engine::InvalidArgument("query parameter '" + std::string(name) +
                                      "' needs a value (name=value, percent-encoded)");
     }
+    const std::string& value = *decoded;
     if (name == "token") continue;
     if (name == "camera") {
       if (!filter.cameras) filter.cameras.emplace();
       for (std::string_view part : Split(value, ',')) {
-        std::int64_t id = 0;
-        if (!ParseCameraId(part, &id)) {
+        std::optional<std::int64_t> id = ParseId(part);
+        if (!id) {
           return engine::InvalidArgument(
               "query parameter 'camera' must be camera ids (integers from 1) separated by "
               "commas, not '" +
               value + "'");
         }
-        filter.cameras->push_back(id);
+        filter.cameras->push_back(*id);
       }
       continue;
     }
@@ -239,26 +205,11 @@ engine::Result<StreamFilter> ParseSubscribe(std::string_view text) {
 
 std::optional<StreamFilter> AcceptStreamRequest(const Request& request, std::string_view api_token,
                                                 Response* rejection) {
-  std::string_view target = request.target;
-  std::size_t question = target.find('?');
-  std::string_view query =
-      question == std::string_view::npos ? std::string_view() : target.substr(question + 1);
-  query = query.substr(0, query.find('#'));
-  if (!api_token.empty()) {
-    std::string_view header = request.Header("Authorization");
-    bool authorized = BearerMatches(header, api_token);
-    std::optional<std::string> token = QueryToken(query);
-    if (!authorized && token) authorized = TokenMatches(*token, api_token);
-    if (!authorized) {
-      bool offered = !header.empty() || token.has_value();
-      *rejection = Problem(ProblemKind::kUnauthorized,
-                           offered ? "the API token is wrong"
-                                   : "the stream needs the API token: ?token=<token> or "
-                                     "Authorization: Bearer <token>");
-      rejection->headers.emplace_back("WWW-Authenticate", "Bearer realm=\"campos\"");
-      return std::nullopt;
-    }
+  if (auto refused = RefuseUnauthorized(request, Access::kTokenOrQuery, api_token)) {
+    *rejection = std::move(*refused);
+    return std::nullopt;
   }
+  const std::string_view query = QueryOf(request.target);
   engine::Result<StreamFilter> filter = ParseStreamQuery(query);
   if (!filter.ok()) {
     *rejection = Problem(ProblemKind::kBadRequest, filter.status().message());
@@ -282,18 +233,14 @@ std::string ToJson(const PositionsMessage& message, const StreamFilter& filter) 
     j["cameras"] = t.cameras;
     targets.push_back(std::move(j));
   }
-  ordered_json j;
-  j["type"] = "positions";
-  j["time"] = message.time_ms;
+  ordered_json j = Message("positions", message.time_ms);
   j["latest_capture"] = message.latest_capture_ms;
   j["targets"] = std::move(targets);
   return Dump(j);
 }
 
 std::string ToJson(const CameraMessage& message) {
-  ordered_json j;
-  j["type"] = "camera";
-  j["time"] = message.time_ms;
+  ordered_json j = Message("camera", message.time_ms);
   j["camera"] = message.camera_id;
   j["name"] = message.name;
   j["state"] = message.state;
@@ -302,9 +249,7 @@ std::string ToJson(const CameraMessage& message) {
 }
 
 std::string ToJson(const TrackEndMessage& message) {
-  ordered_json j;
-  j["type"] = "track_end";
-  j["time"] = message.time_ms;
+  ordered_json j = Message("track_end", message.time_ms);
   j["id"] = message.id;
   j["start"] = message.start_ms;
   j["cameras"] = message.cameras;
@@ -312,9 +257,7 @@ std::string ToJson(const TrackEndMessage& message) {
 }
 
 std::string SubscribedJson(std::int64_t time_ms, const StreamFilter& filter) {
-  ordered_json j;
-  j["type"] = "subscribed";
-  j["time"] = time_ms;
+  ordered_json j = Message("subscribed", time_ms);
   ordered_json f = FilterJson(filter);
   j["cameras"] = std::move(f["cameras"]);
   j["bbox"] = std::move(f["bbox"]);
@@ -322,22 +265,24 @@ std::string SubscribedJson(std::int64_t time_ms, const StreamFilter& filter) {
 }
 
 std::string ErrorMessageJson(std::int64_t time_ms, std::string_view message) {
-  ordered_json j;
-  j["type"] = "error";
-  j["time"] = time_ms;
+  ordered_json j = Message("error", time_ms);
   j["message"] = message;
   return Dump(j);
 }
 
 void AddStreamRoutes(Router* router) {
-  router->Add("GET", std::string(kStreamPath), [](const Request& request, const PathParams&) {
-    if (EqualsIgnoreCase(request.Header("Upgrade"), "websocket")) {
-      return Problem(ProblemKind::kUnavailable, "the live stream is not running on this server");
-    }
-    return Problem(ProblemKind::kBadRequest,
-                   "this is a WebSocket endpoint: connect with a WebSocket client "
-                   "(Upgrade: websocket), e.g. ws://HOST:PORT/api/v1/stream?camera=1");
-  });
+  // It needs the token as the WebSocket does (AcceptStreamRequest), so that a plain GET of its
+  // URL tells a client whether the token is what its refused upgrade lacked.
+  router->Add("GET", std::string(kStreamPath), Access::kTokenOrQuery,
+              [](const Request& request, const PathParams&) {
+                if (EqualsIgnoreCase(request.Header("Upgrade"), "websocket")) {
+                  return Problem(ProblemKind::kUnavailable,
+                                 "the live stream is not running on this server");
+                }
+                return Problem(ProblemKind::kBadRequest,
+                               "this is a WebSocket endpoint: connect with a WebSocket client "
+                               "(Upgrade: websocket), e.g. ws://HOST:PORT/api/v1/stream?camera=1");
+              });
 }
 
 }  // namespace campos::api

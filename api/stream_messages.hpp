@@ -81,7 +81,8 @@ struct StreamFilter {
 
 // From the upgrade request's query string (without the '?'): camera=1,3 (repeatable),
 // bbox=min_x,min_y,max_x,max_y, token=... (checked by AcceptStreamRequest, ignored here).
-// Values are percent-decoded; '+' is a plus sign. kInvalidArgument naming the parameter.
+// Values are percent-decoded as every query is (api/http.hpp: '+' is a space). kInvalidArgument
+// naming the parameter.
 engine::Result<StreamFilter> ParseStreamQuery(std::string_view query);
 
 // A client's subscribe message. kInvalidArgument in words; absent or null fields mean "all".

@@ -51,35 +51,6 @@ struct Query {
   std::vector<std::pair<std::string, std::string>> raw;  // as received, still encoded
 };
 
-int HexValue(char c) {
-  if (c >= '0' && c <= '9') return c - '0';
-  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
-  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
-  return -1;
-}
-
-// application/x-www-form-urlencoded: '+' is a space, %XX a byte.
-std::optional<std::string> PercentDecode(std::string_view text) {
-  std::string out;
-  out.reserve(text.size());
-  for (std::size_t i = 0; i < text.size(); ++i) {
-    char c = text[i];
-    if (c == '+') {
-      out += ' ';
-    } else if (c == '%') {
-      if (i + 2 >= text.size()) return std::nullopt;
-      int hi = HexValue(text[i + 1]);
-      int lo = HexValue(text[i + 2]);
-      if (hi < 0 || lo < 0) return std::nullopt;
-      out += static_cast<char>(hi * 16 + lo);
-      i += 2;
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
-
 Response BadParameter(std::string name, std::string detail) {
   std::string message = "query parameter '" + name + "': " + detail;
   return Problem(ProblemKind::kBadRequest, message, {{std::move(name), std::move(detail)}});
@@ -90,18 +61,9 @@ Response BadParameter(std::string name, std::string detail) {
 std::optional<Query> ParseQuery(std::string_view target,
                                 std::initializer_list<std::string_view> known, Response* error) {
   Query query;
-  std::size_t mark = target.find('?');
-  if (mark == std::string_view::npos) return query;
-  std::string_view rest = target.substr(mark + 1);
-  rest = rest.substr(0, rest.find('#'));
-  while (!rest.empty()) {
-    std::size_t amp = rest.find('&');
-    std::string_view pair = rest.substr(0, amp);
-    rest = amp == std::string_view::npos ? std::string_view() : rest.substr(amp + 1);
-    if (pair.empty()) continue;
-    std::size_t eq = pair.find('=');
-    std::string_view raw_name = pair.substr(0, eq);
-    std::string_view raw_value = eq == std::string_view::npos ? "" : pair.substr(eq + 1);
+  for (const QueryParam& param : SplitQuery(QueryOf(target))) {
+    std::string_view raw_name = param.name;
+    std::string_view raw_value = param.value;
     std::optional<std::string> name = PercentDecode(raw_name);
     std::optional<std::string> value = PercentDecode(raw_value);
     std::string shown = name ? name->substr(0, 64) : std::string(raw_name.substr(0, 64));
@@ -307,8 +269,8 @@ bool ParseTrackFilters(const Query& query, std::optional<std::array<double, 4>>*
     *bbox_out = box;
   }
   if (auto it = query.values.find("camera"); it != query.values.end()) {
-    *camera_out = ParseInt(it->second);
-    if (!*camera_out || **camera_out <= 0) {
+    *camera_out = ParseId(it->second);
+    if (!*camera_out) {
       *error = BadParameter("camera", "must be a camera id (a positive integer)");
       return false;
     }
@@ -626,12 +588,6 @@ void AddNextLink(const std::string& path, const Query& query, const std::string&
   }
   link += "cursor=" + next_cursor;
   response->headers.emplace_back("Link", "<" + link + ">; rel=\"next\"");
-}
-
-std::optional<std::int64_t> ParseId(std::string_view text) {
-  std::optional<std::int64_t> id = ParseInt(text);
-  if (!id || *id <= 0) return std::nullopt;
-  return id;
 }
 
 }  // namespace

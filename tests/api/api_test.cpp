@@ -303,6 +303,25 @@ TEST_F(ApiTest, OpenApiMatchesRoutes) {
   }
   EXPECT_EQ(documented, served);
 
+  // Each route's Access is what its operation's "security" says: none for an open route; the
+  // bearer token (or none, when the server has no token); and ?token= for kTokenOrQuery.
+  for (const RouteInfo& route : full.Routes()) {
+    ASSERT_EQ(route.access.size(), route.methods.size()) << route.path;
+    for (std::size_t i = 0; i < route.methods.size(); ++i) {
+      std::string method = route.methods[i];
+      for (char& c : method) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+      const nlohmann::json& op = doc["paths"][route.path][method];
+      nlohmann::json want = nullptr;
+      if (route.access[i] == Access::kToken) {
+        want = nlohmann::json::parse(R"([{"bearer": []}, {}])");
+      } else if (route.access[i] == Access::kTokenOrQuery) {
+        want = nlohmann::json::parse(R"([{"bearer": []}, {"token": []}, {}])");
+      }
+      EXPECT_EQ(op.contains("security") ? op["security"] : nlohmann::json(nullptr), want)
+          << route.methods[i] << " " << route.path;
+    }
+  }
+
   // Every "$ref" points at something that exists.
   std::function<void(const nlohmann::json&)> check = [&](const nlohmann::json& node) {
     if (node.is_object()) {

@@ -19,11 +19,23 @@ using ::testing::HasSubstr;
 class LiveResourceTest : public ::testing::Test {
  protected:
   LiveResourceTest() {
+    api_ = WithToken("");
+    id_ = cameras_.Create({"lobby", "sim://demo", true, "", {}})->id;
+  }
+
+  // An Api over this test's cameras and live view; `token` empty: none.
+  std::unique_ptr<Api> WithToken(std::string token) {
     ApiServices services;
     services.cameras = &cameras_;
     services.live = &live_;
-    api_ = std::make_unique<Api>(services, ApiOptions{});
-    id_ = cameras_.Create({"lobby", "sim://demo", true, "", {}})->id;
+    return std::make_unique<Api>(services, ApiOptions{std::move(token)});
+  }
+
+  // The live service runs the test's camera.
+  void Run() {
+    CameraStatus s;
+    s.id = id_;
+    live_.SetStatus(s);
   }
 
   Response Get(std::string target) {
@@ -88,9 +100,7 @@ TEST_F(LiveResourceTest, UnknownCameraIs404AndNotYetRunningIsConnecting) {
 }
 
 TEST_F(LiveResourceTest, SnapshotIsJpegWithTheOverlayAskedFor) {
-  CameraStatus s;
-  s.id = id_;
-  live_.SetStatus(s);
+  Run();
   const std::string base = "/api/v1/cameras/" + std::to_string(id_) + "/snapshot.jpg";
   Response none = Get(base);
   EXPECT_EQ(none.status, 503);
@@ -109,13 +119,9 @@ TEST_F(LiveResourceTest, SnapshotIsJpegWithTheOverlayAskedFor) {
 }
 
 TEST_F(LiveResourceTest, WithATokenTheSnapshotNeedsIt) {
-  ApiServices services;
-  services.cameras = &cameras_;
-  services.live = &live_;
-  Api guarded(services, ApiOptions{"s3cret"});
-  CameraStatus s;
-  s.id = id_;
-  live_.SetStatus(s);
+  std::unique_ptr<Api> api = WithToken("s3cret");
+  const Api& guarded = *api;
+  Run();
   live_.SetSnapshot(id_, "\xFF\xD8jpeg");
   Request r;
   r.method = "GET";
@@ -137,9 +143,7 @@ TEST_F(LiveResourceTest, WithATokenTheSnapshotNeedsIt) {
 }
 
 TEST_F(LiveResourceTest, LiveMjpegStreamsNewFramesOnly) {
-  CameraStatus s;
-  s.id = id_;
-  live_.SetStatus(s);
+  Run();
   const std::string base = "/api/v1/cameras/" + std::to_string(id_) + "/live.mjpeg";
   Response r = Get(base + "?fps=2.5&overlay=true");
   ASSERT_EQ(r.status, 200) << r.body;
@@ -169,9 +173,7 @@ TEST_F(LiveResourceTest, LiveMjpegStreamsNewFramesOnly) {
 }
 
 TEST_F(LiveResourceTest, LiveMjpegRefusesBadParameters) {
-  CameraStatus s;
-  s.id = id_;
-  live_.SetStatus(s);
+  Run();
   const std::string base = "/api/v1/cameras/" + std::to_string(id_) + "/live.mjpeg";
   Response fine = Get(base);
   ASSERT_TRUE(fine.stream);
@@ -188,13 +190,9 @@ TEST_F(LiveResourceTest, LiveMjpegRefusesBadParameters) {
 }
 
 TEST_F(LiveResourceTest, WithATokenTheLiveMjpegTakesItFromTheQuery) {
-  ApiServices services;
-  services.cameras = &cameras_;
-  services.live = &live_;
-  Api guarded(services, ApiOptions{"s3cret"});
-  CameraStatus s;
-  s.id = id_;
-  live_.SetStatus(s);
+  std::unique_ptr<Api> api = WithToken("s3cret");
+  const Api& guarded = *api;
+  Run();
   Request r;
   r.method = "GET";
   const std::string base = "/api/v1/cameras/" + std::to_string(id_) + "/live.mjpeg";
@@ -214,6 +212,20 @@ TEST_F(LiveResourceTest, WithATokenTheLiveMjpegTakesItFromTheQuery) {
   r.target = base;
   r.headers.emplace_back("Authorization", "Bearer s3cret");
   EXPECT_EQ(guarded.Handle(r).status, 200);
+}
+
+// ?token= is decoded as every query is: '+' is a space, so a token with a plus sign is sent as
+// %2B (as encodeURIComponent writes it).
+TEST_F(LiveResourceTest, ALiveMjpegTokenWithAPlusSignIsSentAs2B) {
+  std::unique_ptr<Api> guarded = WithToken("s3+cret");
+  Run();
+  Request r;
+  r.method = "GET";
+  const std::string base = "/api/v1/cameras/" + std::to_string(id_) + "/live.mjpeg";
+  r.target = base + "?token=s3%2Bcret";
+  EXPECT_EQ(guarded->Handle(r).status, 200);
+  r.target = base + "?token=s3+cret";
+  EXPECT_EQ(guarded->Handle(r).status, 401);
 }
 
 TEST_F(LiveResourceTest, MetricsAreThePrometheusText) {
