@@ -16,6 +16,7 @@ add_library(campos_api
   scene_json.cpp
   site.cpp
   site_resource.cpp
+  source_url.cpp
   stream_messages.cpp
   tracks_resource.cpp
   vanishing_json.cpp

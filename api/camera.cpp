@@ -7,6 +7,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "api/source_url.hpp"
 #include "engine/detect/detector.hpp"
 
 namespace campos::api {
@@ -161,6 +162,12 @@ void CheckUrl(const nlohmann::json& value, std::optional<std::string>* out,
   const auto& url = value.get_ref<const std::string&>();
   if (Status s = ValidateCameraUrl(url); !s.ok()) {
     errors->push_back({"/url", "url " + s.message()});
+    return;
+  }
+  // Its options too, by the parser ingest opens it with: a camera that could never start is
+  // refused here rather than stored and failing later.
+  if (engine::Result<SourceSpec> spec = ParseSourceUrl(url); !spec.ok()) {
+    errors->push_back({"/url", "url " + spec.status().message()});
     return;
   }
   *out = url;

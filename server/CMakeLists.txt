@@ -106,7 +106,6 @@ add_library(campos_live
   live/ingest/ffmpeg_log.cpp
   live/ingest/frame_source.cpp
   live/ingest/source_check.cpp
-  live/ingest/source_url.cpp
   live/ingest/stream_failure.cpp
   live/live_service.cpp
 )

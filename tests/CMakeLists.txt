@@ -110,6 +110,7 @@ add_executable(api_tests
   api/http_test.cpp
   api/live_resource_test.cpp
   api/site_resource_test.cpp
+  api/source_url_test.cpp
   api/stream_messages_test.cpp
   api/tracks_resource_test.cpp
 )
@@ -129,7 +130,6 @@ add_executable(server_tests
   server/live/ingest/frame_source_test.cpp
   server/live/ingest/rtsp_capture_test.cpp
   server/live/ingest/source_check_test.cpp
-  server/live/ingest/source_url_test.cpp
   server/live/ingest/stream_failure_test.cpp
   server/live/live_service_test.cpp
   server/store/calibration_store_test.cpp

@@ -7,11 +7,11 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "api/source_url.hpp"
 #include "engine/calib/import.hpp"
 #include "engine/fuse/coverage.hpp"
 #include "engine/sim/plan.hpp"
 #include "server/live/ingest/frame_source.hpp"
-#include "server/live/ingest/source_url.hpp"
 
 namespace campos::server {
 

@@ -15,9 +15,9 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "api/source_url.hpp"
 #include "api/stream_messages.hpp"
 #include "server/http/stream_hub.hpp"
-#include "server/live/ingest/source_url.hpp"
 #include "server/store/track_writer.hpp"
 
 namespace campos::server {

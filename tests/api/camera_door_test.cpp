@@ -63,6 +63,15 @@ class CameraDoorTest : public ::testing::Test {
 
   std::size_t Stored() { return cameras_.List()->size(); }
 
+  // POSTs the camera "gate" on sim://demo?camera=cam1; its path, or "" when refused.
+  std::string CreateGate() {
+    Response created =
+        Call("POST", "/api/v1/cameras", R"({"name":"gate","url":"sim://demo?camera=cam1"})");
+    EXPECT_EQ(created.status, 201) << created.body;
+    if (created.status != 201) return "";
+    return "/api/v1/cameras/" + std::to_string(json::parse(created.body)["id"].get<int>());
+  }
+
   testing::MemoryCameraRepository cameras_;
   FakeSourceChecker checker_;
   std::unique_ptr<Api> api_;
@@ -102,11 +111,8 @@ TEST_F(CameraDoorTest, TheFormIsCheckedFirstAndTheSourceOnlyWhenTheFormIsRight) 
 }
 
 TEST_F(CameraDoorTest, PatchOfASourceThatIsNotThereIs400AndChangesNothing) {
-  Response created =
-      Call("POST", "/api/v1/cameras", R"({"name":"gate","url":"sim://demo?camera=cam1"})");
-  ASSERT_EQ(created.status, 201);
-  std::string item =
-      "/api/v1/cameras/" + std::to_string(json::parse(created.body)["id"].get<int>());
+  const std::string item = CreateGate();
+  ASSERT_FALSE(item.empty());
   json before = json::parse(Call("GET", item, "").body);
   ExpectRefusedUrl(Call("PATCH", item, R"({"url":"sim://demo?camera=cam9","name":"renamed"})"),
                    "no camera 'cam9' in the scene 'demo' (cameras: cam1, cam2, cam3, cam4)");
@@ -116,12 +122,34 @@ TEST_F(CameraDoorTest, PatchOfASourceThatIsNotThereIs400AndChangesNothing) {
   EXPECT_EQ(Call("PATCH", item, R"({"url":"sim://demo?camera=cam2"})").status, 200);
 }
 
+// The url's options are read by the parser ingest opens the source with (api/source_url.hpp): a
+// camera that could never start is refused at the door, before its source is asked about.
+TEST_F(CameraDoorTest, AUrlWhoseOptionsAreWrongIs400AndStoresNothing) {
+  ExpectRefusedUrl(
+      Call("POST", "/api/v1/cameras", R"({"name":"clip","url":"file:clip.mp4?pace=bogus"})"),
+      "option pace must be realtime or fast, not 'bogus'");
+  ExpectRefusedUrl(Call("POST", "/api/v1/cameras",
+                        R"({"name":"seq","url":"frames/%06d.jpg?fps=10&loop=1&speed=2"})"),
+                   "unknown option 'speed' for a image sequence source (known: fps, loop)");
+  ExpectRefusedUrl(
+      Call("POST", "/api/v1/cameras", R"({"name":"sim","url":"sim://demo?cameras=0"})"),
+      "option cameras must be a whole number from 1 to 64, not '0'");
+  EXPECT_EQ(Stored(), 0u);
+  EXPECT_TRUE(checker_.asked().empty());
+  const std::string item = CreateGate();
+  ASSERT_FALSE(item.empty());
+  json before = json::parse(Call("GET", item, "").body);
+  ExpectRefusedUrl(Call("PATCH", item, R"({"url":"/dev/video0?width=wide"})"),
+                   "option width must be a whole number from 1 to 16384, not 'wide'");
+  EXPECT_EQ(json::parse(Call("GET", item, "").body), before);
+  EXPECT_EQ(checker_.asked(), std::vector<std::string>{"sim://demo?camera=cam1"});  // the POST's
+  // Network sources keep their query as the camera's own: nothing in it is an option of ours.
+  EXPECT_EQ(Call("PATCH", item, R"({"url":"rtsp://10.0.0.7/s?pace=bogus"})").status, 200);
+}
+
 TEST_F(CameraDoorTest, OnlyAUrlThatComesInIsChecked) {
-  Response created =
-      Call("POST", "/api/v1/cameras", R"({"name":"gate","url":"sim://demo?camera=cam1"})");
-  ASSERT_EQ(created.status, 201);
-  std::string item =
-      "/api/v1/cameras/" + std::to_string(json::parse(created.body)["id"].get<int>());
+  const std::string item = CreateGate();
+  ASSERT_FALSE(item.empty());
   // The camera's source goes away: it can still be renamed, with its url sent again unchanged
   // (as the edit form sends every field), or without.
   checker_.Refuse("sim://demo?camera=cam1", "gone");

@@ -17,13 +17,20 @@
 #include <memory>
 #include <string>
 
+#include "api/source_url.hpp"
 #include "engine/sim/live_scene.hpp"
 #include "engine/status.hpp"
 #include "server/live/ingest/frame.hpp"
-#include "server/live/ingest/source_url.hpp"
 #include "server/live/ingest/stream_failure.hpp"
 
 namespace campos::server::ingest {
+
+// A source URL is parsed once, at the API's door (api/source_url.hpp); ingest opens what it says.
+using api::MaskUrlPassword;
+using api::ParseSourceUrl;
+using api::SourceKind;
+using api::SourceKindName;
+using api::SourceSpec;
 
 struct SourceOptions {
   // Network streams (FFmpeg): the longest an open may take, and the longest one read may wait

@@ -8,7 +8,6 @@
 #include <filesystem>
 
 #include "server/live/ingest/frame_source.hpp"
-#include "server/live/ingest/source_url.hpp"
 
 namespace campos::server::ingest {
 namespace {

@@ -1,5 +1,5 @@
 // The door's check of a camera's source on the machine the server runs on (api::
-// CameraSourceChecker), by the source forms of source_url.hpp:
+// CameraSourceChecker), by the source forms of api/source_url.hpp:
 //   file:           the path exists, is a regular file (or a link to one), and can be opened for
 //                   reading by the server's user (an open(2) and a close)
 //   image sequence  its folder exists and holds at least one file its pattern matches

@@ -1,9 +1,9 @@
-#include "server/live/ingest/source_url.hpp"
+#include "api/source_url.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-namespace campos::server::ingest {
+namespace campos::api {
 namespace {
 
 using engine::StatusCode;
@@ -136,4 +136,4 @@ TEST(MaskUrlPasswordTest, HidesThePasswordOnly) {
 }
 
 }  // namespace
-}  // namespace campos::server::ingest
+}  // namespace campos::api

@@ -1,13 +1,13 @@
-#include "server/live/ingest/source_url.hpp"
+#include "api/source_url.hpp"
 
-#include <cctype>
 #include <charconv>
 #include <map>
 #include <vector>
 
 #include "api/camera.hpp"
+#include "api/http.hpp"
 
-namespace campos::server::ingest {
+namespace campos::api {
 namespace {
 
 using engine::InvalidArgument;
@@ -15,14 +15,7 @@ using engine::Result;
 using engine::Status;
 
 bool StartsWithIgnoreCase(std::string_view s, std::string_view prefix) {
-  if (s.size() < prefix.size()) return false;
-  for (std::size_t i = 0; i < prefix.size(); ++i) {
-    if (std::tolower(static_cast<unsigned char>(s[i])) !=
-        std::tolower(static_cast<unsigned char>(prefix[i]))) {
-      return false;
-    }
-  }
-  return true;
+  return s.size() >= prefix.size() && EqualsIgnoreCase(s.substr(0, prefix.size()), prefix);
 }
 
 // True when `path` holds a printf integer field (%d, %06d); "%%" is a literal percent sign.
@@ -44,17 +37,13 @@ bool HasIntegerField(std::string_view path) {
 // empty name or a repeated one.
 Result<std::map<std::string, std::string>> ParseQuery(std::string_view query) {
   std::map<std::string, std::string> options;
-  while (!query.empty()) {
-    std::size_t amp = query.find('&');
-    std::string_view pair = query.substr(0, amp);
-    query = amp == std::string_view::npos ? std::string_view() : query.substr(amp + 1);
-    if (pair.empty()) continue;
-    std::size_t eq = pair.find('=');
-    if (eq == std::string_view::npos || eq == 0) {
-      return InvalidArgument("option '" + std::string(pair) + "' must be name=value");
+  for (const QueryParam& param : SplitQuery(query)) {
+    std::string name(param.name);
+    if (!param.has_value || name.empty()) {
+      return InvalidArgument("option '" + name + (param.has_value ? "=" : "") +
+                             std::string(param.value) + "' must be name=value");
     }
-    std::string name(pair.substr(0, eq));
-    if (!options.emplace(name, std::string(pair.substr(eq + 1))).second) {
+    if (!options.emplace(name, std::string(param.value)).second) {
       return InvalidArgument("option '" + name + "' is given twice");
     }
   }
@@ -189,7 +178,7 @@ Result<SourceSpec> ParseSourceUrl(std::string_view url) {
   spec.url = std::string(url);
   for (std::string_view scheme : {"rtsp://", "rtsps://", "http://", "https://"}) {
     if (!StartsWithIgnoreCase(url, scheme)) continue;
-    if (Status s = api::ValidateCameraUrl(url); !s.ok()) {
+    if (Status s = ValidateCameraUrl(url); !s.ok()) {
       return InvalidArgument("camera url " + s.message());
     }
     spec.kind = scheme[0] == 'r' ? SourceKind::kRtsp : SourceKind::kHttp;
@@ -201,7 +190,7 @@ Result<SourceSpec> ParseSourceUrl(std::string_view url) {
   std::string_view base = url.substr(0, question);
   std::string_view query =
       question == std::string_view::npos ? std::string_view() : url.substr(question + 1);
-  if (Status s = api::ValidateCameraUrl(base); !s.ok()) {
+  if (Status s = ValidateCameraUrl(base); !s.ok()) {
     return InvalidArgument("camera url " + s.message());
   }
   auto parsed = ParseQuery(query);
@@ -278,4 +267,4 @@ std::string MaskUrlPassword(std::string_view url) {
   return masked;
 }
 
-}  // namespace campos::server::ingest
+}  // namespace campos::api

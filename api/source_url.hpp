@@ -1,5 +1,7 @@
-// The camera URL forms the live service can read (the ones api::ValidateCameraUrl accepts),
-// parsed into a SourceSpec that says what to open and how:
+// The one parser of camera source URLs: the forms ValidateCameraUrl accepts, with their options,
+// parsed into a SourceSpec that says what to open and how. The API's door runs it on every url
+// a camera is given (POST, PATCH: a wrong option is a 400 naming /url, before anything is
+// stored), and ingest (server/live/ingest) opens what it says:
 //   rtsp://, rtsps://          RTSP over TCP; the URL goes to FFmpeg as it is
 //   http://, https://          MJPEG over HTTP; the URL goes to FFmpeg as it is
 //   /dev/videoN, v4l2:///dev/videoN      a V4L2 device; options width=, height=, fps=
@@ -9,9 +11,10 @@
 //                                        options fps= (default 25), loop=1
 //   sim://demo, sim://path/to/scene.json the simulator; option camera=NAME (default the scene's
 //                                        first camera); for demo also cameras=N, targets=M
-// Options come in a query string (`?a=1&b=2`). For rtsp and http the query string belongs to the
-// camera and is passed on untouched; for the other forms an unknown, repeated or malformed option
-// is an InvalidArgument naming it. No percent-decoding: paths are taken literally.
+// Options come in a query string (`?a=1&b=2`, split by api::SplitQuery). For rtsp and http the
+// query string belongs to the camera and is passed on untouched; for the other forms an unknown,
+// repeated or malformed option is an InvalidArgument naming it. No percent-decoding: a source
+// URL is not an HTTP query, and paths are taken literally.
 #pragma once
 
 #include <string>
@@ -19,7 +22,7 @@
 
 #include "engine/status.hpp"
 
-namespace campos::server::ingest {
+namespace campos::api {
 
 enum class SourceKind { kRtsp, kHttp, kV4l2, kFile, kImageSequence, kSim };
 const char* SourceKindName(SourceKind kind);  // "rtsp", "http", "v4l2", "file", ...
@@ -57,4 +60,4 @@ engine::Result<SourceSpec> ParseSourceUrl(std::string_view url);
 // for logs and messages. Other URLs come back unchanged.
 std::string MaskUrlPassword(std::string_view url);
 
-}  // namespace campos::server::ingest
+}  // namespace campos::api
