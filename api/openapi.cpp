@@ -1,5 +1,14 @@
 // GET /api/v1/openapi.json: the OpenAPI 3.1 description of every endpoint. A test checks that its
-// paths and methods are exactly the router's, and that answers match the schemas named here.
+// paths and methods are exactly the router's, that each operation's security is its route's
+// Access, and that answers match the schemas named here.
+// The file is longer than most: the document is one JSON text, kept whole so that it reads (and
+// diffs) as the document a client gets, with one shorthand ("x-errors", below) for the error
+// answers operations share.
+#include <algorithm>
+#include <string_view>
+#include <utility>
+#include <vector>
+
 #include <nlohmann/json.hpp>
 
 #include "api/api.hpp"
@@ -37,7 +46,7 @@ constexpr const char* kDocument = R"json(
         "tags": ["health"],
         "responses": {
           "200": {"description": "Ready", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Readiness"}}}},
-          "503": {"$ref": "#/components/responses/Unavailable"}
+          "x-errors": [503]
         }
       }
     },
@@ -66,10 +75,7 @@ constexpr const char* kDocument = R"json(
         "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SiteAreas"}}}},
         "responses": {
           "200": {"description": "Stored", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Site"}}}},
-          "400": {"$ref": "#/components/responses/BadRequest"},
-          "401": {"$ref": "#/components/responses/Unauthorized"},
-          "413": {"$ref": "#/components/responses/PayloadTooLarge"},
-          "415": {"$ref": "#/components/responses/UnsupportedMediaType"}
+          "x-errors": [400, 401, 413, 415]
         }
       }
     },
@@ -80,7 +86,7 @@ constexpr const char* kDocument = R"json(
         "tags": ["site"],
         "responses": {
           "200": {"description": "The plan", "content": {"image/png": {"schema": {"type": "string", "contentEncoding": "binary"}}}},
-          "404": {"$ref": "#/components/responses/NotFound"}
+          "x-errors": [404]
         }
       }
     },
@@ -106,8 +112,7 @@ constexpr const char* kDocument = R"json(
         ],
         "responses": {
           "101": {"description": "Switching protocols: the WebSocket is open; messages are StreamMessage", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StreamMessage"}}}},
-          "400": {"$ref": "#/components/responses/BadRequest"},
-          "401": {"$ref": "#/components/responses/Unauthorized"}
+          "x-errors": [400, 401]
         }
       }
     },
@@ -141,10 +146,7 @@ constexpr const char* kDocument = R"json(
             "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Camera"}}}
           },
           "400": {"$ref": "#/components/responses/CameraBadRequest"},
-          "401": {"$ref": "#/components/responses/Unauthorized"},
-          "409": {"$ref": "#/components/responses/Conflict"},
-          "413": {"$ref": "#/components/responses/PayloadTooLarge"},
-          "415": {"$ref": "#/components/responses/UnsupportedMediaType"}
+          "x-errors": [401, 409, 413, 415]
         }
       }
     },
@@ -156,7 +158,7 @@ constexpr const char* kDocument = R"json(
         "tags": ["cameras"],
         "responses": {
           "200": {"description": "The camera", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Camera"}}}},
-          "404": {"$ref": "#/components/responses/NotFound"}
+          "x-errors": [404]
         }
       },
       "patch": {
@@ -170,11 +172,7 @@ constexpr const char* kDocument = R"json(
         "responses": {
           "200": {"description": "The camera after the change", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Camera"}}}},
           "400": {"$ref": "#/components/responses/CameraBadRequest"},
-          "401": {"$ref": "#/components/responses/Unauthorized"},
-          "404": {"$ref": "#/components/responses/NotFound"},
-          "409": {"$ref": "#/components/responses/Conflict"},
-          "413": {"$ref": "#/components/responses/PayloadTooLarge"},
-          "415": {"$ref": "#/components/responses/UnsupportedMediaType"}
+          "x-errors": [401, 404, 409, 413, 415]
         }
       },
       "delete": {
@@ -184,8 +182,7 @@ constexpr const char* kDocument = R"json(
         "security": [{"bearer": []}, {}],
         "responses": {
           "204": {"description": "Deleted"},
-          "401": {"$ref": "#/components/responses/Unauthorized"},
-          "404": {"$ref": "#/components/responses/NotFound"}
+          "x-errors": [401, 404]
         }
       }
     },
@@ -197,7 +194,7 @@ constexpr const char* kDocument = R"json(
         "tags": ["cameras"],
         "responses": {
           "200": {"description": "Its status; a camera just added that the service has not started yet is connecting, with no frames", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CameraStatus"}}}},
-          "404": {"$ref": "#/components/responses/NotFound"}
+          "x-errors": [404]
         }
       }
     },
@@ -213,10 +210,7 @@ constexpr const char* kDocument = R"json(
         "security": [{"bearer": []}, {}],
         "responses": {
           "200": {"description": "The frame", "content": {"image/jpeg": {"schema": {"type": "string", "contentMediaType": "image/jpeg"}}}},
-          "400": {"$ref": "#/components/responses/BadRequest"},
-          "401": {"$ref": "#/components/responses/Unauthorized"},
-          "404": {"$ref": "#/components/responses/NotFound"},
-          "503": {"$ref": "#/components/responses/Unavailable"}
+          "x-errors": [400, 401, 404, 503]
         }
       }
     },
@@ -235,10 +229,7 @@ constexpr const char* kDocument = R"json(
         "security": [{"bearer": []}, {"token": []}, {}],
         "responses": {
           "200": {"description": "The live picture, one JPEG a part", "content": {"multipart/x-mixed-replace": {"schema": {"type": "string"}, "encoding": {"part": {"contentType": "image/jpeg"}}}}},
-          "400": {"$ref": "#/components/responses/BadRequest"},
-          "401": {"$ref": "#/components/responses/Unauthorized"},
-          "404": {"$ref": "#/components/responses/NotFound"},
-          "503": {"$ref": "#/components/responses/Unavailable"}
+          "x-errors": [400, 401, 404, 503]
         }
       }
     },
@@ -250,7 +241,7 @@ constexpr const char* kDocument = R"json(
         "tags": ["calibrations"],
         "responses": {
           "200": {"description": "The active version, with its solver's report when it was solved", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StoredCalibration"}}}},
-          "404": {"$ref": "#/components/responses/NotFound"}
+          "x-errors": [404]
         }
       },
       "put": {
@@ -265,12 +256,7 @@ constexpr const char* kDocument = R"json(
             "headers": {"Location": {"description": "The active calibration's URL", "schema": {"type": "string"}}},
             "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StoredCalibration"}}}
           },
-          "400": {"$ref": "#/components/responses/BadRequest"},
-          "401": {"$ref": "#/components/responses/Unauthorized"},
-          "404": {"$ref": "#/components/responses/NotFound"},
-          "413": {"$ref": "#/components/responses/PayloadTooLarge"},
-          "415": {"$ref": "#/components/responses/UnsupportedMediaType"},
-          "422": {"$ref": "#/components/responses/Unprocessable"}
+          "x-errors": [400, 401, 404, 413, 415, 422]
         }
       }
     },
@@ -282,7 +268,7 @@ constexpr const char* kDocument = R"json(
         "tags": ["calibrations"],
         "responses": {
           "200": {"description": "The versions", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationHistory"}}}},
-          "404": {"$ref": "#/components/responses/NotFound"}
+          "x-errors": [404]
         }
       }
     },
@@ -299,9 +285,7 @@ constexpr const char* kDocument = R"json(
         "description": "Takes no body: send none (or {} as application/json).",
         "responses": {
           "200": {"description": "The version, now active", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StoredCalibration"}}}},
-          "401": {"$ref": "#/components/responses/Unauthorized"},
-          "404": {"$ref": "#/components/responses/NotFound"},
-          "415": {"$ref": "#/components/responses/UnsupportedMediaType"}
+          "x-errors": [401, 404, 415]
         }
       }
     },
@@ -315,12 +299,7 @@ constexpr const char* kDocument = R"json(
         "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationSolveRequest"}}}},
         "responses": {
           "200": {"description": "The calibration, the solver's summary and the quality report", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationSolveResult"}}}},
-          "400": {"$ref": "#/components/responses/BadRequest"},
-          "401": {"$ref": "#/components/responses/Unauthorized"},
-          "404": {"$ref": "#/components/responses/NotFound"},
-          "413": {"$ref": "#/components/responses/PayloadTooLarge"},
-          "415": {"$ref": "#/components/responses/UnsupportedMediaType"},
-          "422": {"$ref": "#/components/responses/Unprocessable"}
+          "x-errors": [400, 401, 404, 413, 415, 422]
         }
       }
     },
@@ -350,7 +329,7 @@ constexpr const char* kDocument = R"json(
               "text/csv": {"schema": {"oneOf": [{"$ref": "#/components/schemas/TrackCsv"}, {"$ref": "#/components/schemas/TrackMot"}]}}
             }
           },
-          "400": {"$ref": "#/components/responses/BadRequest"}
+          "x-errors": [400]
         }
       }
     },
@@ -381,7 +360,7 @@ constexpr const char* kDocument = R"json(
               "text/csv": {"schema": {"oneOf": [{"$ref": "#/components/schemas/TrackCsv"}, {"$ref": "#/components/schemas/TrackMot"}]}}
             }
           },
-          "400": {"$ref": "#/components/responses/BadRequest"}
+          "x-errors": [400]
         }
       }
     },
@@ -407,8 +386,7 @@ constexpr const char* kDocument = R"json(
               "text/csv": {"schema": {"oneOf": [{"$ref": "#/components/schemas/TrackCsv"}, {"$ref": "#/components/schemas/TrackMot"}]}}
             }
           },
-          "400": {"$ref": "#/components/responses/BadRequest"},
-          "404": {"$ref": "#/components/responses/NotFound"}
+          "x-errors": [400, 404]
         }
       }
     }
@@ -827,12 +805,52 @@ constexpr const char* kDocument = R"json(
 }
 )json";
 
+// The error answers operations share, by status. An operation's "responses" lists the codes it
+// can answer with one of these in "x-errors" ([400, 401, 404]); each becomes a $ref to it before
+// the document is served, in the order of the codes.
+constexpr std::pair<std::string_view, std::string_view> kSharedErrors[] = {
+    {"400", "BadRequest"},    {"401", "Unauthorized"},    {"404", "NotFound"},
+    {"409", "Conflict"},      {"413", "PayloadTooLarge"}, {"415", "UnsupportedMediaType"},
+    {"422", "Unprocessable"}, {"429", "TooManyRequests"}, {"503", "Unavailable"},
+};
+
+void ExpandSharedErrors(nlohmann::ordered_json* responses) {
+  auto listed = responses->find("x-errors");
+  if (listed == responses->end()) return;
+  nlohmann::ordered_json codes = std::move(*listed);
+  responses->erase("x-errors");
+  for (const auto& code : codes) {
+    const std::string status = std::to_string(code.get<int>());
+    // A code without a shared answer gets a $ref that resolves to nothing, which the tests
+    // (every $ref resolves) catch.
+    std::string name = "missing-" + status;
+    for (const auto& [shared_status, shared_name] : kSharedErrors) {
+      if (shared_status == status) name = shared_name;
+    }
+    (*responses)[status] = {{"$ref", "#/components/responses/" + name}};
+  }
+  std::vector<std::pair<std::string, nlohmann::ordered_json>> sorted;
+  for (auto& [status, answer] : responses->items()) sorted.emplace_back(status, std::move(answer));
+  std::stable_sort(sorted.begin(), sorted.end(),
+                   [](const auto& a, const auto& b) { return a.first < b.first; });
+  nlohmann::ordered_json ordered = nlohmann::ordered_json::object();
+  for (auto& [status, answer] : sorted) ordered[status] = std::move(answer);
+  *responses = std::move(ordered);
+}
+
 }  // namespace
 
 const nlohmann::ordered_json& OpenApiDocument() {
   static const nlohmann::ordered_json document = [] {
     nlohmann::ordered_json doc = nlohmann::ordered_json::parse(kDocument);
     doc["info"]["version"] = engine::kVersion;
+    for (auto& [path, item] : doc["paths"].items()) {
+      for (auto& [method, operation] : item.items()) {
+        if (operation.is_object() && operation.contains("responses")) {
+          ExpandSharedErrors(&operation["responses"]);
+        }
+      }
+    }
     return doc;
   }();
   return document;
