@@ -60,12 +60,13 @@ ordered_json FilterJson(const StreamFilter& filter) {
   return j;
 }
 
-// Every message starts with its type and the time it was made.
-ordered_json Message(const char* type, std::int64_t time_ms) {
+// A message's text: its type and the time it was made, then `fields` in their order.
+std::string MessageJson(const char* type, std::int64_t time_ms, ordered_json fields) {
   ordered_json j;
   j["type"] = type;
   j["time"] = time_ms;
-  return j;
+  for (auto& [key, value] : fields.items()) j[key] = std::move(value);
+  return Dump(j);
 }
 
 }  // namespace
@@ -233,41 +234,31 @@ std::string ToJson(const PositionsMessage& message, const StreamFilter& filter) 
     j["cameras"] = t.cameras;
     targets.push_back(std::move(j));
   }
-  ordered_json j = Message("positions", message.time_ms);
-  j["latest_capture"] = message.latest_capture_ms;
-  j["targets"] = std::move(targets);
-  return Dump(j);
+  return MessageJson(
+      "positions", message.time_ms,
+      {{"latest_capture", message.latest_capture_ms}, {"targets", std::move(targets)}});
 }
 
 std::string ToJson(const CameraMessage& message) {
-  ordered_json j = Message("camera", message.time_ms);
-  j["camera"] = message.camera_id;
-  j["name"] = message.name;
-  j["state"] = message.state;
-  j["error"] = message.error;
-  return Dump(j);
+  return MessageJson("camera", message.time_ms,
+                     {{"camera", message.camera_id},
+                      {"name", message.name},
+                      {"state", message.state},
+                      {"error", message.error}});
 }
 
 std::string ToJson(const TrackEndMessage& message) {
-  ordered_json j = Message("track_end", message.time_ms);
-  j["id"] = message.id;
-  j["start"] = message.start_ms;
-  j["cameras"] = message.cameras;
-  return Dump(j);
+  return MessageJson(
+      "track_end", message.time_ms,
+      {{"id", message.id}, {"start", message.start_ms}, {"cameras", message.cameras}});
 }
 
 std::string SubscribedJson(std::int64_t time_ms, const StreamFilter& filter) {
-  ordered_json j = Message("subscribed", time_ms);
-  ordered_json f = FilterJson(filter);
-  j["cameras"] = std::move(f["cameras"]);
-  j["bbox"] = std::move(f["bbox"]);
-  return Dump(j);
+  return MessageJson("subscribed", time_ms, FilterJson(filter));
 }
 
 std::string ErrorMessageJson(std::int64_t time_ms, std::string_view message) {
-  ordered_json j = Message("error", time_ms);
-  j["message"] = message;
-  return Dump(j);
+  return MessageJson("error", time_ms, {{"message", message}});
 }
 
 void AddStreamRoutes(Router* router) {
