@@ -18,6 +18,7 @@ add_library(campos_api
   site_resource.cpp
   source_url.cpp
   stream_messages.cpp
+  track_query.cpp
   tracks_resource.cpp
   vanishing_json.cpp
 )
