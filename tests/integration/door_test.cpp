@@ -114,6 +114,9 @@ TEST_F(DoorTest, SourcesThatAreNotThereAreRefusedAtPostAndPatch) {
   ExpectUrlRefused(
       Post("scene", "sim://" + dir_.File("none.json")),
       "url scene '" + dir_.File("none.json") + "': cannot read '" + dir_.File("none.json") + "'");
+  // Options the source could never open with are refused by the form check, before any probe.
+  ExpectUrlRefused(Post("bogus", "file:clip.mp4?pace=bogus"),
+                   "url option pace must be realtime or fast, not 'bogus'");
   EXPECT_TRUE(Cameras().empty());
 
   std::int64_t id = Create("gate", "sim://demo?camera=cam1");
