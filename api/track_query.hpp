@@ -21,7 +21,13 @@ namespace campos::api {
 // MOT frames per second by default: the service's default stream rate (points stored per second).
 inline constexpr double kDefaultMotFps = 10;
 
+// In a namespace of its own, so that its kJson does not shadow problem.hpp's api::kJson (the
+// media type) wherever both are seen.
+namespace track_format {
 enum class TrackFormat { kJson, kGeoJson, kCsv, kNdjson, kMot };
+}  // namespace track_format
+using track_format::TrackFormat;
+
 // The formats of the list and of one track.
 inline constexpr std::initializer_list<TrackFormat> kTrackFormats = {
     TrackFormat::kJson, TrackFormat::kGeoJson, TrackFormat::kCsv, TrackFormat::kMot};
