@@ -16,7 +16,9 @@ add_library(campos_api
   scene_json.cpp
   site.cpp
   site_resource.cpp
+  source_url.cpp
   stream_messages.cpp
+  track_query.cpp
   tracks_resource.cpp
   vanishing_json.cpp
 )

@@ -108,8 +108,10 @@ add_executable(api_tests
   api/calibration_resource_test.cpp
   api/camera_door_test.cpp
   api/camera_test.cpp
+  api/http_test.cpp
   api/live_resource_test.cpp
   api/site_resource_test.cpp
+  api/source_url_test.cpp
   api/stream_messages_test.cpp
   api/tracks_resource_test.cpp
 )
@@ -130,7 +132,6 @@ add_executable(server_tests
   server/live/ingest/frame_source_test.cpp
   server/live/ingest/rtsp_capture_test.cpp
   server/live/ingest/source_check_test.cpp
-  server/live/ingest/source_url_test.cpp
   server/live/ingest/stream_failure_test.cpp
   server/live/live_service_test.cpp
   server/store/backup_test.cpp

@@ -10,10 +10,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "api/calibration_json.hpp"
+#include "api/source_url.hpp"
 #include "engine/fuse/coverage.hpp"
 #include "engine/sim/plan.hpp"
 #include "server/live/ingest/frame_source.hpp"
-#include "server/live/ingest/source_url.hpp"
 
 namespace campos::server::cli {
 
