@@ -10,6 +10,8 @@ add_library(campos_engine
   calib/points_solver.cpp
   calib/quality.cpp
   calib/vanishing.cpp
+  calib/vanishing_fit.cpp
+  calib/vanishing_input.cpp
   detect/blobs.cpp
   detect/detector.cpp
   detect/mog2.cpp

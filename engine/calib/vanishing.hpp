@@ -8,7 +8,7 @@
 // ((w - 1) / 2, (h - 1) / 2). The result is a CameraModel (camera_model.hpp): X_c = R X_w + t,
 // R and t camera_from_world, no distortion, no skew, fx = fy.
 //
-// Method (see vanishing.cpp for the formulas):
+// Method (see vanishing.cpp and vanishing_fit.cpp for the formulas):
 //   1. Each vanishing point by least squares in conditioned coordinates (origin at the image
 //      centre, unit = the image diagonal): the smallest eigenvector of sum_i w_i l_i l_i^T over
 //      |v| = 1, l_i the segment's line and w_i its squared length; then (by default) Levenberg-
