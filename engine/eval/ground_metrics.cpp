@@ -20,6 +20,78 @@ double Percentile(std::vector<double> v, double p) {
   return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
 }
 
+// One frame's matching of truth to predictions within radius_m: continuity first (a truth keeps
+// last frame's prediction while it is in range), then the nearest total distance for the rest.
+// match[a] is the prediction of truth a, or -1.
+std::vector<int> MatchFrame(const std::vector<const GroundPoint*>& gs,
+                            const std::vector<const GroundPoint*>& ps, double radius_m,
+                            const std::map<long, long>& last_match) {
+  const int r = static_cast<int>(gs.size());
+  const int c = static_cast<int>(ps.size());
+  std::vector<int> match(static_cast<std::size_t>(r), -1);
+  std::vector<char> taken(static_cast<std::size_t>(c), 0);
+  for (int a = 0; a < r; ++a) {
+    auto it = last_match.find(gs[a]->id);
+    if (it == last_match.end()) continue;
+    for (int b = 0; b < c; ++b) {
+      if (!taken[b] && ps[b]->id == it->second && (gs[a]->xy_m - ps[b]->xy_m).norm() <= radius_m) {
+        match[a] = b;
+        taken[b] = 1;
+        break;
+      }
+    }
+  }
+  std::vector<int> rows;
+  std::vector<int> cols;
+  for (int a = 0; a < r; ++a) {
+    if (match[a] < 0) rows.push_back(a);
+  }
+  for (int b = 0; b < c; ++b) {
+    if (!taken[b]) cols.push_back(b);
+  }
+  if (!rows.empty() && !cols.empty()) {
+    const int rr = static_cast<int>(rows.size());
+    const int cc = static_cast<int>(cols.size());
+    const double forbidden = 1e6;
+    std::vector<double> cost(static_cast<std::size_t>(rr) * cc, forbidden);
+    for (int a = 0; a < rr; ++a) {
+      for (int b = 0; b < cc; ++b) {
+        const double d = (gs[rows[a]]->xy_m - ps[cols[b]]->xy_m).norm();
+        if (d <= radius_m) cost[static_cast<std::size_t>(a) * cc + b] = d;
+      }
+    }
+    std::vector<int> best = SolveAssignment(cost, rr, cc);
+    for (int a = 0; a < rr; ++a) {
+      if (best[a] < 0 || cost[static_cast<std::size_t>(a) * cc + best[a]] >= forbidden) continue;
+      match[rows[a]] = cols[best[a]];
+    }
+  }
+  return match;
+}
+
+// IDF1: one global matching of ids maximising the frames together.
+double IdentityF1(const std::map<std::pair<long, long>, long>& together, long boxes) {
+  std::map<long, int> gt_index;
+  std::map<long, int> pr_index;
+  for (const auto& [pair, n] : together) {
+    gt_index.emplace(pair.first, static_cast<int>(gt_index.size()));
+    pr_index.emplace(pair.second, static_cast<int>(pr_index.size()));
+  }
+  const int r = static_cast<int>(gt_index.size());
+  const int c = static_cast<int>(pr_index.size());
+  std::vector<double> cost(static_cast<std::size_t>(r) * c, 0);
+  for (const auto& [pair, n] : together) {
+    cost[static_cast<std::size_t>(gt_index[pair.first]) * c + pr_index[pair.second]] =
+        -static_cast<double>(n);
+  }
+  std::vector<int> best = SolveAssignment(cost, r, c);
+  double idtp = 0;
+  for (int a = 0; a < r; ++a) {
+    if (best[a] >= 0) idtp -= cost[static_cast<std::size_t>(a) * c + best[a]];
+  }
+  return 2 * idtp / static_cast<double>(boxes);
+}
+
 }  // namespace
 
 GroundMetrics EvaluateGround(const std::vector<GroundPoint>& truth,
@@ -52,46 +124,7 @@ GroundMetrics EvaluateGround(const std::vector<GroundPoint>& truth,
         if ((g->xy_m - p->xy_m).norm() <= radius_m) ++together[{g->id, p->id}];
       }
     }
-    std::vector<int> match(static_cast<std::size_t>(r), -1);
-    std::vector<char> taken(static_cast<std::size_t>(c), 0);
-    // Continuity first: a truth keeps last frame's prediction while it is in range.
-    for (int a = 0; a < r; ++a) {
-      auto it = last_match.find(gs[a]->id);
-      if (it == last_match.end()) continue;
-      for (int b = 0; b < c; ++b) {
-        if (!taken[b] && ps[b]->id == it->second &&
-            (gs[a]->xy_m - ps[b]->xy_m).norm() <= radius_m) {
-          match[a] = b;
-          taken[b] = 1;
-          break;
-        }
-      }
-    }
-    std::vector<int> rows;
-    std::vector<int> cols;
-    for (int a = 0; a < r; ++a) {
-      if (match[a] < 0) rows.push_back(a);
-    }
-    for (int b = 0; b < c; ++b) {
-      if (!taken[b]) cols.push_back(b);
-    }
-    if (!rows.empty() && !cols.empty()) {
-      const int rr = static_cast<int>(rows.size());
-      const int cc = static_cast<int>(cols.size());
-      const double forbidden = 1e6;
-      std::vector<double> cost(static_cast<std::size_t>(rr) * cc, forbidden);
-      for (int a = 0; a < rr; ++a) {
-        for (int b = 0; b < cc; ++b) {
-          const double d = (gs[rows[a]]->xy_m - ps[cols[b]]->xy_m).norm();
-          if (d <= radius_m) cost[static_cast<std::size_t>(a) * cc + b] = d;
-        }
-      }
-      std::vector<int> best = SolveAssignment(cost, rr, cc);
-      for (int a = 0; a < rr; ++a) {
-        if (best[a] < 0 || cost[static_cast<std::size_t>(a) * cc + best[a]] >= forbidden) continue;
-        match[rows[a]] = cols[best[a]];
-      }
-    }
+    const std::vector<int> match = MatchFrame(gs, ps, radius_m, last_match);
     int matched = 0;
     for (int a = 0; a < r; ++a) {
       if (match[a] < 0) continue;
@@ -123,28 +156,7 @@ GroundMetrics EvaluateGround(const std::vector<GroundPoint>& truth,
     m.median_error_m = Percentile(errors, 0.5);
     m.p90_error_m = Percentile(errors, 0.9);
   }
-  // IDF1: one global matching of ids maximising the frames together.
-  std::map<long, int> gt_index;
-  std::map<long, int> pr_index;
-  for (const auto& [pair, n] : together) {
-    gt_index.emplace(pair.first, static_cast<int>(gt_index.size()));
-    pr_index.emplace(pair.second, static_cast<int>(pr_index.size()));
-  }
-  if (!together.empty()) {
-    const int r = static_cast<int>(gt_index.size());
-    const int c = static_cast<int>(pr_index.size());
-    std::vector<double> cost(static_cast<std::size_t>(r) * c, 0);
-    for (const auto& [pair, n] : together) {
-      cost[static_cast<std::size_t>(gt_index[pair.first]) * c + pr_index[pair.second]] =
-          -static_cast<double>(n);
-    }
-    std::vector<int> best = SolveAssignment(cost, r, c);
-    double idtp = 0;
-    for (int a = 0; a < r; ++a) {
-      if (best[a] >= 0) idtp -= cost[static_cast<std::size_t>(a) * c + best[a]];
-    }
-    m.idf1 = 2 * idtp / static_cast<double>(m.num_truth + m.num_predicted);
-  }
+  if (!together.empty()) m.idf1 = IdentityF1(together, m.num_truth + m.num_predicted);
   return m;
 }
 
