@@ -29,7 +29,9 @@ add_library(campos_engine
   sim/ground.cpp
   sim/live_scene.cpp
   sim/plan.cpp
+  sim/raster.cpp
   sim/renderer.cpp
+  sim/renderer_setup.cpp
   sim/scene.cpp
   sim/shapes.cpp
   sim/world.cpp
@@ -49,6 +51,7 @@ endif()
 # there, as OpenCV's own kernels are.
 if(CAMPOS_SANITIZE MATCHES "thread")
   set_property(SOURCE detect/vibe.cpp detect/blobs.cpp detect/shadow.cpp sim/renderer.cpp
+                      sim/renderer_setup.cpp sim/raster.cpp
                APPEND PROPERTY COMPILE_OPTIONS "-fno-sanitize=thread")
 endif()
 # libFuzzer's coverage (CAMPOS_FUZZ_COVERAGE, the asan preset), but for the per-pixel loops and
@@ -56,6 +59,7 @@ endif()
 target_compile_options(campos_engine PRIVATE ${CAMPOS_FUZZ_COVERAGE})
 if(CAMPOS_FUZZ_COVERAGE)
   set_property(SOURCE detect/vibe.cpp detect/blobs.cpp detect/shadow.cpp sim/renderer.cpp
+                      sim/renderer_setup.cpp sim/raster.cpp
                APPEND PROPERTY COMPILE_OPTIONS "-fno-sanitize=fuzzer-no-link")
 endif()
 add_library(campos::engine ALIAS campos_engine)

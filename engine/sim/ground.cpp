@@ -84,6 +84,64 @@ double Brightness(const Lighting& lighting, const Eigen::Vector3d& normal) {
          (1 - lighting.ambient) * std::max(0.0, normal.dot(lighting.SunDirection()));
 }
 
+namespace {
+
+// The static shadows on the ground texture: each box's (and trunk's) corners cast along the sun,
+// their convex hull, blurred.
+void CastStaticShadows(const Scene& scene, GroundTexture* g) {
+  const double tpm = g->texels_per_m;
+  const cv::Size size = g->image.size();
+  std::vector<StaticBox> casters = scene.boxes;
+  for (const Tree& t : scene.trees) casters.push_back(TrunkBox(t));
+  if (!casters.empty() && scene.lighting.shadow_strength > 0) {
+    const Eigen::Vector3d sun = scene.lighting.SunDirection();
+    const double sigma = std::max(0.5, 0.03 * tpm);
+    const int margin_px = static_cast<int>(std::ceil(3 * sigma)) + 2;
+    cv::Mat shadow = cv::Mat::zeros(size, CV_8U);
+    cv::Rect touched;  // the union of the shadows' bounds: only there is work to do
+    for (const StaticBox& b : casters) {
+      std::vector<cv::Point2f> ground;
+      for (const Eigen::Vector3d& corner : BoxCorners(b)) {
+        const Eigen::Vector2d p = ShadowOnGround(corner, sun);
+        ground.emplace_back(static_cast<float>((p.x() - g->origin_m.x()) * tpm),
+                            static_cast<float>((p.y() - g->origin_m.y()) * tpm));
+      }
+      std::vector<cv::Point2f> hull;
+      cv::convexHull(ground, hull);
+      std::vector<cv::Point> fixed;
+      for (const cv::Point2f& p : hull) {
+        const float x = std::clamp(p.x, -1e6f, 1e6f);
+        const float y = std::clamp(p.y, -1e6f, 1e6f);
+        fixed.emplace_back(static_cast<int>(std::lround(x * 16)),
+                           static_cast<int>(std::lround(y * 16)));
+      }
+      cv::fillConvexPoly(shadow, fixed, cv::Scalar(255), cv::LINE_8, 4);
+      cv::Rect bounds = cv::boundingRect(fixed);
+      bounds =
+          cv::Rect(bounds.x / 16 - margin_px, bounds.y / 16 - margin_px,
+                   bounds.width / 16 + 2 * margin_px + 2, bounds.height / 16 + 2 * margin_px + 2);
+      touched = touched.empty() ? bounds : (touched | bounds);
+    }
+    touched &= cv::Rect(0, 0, size.width, size.height);
+    if (!touched.empty()) {
+      cv::Mat area = shadow(touched);
+      cv::GaussianBlur(area, area, cv::Size(), sigma);
+      const double strength = scene.lighting.shadow_strength;
+      for (int r = touched.y; r < touched.y + touched.height; ++r) {
+        const uchar* s = shadow.ptr<uchar>(r);
+        cv::Vec3b* out = g->image.ptr<cv::Vec3b>(r);
+        for (int c = touched.x; c < touched.x + touched.width; ++c) {
+          if (s[c] == 0) continue;
+          const double f = 1 - strength * s[c] / 255.0;
+          for (int k = 0; k < 3; ++k) out[c][k] = cv::saturate_cast<uchar>(out[c][k] * f);
+        }
+      }
+    }
+  }
+}
+
+}  // namespace
+
 GroundTexture MakeGroundTexture(const Scene& scene) {
   GroundTexture g;
   const double tpm = scene.ground.texels_per_m;
@@ -159,54 +217,7 @@ GroundTexture MakeGroundTexture(const Scene& scene) {
     }
   }
 
-  // The static shadows: each box's (and trunk's) corners cast along the sun, their convex hull.
-  std::vector<StaticBox> casters = scene.boxes;
-  for (const Tree& t : scene.trees) casters.push_back(TrunkBox(t));
-  if (!casters.empty() && scene.lighting.shadow_strength > 0) {
-    const Eigen::Vector3d sun = scene.lighting.SunDirection();
-    const double sigma = std::max(0.5, 0.03 * tpm);
-    const int margin_px = static_cast<int>(std::ceil(3 * sigma)) + 2;
-    cv::Mat shadow = cv::Mat::zeros(size, CV_8U);
-    cv::Rect touched;  // the union of the shadows' bounds: only there is work to do
-    for (const StaticBox& b : casters) {
-      std::vector<cv::Point2f> ground;
-      for (const Eigen::Vector3d& corner : BoxCorners(b)) {
-        const Eigen::Vector2d p = ShadowOnGround(corner, sun);
-        ground.emplace_back(static_cast<float>((p.x() - g.origin_m.x()) * tpm),
-                            static_cast<float>((p.y() - g.origin_m.y()) * tpm));
-      }
-      std::vector<cv::Point2f> hull;
-      cv::convexHull(ground, hull);
-      std::vector<cv::Point> fixed;
-      for (const cv::Point2f& p : hull) {
-        const float x = std::clamp(p.x, -1e6f, 1e6f);
-        const float y = std::clamp(p.y, -1e6f, 1e6f);
-        fixed.emplace_back(static_cast<int>(std::lround(x * 16)),
-                           static_cast<int>(std::lround(y * 16)));
-      }
-      cv::fillConvexPoly(shadow, fixed, cv::Scalar(255), cv::LINE_8, 4);
-      cv::Rect bounds = cv::boundingRect(fixed);
-      bounds =
-          cv::Rect(bounds.x / 16 - margin_px, bounds.y / 16 - margin_px,
-                   bounds.width / 16 + 2 * margin_px + 2, bounds.height / 16 + 2 * margin_px + 2);
-      touched = touched.empty() ? bounds : (touched | bounds);
-    }
-    touched &= cv::Rect(0, 0, size.width, size.height);
-    if (!touched.empty()) {
-      cv::Mat area = shadow(touched);
-      cv::GaussianBlur(area, area, cv::Size(), sigma);
-      const double strength = scene.lighting.shadow_strength;
-      for (int r = touched.y; r < touched.y + touched.height; ++r) {
-        const uchar* s = shadow.ptr<uchar>(r);
-        cv::Vec3b* out = g.image.ptr<cv::Vec3b>(r);
-        for (int c = touched.x; c < touched.x + touched.width; ++c) {
-          if (s[c] == 0) continue;
-          const double f = 1 - strength * s[c] / 255.0;
-          for (int k = 0; k < 3; ++k) out[c][k] = cv::saturate_cast<uchar>(out[c][k] * f);
-        }
-      }
-    }
-  }
+  CastStaticShadows(scene, &g);
   return g;
 }
 

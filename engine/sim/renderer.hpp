@@ -95,12 +95,31 @@ class CameraRenderer {
   struct Buffers;
 
   Eigen::Vector2d ToCanvas(const Eigen::Vector3d& camera_point) const;
+  // The stages of Create, in order, each filling the members it names: the canvas's size and
+  // offset_, and for a distorted camera the remap (LayOutCanvas); the ground texture in
+  // background_ (DrawGround); the sky, the haze and takes_shadow_ (DrawSkyAndHaze); the static
+  // boxes and trunks in background_ and static_depth_ (DrawStaticBoxes); the noise pool and the
+  // texture tiles (MakeNoise).
+  void LayOutCanvas();
+  void DrawGround(const GroundTexture& ground);
+  void DrawSkyAndHaze();
+  void DrawStaticBoxes();
+  void MakeNoise();
   // `value` (0-255): how dark the caster's shadow is, as a share of shadow_strength.
   void CastShadow(const std::vector<std::vector<Eigen::Vector3d>>& solids, double sigma_px,
                   double value, Buffers* b) const;
   void DrawPerson(const TargetState& state, const TargetLook& look, int index, Buffers* b,
                   std::vector<Drawn>* drawn) const;
   void DrawCrown(const Tree& tree, double time_s, Buffers* b) const;
+  // The stages of RenderPeople, in order.
+  void DrawShadows(const std::vector<TargetState>& people, const std::vector<TargetLook>& looks,
+                   double time_s, Buffers* b) const;
+  std::vector<Drawn> DrawObjects(const std::vector<TargetState>& people,
+                                 const std::vector<TargetLook>& looks, double time_s,
+                                 Buffers* b) const;
+  std::vector<TargetTruth> GroundTruth(const std::vector<TargetState>& people,
+                                       std::vector<Drawn>* drawn, const Buffers& b) const;
+  void Expose(const Buffers& b, long frame, const RenderOptions& options, RenderedFrame* out) const;
   TargetTruth Truth(const TargetState& state) const;
 
   Scene scene_;
