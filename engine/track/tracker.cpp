@@ -147,31 +147,27 @@ bool Tracker::FlowStep(Track* track, const cv::Mat& grey) {
   return true;
 }
 
-std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detections,
-                                         const cv::Mat& frame) {
+void Tracker::PrepareFrame(const cv::Mat& frame) {
   ++stats_.frames;
-  const bool colour = !frame.empty() && frame.channels() == 3;
   if (!options_.optical_flow || frame.empty()) {
     grey_.release();
-  } else if (colour) {
+  } else if (frame.channels() == 3) {
     cv::cvtColor(frame, grey_, cv::COLOR_BGR2GRAY);
   } else {
     frame.copyTo(grey_);
   }
-  const cv::Mat& grey = grey_;
-  std::vector<cv::Mat> det_hist(detections.size());
-  if (colour && options_.appearance_weight > 0) {
-    for (std::size_t j = 0; j < detections.size(); ++j)
-      det_hist[j] = Histogram(frame, detections[j]);
-  }
   for (Track& t : tracks_) {
     if (!t.standing) t.filter.Predict();  // a standing target is held, not extrapolated
   }
+}
 
-  // Assignment on 1 - IoU among gated pairs; confirmed tracks first, then tentative ones.
+// Assignment on 1 - IoU (blended with the appearance distance) among gated pairs; confirmed
+// tracks first, then tentative ones, each round over the detections still free.
+std::vector<int> Tracker::Associate(const std::vector<cv::Rect2f>& detections,
+                                    const std::vector<cv::Mat>& det_hist,
+                                    std::vector<char>* used) const {
   const int nd = static_cast<int>(detections.size());
   std::vector<int> track_detection(tracks_.size(), -1);
-  std::vector<char> used(static_cast<std::size_t>(nd), 0);
   for (bool confirmed : {true, false}) {
     std::vector<int> rows;
     for (int i = 0; i < static_cast<int>(tracks_.size()); ++i) {
@@ -179,7 +175,7 @@ std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detectio
     }
     std::vector<int> cols;
     for (int j = 0; j < nd; ++j) {
-      if (!used[j]) cols.push_back(j);
+      if (!(*used)[j]) cols.push_back(j);
     }
     if (rows.empty() || cols.empty()) continue;
     const int r = static_cast<int>(rows.size());
@@ -205,95 +201,98 @@ std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detectio
     for (int a = 0; a < r; ++a) {
       if (match[a] < 0 || cost[static_cast<std::size_t>(a) * c + match[a]] >= forbidden) continue;
       track_detection[rows[a]] = cols[match[a]];
-      used[cols[match[a]]] = 1;
+      (*used)[cols[match[a]]] = 1;
     }
   }
+  return track_detection;
+}
 
-  std::vector<TrackOutput> out;
-  std::vector<Track> kept;
-  kept.reserve(tracks_.size());
-  for (std::size_t i = 0; i < tracks_.size(); ++i) {
-    Track& t = tracks_[i];
-    int d = track_detection[i];
-    bool updated = false;
-    if (d >= 0) {
-      t.filter.Update(detections[d]);
-      const cv::Mat& h = det_hist[static_cast<std::size_t>(d)];
-      if (!h.empty()) {
-        if (t.histogram.empty()) {
-          t.histogram = h.clone();
-        } else {
-          cv::addWeighted(t.histogram, 1 - options_.appearance_learning, h,
-                          options_.appearance_learning, 0, t.histogram);
-        }
-      }
-      ++t.hits;
-      t.misses = 0;
-      t.flow_run = 0;
-      if (t.standing) ++stats_.standing_resumed;
-      t.standing = false;
-      t.standing_frames = 0;
-      t.recent.push_back(Centre(detections[d]));
-      if (static_cast<int>(t.recent.size()) > options_.standing_window)
-        t.recent.erase(t.recent.begin());
-      updated = true;
-    } else if (t.id == 0) {
-      continue;  // a tentative track ends at its first miss
-    } else if (t.standing) {
-      if (++t.standing_frames > options_.max_standing_frames) {
-        ++stats_.tracks_ended;
-        continue;
-      }
-      out.push_back({t.id, t.last_box, {0, 0}, -1, true});
-      kept.push_back(std::move(t));
-      continue;
-    } else if (t.misses == 0 && IsStill(t)) {
-      // Still, and now undetected: absorbed into the background, not gone. Hold it where it
-      // stood, with a fresh filter (zero velocity, the birth covariance) to take it up again.
-      t.standing = true;
-      t.standing_frames = 1;
-      t.filter = KalmanBox(t.last_box, options_.kalman);
-      t.recent.clear();
-      ++stats_.standing_started;
-      out.push_back({t.id, t.last_box, {0, 0}, -1, true});
-      kept.push_back(std::move(t));
-      continue;
-    } else if (FlowStep(&t, grey)) {
-      ++t.flow_run;
-      t.misses = 0;
-      updated = true;
+void Tracker::Absorb(Track* t, const cv::Rect2f& detection, const cv::Mat& histogram) {
+  t->filter.Update(detection);
+  if (!histogram.empty()) {
+    if (t->histogram.empty()) {
+      t->histogram = histogram.clone();
     } else {
-      ++t.misses;
+      cv::addWeighted(t->histogram, 1 - options_.appearance_learning, histogram,
+                      options_.appearance_learning, 0, t->histogram);
     }
-    cv::Point2f c = Centre(t.filter.Box());
-    // The frame's size, when there is a frame, tells when a target has left the image.
-    bool outside =
-        frame.empty() ? false : (c.x < 0 || c.y < 0 || c.x >= frame.cols || c.y >= frame.rows);
-    if (t.id != 0 && (t.misses > options_.max_coast_frames ||
-                      t.flow_run > options_.max_flow_frames || outside)) {
-      ++stats_.tracks_ended;
-      continue;
-    }
-    if (t.id == 0 && t.hits >= options_.min_hits) {
-      t.id = next_id_++;
-      ++stats_.tracks_started;
-    }
-    if (updated) t.last_box = t.filter.Box();
-    if (updated && t.id != 0) {
-      out.push_back({t.id, t.last_box, t.filter.Velocity(), d});
-    } else if (t.id != 0 && t.misses <= options_.report_coasting_frames) {
-      out.push_back({t.id, t.filter.Box(), t.filter.Velocity(), -1, false, true});
-    }
-    kept.push_back(std::move(t));
   }
-  tracks_ = std::move(kept);
+  ++t->hits;
+  t->misses = 0;
+  t->flow_run = 0;
+  if (t->standing) ++stats_.standing_resumed;
+  t->standing = false;
+  t->standing_frames = 0;
+  t->recent.push_back(Centre(detection));
+  if (static_cast<int>(t->recent.size()) > options_.standing_window) {
+    t->recent.erase(t->recent.begin());
+  }
+}
 
-  // Unmatched detections start tentative tracks, unless they are a fragment of a tracked body.
-  for (int j = 0; j < nd; ++j) {
+bool Tracker::Advance(Track* t, int d, const std::vector<cv::Rect2f>& detections,
+                      const std::vector<cv::Mat>& det_hist, const cv::Mat& frame,
+                      std::vector<TrackOutput>* out) {
+  bool updated = false;
+  if (d >= 0) {
+    Absorb(t, detections[d], det_hist[static_cast<std::size_t>(d)]);
+    updated = true;
+  } else if (t->id == 0) {
+    return false;  // a tentative track ends at its first miss
+  } else if (t->standing) {
+    if (++t->standing_frames > options_.max_standing_frames) {
+      ++stats_.tracks_ended;
+      return false;
+    }
+    out->push_back({t->id, t->last_box, {0, 0}, -1, true});
+    return true;
+  } else if (t->misses == 0 && IsStill(*t)) {
+    // Still, and now undetected: absorbed into the background, not gone. Hold it where it
+    // stood, with a fresh filter (zero velocity, the birth covariance) to take it up again.
+    t->standing = true;
+    t->standing_frames = 1;
+    t->filter = KalmanBox(t->last_box, options_.kalman);
+    t->recent.clear();
+    ++stats_.standing_started;
+    out->push_back({t->id, t->last_box, {0, 0}, -1, true});
+    return true;
+  } else if (FlowStep(t, grey_)) {
+    ++t->flow_run;
+    t->misses = 0;
+    updated = true;
+  } else {
+    ++t->misses;
+  }
+  cv::Point2f c = Centre(t->filter.Box());
+  // The frame's size, when there is a frame, tells when a target has left the image.
+  bool outside =
+      frame.empty() ? false : (c.x < 0 || c.y < 0 || c.x >= frame.cols || c.y >= frame.rows);
+  if (t->id != 0 && (t->misses > options_.max_coast_frames ||
+                     t->flow_run > options_.max_flow_frames || outside)) {
+    ++stats_.tracks_ended;
+    return false;
+  }
+  if (t->id == 0 && t->hits >= options_.min_hits) {
+    t->id = next_id_++;
+    ++stats_.tracks_started;
+  }
+  if (updated) t->last_box = t->filter.Box();
+  if (updated && t->id != 0) {
+    out->push_back({t->id, t->last_box, t->filter.Velocity(), d});
+  } else if (t->id != 0 && t->misses <= options_.report_coasting_frames) {
+    out->push_back({t->id, t->filter.Box(), t->filter.Velocity(), -1, false, true});
+  }
+  return true;
+}
+
+// Unmatched detections start tentative tracks, unless they are a fragment of a tracked body.
+void Tracker::StartTracks(const std::vector<cv::Rect2f>& detections,
+                          const std::vector<cv::Mat>& det_hist, const std::vector<char>& used,
+                          std::vector<TrackOutput>* out) {
+  for (int j = 0; j < static_cast<int>(detections.size()); ++j) {
     if (used[j]) continue;
     const cv::Rect2f& det = detections[j];
     bool fragment = false;
-    for (const TrackOutput& o : out) {
+    for (const TrackOutput& o : *out) {
       if (o.detection >= 0 && (det & o.box_px).area() >= options_.split_overlap * det.area()) {
         fragment = true;
         break;
@@ -320,11 +319,36 @@ std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detectio
     if (options_.min_hits <= 1) {
       t.id = next_id_++;
       ++stats_.tracks_started;
-      out.push_back({t.id, det, {0, 0}, j});
+      out->push_back({t.id, det, {0, 0}, j});
     }
     tracks_.push_back(std::move(t));
   }
-  if (!grey.empty()) grey.copyTo(previous_grey_);
+}
+
+std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detections,
+                                         const cv::Mat& frame) {
+  PrepareFrame(frame);
+  const bool colour = !frame.empty() && frame.channels() == 3;
+  std::vector<cv::Mat> det_hist(detections.size());
+  if (colour && options_.appearance_weight > 0) {
+    for (std::size_t j = 0; j < detections.size(); ++j)
+      det_hist[j] = Histogram(frame, detections[j]);
+  }
+  std::vector<char> used(detections.size(), 0);
+  const std::vector<int> track_detection = Associate(detections, det_hist, &used);
+
+  std::vector<TrackOutput> out;
+  std::vector<Track> kept;
+  kept.reserve(tracks_.size());
+  for (std::size_t i = 0; i < tracks_.size(); ++i) {
+    Track& t = tracks_[i];
+    if (Advance(&t, track_detection[i], detections, det_hist, frame, &out)) {
+      kept.push_back(std::move(t));
+    }
+  }
+  tracks_ = std::move(kept);
+  StartTracks(detections, det_hist, used, &out);
+  if (!grey_.empty()) grey_.copyTo(previous_grey_);
   return out;
 }
 

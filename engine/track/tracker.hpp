@@ -106,6 +106,18 @@ class Tracker {
   bool IsStill(const Track& track) const;
 
   bool FlowStep(Track* track, const cv::Mat& grey);
+  // The stages of Update: grey_ for the flow and the tracks' prediction; the assignment of
+  // detections to tracks (marking `used` detections); one track's step, false when it ends; the
+  // new tracks from the detections left.
+  void PrepareFrame(const cv::Mat& frame);
+  std::vector<int> Associate(const std::vector<cv::Rect2f>& detections,
+                             const std::vector<cv::Mat>& det_hist, std::vector<char>* used) const;
+  void Absorb(Track* t, const cv::Rect2f& detection, const cv::Mat& histogram);
+  bool Advance(Track* t, int d, const std::vector<cv::Rect2f>& detections,
+               const std::vector<cv::Mat>& det_hist, const cv::Mat& frame,
+               std::vector<TrackOutput>* out);
+  void StartTracks(const std::vector<cv::Rect2f>& detections, const std::vector<cv::Mat>& det_hist,
+                   const std::vector<char>& used, std::vector<TrackOutput>* out);
 
   TrackerOptions options_;
   TrackerStats stats_;
