@@ -7,6 +7,7 @@ add_library(campos_engine
   calib/camera_model.cpp
   calib/chessboard.cpp
   calib/import.cpp
+  calib/import_tsai.cpp
   calib/points_solver.cpp
   calib/quality.cpp
   calib/vanishing.cpp
