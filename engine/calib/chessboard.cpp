@@ -55,11 +55,12 @@ Result<cv::Mat> Grey(const cv::Mat& image, size_t index) {
   return grey;
 }
 
-Result<ChessboardSolution> Calibrate(const std::vector<cv::Mat>& images,
-                                     const ChessboardOptions& options) {
-  ChessboardSolution solution;
+// The board's corners in each image that shows it (refined to sub-pixel when asked); the others
+// go to solution->images_without_board. Every image must have the first one's size.
+Result<cv::Size> FindCorners(const std::vector<cv::Mat>& images, const ChessboardOptions& options,
+                             std::vector<std::vector<cv::Point2f>>* image_points,
+                             ChessboardSolution* solution) {
   const cv::Size board = options.inner_corners;
-  std::vector<std::vector<cv::Point2f>> image_points;
   cv::Size image_size;
   for (size_t i = 0; i < images.size(); ++i) {
     auto grey = Grey(images[i], i);
@@ -78,7 +79,7 @@ Result<ChessboardSolution> Calibrate(const std::vector<cv::Mat>& images,
     if (options.fast_check) flags |= cv::CALIB_CB_FAST_CHECK;
     const bool found = cv::findChessboardCorners(*grey, board, corners, flags);
     if (!found || corners.size() != static_cast<size_t>(board.area())) {
-      solution.images_without_board.push_back(static_cast<int>(i));
+      solution->images_without_board.push_back(static_cast<int>(i));
       continue;
     }
     if (options.refine_corners) {
@@ -87,32 +88,24 @@ Result<ChessboardSolution> Calibrate(const std::vector<cv::Mat>& images,
                        cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT,
                                         options.subpix_max_iterations, options.subpix_epsilon_px));
     }
-    image_points.push_back(std::move(corners));
+    image_points->push_back(std::move(corners));
     ChessboardView view;
     view.image_index = static_cast<int>(i);
-    solution.views.push_back(view);
+    solution->views.push_back(view);
   }
+  return image_size;
+}
 
+// Zhang's method through OpenCV's calibrateCamera, as its sample calls it. Returns the camera
+// matrix; `d` gets the distortion coefficients as a row, `rvecs` and `tvecs` each view's pose.
+Result<cv::Mat> CalibrateViews(const std::vector<std::vector<cv::Point3f>>& object_points,
+                               const std::vector<std::vector<cv::Point2f>>& image_points,
+                               cv::Size image_size, const ChessboardOptions& options, cv::Mat* d,
+                               std::vector<cv::Mat>* rvecs, std::vector<cv::Mat>* tvecs) {
   const int usable = static_cast<int>(image_points.size());
-  const std::string size_text = std::to_string(board.width) + "x" + std::to_string(board.height);
-  if (usable < options.min_views) {
-    std::string missing;
-    for (int idx : solution.images_without_board) {
-      missing += (missing.empty() ? "" : ", ") + std::to_string(idx);
-    }
-    return InvalidArgument(
-        "the " + size_text + " chessboard was found in " + std::to_string(usable) + " of " +
-        std::to_string(images.size()) + " images; at least " + std::to_string(options.min_views) +
-        " are needed" + (missing.empty() ? "" : " (not found in images " + missing + ")") +
-        ". Check the board's inner corner count and that the whole board is "
-        "in view");
-  }
-
   // As the sample: K starts as the identity with fx = aspect (only the ratio fx / fy is read when
   // the aspect is fixed and no intrinsic guess is used), 8 zero distortion coefficients with k4
   // and k5 fixed (k6 and the rest stay fixed without CALIB_RATIONAL_MODEL).
-  const std::vector<std::vector<cv::Point3f>> object_points(image_points.size(),
-                                                            BoardCorners(options));
   cv::Mat camera_matrix = cv::Mat::eye(3, 3, CV_64F);
   int flags = cv::CALIB_FIX_K4 | cv::CALIB_FIX_K5;
   if (options.fix_aspect_ratio) {
@@ -123,43 +116,33 @@ Result<ChessboardSolution> Calibrate(const std::vector<cv::Mat>& images,
   if (options.fix_k3) flags |= cv::CALIB_FIX_K3;
   if (options.fix_principal_point) flags |= cv::CALIB_FIX_PRINCIPAL_POINT;
   cv::Mat dist = cv::Mat::zeros(8, 1, CV_64F);
-  std::vector<cv::Mat> rvecs;
-  std::vector<cv::Mat> tvecs;
   const double rms = cv::calibrateCamera(object_points, image_points, image_size, camera_matrix,
-                                         dist, rvecs, tvecs, flags);
+                                         dist, *rvecs, *tvecs, flags);
   if (!std::isfinite(rms) || !cv::checkRange(camera_matrix) || !cv::checkRange(dist)) {
     return InvalidArgument("OpenCV's calibrateCamera returned non-finite values on " +
                            std::to_string(usable) +
                            " views; the views may be degenerate (all "
                            "fronto-parallel, or too few)");
   }
-  cv::Mat d;
-  dist.reshape(1, 1).convertTo(d, CV_64F);
-  if (d.cols < 5) return Internal("calibrateCamera returned fewer than 5 distortion coefficients");
-  for (int i = 5; i < d.cols; ++i) {
-    if (d.at<double>(0, i) != 0) return Internal("calibrateCamera moved a fixed coefficient");
+  dist.reshape(1, 1).convertTo(*d, CV_64F);
+  if (d->cols < 5) return Internal("calibrateCamera returned fewer than 5 distortion coefficients");
+  for (int i = 5; i < d->cols; ++i) {
+    if (d->at<double>(0, i) != 0) return Internal("calibrateCamera moved a fixed coefficient");
   }
+  return camera_matrix;
+}
 
-  Calibration& c = solution.calibration;
-  c.camera.image_size = image_size;
-  const cv::Matx33d k = camera_matrix;
-  c.camera.intrinsics = {
-      .fx = k(0, 0), .fy = k(1, 1), .cx = k(0, 2), .cy = k(1, 2), .skew = k(0, 1)};
-  c.camera.distortion = {.model = DistortionModel::kOpenCv,
-                         .k1 = d.at<double>(0, 0),
-                         .k2 = d.at<double>(0, 1),
-                         .p1 = d.at<double>(0, 2),
-                         .p2 = d.at<double>(0, 3),
-                         .k3 = d.at<double>(0, 4)};
-  c.ground_z_m = 0;
-  c.source = "chessboard";
-
-  // Per-view RMS through campos' own camera model (so the conversion from OpenCV's is checked
-  // by the same numbers), and the total as the sample computes it: sqrt(sum e^2 / n).
+// Each view's pose and RMS through campos' own camera model (so the conversion from OpenCV's is
+// checked by the same numbers), and the total as the sample computes it: sqrt(sum e^2 / n).
+Result<double> ViewResiduals(const Calibration& c,
+                             const std::vector<std::vector<cv::Point3f>>& object_points,
+                             const std::vector<std::vector<cv::Point2f>>& image_points,
+                             const std::vector<cv::Mat>& rvecs, const std::vector<cv::Mat>& tvecs,
+                             std::vector<ChessboardView>* views) {
   double total_sq = 0;
   size_t total_n = 0;
-  for (size_t v = 0; v < solution.views.size(); ++v) {
-    ChessboardView& view = solution.views[v];
+  for (size_t v = 0; v < views->size(); ++v) {
+    ChessboardView& view = (*views)[v];
     const cv::Vec3d r = rvecs[v];
     const cv::Vec3d t = tvecs[v];
     view.rotation = RotationFromRodrigues(Eigen::Vector3d(r[0], r[1], r[2]));
@@ -179,6 +162,57 @@ Result<ChessboardSolution> Calibrate(const std::vector<cv::Mat>& images,
     total_sq += sq;
     total_n += obj.size();
   }
+  return std::sqrt(total_sq / static_cast<double>(total_n));
+}
+
+Result<ChessboardSolution> Calibrate(const std::vector<cv::Mat>& images,
+                                     const ChessboardOptions& options) {
+  ChessboardSolution solution;
+  const cv::Size board = options.inner_corners;
+  std::vector<std::vector<cv::Point2f>> image_points;
+  auto found = FindCorners(images, options, &image_points, &solution);
+  if (!found.ok()) return found.status();
+  const cv::Size image_size = found.value();
+  const int usable = static_cast<int>(image_points.size());
+  const std::string size_text = std::to_string(board.width) + "x" + std::to_string(board.height);
+  if (usable < options.min_views) {
+    std::string missing;
+    for (int idx : solution.images_without_board) {
+      missing += (missing.empty() ? "" : ", ") + std::to_string(idx);
+    }
+    return InvalidArgument(
+        "the " + size_text + " chessboard was found in " + std::to_string(usable) + " of " +
+        std::to_string(images.size()) + " images; at least " + std::to_string(options.min_views) +
+        " are needed" + (missing.empty() ? "" : " (not found in images " + missing + ")") +
+        ". Check the board's inner corner count and that the whole board is "
+        "in view");
+  }
+
+  const std::vector<std::vector<cv::Point3f>> object_points(image_points.size(),
+                                                            BoardCorners(options));
+  cv::Mat d;
+  std::vector<cv::Mat> rvecs;
+  std::vector<cv::Mat> tvecs;
+  auto camera_matrix =
+      CalibrateViews(object_points, image_points, image_size, options, &d, &rvecs, &tvecs);
+  if (!camera_matrix.ok()) return camera_matrix.status();
+
+  Calibration& c = solution.calibration;
+  c.camera.image_size = image_size;
+  const cv::Matx33d k = camera_matrix.value();
+  c.camera.intrinsics = {
+      .fx = k(0, 0), .fy = k(1, 1), .cx = k(0, 2), .cy = k(1, 2), .skew = k(0, 1)};
+  c.camera.distortion = {.model = DistortionModel::kOpenCv,
+                         .k1 = d.at<double>(0, 0),
+                         .k2 = d.at<double>(0, 1),
+                         .p1 = d.at<double>(0, 2),
+                         .p2 = d.at<double>(0, 3),
+                         .k3 = d.at<double>(0, 4)};
+  c.ground_z_m = 0;
+  c.source = "chessboard";
+
+  auto rms = ViewResiduals(c, object_points, image_points, rvecs, tvecs, &solution.views);
+  if (!rms.ok()) return rms.status();
   c.camera.rotation = solution.views.front().rotation;
   c.camera.translation = solution.views.front().translation;
   std::string why;
@@ -188,7 +222,7 @@ Result<ChessboardSolution> Calibrate(const std::vector<cv::Mat>& images,
   s.termination = Termination::kConvergence;
   s.iterations = 0;
   s.initial_rms_px = 0;
-  s.final_rms_px = std::sqrt(total_sq / static_cast<double>(total_n));
+  s.final_rms_px = rms.value();
   s.message = "Zhang's method (OpenCV calibrateCamera) on " + std::to_string(usable) + " of " +
               std::to_string(images.size()) + " images of the " + size_text +
               " chessboard: reprojection RMS " + Format("%.4f", s.final_rms_px) + " px";

@@ -369,6 +369,28 @@ std::optional<std::vector<bool>> Ransac(const Points& points, int sample_size,
   return best;
 }
 
+// The points a solver starts from: RANSAC's consensus over `minimal` when options.ransac (none
+// when RANSAC finds no camera), else every point; `use` their indices.
+struct Consensus {
+  std::vector<bool> inliers;
+  std::vector<int> use;
+};
+
+std::optional<Consensus> FindConsensus(const Points& points, int sample_size,
+                                       const Minimal& minimal, const PointsOptions& options) {
+  Consensus c;
+  c.inliers.assign(points.size(), true);
+  if (options.ransac) {
+    auto mask = Ransac(points, sample_size, minimal, options);
+    if (!mask) return std::nullopt;
+    c.inliers = *mask;
+  }
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    if (c.inliers[i]) c.use.push_back(static_cast<int>(i));
+  }
+  return c;
+}
+
 // --- shared finishing --------------------------------------------------------------------
 
 Status CheckPoints(const Points& points, std::size_t minimum, const char* method) {
@@ -474,17 +496,10 @@ Result<PointsSolution> SolvePose(const CameraModel& intrinsics, const Points& po
   base.translation = Eigen::Vector3d::Zero();
   if (!base.IsValid(&why)) return InvalidArgument("the intrinsics are not valid: " + why);
   if (Status s = CheckPoints(points, 4, "a pose from control points"); !s.ok()) return s;
-  std::vector<bool> inliers(points.size(), true);
-  if (options.ransac) {
-    auto mask = Ransac(
-        points, 4, [&](const std::vector<int>& s) { return PoseSqpnp(base, points, s); }, options);
-    if (!mask) return InvalidArgument("RANSAC found no pose that fits 4 of the points");
-    inliers = *mask;
-  }
-  std::vector<int> use;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    if (inliers[i]) use.push_back(static_cast<int>(i));
-  }
+  auto consensus = FindConsensus(
+      points, 4, [&](const std::vector<int>& s) { return PoseSqpnp(base, points, s); }, options);
+  if (!consensus) return InvalidArgument("RANSAC found no pose that fits 4 of the points");
+  const auto& [inliers, use] = *consensus;
   auto start = PoseSqpnp(base, points, use);
   if (!start) {
     return InvalidArgument(
@@ -515,17 +530,10 @@ Result<PointsSolution> SolveDlt(cv::Size image_size, const Points& points,
         "the points lie on one plane (or one line): the DLT needs at least 6 points not all on "
         "one plane; for ground points use the focal-length solver, or give the intrinsics");
   }
-  std::vector<bool> inliers(points.size(), true);
-  if (options.ransac) {
-    auto mask = Ransac(
-        points, 6, [&](const std::vector<int>& s) { return Dlt(image_size, points, s); }, options);
-    if (!mask) return InvalidArgument("RANSAC found no camera that fits 6 of the points");
-    inliers = *mask;
-  }
-  std::vector<int> use;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    if (inliers[i]) use.push_back(static_cast<int>(i));
-  }
+  auto consensus = FindConsensus(
+      points, 6, [&](const std::vector<int>& s) { return Dlt(image_size, points, s); }, options);
+  if (!consensus) return InvalidArgument("RANSAC found no camera that fits 6 of the points");
+  const auto& [inliers, use] = *consensus;
   auto start = Dlt(image_size, points, use);
   if (!start) {
     return InvalidArgument(
@@ -558,16 +566,9 @@ Result<PointsSolution> SolveGroundFocal(cv::Size image_size, const Points& point
     if (!cam.ok()) return std::nullopt;
     return cam.value();
   };
-  std::vector<bool> inliers(points.size(), true);
-  if (options.ransac) {
-    auto mask = Ransac(points, 4, from, options);
-    if (!mask) return InvalidArgument("RANSAC found no camera that fits 4 of the ground points");
-    inliers = *mask;
-  }
-  std::vector<int> use;
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    if (inliers[i]) use.push_back(static_cast<int>(i));
-  }
+  auto consensus = FindConsensus(points, 4, from, options);
+  if (!consensus) return InvalidArgument("RANSAC found no camera that fits 4 of the ground points");
+  const auto& [inliers, use] = *consensus;
   auto h = GroundHomography(points, use);
   if (!h.ok()) return h.status();
   auto start = FocalAndPose(image_size, h.value(), z);
