@@ -39,6 +39,24 @@ std::vector<Detection> RunScene(Detector* detector, SyntheticScene* scene, int f
   return last;
 }
 
+// A fresh detector with the shadow test `test`, run by RunScene for 12 frames over a fresh scene:
+// its detections of the last frame, and the detector for its stats.
+struct ShadowRun {
+  std::unique_ptr<Detector> detector;
+  std::vector<Detection> last;
+};
+
+template <typename Paint>
+ShadowRun RunWithShadowTest(ShadowTest test, Paint paint, VibeOptions vibe = {},
+                            const testing::SceneOptions& scene_options = {}) {
+  DetectorOptions options;
+  options.shadow = test;
+  ShadowRun run{MakeDetector(options, vibe), {}};
+  SyntheticScene scene(scene_options);
+  run.last = RunScene(run.detector.get(), &scene, 12, paint);
+  return run;
+}
+
 TEST(Detector, FindsAMovingSquareWithItsFoot) {
   auto detector = MakeDetector();
   SyntheticScene scene;
@@ -69,21 +87,13 @@ TEST(Detector, BandTestDropsADetachedSoftShadow) {
     };
   };
   cv::Rect target;
-  DetectorOptions none;
-  none.shadow = ShadowTest::kNone;
-  auto with_none = MakeDetector(none);
-  SyntheticScene scene_a;
-  auto all = RunScene(with_none.get(), &scene_a, 12, paint(&target));
+  const auto all = RunWithShadowTest(ShadowTest::kNone, paint(&target)).last;
   EXPECT_EQ(all.size(), 2u);  // the target and its shadow
 
-  DetectorOptions band;
-  band.shadow = ShadowTest::kBand;
-  auto with_band = MakeDetector(band);
-  SyntheticScene scene_b;
-  auto kept = RunScene(with_band.get(), &scene_b, 12, paint(&target));
-  ASSERT_EQ(kept.size(), 1u);
-  EXPECT_GT(IoU(kept[0].box_px, cv::Rect2f(target)), 0.8);
-  EXPECT_GE(with_band->stats().removed_shadow, 1);
+  const ShadowRun band = RunWithShadowTest(ShadowTest::kBand, paint(&target));
+  ASSERT_EQ(band.last.size(), 1u);
+  EXPECT_GT(IoU(band.last[0].box_px, cv::Rect2f(target)), 0.8);
+  EXPECT_GE(band.detector->stats().removed_shadow, 1);
 }
 
 TEST(Detector, ColourTestCutsAnAttachedShadowOff) {
@@ -94,22 +104,14 @@ TEST(Detector, ColourTestCutsAnAttachedShadowOff) {
     SyntheticScene::Shadow(f, cv::Rect(target.x + 16, 62, 48, 18), 0.55, 2);
     SyntheticScene::Square(f, target);
   };
-  DetectorOptions none;
-  none.shadow = ShadowTest::kNone;
-  auto plain = MakeDetector(none);
-  SyntheticScene a;
-  auto merged = RunScene(plain.get(), &a, 12, paint);
+  const auto merged = RunWithShadowTest(ShadowTest::kNone, paint).last;
   ASSERT_EQ(merged.size(), 1u);
   EXPECT_LT(IoU(merged[0].box_px, cv::Rect2f(target)), 0.7);  // target and shadow in one box
 
-  DetectorOptions colour;
-  colour.shadow = ShadowTest::kColour;
-  auto cut = MakeDetector(colour);
-  SyntheticScene b;
-  auto alone = RunScene(cut.get(), &b, 12, paint);
-  ASSERT_EQ(alone.size(), 1u);
-  EXPECT_GT(IoU(alone[0].box_px, cv::Rect2f(target)), 0.8);
-  EXPECT_GT(cut->stats().shadow_pixels, 0);
+  const ShadowRun colour = RunWithShadowTest(ShadowTest::kColour, paint);
+  ASSERT_EQ(colour.last.size(), 1u);
+  EXPECT_GT(IoU(colour.last[0].box_px, cv::Rect2f(target)), 0.8);
+  EXPECT_GT(colour.detector->stats().shadow_pixels, 0);
 }
 
 TEST(Detector, TextureTestCutsAnAttachedShadowOffInGrey) {
@@ -126,23 +128,15 @@ TEST(Detector, TextureTestCutsAnAttachedShadowOffInGrey) {
   fine.texture_spread = 60;  // paving-like: a standard deviation of some 15 grey levels
   VibeOptions grey;
   grey.colour = false;
-  DetectorOptions none;
-  none.shadow = ShadowTest::kNone;
-  auto plain = MakeDetector(none, grey);
-  SyntheticScene a(fine);
-  auto merged = RunScene(plain.get(), &a, 12, paint);
+  const auto merged = RunWithShadowTest(ShadowTest::kNone, paint, grey, fine).last;
   ASSERT_EQ(merged.size(), 1u);
   EXPECT_LT(IoU(merged[0].box_px, cv::Rect2f(target)), 0.7);
 
   for (ShadowTest test : {ShadowTest::kTexture, ShadowTest::kColour}) {  // kColour: the stand-in
-    DetectorOptions options;
-    options.shadow = test;
-    auto cut = MakeDetector(options, grey);
-    SyntheticScene b(fine);
-    auto alone = RunScene(cut.get(), &b, 12, paint);
-    ASSERT_EQ(alone.size(), 1u) << ShadowTestName(test);
-    EXPECT_GT(IoU(alone[0].box_px, cv::Rect2f(target)), 0.8) << ShadowTestName(test);
-    EXPECT_GT(cut->stats().shadow_pixels, 0);
+    const ShadowRun cut = RunWithShadowTest(test, paint, grey, fine);
+    ASSERT_EQ(cut.last.size(), 1u) << ShadowTestName(test);
+    EXPECT_GT(IoU(cut.last[0].box_px, cv::Rect2f(target)), 0.8) << ShadowTestName(test);
+    EXPECT_GT(cut.detector->stats().shadow_pixels, 0);
   }
 }
 
