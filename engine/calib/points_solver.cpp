@@ -1,5 +1,9 @@
 #include "engine/calib/points_solver.hpp"
 
+// One file for the control-point solvers (some 640 lines, over the usual 600): the minimal and
+// closed-form estimators, RANSAC over them, and the shared refinement and finishing are one
+// pipeline that every solver below runs, and read best together.
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
