@@ -7,9 +7,12 @@ add_library(campos_engine
   calib/camera_model.cpp
   calib/chessboard.cpp
   calib/import.cpp
+  calib/import_tsai.cpp
   calib/points_solver.cpp
   calib/quality.cpp
   calib/vanishing.cpp
+  calib/vanishing_fit.cpp
+  calib/vanishing_input.cpp
   detect/blobs.cpp
   detect/detector.cpp
   detect/mog2.cpp
@@ -27,7 +30,9 @@ add_library(campos_engine
   sim/ground.cpp
   sim/live_scene.cpp
   sim/plan.cpp
+  sim/raster.cpp
   sim/renderer.cpp
+  sim/renderer_setup.cpp
   sim/scene.cpp
   sim/shapes.cpp
   sim/world.cpp
@@ -47,6 +52,7 @@ endif()
 # there, as OpenCV's own kernels are.
 if(CAMPOS_SANITIZE MATCHES "thread")
   set_property(SOURCE detect/vibe.cpp detect/blobs.cpp detect/shadow.cpp sim/renderer.cpp
+                      sim/renderer_setup.cpp sim/raster.cpp
                APPEND PROPERTY COMPILE_OPTIONS "-fno-sanitize=thread")
 endif()
 # libFuzzer's coverage (CAMPOS_FUZZ_COVERAGE, the asan preset), but for the per-pixel loops and
@@ -54,6 +60,7 @@ endif()
 target_compile_options(campos_engine PRIVATE ${CAMPOS_FUZZ_COVERAGE})
 if(CAMPOS_FUZZ_COVERAGE)
   set_property(SOURCE detect/vibe.cpp detect/blobs.cpp detect/shadow.cpp sim/renderer.cpp
+                      sim/renderer_setup.cpp sim/raster.cpp
                APPEND PROPERTY COMPILE_OPTIONS "-fno-sanitize=fuzzer-no-link")
 endif()
 add_library(campos::engine ALIAS campos_engine)
