@@ -108,11 +108,18 @@ add_library(campos_live
   live/ingest/source_check.cpp
   live/ingest/source_url.cpp
   live/ingest/stream_failure.cpp
+  live/camera_scheduler.cpp
+  live/camera_stage.cpp
+  live/capture_stage.cpp
+  live/fusion_stage.cpp
   live/live_service.cpp
+  live/metrics.cpp
+  live/scan_bus.cpp
 )
+# live/ feeds the track writer of store/; the stream reaches http/ only through serve.cpp.
 target_link_libraries(campos_live
   PUBLIC campos::api campos_log opencv_videoio opencv_imgcodecs Threads::Threads
-         campos_http campos_store
+         campos_store
   PRIVATE PkgConfig::LIBAVUTIL campos_warnings)
 
 # server/cli and serve.cpp: every subcommand, and `serve` wiring the rooms together.

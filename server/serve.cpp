@@ -22,6 +22,7 @@
 #include "server/live/ingest/source_check.hpp"
 #include "server/live/live_service.hpp"
 #include "server/live/notifying_repositories.hpp"
+#include "server/live/sinks.hpp"
 #include "server/log.hpp"
 #include "server/store/calibration_store.hpp"
 #include "server/store/camera_store.hpp"
@@ -49,6 +50,33 @@ std::string DemoVideoPath(const ServeConfig& config) {
   }
   return "build/data/vtest.avi";
 }
+
+// The live service's stream sink (server/live/sinks.hpp) in `campos serve`: the WebSocket hub.
+// live/ does not know http/; this is where the two meet.
+class HubStreamSink final : public StreamSink {
+ public:
+  explicit HubStreamSink(StreamHub* hub) : hub_(hub) {}
+  void PublishPositions(const api::PositionsMessage& message) override {
+    hub_->PublishPositions(message);
+  }
+  void PublishCamera(const api::CameraMessage& message) override { hub_->PublishCamera(message); }
+  void PublishTrackEnd(const api::TrackEndMessage& message) override {
+    hub_->PublishTrackEnd(message);
+  }
+  StreamSinkStats Stats() const override {
+    StreamHubStats h = hub_->Stats();
+    return {.clients = h.clients,
+            .messages_queued = h.messages_queued,
+            .messages_sent = h.messages_sent,
+            .positions_coalesced = h.positions_coalesced,
+            .messages_dropped = h.messages_dropped,
+            .slow_clients_disconnected = h.slow_clients_disconnected,
+            .clients_total = h.clients_total};
+  }
+
+ private:
+  StreamHub* const hub_;
+};
 
 }  // namespace
 
@@ -157,7 +185,9 @@ int RunServe(const std::vector<std::string>& args) {
   if (std::string why; !live_options.IsValid(&why)) {
     return fail("config_invalid", engine::InvalidArgument(why));
   }
-  LiveService live(live_options, &camera_store, &calibration_store, &hub, writer->get(), &logger);
+  HubStreamSink stream(&hub);
+  LiveService live(live_options, &camera_store, &calibration_store,
+                   LiveSinks{.stream = &stream, .tracks = writer->get()}, &logger);
   hub.SetWelcome([&live] { return live.CameraStateMessages(); });
   auto changed = [&live](std::int64_t id) { live.CameraChanged(id); };
   NotifyingCameraRepository cameras(&camera_store, changed);

@@ -101,7 +101,7 @@ void WorldTracker::Update(Track* t, const WorldObservation& o) {
   };
   learn(&t->height_m, o.height_m);
   learn(&t->width_m, o.width_m);
-  t->seen[o.camera] = o.time_s;
+  t->seen[o.camera_id] = o.time_s;
   NoteViews(t, o.time_s);
   ++t->hits;
   if (t->id == 0 && t->hits >= options_.min_hits) {
@@ -130,7 +130,7 @@ void WorldTracker::EndStale(double time_s) {
 void WorldTracker::MergeDuplicates(double time_s) {
   if (options_.merge_chi2 <= 0) return;
   // Seen together: one camera updated both in one scan (the same time), so they are two.
-  auto seen_with = [&](const Track& t, const std::string& camera, double when) {
+  auto seen_with = [&](const Track& t, std::int64_t camera, double when) {
     auto it = t.seen.find(camera);
     return it != t.seen.end() && it->second == when;
   };
@@ -206,7 +206,7 @@ void WorldTracker::AddScan(const std::vector<WorldObservation>& scan) {
   // 1. Sticky bindings.
   for (int j = 0; j < n; ++j) {
     const WorldObservation& o = scan[static_cast<std::size_t>(j)];
-    auto it = binding_.find({o.camera, o.local_track_id});
+    auto it = binding_.find({o.camera_id, o.local_track_id});
     if (it == binding_.end()) continue;
     const int i = index_of_key(it->second);
     if (i < 0 || track_used[static_cast<std::size_t>(i)] ||
@@ -319,7 +319,7 @@ void WorldTracker::AddScan(const std::vector<WorldObservation>& scan) {
       Track& nt = tracks_.back();
       nt.height_m = o.height_m;
       nt.width_m = o.width_m;
-      nt.seen[o.camera] = o.time_s;
+      nt.seen[o.camera_id] = o.time_s;
       nt.hits = 1;
       if (options_.min_hits <= 1) {
         nt.id = next_id_++;
@@ -328,7 +328,7 @@ void WorldTracker::AddScan(const std::vector<WorldObservation>& scan) {
     } else {
       Update(&tracks_[static_cast<std::size_t>(i)], o);
     }
-    const auto key = std::make_pair(o.camera, o.local_track_id);
+    const auto key = std::make_pair(o.camera_id, o.local_track_id);
     auto it = binding_.find(key);
     const long track_key = tracks_[static_cast<std::size_t>(i)].key;
     if (it != binding_.end() && it->second != track_key) ++stats_.rebound;

@@ -25,6 +25,7 @@
 // Ids are given at confirmation, from 1. Not thread-safe: one tracker per site, fed in time order.
 #pragma once
 
+#include <cstdint>
 #include <limits>
 #include <map>
 #include <string>
@@ -73,7 +74,7 @@ struct WorldTrack {
   double height_m = 0;                                      // NaN while unknown
   double width_m = 0;                                       // NaN while unknown
   double time_s = 0;                                        // of the estimate (the last update)
-  std::vector<std::string> cameras;                         // those that see it now (seen_window_s)
+  std::vector<std::int64_t> cameras;  // ids of those that see it now (seen_window_s), ascending
   int hits = 0;
   // The last time two or more cameras saw it together (within seen_window_s of each other);
   // NaN if never. A track corroborated by two cameras a moment ago is a target, even while one
@@ -116,8 +117,8 @@ class WorldTracker {
     int hits = 0;
     double height_m = 0;
     double width_m = 0;
-    long key = 0;                        // internal, stable while the track lives
-    std::map<std::string, double> seen;  // camera -> last update time
+    long key = 0;                         // internal, stable while the track lives
+    std::map<std::int64_t, double> seen;  // camera id -> last update time
     double corroborated_s = -std::numeric_limits<double>::infinity();  // see WorldTrack
   };
 
@@ -135,7 +136,7 @@ class WorldTracker {
   FusionOptions options_;
   FusionStats stats_;
   std::vector<Track> tracks_;
-  std::map<std::pair<std::string, long>, long> binding_;  // (camera, local id) -> track key
+  std::map<std::pair<std::int64_t, long>, long> binding_;  // (camera id, local id) -> track key
   double last_time_s_ = -1e300;
   long next_key_ = 1;
   long next_id_ = 1;

@@ -43,7 +43,7 @@ bool PipelineOptions::IsValid(std::string* error) const {
 std::optional<fuse::WorldObservation> ObserveBox(const position::GroundPositioner& positioner,
                                                  const ObservationOptions& options,
                                                  const cv::Rect2f& b, long track_id,
-                                                 const std::string& camera, double time_s,
+                                                 std::int64_t camera_id, double time_s,
                                                  bool* clipped, bool* refused) {
   *clipped = false;
   *refused = false;
@@ -61,7 +61,7 @@ std::optional<fuse::WorldObservation> ObserveBox(const position::GroundPositione
   }
   fuse::WorldObservation o;
   o.time_s = time_s;
-  o.camera = camera;
+  o.camera_id = camera_id;
   o.local_track_id = track_id;
   // The pixel noise per axis: the centre column errs with the side edges (their mean: 1/sqrt(2)
   // of one edge's), the bottom and top rows with the height. The foot-only point takes the
@@ -85,14 +85,14 @@ std::optional<fuse::WorldObservation> ObserveBox(const position::GroundPositione
 }
 
 Result<std::unique_ptr<CameraPipeline>> CameraPipeline::Create(
-    std::string camera, const PipelineOptions& options,
+    std::int64_t camera_id, const PipelineOptions& options,
     const std::optional<calib::Calibration>& calibration) {
   std::string error;
   if (!options.IsValid(&error)) return InvalidArgument(error);
   auto detector = detect::CreateDetector(options.model, options.shadow, options.vibe, options.mog2);
   if (!detector.ok()) return detector.status();
   std::unique_ptr<CameraPipeline> p(new CameraPipeline());
-  p->camera_ = std::move(camera);
+  p->camera_id_ = camera_id;
   p->options_ = options;
   p->detector_ = std::move(*detector);
   p->tracker_ = std::make_unique<track::Tracker>(options.tracker);
@@ -142,7 +142,7 @@ Result<PipelineOutput> CameraPipeline::Process(const cv::Mat& frame, double time
     bool refused = false;
     auto o =
         ObserveBox(*positioner_, options_.observation, boxes[static_cast<std::size_t>(t.detection)],
-                   t.id, camera_, time_s, &clipped, &refused);
+                   t.id, camera_id_, time_s, &clipped, &refused);
     out.clipped += clipped;
     out.refused += refused;
     if (o) out.observations.push_back(std::move(*o));

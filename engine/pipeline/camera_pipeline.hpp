@@ -12,6 +12,7 @@
 // frame order (frames may be skipped: the tracker sees a larger step).
 #pragma once
 
+#include <cstdint>
 #include <memory>
 #include <optional>
 #include <string>
@@ -59,13 +60,14 @@ struct PipelineOutput {
   int clipped = 0;  // tracked boxes cut by the image's bottom edge
 };
 
-// The observation of box `box_px` of local track `track_id` seen at `time_s` by `camera`.
+// The observation of box `box_px` of local track `track_id` seen at `time_s` by camera
+// `camera_id`.
 // Nothing when the box is cut by the bottom edge (`*clipped` set) or its foot cannot be put on
 // the ground (`*refused` set).
 std::optional<fuse::WorldObservation> ObserveBox(const position::GroundPositioner& positioner,
                                                  const ObservationOptions& options,
                                                  const cv::Rect2f& box_px, long track_id,
-                                                 const std::string& camera, double time_s,
+                                                 std::int64_t camera_id, double time_s,
                                                  bool* clipped, bool* refused);
 
 class CameraPipeline {
@@ -73,7 +75,7 @@ class CameraPipeline {
   // `calibration` may be absent; a present but invalid one is not an error here: the pipeline
   // runs without positioning and positioning_error() says why. InvalidArgument for bad options.
   static Result<std::unique_ptr<CameraPipeline>> Create(
-      std::string camera, const PipelineOptions& options,
+      std::int64_t camera_id, const PipelineOptions& options,
       const std::optional<calib::Calibration>& calibration);
 
   // One frame (BGR or grey, the same size every time) captured at `time_s` (seconds, the site's
@@ -83,13 +85,13 @@ class CameraPipeline {
 
   bool positioning() const { return positioner_.has_value(); }
   const std::string& positioning_error() const { return positioning_error_; }
-  const std::string& camera() const { return camera_; }
+  std::int64_t camera_id() const { return camera_id_; }
   const detect::Detector& detector() const { return *detector_; }
 
  private:
   CameraPipeline() = default;
 
-  std::string camera_;
+  std::int64_t camera_id_ = 0;
   PipelineOptions options_;
   std::unique_ptr<detect::Detector> detector_;
   std::unique_ptr<track::Tracker> tracker_;

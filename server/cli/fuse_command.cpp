@@ -311,9 +311,9 @@ int RunFuse(const std::vector<std::string>& args) {
         if (tr.detection < 0) continue;
         bool was_clipped = false;
         bool was_refused = false;
-        auto o = engine::pipeline::ObserveBox(positioners[k], observation,
-                                              boxes[static_cast<std::size_t>(tr.detection)], tr.id,
-                                              cam.name, t, &was_clipped, &was_refused);
+        auto o = engine::pipeline::ObserveBox(
+            positioners[k], observation, boxes[static_cast<std::size_t>(tr.detection)], tr.id,
+            static_cast<std::int64_t>(k), t, &was_clipped, &was_refused);
         clipped += was_clipped;
         refused += was_refused;
         if (!o) continue;
@@ -326,8 +326,13 @@ int RunFuse(const std::vector<std::string>& args) {
       world.AddScan(scan);
     }
     for (const auto& w : engine::fuse::SelectReported(world.Tracks(t), t, covering, report)) {
+      // Fusion knows a camera by its index here; the output names it, in the names' order.
+      std::vector<std::string> seen_by;
+      for (std::int64_t k : w.cameras)
+        seen_by.push_back((*cameras)[static_cast<std::size_t>(k)].name);
+      std::sort(seen_by.begin(), seen_by.end());
       std::string names;
-      for (const auto& n : w.cameras) names += (names.empty() ? "" : ";") + n;
+      for (const auto& n : seen_by) names += (names.empty() ? "" : ";") + n;
       char line[256];
       std::snprintf(line, sizeof line, "%ld,%ld,%.4f,%.4f,%.6g,%.6g,%.6g,", frame, w.id, w.xy_m.x(),
                     w.xy_m.y(), w.covariance_m2(0, 0), w.covariance_m2(0, 1),

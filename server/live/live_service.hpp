@@ -1,17 +1,18 @@
 // The running site: every enabled camera's stream read, processed and fused into world tracks,
-// continuously. Data flow (design.md):
-//   CameraCapture (a thread per camera) --Frame--> the camera's slot (bounded: the oldest frame
-//   is dropped and counted when processing falls behind) --> a worker of the pool (sized to the
-//   cores) runs the camera's CameraPipeline --CameraScan, a plain timestamped message--> the
-//   fusion thread (WorldTracker, reporting) --> StreamHub (WebSocket), TrackWriter (SQLite).
-// A worker never runs one camera's pipeline on two threads at once; each camera takes one frame
-// per turn, so one busy camera cannot starve the others.
+// continuously. LiveService is the owner that builds the stages, starts and stops them, and
+// answers the API's questions about the cameras (api::LiveView). The stages, each in its file
+// (docs/live-service.md):
+//   CaptureStage (a capture thread per camera) --Frame--> CameraScheduler (a bounded slot per
+//   camera; a pool of workers, one frame of one camera per turn) --> CameraStage (the camera's
+//   engine pipeline) --CameraScan--> ScanBus (in-process) --> FusionStage (the fusion thread)
+//   --> the sinks (sinks.hpp): the stream, the track writer; and the metrics (metrics.hpp).
 //
 // Changes apply live: CameraChanged(id) (created, updated, calibration activated) and
 // CameraDeleted(id) queue the camera for the control thread, which stops and restarts only its
 // capture and pipeline; the HTTP thread that asked never waits for a stream to close.
 //
-// Owns its threads. The repositories, hub, writer and logger outlive it. Thread-safe.
+// Owns its stages and the control thread. The repositories, sinks and logger outlive it.
+// Thread-safe.
 #pragma once
 
 #include <cstdint>
@@ -26,21 +27,17 @@
 #include "engine/fuse/world_tracker.hpp"
 #include "engine/pipeline/camera_pipeline.hpp"
 #include "server/live/ingest/camera_capture.hpp"
+#include "server/live/sinks.hpp"
 #include "server/log.hpp"
 
 namespace campos::server {
-
-class StreamHub;
-class TrackWriter;
 
 struct LiveServiceOptions {
   int workers = 0;                // processing threads; 0: one per core
   std::size_t frame_queue = 2;    // frames waiting per camera; more are dropped (oldest first)
   double positions_rate_hz = 10;  // positions messages and stored points per second
-  // Fusion takes scans in capture-time order, up to the oldest of every delivering camera's
-  // newest scan (a watermark), so that one camera processed later than another does not put its
-  // scans out of order (fusion would drop them, counted). Scans wait at least reorder_window_s
-  // and at most max_hold_s for a camera that lags.
+  // Fusion takes scans in capture-time order (fusion_stage.hpp): they wait at least
+  // reorder_window_s and at most max_hold_s for a camera that lags.
   double reorder_window_s = 0.0;
   double max_hold_s = 0.5;
   std::size_t fusion_queue = 4096;  // scans waiting for fusion; more drop the oldest, counted
@@ -57,15 +54,14 @@ struct LiveServiceOptions {
 
 class LiveService final : public api::LiveView {
  public:
-  // `hub` and `writer` may be null (no stream, no storage).
+  // Either sink may be null (no stream, no storage).
   LiveService(LiveServiceOptions options, api::CameraRepository* cameras,
-              api::CalibrationRepository* calibrations, StreamHub* hub, TrackWriter* writer,
-              const Logger* logger);
+              api::CalibrationRepository* calibrations, LiveSinks sinks, const Logger* logger);
   ~LiveService() override;
   LiveService(const LiveService&) = delete;
   LiveService& operator=(const LiveService&) = delete;
 
-  // Starts the threads and every enabled camera in the repository.
+  // Starts the stages and every enabled camera in the repository.
   void Start();
   // Stops the cameras, lets fusion publish and hand its last points to the writer, and joins
   // every thread. Idempotent.

@@ -15,6 +15,8 @@
 namespace campos::engine::fuse {
 namespace {
 
+constexpr std::int64_t kNear = 1;  // a camera id
+
 // A 768 x 576 camera with a 70 degree field of view (fx = 548 px) at `centre`, looking at
 // `target`.
 calib::Calibration CameraAt(const Eigen::Vector3d& centre, const Eigen::Vector3d& target) {
@@ -24,7 +26,7 @@ calib::Calibration CameraAt(const Eigen::Vector3d& centre, const Eigen::Vector3d
   return c;
 }
 
-WorldTrack SeenBy(long id, const Eigen::Vector2d& xy, std::vector<std::string> cameras) {
+WorldTrack SeenBy(long id, const Eigen::Vector2d& xy, std::vector<std::int64_t> cameras) {
   WorldTrack t;
   t.id = id;
   t.xy_m = xy;
@@ -89,7 +91,7 @@ TEST(Coverage, ATrackOnlyANearCameraSeesIsReportedWhereAFarOneLooksToo) {
   const CoverageFn covering = [&](const Eigen::Vector2d& xy) { return CountSeeing(cameras, xy); };
   EXPECT_EQ(covering({10, 0}), 1);
   const auto reported =
-      SelectReported({SeenBy(7, {10, 0}, {"near"})}, 10.0, covering, ReportOptions{});
+      SelectReported({SeenBy(7, {10, 0}, {kNear})}, 10.0, covering, ReportOptions{});
   ASSERT_EQ(reported.size(), 1u);
   EXPECT_EQ(reported[0].id, 7);
 
@@ -101,8 +103,8 @@ TEST(Coverage, ATrackOnlyANearCameraSeesIsReportedWhereAFarOneLooksToo) {
     return CountSeeing(close, xy);
   };
   EXPECT_EQ(covering_close({10, 0}), 2);
-  EXPECT_TRUE(SelectReported({SeenBy(7, {10, 0}, {"near"})}, 10.0, covering_close, ReportOptions{})
-                  .empty());
+  EXPECT_TRUE(
+      SelectReported({SeenBy(7, {10, 0}, {kNear})}, 10.0, covering_close, ReportOptions{}).empty());
 }
 
 TEST(Coverage, OptionsAreChecked) {

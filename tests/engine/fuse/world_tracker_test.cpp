@@ -11,11 +11,15 @@
 namespace campos::engine::fuse {
 namespace {
 
-WorldObservation Obs(double t, const std::string& cam, long local, Eigen::Vector2d xy,
+// Camera ids.
+constexpr std::int64_t kA = 1;
+constexpr std::int64_t kB = 2;
+
+WorldObservation Obs(double t, std::int64_t cam, long local, Eigen::Vector2d xy,
                      double sigma = 0.05, double height = 1.75, double width = 0.5) {
   WorldObservation o;
   o.time_s = t;
-  o.camera = cam;
+  o.camera_id = cam;
   o.local_track_id = local;
   o.xy_m = xy;
   o.covariance_m2 = Eigen::Matrix2d::Identity() * sigma * sigma;
@@ -38,14 +42,14 @@ TEST(WorldTracker, TwoCamerasSeeingOnePersonMakeOneTrack) {
   for (int k = 0; k < 50; ++k) {
     const double t = k / s.fps;
     const Eigen::Vector2d truth(1.2 * t, 2.0);
-    w.AddScan({Obs(t, "a", 7, s.Noisy(truth))});
-    w.AddScan({Obs(t, "b", 3, s.Noisy(truth))});
+    w.AddScan({Obs(t, kA, 7, s.Noisy(truth))});
+    w.AddScan({Obs(t, kB, 3, s.Noisy(truth))});
     auto tracks = w.Tracks(t);
     if (k >= 2) {
       ASSERT_EQ(tracks.size(), 1u) << "frame " << k;
       EXPECT_EQ(tracks[0].id, 1);
       EXPECT_LT((tracks[0].xy_m - truth).norm(), 0.25);
-      EXPECT_THAT(tracks[0].cameras, ::testing::ElementsAre("a", "b"));
+      EXPECT_THAT(tracks[0].cameras, ::testing::ElementsAre(kA, kB));
     }
   }
   auto last = w.Tracks(49 / s.fps);
@@ -58,21 +62,21 @@ TEST(WorldTracker, TwoCamerasSeeingOnePersonMakeOneTrack) {
 TEST(WorldTracker, CorroboratedWhenTwoCamerasSeeItTogether) {
   WorldTracker w({});
   // Camera a alone for a second: never corroborated.
-  for (int k = 0; k < 10; ++k) w.AddScan({Obs(k / 10.0, "a", 1, {0.1 * k, 0})});
+  for (int k = 0; k < 10; ++k) w.AddScan({Obs(k / 10.0, kA, 1, {0.1 * k, 0})});
   auto alone = w.Tracks(0.9);
   ASSERT_EQ(alone.size(), 1u);
   EXPECT_TRUE(std::isnan(alone[0].corroborated_s));
   // Then b too, at 1.0 and 1.1 s; then a alone again. "Together" is within seen_window_s
   // (0.25 s) of each other, so a's updates at 1.2 and 1.3 s still count; 1.4 s does not.
   for (int k = 10; k < 12; ++k) {
-    w.AddScan({Obs(k / 10.0, "a", 1, {0.1 * k, 0})});
-    w.AddScan({Obs(k / 10.0, "b", 4, {0.1 * k, 0})});
+    w.AddScan({Obs(k / 10.0, kA, 1, {0.1 * k, 0})});
+    w.AddScan({Obs(k / 10.0, kB, 4, {0.1 * k, 0})});
   }
-  for (int k = 12; k < 15; ++k) w.AddScan({Obs(k / 10.0, "a", 1, {0.1 * k, 0})});
+  for (int k = 12; k < 15; ++k) w.AddScan({Obs(k / 10.0, kA, 1, {0.1 * k, 0})});
   auto later = w.Tracks(1.4);
   ASSERT_EQ(later.size(), 1u);
   EXPECT_NEAR(later[0].corroborated_s, 1.3, 1e-9);
-  EXPECT_THAT(later[0].cameras, ::testing::ElementsAre("a"));
+  EXPECT_THAT(later[0].cameras, ::testing::ElementsAre(kA));
 }
 
 TEST(WorldTracker, HandOffWithoutOverlapKeepsTheId) {
@@ -83,8 +87,8 @@ TEST(WorldTracker, HandOffWithoutOverlapKeepsTheId) {
   for (int k = 0; k < 80; ++k) {
     const double t = k / s.fps;
     const Eigen::Vector2d truth(0.1 + 1.0 * t, 0);
-    if (truth.x() < 5) w.AddScan({Obs(t, "a", 1, s.Noisy(truth))});
-    if (truth.x() > 5.6) w.AddScan({Obs(t, "b", 9, s.Noisy(truth))});
+    if (truth.x() < 5) w.AddScan({Obs(t, kA, 1, s.Noisy(truth))});
+    if (truth.x() > 5.6) w.AddScan({Obs(t, kB, 9, s.Noisy(truth))});
     auto tracks = w.Tracks(t);
     if (k == 10) id = tracks.at(0).id;
     if (k > 10) {
@@ -103,8 +107,8 @@ TEST(WorldTracker, TwoTargetsCrossingKeepTheirIds) {
     const double t = k / s.fps;
     const Eigen::Vector2d p(-3 + 1.0 * t, -1.5 + 0.5 * t);  // crosses q at t = 3
     const Eigen::Vector2d q(-3 + 1.0 * t, 1.5 - 0.5 * t);
-    w.AddScan({Obs(t, "a", 1, s.Noisy(p)), Obs(t, "a", 2, s.Noisy(q), 0.05, 1.62)});
-    w.AddScan({Obs(t, "b", 5, s.Noisy(p)), Obs(t, "b", 6, s.Noisy(q), 0.05, 1.62)});
+    w.AddScan({Obs(t, kA, 1, s.Noisy(p)), Obs(t, kA, 2, s.Noisy(q), 0.05, 1.62)});
+    w.AddScan({Obs(t, kB, 5, s.Noisy(p)), Obs(t, kB, 6, s.Noisy(q), 0.05, 1.62)});
     for (const auto& tr : w.Tracks(t)) {
       if (k == 5) start_y[tr.id] = tr.xy_m.y();
       if (k == 59) {
@@ -123,14 +127,14 @@ TEST(WorldTracker, ACameraThatGoesDarkLeavesTheOtherTrackingAndTracksEndWhenNone
   for (int k = 0; k < 40; ++k) {
     const double t = k / s.fps;
     const Eigen::Vector2d truth(0.5 * t, 1);
-    if (k < 20) w.AddScan({Obs(t, "a", 1, s.Noisy(truth))});  // a goes dark at k = 20
-    w.AddScan({Obs(t, "b", 4, s.Noisy(truth))});
+    if (k < 20) w.AddScan({Obs(t, kA, 1, s.Noisy(truth))});  // a goes dark at k = 20
+    w.AddScan({Obs(t, kB, 4, s.Noisy(truth))});
     auto tracks = w.Tracks(t);
     if (k > 2) {
       ASSERT_EQ(tracks.size(), 1u);
       EXPECT_EQ(tracks[0].id, 1);
       if (k > 25) {
-        EXPECT_THAT(tracks[0].cameras, ::testing::ElementsAre("b"));
+        EXPECT_THAT(tracks[0].cameras, ::testing::ElementsAre(kB));
       }
     }
   }
@@ -147,8 +151,8 @@ TEST(WorldTracker, TwoPeopleCloseTogetherSeenByTwoCamerasStayTwo) {
     const double t = k / s.fps;
     const Eigen::Vector2d p(0.8 * t, 0);
     const Eigen::Vector2d q(0.8 * t, 0.6);  // walking side by side, 0.6 m apart
-    w.AddScan({Obs(t, "a", 1, s.Noisy(p), 0.04, 1.80), Obs(t, "a", 2, s.Noisy(q), 0.04, 1.60)});
-    w.AddScan({Obs(t, "b", 1, s.Noisy(q), 0.04, 1.60), Obs(t, "b", 2, s.Noisy(p), 0.04, 1.80)});
+    w.AddScan({Obs(t, kA, 1, s.Noisy(p), 0.04, 1.80), Obs(t, kA, 2, s.Noisy(q), 0.04, 1.60)});
+    w.AddScan({Obs(t, kB, 1, s.Noisy(q), 0.04, 1.60), Obs(t, kB, 2, s.Noisy(p), 0.04, 1.80)});
     if (k > 3) {
       auto tracks = w.Tracks(t);
       ASSERT_EQ(tracks.size(), 2u) << "frame " << k;
@@ -162,15 +166,15 @@ TEST(WorldTracker, OneCamerasObservationsNeverMerge) {
   WorldTracker w({});
   // Two observations of one camera 0.2 m apart: two targets, not one.
   for (int k = 0; k < 5; ++k) {
-    w.AddScan({Obs(k * 0.1, "a", 1, {0, 0}), Obs(k * 0.1, "a", 2, {0.2, 0})});
+    w.AddScan({Obs(k * 0.1, kA, 1, {0, 0}), Obs(k * 0.1, kA, 2, {0.2, 0})});
   }
   EXPECT_EQ(w.Tracks(0.4).size(), 2u);
 }
 
 TEST(WorldTracker, OutOfOrderScansAreDroppedAndCounted) {
   WorldTracker w({});
-  w.AddScan({Obs(1.0, "a", 1, {0, 0})});
-  w.AddScan({Obs(0.5, "b", 1, {0, 0})});
+  w.AddScan({Obs(1.0, kA, 1, {0, 0})});
+  w.AddScan({Obs(0.5, kB, 1, {0, 0})});
   EXPECT_EQ(w.stats().out_of_order, 1);
 }
 

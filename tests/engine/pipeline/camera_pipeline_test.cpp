@@ -11,6 +11,8 @@
 namespace campos::engine::pipeline {
 namespace {
 
+constexpr std::int64_t kCamera = 1;  // the camera id
+
 using ::testing::HasSubstr;
 
 sim::LiveScene Scene() {
@@ -21,7 +23,7 @@ sim::LiveScene Scene() {
 
 TEST(CameraPipeline, PositionsTrackedPeopleNearTheirTruePlaces) {
   const sim::LiveScene live = Scene();
-  auto p = CameraPipeline::Create("cam1", PipelineOptions{}, live.calibration(0));
+  auto p = CameraPipeline::Create(kCamera, PipelineOptions{}, live.calibration(0));
   ASSERT_TRUE(p.ok()) << p.status().ToString();
   ASSERT_TRUE((*p)->positioning()) << (*p)->positioning_error();
   int observations = 0;
@@ -32,7 +34,7 @@ TEST(CameraPipeline, PositionsTrackedPeopleNearTheirTruePlaces) {
     auto out = (*p)->Process(frame->image, frame->time_s);
     ASSERT_TRUE(out.ok()) << out.status().ToString();
     for (const auto& o : out->observations) {
-      EXPECT_EQ(o.camera, "cam1");
+      EXPECT_EQ(o.camera_id, kCamera);
       EXPECT_DOUBLE_EQ(o.time_s, frame->time_s);
       EXPECT_GT(o.local_track_id, 0);
       EXPECT_GT(o.covariance_m2(0, 0), 0);
@@ -51,7 +53,7 @@ TEST(CameraPipeline, PositionsTrackedPeopleNearTheirTruePlaces) {
 
 TEST(CameraPipeline, WithoutACalibrationItTracksInPixelsAndSaysWhy) {
   const sim::LiveScene live = Scene();
-  auto p = CameraPipeline::Create("cam1", PipelineOptions{}, std::nullopt);
+  auto p = CameraPipeline::Create(kCamera, PipelineOptions{}, std::nullopt);
   ASSERT_TRUE(p.ok());
   EXPECT_FALSE((*p)->positioning());
   EXPECT_THAT((*p)->positioning_error(), HasSubstr("no calibration"));
@@ -70,7 +72,7 @@ TEST(CameraPipeline, ACalibrationForAnotherImageSizeIsNotUsed) {
   const sim::LiveScene live = Scene();
   calib::Calibration other = live.calibration(0);
   other.camera.image_size = {640, 480};
-  auto p = CameraPipeline::Create("cam1", PipelineOptions{}, other);
+  auto p = CameraPipeline::Create(kCamera, PipelineOptions{}, other);
   ASSERT_TRUE(p.ok());
   auto frame = live.Render(0, 0);
   ASSERT_TRUE((*p)->Process(frame->image, 0).ok());

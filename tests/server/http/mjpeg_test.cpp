@@ -478,7 +478,7 @@ TEST(MjpegLiveServiceTest, ClientsSeeChangingPicturesEncodedOncePerFrame) {
   ASSERT_TRUE(cam.ok());
   LiveServiceOptions live_options;
   live_options.workers = 2;
-  LiveService live(live_options, &cameras, nullptr, nullptr, nullptr, &logger);
+  LiveService live(live_options, &cameras, nullptr, LiveSinks{}, &logger);
   live.Start();
   ASSERT_TRUE(WaitFor([&] { return live.SnapshotJpeg(cam->id, false).ok(); }));
 

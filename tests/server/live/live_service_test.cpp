@@ -33,8 +33,8 @@ class LiveServiceTest : public ::testing::Test {
   void Start(TrackWriter* writer = nullptr) {
     LiveServiceOptions options;
     options.workers = 2;
-    live_ = std::make_unique<LiveService>(options, &cameras_, &calibrations_, nullptr, writer,
-                                          &logger_);
+    live_ = std::make_unique<LiveService>(options, &cameras_, &calibrations_,
+                                          LiveSinks{nullptr, writer}, &logger_);
     live_->Start();
   }
 

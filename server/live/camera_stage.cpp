@@ -1,0 +1,247 @@
+#include "server/live/camera_stage.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <utility>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace campos::server {
+namespace {
+
+using SteadyClock = std::chrono::steady_clock;
+
+std::int64_t UnixNowMs() {
+  const double s =
+      std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+  return static_cast<std::int64_t>(std::llround(s * 1000));
+}
+
+// A track's label on the pictures. The hook for classes: once TrackOutput carries a class
+// ("person", "car"), it follows the id here ("12 person").
+std::string TrackLabel(const engine::track::TrackOutput& track) { return std::to_string(track.id); }
+
+// The snapshot's and the live MJPEG's picture: the frame, with the overlay its detections
+// (orange, thin) and its tracks with their labels (green), as JPEG quality 80.
+engine::Result<std::string> EncodePicture(cv::Mat image,
+                                          const std::vector<engine::detect::Detection>& detections,
+                                          const std::vector<engine::track::TrackOutput>& tracks,
+                                          bool overlay) {
+  if (overlay) {
+    // Drawn on a copy: `image` shares its pixels with the camera's last frame.
+    if (image.channels() == 1) {
+      cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
+    } else {
+      image = image.clone();
+    }
+    for (const auto& d : detections) {
+      cv::rectangle(image, cv::Rect(d.box_px), cv::Scalar(0, 200, 255), 1);
+    }
+    for (const auto& t : tracks) {
+      cv::rectangle(image, cv::Rect(t.box_px), cv::Scalar(0, 255, 0), 2);
+      cv::putText(image, TrackLabel(t),
+                  cv::Point(static_cast<int>(t.box_px.x), static_cast<int>(t.box_px.y) - 3),
+                  cv::FONT_HERSHEY_SIMPLEX, 0.5, cv::Scalar(0, 255, 0), 1);
+    }
+  }
+  std::vector<unsigned char> jpeg;
+  if (!cv::imencode(".jpg", image, jpeg, {cv::IMWRITE_JPEG_QUALITY, 80})) {
+    return engine::Internal("JPEG encoding failed");
+  }
+  return std::string(jpeg.begin(), jpeg.end());
+}
+
+}  // namespace
+
+CameraStage::CameraStage(const api::Camera& record,
+                         std::optional<engine::calib::Calibration> calibration,
+                         const engine::pipeline::PipelineOptions& base,
+                         std::atomic<std::uint64_t>* frame_serials, const Logger* logger)
+    : id_(record.id),
+      name_(record.name),
+      enabled_(record.enabled),
+      calibration_(record.enabled ? std::move(calibration) : std::nullopt),
+      max_range_m_(record.options.max_range_m),
+      frame_serials_(frame_serials),
+      logger_(logger) {
+  MutexLock lock(&state_mutex_);
+  since_ms_ = UnixNowMs();
+  if (!record.enabled) {
+    state_ = api::CameraState::kDisabled;
+    return;
+  }
+  engine::pipeline::PipelineOptions options = base;
+  options.model = record.options.model;
+  options.shadow = record.options.shadow;
+  if (record.options.grey) options.vibe.colour = false;
+  auto pipeline = engine::pipeline::CameraPipeline::Create(record.id, options, calibration_);
+  if (!pipeline.ok()) {
+    state_ = api::CameraState::kFailed;
+    last_error_ = "cannot build its pipeline: " + pipeline.status().message();
+    return;
+  }
+  pipeline_ = std::move(*pipeline);
+  positioning_ = pipeline_->positioning();
+  positioning_error_ = pipeline_->positioning_error();
+}
+
+std::optional<CameraScan> CameraStage::Process(ingest::Frame& frame) {
+  const auto t0 = SteadyClock::now();
+  auto out = pipeline_->Process(frame.image, frame.capture_unix_s);
+  const auto t1 = SteadyClock::now();
+  if (!out.ok()) {
+    CountFailure(out.status());
+    return std::nullopt;
+  }
+  bool positioning = false;
+  {
+    MutexLock lock(&state_mutex_);
+    ++processed_;
+    processing_ms_.Add(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    latency_ms_.Add(std::chrono::duration<double, std::milli>(t1 - frame.captured).count());
+    out_rate_.Tick(t1);
+    last_frame_ = frame.image;  // the frame is ours: no copy
+    frame_serial_ = ++*frame_serials_;
+    last_detections_ = out->detections;
+    last_tracks_ = out->tracks;
+    if (positioning_ && !pipeline_->positioning()) {
+      positioning_ = false;
+      positioning_error_ = pipeline_->positioning_error();
+      logger_->Warn("camera_cannot_position",
+                    {{"camera", id_}, {"name", name_}, {"reason", positioning_error_}});
+    }
+    positioning = positioning_;
+  }
+  if (!positioning || stopped_) return std::nullopt;
+  CameraScan scan;
+  scan.camera_id = id_;
+  scan.time_s = frame.capture_unix_s;
+  scan.observations = std::move(out->observations);
+  return scan;
+}
+
+void CameraStage::CountFailure(const engine::Status& status) {
+  std::int64_t errors = 0;
+  {
+    MutexLock lock(&state_mutex_);
+    errors = ++pipeline_errors_;
+    last_error_ = "processing failed: " + status.message();
+  }
+  if (errors == 1 || errors % 1000 == 0) {
+    logger_->Warn(
+        "camera_processing_failed",
+        {{"camera", id_}, {"name", name_}, {"error", status.message()}, {"count", errors}});
+  }
+}
+
+bool CameraStage::SetState(api::CameraState state, const std::string& error) {
+  if (stopped_) return false;
+  MutexLock lock(&state_mutex_);
+  if (state_ == state && last_error_ == error) return false;
+  state_ = state;
+  if (!error.empty() || state == api::CameraState::kStreaming) last_error_ = error;
+  since_ms_ = UnixNowMs();
+  return true;
+}
+
+api::CameraMessage CameraStage::StateMessage() const {
+  MutexLock lock(&state_mutex_);
+  api::CameraMessage m;
+  m.time_ms = UnixNowMs();
+  m.camera_id = id_;
+  m.name = name_;
+  m.state = api::CameraStateName(state_);
+  m.error = last_error_;
+  return m;
+}
+
+void CameraStage::FillStatus(const std::optional<ingest::CaptureSnapshot>& capture,
+                             api::CameraStatus* st) const {
+  const auto now = SteadyClock::now();
+  MutexLock lock(&state_mutex_);
+  st->state = state_;
+  st->last_error = last_error_;
+  // The capture's class goes with the capture's error; an error of the pipeline's has none.
+  if (capture && capture->failure && !st->last_error.empty() &&
+      capture->last_error == st->last_error) {
+    st->failure = ingest::StreamFailureName(*capture->failure);
+  }
+  st->since_ms = since_ms_;
+  st->frames_processed = processed_;
+  st->fps_out = out_rate_.PerSecond(now);
+  st->processing_ms = processing_ms_.Quantile(0.5);
+  st->latency_ms = latency_ms_.Quantile(0.5);
+  st->positioning = positioning_;
+  st->positioning_error = positioning_error_;
+  st->tracks = static_cast<int>(last_tracks_.size());
+}
+
+bool CameraStage::positioning() const {
+  MutexLock lock(&state_mutex_);
+  return positioning_;
+}
+
+std::string CameraStage::positioning_error() const {
+  MutexLock lock(&state_mutex_);
+  return positioning_error_;
+}
+
+std::optional<engine::fuse::CameraCoverage> CameraStage::Coverage(
+    const engine::fuse::CoverageOptions& options) const {
+  if (!positioning() || !calibration_) return std::nullopt;
+  return engine::fuse::CameraCoverage(*calibration_, max_range_m_, options);
+}
+
+engine::Status CameraStage::NoFrameYet() const {
+  return engine::Unavailable("camera " + std::to_string(id_) + " has no frame yet (state " +
+                             api::CameraStateName(state_) +
+                             (last_error_.empty() ? "" : ": " + last_error_) + ")");
+}
+
+engine::Result<cv::Mat> CameraStage::LastPicture(bool overlay,
+                                                 std::vector<engine::detect::Detection>* dets,
+                                                 std::vector<engine::track::TrackOutput>* tracks,
+                                                 std::uint64_t* serial) const {
+  MutexLock lock(&state_mutex_);
+  if (last_frame_.empty()) return NoFrameYet();
+  if (serial != nullptr) *serial = frame_serial_;
+  if (overlay) {
+    *dets = last_detections_;
+    *tracks = last_tracks_;
+  }
+  return last_frame_;
+}
+
+engine::Result<std::string> CameraStage::SnapshotJpeg(bool overlay) const {
+  std::vector<engine::detect::Detection> detections;
+  std::vector<engine::track::TrackOutput> tracks;
+  auto image = LastPicture(overlay, &detections, &tracks, nullptr);
+  if (!image.ok()) return image.status();
+  return EncodePicture(*image, detections, tracks, overlay);
+}
+
+engine::Result<api::LiveFrame> CameraStage::LiveJpeg(bool overlay,
+                                                     std::atomic<std::int64_t>* encodes) {
+  MutexLock jpeg_lock(&jpeg_mutex_);
+  api::LiveFrame& cached = encoded_[overlay ? 1 : 0];
+  std::uint64_t serial = 0;
+  {
+    // The serial first: a frame already encoded is not copied out again.
+    MutexLock lock(&state_mutex_);
+    if (last_frame_.empty()) return NoFrameYet();
+    if (cached.serial == frame_serial_) return cached;
+  }
+  std::vector<engine::detect::Detection> detections;
+  std::vector<engine::track::TrackOutput> tracks;
+  auto image = LastPicture(overlay, &detections, &tracks, &serial);
+  if (!image.ok()) return image.status();
+  auto jpeg = EncodePicture(*image, detections, tracks, overlay);
+  if (!jpeg.ok()) return jpeg.status();
+  ++*encodes;
+  cached.serial = serial;
+  cached.jpeg = std::make_shared<const std::string>(std::move(*jpeg));
+  return cached;
+}
+
+}  // namespace campos::server

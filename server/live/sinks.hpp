@@ -1,0 +1,45 @@
+// Where the live service's results go, as live/ sees them: the stream of positions, camera
+// states and track ends (in `campos serve` the WebSocket hub of server/http, adapted in
+// serve.cpp: live/ never includes http/), and the track writer of server/store, which stores the
+// points. The metrics are the third sink (metrics.hpp): they read the other two's counters.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "api/stream_messages.hpp"
+
+namespace campos::server {
+
+class TrackWriter;
+
+// The stream's counters, for the metrics (the hub's queue policy: server/http/stream_hub.hpp).
+struct StreamSinkStats {
+  std::size_t clients = 0;               // connected now
+  std::size_t messages_queued = 0;       // waiting in the clients' queues now
+  std::int64_t messages_sent = 0;        // written to a client, in total
+  std::int64_t positions_coalesced = 0;  // positions frames replaced by a newer one before sent
+  std::int64_t messages_dropped = 0;     // other messages dropped from a full queue
+  std::int64_t slow_clients_disconnected = 0;
+  std::int64_t clients_total = 0;  // connections ever accepted
+};
+
+// The live stream's receiver. Called from the fusion thread (positions, track ends) and the
+// control and capture threads (camera states); must be thread-safe and must never wait for a
+// client.
+class StreamSink {
+ public:
+  virtual ~StreamSink() = default;
+  virtual void PublishPositions(const api::PositionsMessage& message) = 0;
+  virtual void PublishCamera(const api::CameraMessage& message) = 0;
+  virtual void PublishTrackEnd(const api::TrackEndMessage& message) = 0;
+  virtual StreamSinkStats Stats() const = 0;
+};
+
+// The sinks a LiveService feeds; each may be null (no stream, no storage). They outlive it.
+struct LiveSinks {
+  StreamSink* stream = nullptr;
+  TrackWriter* tracks = nullptr;
+};
+
+}  // namespace campos::server
