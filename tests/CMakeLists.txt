@@ -130,7 +130,10 @@ add_executable(server_tests
   server/live/ingest/source_check_test.cpp
   server/live/ingest/source_url_test.cpp
   server/live/ingest/stream_failure_test.cpp
+  server/live/fusion_stage_test.cpp
   server/live/live_service_test.cpp
+  server/live/metrics_test.cpp
+  server/live/scan_bus_test.cpp
   server/store/calibration_store_test.cpp
   server/store/camera_store_test.cpp
   server/store/migrations_test.cpp

@@ -78,7 +78,7 @@ CameraCapture::CameraCapture(std::string url, CaptureOptions options, FrameSink 
 CameraCapture::~CameraCapture() { Stop(); }
 
 void CameraCapture::Start() {
-  std::lock_guard lock(stop_mutex_);
+  MutexLock lock(&stop_mutex_);
   if (started_) return;
   started_ = true;
   capture_thread_ = std::thread([this] { Run(); });
@@ -86,23 +86,23 @@ void CameraCapture::Start() {
 }
 
 void CameraCapture::Stop() {
-  std::lock_guard lock(stop_mutex_);
+  MutexLock lock(&stop_mutex_);
   {
-    std::lock_guard state_lock(mutex_);
+    MutexLock state_lock(&mutex_);
     stop_ = true;
   }
-  wake_.notify_all();
+  wake_.NotifyAll();
   if (capture_thread_.joinable()) capture_thread_.join();
   if (watchdog_thread_.joinable()) watchdog_thread_.join();
 }
 
 bool CameraCapture::stopping() const {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   return stop_;
 }
 
 CaptureSnapshot CameraCapture::Snapshot() const {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   CaptureSnapshot s;
   s.state = state_;
   s.last_error = last_error_;
@@ -132,15 +132,15 @@ void CameraCapture::Log(LogLevel level, std::string_view event, nlohmann::json f
 }
 
 void CameraCapture::CountFailure(StreamFailure failure) {
-  std::lock_guard lock(mutex_);
+  MutexLock lock(&mutex_);
   failure_ = failure;
   ++failures_[static_cast<std::size_t>(failure)];
 }
 
 void CameraCapture::SetState(CameraState state, const std::string& error) {
-  std::lock_guard sink_lock(sink_mutex_);
+  MutexLock sink_lock(&sink_mutex_);
   {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     if (state_ == state && (error.empty() || error == last_error_)) return;
     if (state_ != state) since_ms_ = UnixNowMs();
     state_ = state;
@@ -151,7 +151,7 @@ void CameraCapture::SetState(CameraState state, const std::string& error) {
 
 void CameraCapture::Fail(const std::string& error, StreamFailure failure) {
   {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     open_ = false;
   }
   CountFailure(failure);
@@ -171,7 +171,7 @@ void CameraCapture::Run() {
     }
   }
   if (on_state_) {
-    std::lock_guard sink_lock(sink_mutex_);
+    MutexLock sink_lock(&sink_mutex_);
     on_state_(CameraState::kConnecting, "");
   }
   Log(LogLevel::kInfo, "camera_connecting",
@@ -204,7 +204,7 @@ void CameraCapture::Run() {
       continue;
     }
     {
-      std::lock_guard lock(mutex_);
+      MutexLock lock(&mutex_);
       open_ = true;
       stalled_ = false;
       last_activity_ = Clock::now();
@@ -213,7 +213,7 @@ void CameraCapture::Run() {
     std::optional<std::string> reason = ReadUntilFailure(source.get(), &backoff_s, &failure);
     source->Close();
     {
-      std::lock_guard lock(mutex_);
+      MutexLock lock(&mutex_);
       open_ = false;
     }
     if (!reason) return;
@@ -228,7 +228,7 @@ std::optional<std::string> CameraCapture::ReadUntilFailure(FrameSource* source, 
     bool stalled = false;
     bool became_streaming = false;
     {
-      std::lock_guard lock(mutex_);
+      MutexLock lock(&mutex_);
       if (stop_) return std::nullopt;
       stalled = stalled_;
       if (!stalled && read.ok()) {
@@ -272,7 +272,7 @@ std::optional<std::string> CameraCapture::ReadUntilFailure(FrameSource* source, 
 bool CameraCapture::Backoff(const std::string& reason, StreamFailure failure, double* backoff_s) {
   double wait_s = *backoff_s;
   {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     ++reconnects_;
   }
   CountFailure(failure);
@@ -280,8 +280,12 @@ bool CameraCapture::Backoff(const std::string& reason, StreamFailure failure, do
   Log(LogLevel::kWarn, "camera_reconnecting",
       {{"error", reason}, {"failure", StreamFailureName(failure)}, {"retry_in_s", wait_s}});
   *backoff_s = std::min(wait_s * 2, options_.backoff_max_s);
-  std::unique_lock lock(mutex_);
-  return !wake_.wait_for(lock, std::chrono::duration<double>(wait_s), [this] { return stop_; });
+  const auto deadline = Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(wait_s));
+  MutexLock lock(&mutex_);
+  while (!stop_ && wake_.WaitUntil(lock, deadline)) {
+  }
+  return !stop_;
 }
 
 void CameraCapture::Watch() {
@@ -293,13 +297,16 @@ void CameraCapture::Watch() {
       std::chrono::duration<double>(options_.stall_timeout_s));
   while (true) {
     {
-      std::unique_lock lock(mutex_);
-      if (wake_.wait_for(lock, period, [this] { return stop_; })) return;
+      const auto deadline = Clock::now() + period;
+      MutexLock lock(&mutex_);
+      while (!stop_ && wake_.WaitUntil(lock, deadline)) {
+      }
+      if (stop_) return;
     }
-    std::lock_guard sink_lock(sink_mutex_);
+    MutexLock sink_lock(&sink_mutex_);
     std::string error;
     {
-      std::lock_guard lock(mutex_);
+      MutexLock lock(&mutex_);
       if (stop_ || !open_ || stalled_ || Clock::now() - last_activity_ < stall) continue;
       stalled_ = true;
       if (state_ != CameraState::kStalled) since_ms_ = UnixNowMs();

@@ -24,18 +24,17 @@
 #pragma once
 
 #include <array>
-#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <functional>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
 
 #include "api/live_view.hpp"
 #include "engine/status.hpp"
+#include "engine/thread_annotations.hpp"
 #include "server/live/ingest/frame.hpp"
 #include "server/live/ingest/frame_source.hpp"
 #include "server/live/ingest/stream_failure.hpp"
@@ -103,11 +102,11 @@ class CameraCapture {
   CameraCapture& operator=(const CameraCapture&) = delete;
 
   // Starts the threads; once (later calls do nothing).
-  void Start();
+  void Start() EXCLUDES(stop_mutex_);
   // Ends the threads and closes the source. Thread-safe, idempotent. Returns once a read in
   // progress returns (at worst after the read timeout; waits between tries are cut short).
-  void Stop();
-  CaptureSnapshot Snapshot() const;  // thread-safe
+  void Stop() EXCLUDES(stop_mutex_, mutex_);
+  CaptureSnapshot Snapshot() const EXCLUDES(mutex_);  // thread-safe
   const std::string& url() const { return url_; }
 
  private:
@@ -120,11 +119,11 @@ class CameraCapture {
                                               StreamFailure* failure);
   // Counts a reconnect, says why and when, and waits; false when stopped meanwhile.
   bool Backoff(const std::string& reason, StreamFailure failure, double* backoff_s);
-  void SetState(api::CameraState state, const std::string& error);
+  void SetState(api::CameraState state, const std::string& error) EXCLUDES(sink_mutex_, mutex_);
   void Fail(const std::string& error, StreamFailure failure);
   // Counts a failure of `failure`'s class and makes it the class of the error to come.
-  void CountFailure(StreamFailure failure);
-  bool stopping() const;
+  void CountFailure(StreamFailure failure) EXCLUDES(mutex_);
+  bool stopping() const EXCLUDES(mutex_);
   void Log(LogLevel level, std::string_view event, nlohmann::json fields) const;
 
   const std::string url_;
@@ -136,34 +135,34 @@ class CameraCapture {
   const SourceFactory factory_;
   const LogCamera camera_;
 
-  std::mutex stop_mutex_;  // serialises Start and Stop
-  bool started_ = false;   // GUARDED_BY(stop_mutex_)
+  Mutex stop_mutex_;  // serialises Start and Stop
+  bool started_ GUARDED_BY(stop_mutex_) = false;
   std::thread capture_thread_;
   std::thread watchdog_thread_;
 
   // Held while a state changes and its sink runs, so that sinks see changes one at a time and in
   // order. Taken before mutex_, never after.
-  std::mutex sink_mutex_;
+  Mutex sink_mutex_ ACQUIRED_BEFORE(mutex_);
 
-  mutable std::mutex mutex_;
-  std::condition_variable wake_;  // Stop, for the backoff wait and the watchdog
-  bool stop_ = false;             // GUARDED_BY(mutex_)
-  api::CameraState state_ = api::CameraState::kConnecting;  // GUARDED_BY(mutex_)
-  std::string last_error_;                                  // GUARDED_BY(mutex_)
-  std::int64_t since_ms_ = 0;                               // GUARDED_BY(mutex_)
-  long frames_in_ = 0;                                      // GUARDED_BY(mutex_)
-  long reconnects_ = 0;                                     // GUARDED_BY(mutex_)
-  int width_ = 0;                                           // GUARDED_BY(mutex_)
-  int height_ = 0;                                          // GUARDED_BY(mutex_)
-  std::int64_t last_frame_ms_ = 0;                          // GUARDED_BY(mutex_)
-  std::optional<StreamFailure> failure_;                    // GUARDED_BY(mutex_)
-  std::array<long, kStreamFailureCount> failures_{};        // GUARDED_BY(mutex_)
+  mutable Mutex mutex_;
+  CondVar wake_;  // Stop, for the backoff wait and the watchdog
+  bool stop_ GUARDED_BY(mutex_) = false;
+  api::CameraState state_ GUARDED_BY(mutex_) = api::CameraState::kConnecting;
+  std::string last_error_ GUARDED_BY(mutex_);
+  std::int64_t since_ms_ GUARDED_BY(mutex_) = 0;
+  long frames_in_ GUARDED_BY(mutex_) = 0;
+  long reconnects_ GUARDED_BY(mutex_) = 0;
+  int width_ GUARDED_BY(mutex_) = 0;
+  int height_ GUARDED_BY(mutex_) = 0;
+  std::int64_t last_frame_ms_ GUARDED_BY(mutex_) = 0;
+  std::optional<StreamFailure> failure_ GUARDED_BY(mutex_);
+  std::array<long, kStreamFailureCount> failures_ GUARDED_BY(mutex_){};
   // The steady times of the frames of the last ~5 s, oldest first.
-  std::deque<std::chrono::steady_clock::time_point> recent_frames_;  // GUARDED_BY(mutex_)
+  std::deque<std::chrono::steady_clock::time_point> recent_frames_ GUARDED_BY(mutex_);
   // The source is open; the last frame or the open, whichever is later; the watchdog saw a stall.
-  bool open_ = false;                                    // GUARDED_BY(mutex_)
-  std::chrono::steady_clock::time_point last_activity_;  // GUARDED_BY(mutex_)
-  bool stalled_ = false;                                 // GUARDED_BY(mutex_)
+  bool open_ GUARDED_BY(mutex_) = false;
+  std::chrono::steady_clock::time_point last_activity_ GUARDED_BY(mutex_);
+  bool stalled_ GUARDED_BY(mutex_) = false;
 };
 
 }  // namespace campos::server::ingest

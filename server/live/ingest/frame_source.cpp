@@ -4,12 +4,12 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
-#include <mutex>
 #include <thread>
 
 #include <opencv2/videoio.hpp>
 
 #include "api/scene_json.hpp"
+#include "engine/thread_annotations.hpp"
 #include "server/live/ingest/ffmpeg_log.hpp"
 
 namespace campos::server::ingest {
@@ -347,8 +347,8 @@ class SimSource final : public FrameSource {
 };
 
 struct SceneCacheEntry {
-  std::mutex mutex;  // held while the scene is built, so that it is built once
-  std::weak_ptr<const engine::sim::LiveScene> scene;  // GUARDED_BY(mutex)
+  Mutex mutex;  // held while the scene is built, so that it is built once
+  std::weak_ptr<const engine::sim::LiveScene> scene GUARDED_BY(mutex);
 };
 
 Result<std::shared_ptr<const engine::sim::LiveScene>> BuildScene(const SourceSpec& spec) {
@@ -438,16 +438,16 @@ Result<std::shared_ptr<const engine::sim::LiveScene>> SharedLiveScene(const Sour
     std::filesystem::path canonical = std::filesystem::weakly_canonical(spec.location, ec);
     key = "file:" + (ec ? spec.location : canonical.string());
   }
-  static std::mutex cache_mutex;
-  static std::map<std::string, std::shared_ptr<SceneCacheEntry>> cache;  // GUARDED_BY(cache_mutex)
+  static Mutex cache_mutex;
+  static std::map<std::string, std::shared_ptr<SceneCacheEntry>> cache GUARDED_BY(cache_mutex);
   std::shared_ptr<SceneCacheEntry> entry;
   {
-    std::lock_guard lock(cache_mutex);
+    MutexLock lock(&cache_mutex);
     auto& slot = cache[key];
     if (slot == nullptr) slot = std::make_shared<SceneCacheEntry>();
     entry = slot;
   }
-  std::lock_guard lock(entry->mutex);
+  MutexLock lock(&entry->mutex);
   if (auto scene = entry->scene.lock()) return scene;
   auto built = BuildScene(spec);
   if (built.ok()) entry->scene = *built;

@@ -12,9 +12,9 @@ namespace campos::engine::fuse {
 namespace {
 
 // Camera ids.
-constexpr std::int64_t kA = 1;
-constexpr std::int64_t kB = 2;
-constexpr std::int64_t kC = 3;
+constexpr std::int64_t kCameraA = 1;
+constexpr std::int64_t kCameraB = 2;
+constexpr std::int64_t kCameraC = 3;
 
 using ::testing::HasSubstr;
 
@@ -42,10 +42,10 @@ const CoverageFn kCoverage = [](const Eigen::Vector2d& xy) { return xy.x() < 10 
 
 TEST(Reporting, OneCameraWhereTwoCanSeeIsNotReported) {
   const std::vector<WorldTrack> tracks = {
-      Track(1, 0, {kA, kB}, 5.0),  // agreed
-      Track(2, 3, {kA}, kNever),   // one camera, never corroborated: dropped
-      Track(3, 12, {kB}, kNever),  // the edge of coverage: one camera is all there is
-      Track(4, 5, {}, 5.0),        // no camera sees it now
+      Track(1, 0, {kCameraA, kCameraB}, 5.0),  // agreed
+      Track(2, 3, {kCameraA}, kNever),         // one camera, never corroborated: dropped
+      Track(3, 12, {kCameraB}, kNever),        // the edge of coverage: one camera is all there is
+      Track(4, 5, {}, 5.0),                    // no camera sees it now
   };
   EXPECT_THAT(Ids(SelectReported(tracks, 5.0, kCoverage, {})), ::testing::ElementsAre(1, 3));
   ReportOptions everyone;
@@ -58,9 +58,9 @@ TEST(Reporting, HoldVouchesForACorroboratedTargetOneCameraMisses) {
   ReportOptions hold;
   hold.hold_s = 2.0;
   const std::vector<WorldTrack> tracks = {
-      Track(1, 0, {kA}, 4.0),       // two cameras 1 s ago: held
-      Track(2, 4, {kA}, 1.0),       // 4 s ago: beyond the hold
-      Track(3, 7, {kA}, 4.5, 0.5),  // held, but placed too loosely
+      Track(1, 0, {kCameraA}, 4.0),       // two cameras 1 s ago: held
+      Track(2, 4, {kCameraA}, 1.0),       // 4 s ago: beyond the hold
+      Track(3, 7, {kCameraA}, 4.5, 0.5),  // held, but placed too loosely
   };
   EXPECT_THAT(Ids(SelectReported(tracks, 5.0, kCoverage, hold)), ::testing::ElementsAre(1));
   ReportOptions no_hold;
@@ -70,11 +70,11 @@ TEST(Reporting, HoldVouchesForACorroboratedTargetOneCameraMisses) {
 
 TEST(Reporting, WhatOneCameraAloneReportsMustHaveAPersonsHeight) {
   const std::vector<WorldTrack> tracks = {
-      Track(1, 12, {kB}, kNever, 0.1, 0.4),           // the edge of coverage, 0.4 m: a shadow
-      Track(2, 13, {kB}, kNever, 0.1, std::nan("")),  // unknown height
-      Track(3, 14, {kB}, kNever, 0.1, 1.8),
-      Track(4, 0, {kA}, 4.5, 0.1, 2.9),      // held, 2.9 m tall
-      Track(5, 1, {kA, kB}, 5.0, 0.1, 0.4),  // two cameras agree: no height asked
+      Track(1, 12, {kCameraB}, kNever, 0.1, 0.4),           // the edge of coverage, 0.4 m: a shadow
+      Track(2, 13, {kCameraB}, kNever, 0.1, std::nan("")),  // unknown height
+      Track(3, 14, {kCameraB}, kNever, 0.1, 1.8),
+      Track(4, 0, {kCameraA}, 4.5, 0.1, 2.9),            // held, 2.9 m tall
+      Track(5, 1, {kCameraA, kCameraB}, 5.0, 0.1, 0.4),  // two cameras agree: no height asked
   };
   EXPECT_THAT(Ids(SelectReported(tracks, 5.0, kCoverage, {})), ::testing::ElementsAre(3, 5));
 }
@@ -83,9 +83,9 @@ TEST(Reporting, AHeldCopyBesideAnAgreedTrackIsADuplicate) {
   ReportOptions hold;
   hold.hold_s = 2.0;
   const std::vector<WorldTrack> tracks = {
-      Track(1, 0, {kA, kB}, 5.0),
-      Track(2, 0.2, {kC}, 4.5),  // 0.2 m away, sigmas 0.1 each: chi2 2 < 9.21
-      Track(3, 2.0, {kC}, 4.5),  // 2 m away: its own target
+      Track(1, 0, {kCameraA, kCameraB}, 5.0),
+      Track(2, 0.2, {kCameraC}, 4.5),  // 0.2 m away, sigmas 0.1 each: chi2 2 < 9.21
+      Track(3, 2.0, {kCameraC}, 4.5),  // 2 m away: its own target
   };
   EXPECT_THAT(Ids(SelectReported(tracks, 5.0, kCoverage, hold)), ::testing::ElementsAre(1, 3));
 }

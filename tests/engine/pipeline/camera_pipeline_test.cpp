@@ -84,10 +84,10 @@ TEST(CameraPipeline, ACalibrationForAnotherImageSizeIsNotUsed) {
 TEST(CameraPipeline, BadOptionsAreRefused) {
   PipelineOptions options;
   options.shadow = "sunlight";
-  EXPECT_FALSE(CameraPipeline::Create("c", options, std::nullopt).ok());
+  EXPECT_FALSE(CameraPipeline::Create(kCamera, options, std::nullopt).ok());
   options = PipelineOptions{};
   options.observation.foot_sigma_px = 0;
-  auto r = CameraPipeline::Create("c", options, std::nullopt);
+  auto r = CameraPipeline::Create(kCamera, options, std::nullopt);
   ASSERT_FALSE(r.ok());
   EXPECT_THAT(r.status().message(), HasSubstr("foot_sigma_px"));
 }

@@ -9,6 +9,7 @@
 #include <sstream>
 #include <thread>
 
+#include "engine/thread_annotations.hpp"
 #include "tests/server/live/ingest/test_video.hpp"
 #include "tests/support/temp_dir.hpp"
 #include "tests/support/wait_for.hpp"
@@ -25,20 +26,20 @@ using ::campos::testing::WaitFor;
 
 // What the fake sources do, shared with the test. Thread-safe.
 struct Script {
-  std::mutex mutex;
-  std::condition_variable changed;
-  std::vector<bool> open_fails;   // GUARDED_BY(mutex): open i fails when open_fails[i]
-  bool always_fail_open = false;  // GUARDED_BY(mutex)
-  int frames_left = -1;           // GUARDED_BY(mutex): frames before a read fails; -1: no failure
-  int block_after = -1;           // GUARDED_BY(mutex): frames before reads block; -1: never
-  bool released = false;          // GUARDED_BY(mutex): a blocked read returns
-  int opens = 0;                  // GUARDED_BY(mutex)
-  int blocked_reads = 0;          // GUARDED_BY(mutex)
+  Mutex mutex;
+  CondVar changed;
+  std::vector<bool> open_fails GUARDED_BY(mutex);  // open i fails when open_fails[i]
+  bool always_fail_open GUARDED_BY(mutex) = false;
+  int frames_left GUARDED_BY(mutex) = -1;   // frames before a read fails; -1: no failure
+  int block_after GUARDED_BY(mutex) = -1;   // frames before reads block; -1: never
+  bool released GUARDED_BY(mutex) = false;  // a blocked read returns
+  int opens GUARDED_BY(mutex) = 0;
+  int blocked_reads GUARDED_BY(mutex) = 0;
 
   void Release() {
-    std::lock_guard lock(mutex);
+    MutexLock lock(&mutex);
     released = true;
-    changed.notify_all();
+    changed.NotifyAll();
   }
 };
 
@@ -48,7 +49,7 @@ class FakeSource final : public FrameSource {
       : script_(std::move(script)), url_(std::move(url)) {}
 
   engine::Status Open() override {
-    std::lock_guard lock(script_->mutex);
+    MutexLock lock(&script_->mutex);
     auto i = static_cast<std::size_t>(script_->opens++);
     if (script_->always_fail_open || (i < script_->open_fails.size() && script_->open_fails[i])) {
       return engine::Unavailable("connection refused (fake)");
@@ -57,21 +58,24 @@ class FakeSource final : public FrameSource {
   }
 
   engine::Result<Frame> Read() override {
-    std::unique_lock lock(script_->mutex);
-    if (script_->block_after == 0) {
-      // A frozen stream: nothing until released, or a "read timeout" of 20 s.
-      script_->block_after = -1;
-      ++script_->blocked_reads;
-      script_->changed.wait_for(lock, std::chrono::seconds(20), [&] { return script_->released; });
-      return engine::Unavailable("read timed out (fake)");
+    {
+      MutexLock lock(&script_->mutex);
+      if (script_->block_after == 0) {
+        // A frozen stream: nothing until released, or a "read timeout" of 20 s.
+        script_->block_after = -1;
+        ++script_->blocked_reads;
+        const auto deadline = Clock::now() + std::chrono::seconds(20);
+        while (!script_->released && script_->changed.WaitUntil(lock, deadline)) {
+        }
+        return engine::Unavailable("read timed out (fake)");
+      }
+      if (script_->block_after > 0) --script_->block_after;
+      if (script_->frames_left == 0) {
+        script_->frames_left = -1;
+        return engine::Unavailable("connection reset (fake)");
+      }
+      if (script_->frames_left > 0) --script_->frames_left;
     }
-    if (script_->block_after > 0) --script_->block_after;
-    if (script_->frames_left == 0) {
-      script_->frames_left = -1;
-      return engine::Unavailable("connection reset (fake)");
-    }
-    if (script_->frames_left > 0) --script_->frames_left;
-    lock.unlock();
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
     Frame frame;
     frame.image = cv::Mat(8, 16, CV_8UC3, cv::Scalar::all(7));
@@ -101,35 +105,35 @@ class Recorder {
  public:
   CameraCapture::FrameSink FrameSink() {
     return [this](Frame&& frame) {
-      std::lock_guard lock(mutex_);
+      MutexLock lock(&mutex_);
       seqs_.push_back(frame.seq);
     };
   }
   CameraCapture::StateSink StateSink() {
     return [this](CameraState state, const std::string& error) {
-      std::lock_guard lock(mutex_);
+      MutexLock lock(&mutex_);
       states_.push_back(state);
       errors_.push_back(error);
     };
   }
   std::vector<CameraState> states() const {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     return states_;
   }
   std::vector<std::string> errors() const {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     return errors_;
   }
   std::vector<long> seqs() const {
-    std::lock_guard lock(mutex_);
+    MutexLock lock(&mutex_);
     return seqs_;
   }
 
  private:
-  mutable std::mutex mutex_;
-  std::vector<CameraState> states_;
-  std::vector<std::string> errors_;
-  std::vector<long> seqs_;
+  mutable Mutex mutex_;
+  std::vector<CameraState> states_ GUARDED_BY(mutex_);
+  std::vector<std::string> errors_ GUARDED_BY(mutex_);
+  std::vector<long> seqs_ GUARDED_BY(mutex_);
 };
 
 CaptureOptions FastOptions() {
@@ -159,7 +163,10 @@ TEST(CaptureOptionsTest, IsValidNamesTheField) {
 
 TEST(CameraCaptureTest, BacksOffDoublingToTheMaximumThenStreams) {
   auto script = std::make_shared<Script>();
-  script->open_fails = {true, true, true, true};
+  {
+    MutexLock lock(&script->mutex);
+    script->open_fails = {true, true, true, true};
+  }
   Recorder recorder;
   CameraCapture capture("rtsp://cam/fake", FastOptions(), recorder.FrameSink(),
                         recorder.StateSink(), nullptr, FakeFactory(script));
@@ -186,15 +193,18 @@ TEST(CameraCaptureTest, BacksOffDoublingToTheMaximumThenStreams) {
                                               "connection refused (fake); next try in 0.02 s",
                                               "connection refused (fake); next try in 0.04 s", ""};
   EXPECT_EQ(errors, expected_errors);
-  std::lock_guard lock(script->mutex);
+  MutexLock lock(&script->mutex);
   EXPECT_EQ(script->opens, 5);
 }
 
 TEST(CameraCaptureTest, AFrameResetsTheBackoffAndSeqCountsAcrossReconnects) {
   auto script = std::make_shared<Script>();
   // Two failed opens, three frames, a dropped connection, one more failed open, then frames.
-  script->open_fails = {true, true, false, true};
-  script->frames_left = 3;
+  {
+    MutexLock lock(&script->mutex);
+    script->open_fails = {true, true, false, true};
+    script->frames_left = 3;
+  }
   Recorder recorder;
   CameraCapture capture("rtsp://cam/fake", FastOptions(), recorder.FrameSink(),
                         recorder.StateSink(), nullptr, FakeFactory(script));
@@ -219,7 +229,10 @@ TEST(CameraCaptureTest, AFrameResetsTheBackoffAndSeqCountsAcrossReconnects) {
 
 TEST(CameraCaptureTest, AStallIsReportedThenTheSourceIsReopened) {
   auto script = std::make_shared<Script>();
-  script->block_after = 3;
+  {
+    MutexLock lock(&script->mutex);
+    script->block_after = 3;
+  }
   Recorder recorder;
   CaptureOptions options = FastOptions();
   options.stall_timeout_s = 0.2;
@@ -250,13 +263,16 @@ TEST(CameraCaptureTest, AStallIsReportedThenTheSourceIsReopened) {
   EXPECT_EQ(states, expected);
   ASSERT_EQ(errors.size(), expected.size());
   EXPECT_EQ(errors[3], "stalled: no frame for 0.2 s (read timed out (fake)); next try in 0.01 s");
-  std::lock_guard lock(script->mutex);
+  MutexLock lock(&script->mutex);
   EXPECT_EQ(script->opens, 2);
 }
 
 TEST(CameraCaptureTest, StopReturnsDuringABackoffWait) {
   auto script = std::make_shared<Script>();
-  script->always_fail_open = true;
+  {
+    MutexLock lock(&script->mutex);
+    script->always_fail_open = true;
+  }
   CaptureOptions options;
   options.backoff_initial_s = 600;  // a wait that Stop must cut short
   options.backoff_max_s = 600;
@@ -341,7 +357,10 @@ TEST(CameraCaptureTest, AMissingV4l2DeviceReconnectsWhileAnotherCameraStreams) {
 
 TEST(CameraCaptureTest, LogsAndErrorsNeverShowThePassword) {
   auto script = std::make_shared<Script>();
-  script->open_fails = {true};
+  {
+    MutexLock lock(&script->mutex);
+    script->open_fails = {true};
+  }
   campos::testing::TempDir dir;
   std::string log_path = dir.File("log.jsonl");
   std::FILE* log_file = std::fopen(log_path.c_str(), "w");
