@@ -251,9 +251,11 @@ std::pair<long, long> FrameSpan(const std::vector<Camera>& cameras) {
 }
 
 // One camera's scan of a frame: its tracks updated by a detection now, on the ground.
-std::vector<engine::fuse::WorldObservation> Observe(const Camera& cam, CameraStages* stages,
-                                                    const FuseOptions& o, const Bounds& bounds,
-                                                    long frame, double t, FuseCounts* counts) {
+// `id`: the camera's index in the site, its id for fusion.
+std::vector<engine::fuse::WorldObservation> Observe(const Camera& cam, std::int64_t id,
+                                                    CameraStages* stages, const FuseOptions& o,
+                                                    const Bounds& bounds, long frame, double t,
+                                                    FuseCounts* counts) {
   auto it = cam.boxes.find(frame);
   const std::vector<cv::Rect2f> none;
   const std::vector<cv::Rect2f>& boxes = it == cam.boxes.end() ? none : it->second;
@@ -267,7 +269,7 @@ std::vector<engine::fuse::WorldObservation> Observe(const Camera& cam, CameraSta
     bool was_refused = false;
     auto obs = engine::pipeline::ObserveBox(stages->positioner, o.observation,
                                             boxes[static_cast<std::size_t>(tr.detection)], tr.id,
-                                            cam.name, t, &was_clipped, &was_refused);
+                                            id, t, &was_clipped, &was_refused);
     counts->clipped += was_clipped;
     counts->refused += was_refused;
     if (!obs) continue;
@@ -280,11 +282,16 @@ std::vector<engine::fuse::WorldObservation> Observe(const Camera& cam, CameraSta
   return scan;
 }
 
-// Rows frame,id,x,y,cov_xx,cov_xy,cov_yy,cameras (cameras joined by ';').
-void WriteRows(std::ostream& out, long frame, const std::vector<engine::fuse::WorldTrack>& tracks) {
+// Rows frame,id,x,y,cov_xx,cov_xy,cov_yy,cameras (the cameras' names, sorted, joined by ';';
+// fusion knows a camera by its index in the site).
+void WriteRows(std::ostream& out, long frame, const std::vector<engine::fuse::WorldTrack>& tracks,
+               const std::vector<Camera>& cameras) {
   for (const auto& w : tracks) {
+    std::vector<std::string> seen_by;
+    for (std::int64_t k : w.cameras) seen_by.push_back(cameras[static_cast<std::size_t>(k)].name);
+    std::sort(seen_by.begin(), seen_by.end());
     std::string names;
-    for (const auto& n : w.cameras) names += (names.empty() ? "" : ";") + n;
+    for (const auto& n : seen_by) names += (names.empty() ? "" : ";") + n;
     char line[256];
     std::snprintf(line, sizeof line, "%ld,%ld,%.4f,%.4f,%.6g,%.6g,%.6g,", frame, w.id, w.xy_m.x(),
                   w.xy_m.y(), w.covariance_m2(0, 0), w.covariance_m2(0, 1), w.covariance_m2(1, 1));
@@ -325,9 +332,11 @@ int RunFuse(const std::vector<std::string>& args) {
   for (long frame = first; frame <= last; ++frame) {
     const double t = static_cast<double>(frame - 1) / o.fps;
     for (std::size_t k = 0; k < cameras->size(); ++k) {
-      world.AddScan(Observe((*cameras)[k], &(*stages)[k], o, bounds, frame, t, &counts));
+      world.AddScan(Observe((*cameras)[k], static_cast<std::int64_t>(k), &(*stages)[k], o, bounds,
+                            frame, t, &counts));
     }
-    WriteRows(out, frame, engine::fuse::SelectReported(world.Tracks(t), t, covering, o.report));
+    WriteRows(out, frame, engine::fuse::SelectReported(world.Tracks(t), t, covering, o.report),
+              *cameras);
   }
   out.flush();
   std::fprintf(stderr,
