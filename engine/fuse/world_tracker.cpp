@@ -180,30 +180,24 @@ void WorldTracker::MergeDuplicates(double time_s) {
   }
 }
 
-void WorldTracker::AddScan(const std::vector<WorldObservation>& scan) {
-  if (scan.empty()) return;
-  const double time = scan.front().time_s;
-  if (time < last_time_s_) {
-    ++stats_.out_of_order;
-    return;
-  }
-  last_time_s_ = time;
-  ++stats_.scans;
-  stats_.observations += static_cast<long>(scan.size());
-  EndStale(time);
-  for (Track& t : tracks_) Predict(&t, time);
+// The matching of one scan's observations to tracks_, built stage by stage by AddScan.
+struct WorldTracker::Matching {
+  std::vector<int> track_of;     // per observation: its index in tracks_, or -1
+  std::vector<char> track_used;  // per track: matched in this scan
+};
 
+// 1. Sticky bindings: a (camera, local track) bound to a world track keeps it while the
+// observation stays within the sticky gate.
+void WorldTracker::KeepBindings(const std::vector<WorldObservation>& scan, Matching* m) {
+  std::vector<int>& track_of = m->track_of;
+  std::vector<char>& track_used = m->track_used;
   const int n = static_cast<int>(scan.size());
-  std::vector<int> track_of(static_cast<std::size_t>(n), -1);  // index into tracks_
-  std::vector<char> track_used(tracks_.size(), 0);
   auto index_of_key = [this](long key) {
     for (std::size_t i = 0; i < tracks_.size(); ++i) {
       if (tracks_[i].key == key) return static_cast<int>(i);
     }
     return -1;
   };
-
-  // 1. Sticky bindings.
   for (int j = 0; j < n; ++j) {
     const WorldObservation& o = scan[static_cast<std::size_t>(j)];
     auto it = binding_.find({o.camera_id, o.local_track_id});
@@ -217,8 +211,13 @@ void WorldTracker::AddScan(const std::vector<WorldObservation>& scan) {
     track_used[static_cast<std::size_t>(i)] = 1;
     ++stats_.sticky_kept;
   }
+}
 
-  // 2. Optimal assignment of the rest, confirmed tracks first.
+// 2. Optimal assignment of the rest, confirmed tracks first.
+void WorldTracker::AssignByCost(const std::vector<WorldObservation>& scan, Matching* m) {
+  std::vector<int>& track_of = m->track_of;
+  std::vector<char>& track_used = m->track_used;
+  const int n = static_cast<int>(scan.size());
   for (bool confirmed : {true, false}) {
     std::vector<int> rows;
     for (int i = 0; i < static_cast<int>(tracks_.size()); ++i) {
@@ -256,45 +255,55 @@ void WorldTracker::AddScan(const std::vector<WorldObservation>& scan) {
       track_used[static_cast<std::size_t>(rows[a])] = 1;
     }
   }
+}
 
-  // 2b. A second chance, before anything new starts: confirmed tracks that no camera has updated
-  // lately (their prediction drifted when the target turned or stopped) take the remaining
-  // observations within the looser recover gate, nearest first. Without it such a target would
-  // be re-born under a new id.
-  {
-    std::vector<int> rows;
-    for (int i = 0; i < static_cast<int>(tracks_.size()); ++i) {
-      const Track& t = tracks_[static_cast<std::size_t>(i)];
-      if (track_used[static_cast<std::size_t>(i)] || t.id == 0) continue;
-      if (LastUpdate(t) < time - options_.seen_window_s) rows.push_back(i);
-    }
-    std::vector<int> cols;
-    for (int j = 0; j < n; ++j) {
-      if (track_of[static_cast<std::size_t>(j)] < 0) cols.push_back(j);
-    }
-    if (!rows.empty() && !cols.empty()) {
-      const int r = static_cast<int>(rows.size());
-      const int c = static_cast<int>(cols.size());
-      const double forbidden = 1e9;
-      std::vector<double> cost(static_cast<std::size_t>(r) * c, forbidden);
-      for (int a = 0; a < r; ++a) {
-        for (int b = 0; b < c; ++b) {
-          const double d2 = Mahalanobis2(tracks_[static_cast<std::size_t>(rows[a])],
-                                         scan[static_cast<std::size_t>(cols[b])]);
-          if (d2 <= options_.recover_chi2) cost[static_cast<std::size_t>(a) * c + b] = d2;
-        }
+// 2b. A second chance, before anything new starts: confirmed tracks that no camera has updated
+// lately (their prediction drifted when the target turned or stopped) take the remaining
+// observations within the looser recover gate, nearest first. Without it such a target would
+// be re-born under a new id.
+void WorldTracker::RecoverDrifted(const std::vector<WorldObservation>& scan, double time,
+                                  Matching* m) {
+  std::vector<int>& track_of = m->track_of;
+  std::vector<char>& track_used = m->track_used;
+  const int n = static_cast<int>(scan.size());
+  std::vector<int> rows;
+  for (int i = 0; i < static_cast<int>(tracks_.size()); ++i) {
+    const Track& t = tracks_[static_cast<std::size_t>(i)];
+    if (track_used[static_cast<std::size_t>(i)] || t.id == 0) continue;
+    if (LastUpdate(t) < time - options_.seen_window_s) rows.push_back(i);
+  }
+  std::vector<int> cols;
+  for (int j = 0; j < n; ++j) {
+    if (track_of[static_cast<std::size_t>(j)] < 0) cols.push_back(j);
+  }
+  if (!rows.empty() && !cols.empty()) {
+    const int r = static_cast<int>(rows.size());
+    const int c = static_cast<int>(cols.size());
+    const double forbidden = 1e9;
+    std::vector<double> cost(static_cast<std::size_t>(r) * c, forbidden);
+    for (int a = 0; a < r; ++a) {
+      for (int b = 0; b < c; ++b) {
+        const double d2 = Mahalanobis2(tracks_[static_cast<std::size_t>(rows[a])],
+                                       scan[static_cast<std::size_t>(cols[b])]);
+        if (d2 <= options_.recover_chi2) cost[static_cast<std::size_t>(a) * c + b] = d2;
       }
-      std::vector<int> match = SolveAssignment(cost, r, c);
-      for (int a = 0; a < r; ++a) {
-        if (match[a] < 0 || cost[static_cast<std::size_t>(a) * c + match[a]] >= forbidden) continue;
-        track_of[static_cast<std::size_t>(cols[match[a]])] = rows[a];
-        track_used[static_cast<std::size_t>(rows[a])] = 1;
-        ++stats_.recovered;
-      }
+    }
+    std::vector<int> match = SolveAssignment(cost, r, c);
+    for (int a = 0; a < r; ++a) {
+      if (match[a] < 0 || cost[static_cast<std::size_t>(a) * c + match[a]] >= forbidden) continue;
+      track_of[static_cast<std::size_t>(cols[match[a]])] = rows[a];
+      track_used[static_cast<std::size_t>(rows[a])] = 1;
+      ++stats_.recovered;
     }
   }
+}
 
-  // Updates, new tracks and the bindings.
+// 3. Updates, new tracks and the bindings.
+void WorldTracker::ApplyMatching(const std::vector<WorldObservation>& scan, double time,
+                                 Matching* m) {
+  std::vector<int>& track_of = m->track_of;
+  std::vector<char>& track_used = m->track_used;
+  const int n = static_cast<int>(scan.size());
   for (int j = 0; j < n; ++j) {
     const WorldObservation& o = scan[static_cast<std::size_t>(j)];
     int i = track_of[static_cast<std::size_t>(j)];
@@ -334,6 +343,26 @@ void WorldTracker::AddScan(const std::vector<WorldObservation>& scan) {
     if (it != binding_.end() && it->second != track_key) ++stats_.rebound;
     binding_[key] = track_key;
   }
+}
+
+void WorldTracker::AddScan(const std::vector<WorldObservation>& scan) {
+  if (scan.empty()) return;
+  const double time = scan.front().time_s;
+  if (time < last_time_s_) {
+    ++stats_.out_of_order;
+    return;
+  }
+  last_time_s_ = time;
+  ++stats_.scans;
+  stats_.observations += static_cast<long>(scan.size());
+  EndStale(time);
+  for (Track& t : tracks_) Predict(&t, time);
+
+  Matching m{std::vector<int>(scan.size(), -1), std::vector<char>(tracks_.size(), 0)};
+  KeepBindings(scan, &m);
+  AssignByCost(scan, &m);
+  RecoverDrifted(scan, time, &m);
+  ApplyMatching(scan, time, &m);
   MergeDuplicates(time);
 }
 

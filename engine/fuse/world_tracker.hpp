@@ -132,6 +132,12 @@ class WorldTracker {
   double Mahalanobis2(const Track& t, const WorldObservation& o) const;
   void EndStale(double time_s);
   void MergeDuplicates(double time_s);
+  // AddScan's stages (world_tracker.cpp), in their order.
+  struct Matching;
+  void KeepBindings(const std::vector<WorldObservation>& scan, Matching* m);
+  void AssignByCost(const std::vector<WorldObservation>& scan, Matching* m);
+  void RecoverDrifted(const std::vector<WorldObservation>& scan, double time, Matching* m);
+  void ApplyMatching(const std::vector<WorldObservation>& scan, double time, Matching* m);
 
   FusionOptions options_;
   FusionStats stats_;
