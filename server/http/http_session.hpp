@@ -1,0 +1,333 @@
+// One HTTP/1.1 connection: reads requests, applies the limits, answers through the request
+// handler, and hands a WebSocket upgrade or a streamed response to its own session.
+// Internal to server/http/http_server.cpp.
+#pragma once
+
+#include <utility>  // first: g++ 12 with C++20 needs it before Boost.Asio (std::exchange)
+
+#include "server/http/connection.hpp"
+#include "server/http/part_session.hpp"
+#include "server/http/ws_session.hpp"
+
+namespace campos::server::http_internal {
+
+// 429 for a client over its rate; Retry-After in whole seconds (RFC 9110 10.2.3), at least 1.
+inline api::Response TooManyRequests(Clock::duration wait) {
+  auto seconds = std::max<long long>(1, std::chrono::ceil<std::chrono::seconds>(wait).count());
+  api::Response r = api::Problem(
+      api::ProblemKind::kTooManyRequests,
+      "this client is over its request rate; retry in " + std::to_string(seconds) + " s");
+  r.headers.emplace_back("Retry-After", std::to_string(seconds));
+  return r;
+}
+
+// The answer to a connection beyond max_connections, written before it is closed.
+inline const std::string& TooManyConnections() {
+  static const std::string answer = [] {
+    api::Response r =
+        api::Problem(api::ProblemKind::kUnavailable, "too many open connections; retry later");
+    return "HTTP/1.1 503 Service Unavailable\r\nContent-Type: " + r.content_type +
+           "\r\nRetry-After: 1\r\nConnection: close\r\nContent-Length: " +
+           std::to_string(r.body.size()) + "\r\n\r\n" + r.body;
+  }();
+  return answer;
+}
+
+class Session : public Connection, public std::enable_shared_from_this<Session> {
+ public:
+  Session(tcp::socket&& socket, std::shared_ptr<Shared> shared)
+      : stream_(std::move(socket)), shared_(std::move(shared)), executor_(stream_.get_executor()) {
+    ++shared_->active;
+    beast::error_code ec;
+    auto endpoint = stream_.socket().remote_endpoint(ec);
+    if (!ec) {
+      client_ = RateLimitKey(endpoint.address().to_string());
+      remote_ = endpoint.address().to_string() + ":" + std::to_string(endpoint.port());
+    }
+  }
+
+  ~Session() override {
+    if (--shared_->active == 0 && shared_->on_idle) shared_->on_idle();
+  }
+
+  void Start() {
+    net::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->ReadHeader(); });
+  }
+
+  // Posted by the server on stop: a connection waiting for its next request closes now; one in
+  // the middle of a request closes after its answer.
+  void Shutdown() override {
+    net::post(executor_, [self = shared_from_this()] {
+      self->closing_ = true;
+      if (self->idle_ && !self->upgraded_) self->stream_.socket().cancel();
+    });
+  }
+
+ private:
+  void ReadHeader() {
+    parser_.emplace();
+    parser_->body_limit(shared_->options.max_body_bytes);
+    parser_->header_limit(static_cast<std::uint32_t>(shared_->options.max_header_bytes));
+    stream_.expires_after(shared_->options.read_timeout);
+    idle_ = true;
+    http::async_read_header(
+        stream_, buffer_, *parser_,
+        [self = shared_from_this()](beast::error_code ec, std::size_t) { self->OnHeader(ec); });
+  }
+
+  void OnHeader(beast::error_code ec) {
+    idle_ = false;
+    if (ec) return OnReadError(ec);
+    started_ = Clock::now();
+    auto& req = parser_->get();
+    if (api::EqualsIgnoreCase(std::string_view(req[http::field::expect]), "100-continue") &&
+        !parser_->is_done()) {
+      continue_.emplace(http::status::continue_, req.version());
+      http::async_write(stream_, *continue_,
+                        [self = shared_from_this()](beast::error_code wec, std::size_t) {
+                          if (wec) return self->Fail(wec, "write 100-continue");
+                          self->ReadBody();
+                        });
+      return;
+    }
+    ReadBody();
+  }
+
+  void ReadBody() {
+    http::async_read(stream_, buffer_, *parser_,
+                     [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                       if (ec) return self->OnReadError(ec);
+                       self->HandleRequest();
+                     });
+  }
+
+  void OnReadError(beast::error_code ec) {
+    if (ec == http::error::end_of_stream || ec == net::error::operation_aborted ||
+        ec == net::error::eof || ec == net::error::connection_reset) {
+      return Close(false);
+    }
+    if (ec == beast::error::timeout) {
+      shared_->logger->Debug("http_timeout", {{"remote", remote_}});
+      return Close(false);
+    }
+    if (ec == http::error::partial_message) {
+      shared_->logger->Info("http_truncated", {{"remote", remote_}});
+      return Close(false);
+    }
+    // The request cannot be read; answer once, then close.
+    std::string what = ec.message();
+    api::Response problem;
+    if (ec == http::error::body_limit) {
+      problem = api::Problem(
+          api::ProblemKind::kPayloadTooLarge,
+          "the body is larger than " + std::to_string(shared_->options.max_body_bytes) + " bytes");
+    } else if (ec == http::error::header_limit) {
+      problem = api::Problem(api::ProblemKind::kHeaderTooLarge,
+                             "the request header is larger than " +
+                                 std::to_string(shared_->options.max_header_bytes) + " bytes");
+    } else if (ec.category() == http::make_error_code(http::error::bad_target).category()) {
+      problem = api::Problem(api::ProblemKind::kBadRequest, "malformed HTTP request: " + what);
+    } else {
+      return Fail(ec, "read");
+    }
+    shared_->logger->Info("http_rejected",
+                          {{"remote", remote_}, {"status", problem.status}, {"reason", what}});
+    started_ = Clock::now();
+    std::string method = "-";
+    std::string target = "-";
+    if (parser_->is_header_done()) {
+      method = std::string(parser_->get().method_string());
+      target = std::string(parser_->get().target());
+    }
+    Write(problem, /*keep_alive=*/false, method, target);
+  }
+
+  void HandleRequest() {
+    auto& req = parser_->get();
+    api::Request request;
+    request.method = std::string(req.method_string());
+    // HEAD is GET without the body (RFC 9110 9.3.2), on every GET route: answered by the GET
+    // handler, then written with the same headers and no body (see Write).
+    const bool head = req.method() == http::verb::head;
+    if (head) request.method = "GET";
+    const std::string logged_method = head ? "HEAD" : request.method;
+    request.target = std::string(req.target());
+    for (const auto& field : req) {
+      request.headers.emplace_back(std::string(field.name_string()), std::string(field.value()));
+    }
+    if (Clock::duration wait{}; !shared_->limiter.Allow(client_, Clock::now(), &wait)) {
+      return Write(TooManyRequests(wait), req.keep_alive() && !closing_, logged_method,
+                   request.target);
+    }
+    if (shared_->options.stream_hub != nullptr && websocket::is_upgrade(req) &&
+        api::PathOf(request.target) == api::kStreamPath) {
+      return Upgrade(request);
+    }
+    request.body = std::move(req.body());
+    api::Response response;
+    try {
+      response = shared_->handler(request);
+    } catch (const std::exception& e) {
+      shared_->logger->Error("handler_exception", {{"target", request.target}, {"what", e.what()}});
+      response = api::Problem(api::ProblemKind::kInternal, "internal error; see the server log");
+    }
+    const bool streamed = response.stream != nullptr;
+    if (streamed) {
+      // HEAD: the header alone (req's own method: HEAD is answered by the GET handler).
+      if (head || response.status != 200) {
+        response.stream.reset();
+        response.body.clear();
+      } else {
+        return StreamParts(std::move(response), request.method, request.target);
+      }
+    }
+    Write(response, req.keep_alive() && !closing_, logged_method, request.target, streamed);
+  }
+
+  // A streamed response: within the server's limit of them, the connection goes to a
+  // PartSession; beyond it, 503 with Retry-After.
+  void StreamParts(api::Response response, const std::string& method, const std::string& target) {
+    const int limit = shared_->options.max_mjpeg_clients;
+    int open = shared_->parts_open.load();
+    do {
+      if (open >= limit || closing_) {
+        ++shared_->parts_refused;
+        api::Response busy =
+            api::Problem(api::ProblemKind::kUnavailable,
+                         closing_ ? "the server is stopping"
+                                  : "this server already streams " + std::to_string(limit) +
+                                        " live views, its most; retry later");
+        busy.headers.emplace_back("Retry-After", "5");
+        return Write(busy, parser_->get().keep_alive() && !closing_, method, target);
+      }
+    } while (!shared_->parts_open.compare_exchange_weak(open, open + 1));
+    std::string header = "HTTP/1.1 200 OK\r\nServer: " + shared_->options.server_header +
+                         "\r\nContent-Type: " + response.content_type + "\r\n";
+    for (const auto& [name, value] : response.headers) header += name + ": " + value + "\r\n";
+    header += "Connection: close\r\n\r\n" + response.body;
+    double ms = std::chrono::duration<double, std::milli>(Clock::now() - started_).count();
+    shared_->logger->Info("http_request", {{"method", method},
+                                           {"target", api::RedactTokens(target).substr(0, 256)},
+                                           {"status", 200},
+                                           {"streamed", true},
+                                           {"ms", std::round(ms * 1000) / 1000},
+                                           {"remote", remote_}});
+    upgraded_ = true;
+    auto session = std::make_shared<PartSession>(std::move(stream_), shared_, remote_, target,
+                                                 std::move(response.stream), std::move(header));
+    bool registered = shared_->Register(session);
+    session->Start();
+    if (!registered || closing_) session->Shutdown();
+  }
+
+  // Checks the token and the query, then hands the connection to a WebSocket session.
+  void Upgrade(const api::Request& request) {
+    api::Response rejection;
+    std::optional<api::StreamFilter> filter =
+        api::AcceptStreamRequest(request, shared_->options.stream_token, &rejection);
+    if (!filter) {
+      return Write(rejection, parser_->get().keep_alive() && !closing_, request.method,
+                   request.target);
+    }
+    upgraded_ = true;
+    auto ws = std::make_shared<WsSession>(std::move(stream_), shared_, std::move(*filter), remote_,
+                                          parser_->release());
+    bool open = shared_->Register(ws);
+    ws->Start();
+    if (!open || closing_) ws->Shutdown();
+  }
+
+  // `streamed`: the answer of a HEAD whose GET streams parts (it has no length to give).
+  void Write(const api::Response& response, bool keep_alive, const std::string& method,
+             const std::string& target, bool streamed = false) {
+    auto res = std::make_shared<http::response<http::string_body>>();
+    res->version(11);
+    res->result(static_cast<unsigned>(response.status));
+    res->set(http::field::server, shared_->options.server_header);
+    if (!response.content_type.empty()) res->set(http::field::content_type, response.content_type);
+    for (const auto& [name, value] : response.headers) res->insert(name, value);
+    res->body() = response.body;
+    res->keep_alive(keep_alive);
+    res->prepare_payload();
+    // RFC 9110 8.6: no Content-Length on 204 or 304.
+    if (response.status == 204 || response.status == 304) res->erase(http::field::content_length);
+    // A HEAD's answer: the GET's headers, its Content-Length included, and no body.
+    if (method == "HEAD") {
+      const std::size_t length = res->body().size();
+      res->body().clear();
+      if (streamed) {
+        res->erase(http::field::content_length);
+      } else if (response.status != 204 && response.status != 304) {
+        res->content_length(length);
+      }
+    }
+    double ms = std::chrono::duration<double, std::milli>(Clock::now() - started_).count();
+    shared_->logger->Info("http_request", {{"method", method},
+                                           {"target", api::RedactTokens(target).substr(0, 256)},
+                                           {"status", response.status},
+                                           {"bytes", response.body.size()},
+                                           {"ms", std::round(ms * 1000) / 1000},
+                                           {"remote", remote_}});
+    response_ = res;
+    http::async_write(stream_, *res,
+                      [self = shared_from_this(), keep_alive](beast::error_code ec, std::size_t) {
+                        self->response_.reset();
+                        if (ec) return self->Fail(ec, "write");
+                        if (!keep_alive || self->closing_) return self->Close(true);
+                        self->ReadHeader();
+                      });
+  }
+
+  void Fail(beast::error_code ec, const char* what) {
+    if (ec != net::error::operation_aborted) {
+      shared_->logger->Debug("http_error",
+                             {{"remote", remote_}, {"op", what}, {"error", ec.message()}});
+    }
+    Close(false);
+  }
+
+  // Ends the connection. With `linger`, half-closes first and reads what the client still sends
+  // (briefly), so that an early answer such as 413 is not lost to a TCP reset.
+  void Close(bool linger) {
+    beast::error_code ignored;
+    if (!linger) {
+      stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
+      stream_.socket().close(ignored);
+      return;
+    }
+    stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
+    stream_.expires_after(kDrainTimeout);
+    Drain();
+  }
+
+  void Drain() {
+    stream_.async_read_some(net::buffer(drain_),
+                            [self = shared_from_this()](beast::error_code ec, std::size_t n) {
+                              self->drained_ += n;
+                              if (ec || self->drained_ > kMaxDrainBytes) {
+                                beast::error_code ignored;
+                                self->stream_.socket().close(ignored);
+                                return;
+                              }
+                              self->Drain();
+                            });
+  }
+
+  beast::tcp_stream stream_;
+  std::shared_ptr<Shared> shared_;
+  net::any_io_executor executor_;  // stream_'s, kept: stream_ is moved out on an upgrade
+  beast::flat_buffer buffer_;
+  std::optional<http::request_parser<http::string_body>> parser_;
+  std::optional<http::response<http::empty_body>> continue_;
+  std::shared_ptr<http::response<http::string_body>> response_;
+  std::array<char, 8192> drain_{};
+  std::size_t drained_ = 0;
+  std::string remote_ = "?";
+  std::string client_ = "?";  // the rate limiter's key
+  Clock::time_point started_ = Clock::now();
+  bool idle_ = false;      // waiting for the next request's header
+  bool closing_ = false;   // the server is stopping
+  bool upgraded_ = false;  // stream_ now belongs to a WsSession
+};
+
+}  // namespace campos::server::http_internal
