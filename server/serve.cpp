@@ -114,6 +114,89 @@ void EnsureFileDescriptors(const ServeConfig& config, const Logger& logger) {
   }
 }
 
+// Ready: the database is open and migrated, and the last write of track points succeeded. A
+// failing write (a full disk, a read-only file) makes it not ready, with the reason, while the
+// live stream goes on and the points wait in the writer's queue for space to return.
+namespace {
+
+api::ReadinessCheck Readiness(store::Database* database, Mutex* db_mutex,
+                              store::TrackWriter* track_writer) {
+  return [database, db_mutex, track_writer]() -> engine::Status {
+    {
+      MutexLock lock(db_mutex);
+      engine::Result<int> version = store::SchemaVersion(database);
+      if (!version.ok()) return version.status();
+      if (*version != store::BuiltinMigrations().back().version) {
+        return engine::FailedPrecondition("database schema is at " + std::to_string(*version));
+      }
+    }
+    store::TrackWriterStats w = track_writer->Stats();
+    if (!w.last_error.empty()) {
+      return engine::Unavailable("track points cannot be stored: " + w.last_error + " (" +
+                                 std::to_string(w.queue_depth) +
+                                 " points wait to be written; live positions still stream)");
+    }
+    return engine::Status::Ok();
+  };
+}
+
+HttpServerOptions HttpOptions(const ServeConfig& config, StreamHub* hub) {
+  HttpServerOptions http;
+  http.host = config.listen_host;
+  http.port = config.listen_port;
+  http.threads = config.threads;
+  http.max_connections = config.max_connections;
+  http.rate_limit.per_second = config.rate_limit;
+  http.rate_limit.burst = config.rate_burst;
+  http.server_header = std::string("campos/") + engine::kVersion;
+  http.stream_hub = hub;
+  http.stream_token = config.api_token;
+  http.max_mjpeg_clients = config.mjpeg_clients;
+  http.mjpeg_bytes_per_second = config.mjpeg_rate;
+  return http;
+}
+
+void WarnIfOpenToAll(const ServeConfig& config, const Logger& logger) {
+  if (config.api_token.empty() && !config.ListensOnLoopbackOnly()) {
+    logger.Warn("no_api_token",
+                {{"detail",
+                  "listening beyond loopback without an API token: anyone who can reach "
+                  "this port can change cameras; set --api-token or CAMPOS_API_TOKEN"}});
+  }
+}
+
+// The database, open and migrated; `event` names the step that failed.
+engine::Result<std::unique_ptr<store::Database>> OpenStore(const ServeConfig& config,
+                                                           const Logger& logger,
+                                                           const char** event) {
+  *event = "database_open_failed";
+  engine::Result<std::unique_ptr<store::Database>> db = store::Database::Open(config.db_path);
+  if (!db.ok()) return db.status();
+  *event = "database_migration_failed";
+  engine::Result<store::MigrationSummary> migrated =
+      store::ApplyMigrations(db->get(), store::BuiltinMigrations());
+  if (!migrated.ok()) return migrated.status();
+  logger.Info("database_ready", {{"path", config.db_path},
+                                 {"schema_from", migrated->from_version},
+                                 {"schema_to", migrated->to_version},
+                                 {"applied", migrated->applied}});
+  return db;
+}
+
+// The demo site, when the database has no cameras yet (cli/demo.hpp).
+engine::Status Demo(const ServeConfig& config, api::CameraRepository* cameras,
+                    api::CalibrationRepository* calibrations, api::SiteRepository* site,
+                    const Logger& logger) {
+  auto demo = SetUpDemo(cameras, calibrations, site, DemoVideoPath(config));
+  if (!demo.ok()) return demo.status();
+  logger.Info(
+      "demo",
+      {{"cameras_added", demo->cameras}, {"pets_view001", demo->pets}, {"note", demo->pets_note}});
+  return engine::Status::Ok();
+}
+
+}  // namespace
+
 int RunServe(const std::vector<std::string>& args) {
   ConfigInputs inputs{args, ProcessEnvironment(), ReadTextFile};
   engine::Result<ServeCommandLine> command = ResolveServeConfig(inputs);
@@ -150,15 +233,9 @@ int RunServe(const std::vector<std::string>& args) {
     return 1;
   };
 
-  engine::Result<std::unique_ptr<store::Database>> db = store::Database::Open(config.db_path);
-  if (!db.ok()) return fail("database_open_failed", db.status());
-  engine::Result<store::MigrationSummary> migrated =
-      store::ApplyMigrations(db->get(), store::BuiltinMigrations());
-  if (!migrated.ok()) return fail("database_migration_failed", migrated.status());
-  logger.Info("database_ready", {{"path", config.db_path},
-                                 {"schema_from", migrated->from_version},
-                                 {"schema_to", migrated->to_version},
-                                 {"applied", migrated->applied}});
+  const char* db_event = "";
+  engine::Result<std::unique_ptr<store::Database>> db = OpenStore(config, logger, &db_event);
+  if (!db.ok()) return fail(db_event, db.status());
 
   Mutex db_mutex;  // the stores' shared connection: `database`
   store::SqliteCameraStore camera_store(db->get(), &db_mutex);
@@ -168,12 +245,10 @@ int RunServe(const std::vector<std::string>& args) {
   store::Database* database = db->get();
 
   if (config.demo) {
-    std::string video = DemoVideoPath(config);
-    auto demo = SetUpDemo(&camera_store, &calibration_store, &site_store, video);
-    if (!demo.ok()) return fail("demo_failed", demo.status());
-    logger.Info("demo", {{"cameras_added", demo->cameras},
-                         {"pets_view001", demo->pets},
-                         {"note", demo->pets_note}});
+    if (engine::Status s = Demo(config, &camera_store, &calibration_store, &site_store, logger);
+        !s.ok()) {
+      return fail("demo_failed", s);
+    }
   }
 
   std::int64_t max_track_id = 0;
@@ -203,27 +278,7 @@ int RunServe(const std::vector<std::string>& args) {
   auto changed = [&live](std::int64_t id) { live.CameraChanged(id); };
   NotifyingCameraRepository cameras(&camera_store, changed);
   NotifyingCalibrationRepository calibrations(&calibration_store, changed);
-  // Ready: the database is open and migrated, and the last write of track points succeeded. A
-  // failing write (a full disk, a read-only file) makes it not ready, with the reason, while the
-  // live stream goes on and the points wait in the writer's queue for space to return.
-  store::TrackWriter* track_writer = writer->get();
-  api::ReadinessCheck readiness = [database, &db_mutex, track_writer]() -> engine::Status {
-    {
-      MutexLock lock(&db_mutex);
-      engine::Result<int> version = store::SchemaVersion(database);
-      if (!version.ok()) return version.status();
-      if (*version != store::BuiltinMigrations().back().version) {
-        return engine::FailedPrecondition("database schema is at " + std::to_string(*version));
-      }
-    }
-    store::TrackWriterStats w = track_writer->Stats();
-    if (!w.last_error.empty()) {
-      return engine::Unavailable("track points cannot be stored: " + w.last_error + " (" +
-                                 std::to_string(w.queue_depth) +
-                                 " points wait to be written; live positions still stream)");
-    }
-    return engine::Status::Ok();
-  };
+  api::ReadinessCheck readiness = Readiness(database, &db_mutex, writer->get());
   api::ApiServices services;
   services.cameras = &cameras;
   services.calibrations = &calibrations;
@@ -237,18 +292,7 @@ int RunServe(const std::vector<std::string>& args) {
   services.sources = &source_checker;
   api::Api api(services, api::ApiOptions{config.api_token});
 
-  HttpServerOptions http;
-  http.host = config.listen_host;
-  http.port = config.listen_port;
-  http.threads = config.threads;
-  http.max_connections = config.max_connections;
-  http.rate_limit.per_second = config.rate_limit;
-  http.rate_limit.burst = config.rate_burst;
-  http.server_header = std::string("campos/") + engine::kVersion;
-  http.stream_hub = &hub;
-  http.stream_token = config.api_token;
-  http.max_mjpeg_clients = config.mjpeg_clients;
-  http.mjpeg_bytes_per_second = config.mjpeg_rate;
+  HttpServerOptions http = HttpOptions(config, &hub);
   auto server = HttpServer::Create(
       http,
       [&api](const api::Request& request) {
@@ -259,12 +303,7 @@ int RunServe(const std::vector<std::string>& args) {
   if (!server.ok()) return fail("listen_failed", server.status());
 
   logger.Info("listening", {{"address", config.listen_host}, {"port", (*server)->port()}});
-  if (config.api_token.empty() && !config.ListensOnLoopbackOnly()) {
-    logger.Warn("no_api_token",
-                {{"detail",
-                  "listening beyond loopback without an API token: anyone who can reach "
-                  "this port can change cameras; set --api-token or CAMPOS_API_TOKEN"}});
-  }
+  WarnIfOpenToAll(config, logger);
   ingest::PrepareFfmpegEnvironment();  // process-wide FFmpeg options, before any capture thread
   live.Start();
   (*server)->Run();
