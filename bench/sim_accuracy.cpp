@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -167,10 +168,9 @@ void Plot(const std::vector<CameraResult>& results, const std::string& path) {
   if (cv::imwrite(path, img)) std::printf("plot: %s\n", path.c_str());
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  std::string plot = "sim_accuracy.png";
+// The keys (key=value arguments, with their defaults) and the plot's path (the one other argument).
+std::map<std::string, std::string> ParseKeys(int argc, char** argv, std::string* plot_path) {
+  std::string& plot = *plot_path;
   std::map<std::string, std::string> keys = {{"cameras", "4"},
                                              {"targets", "5"},
                                              {"seconds", "90"},
@@ -198,132 +198,124 @@ int main(int argc, char** argv) {
       keys[a.substr(0, eq)] = a.substr(eq + 1);
     }
   }
-  int w = 640, h = 480;
-  std::sscanf(keys["size"].c_str(), "%dx%d", &w, &h);
-  const long warmup = std::stol(keys["warmup"]);
-  sim::Scene scene = sim::DefaultScene(std::stoi(keys["cameras"]), std::stoi(keys["targets"]),
-                                       std::stod(keys["seconds"]), std::stod(keys["fps"]), {w, h},
-                                       static_cast<std::uint32_t>(std::stoul(keys["seed"])));
-  scene.lighting.shadow_strength = std::stod(keys["shadow_strength"]);
-  scene.lighting.sun_elevation_deg = std::stod(keys["sun_elevation"]);
-  auto live = sim::LiveScene::Create(scene);
-  if (!live.ok()) {
-    std::fprintf(stderr, "%s\n", live.status().ToString().c_str());
-    return 2;
-  }
-  std::printf(
-      "simulated scene: %d cameras %dx%d, %d people at once (%d in all), %ld frames at %g fps, "
-      "seed %u; cast shadows %.2f dark, sun %.0f degrees up; detector %s + %s shadow test; "
-      "frames 1-%ld fed, not scored\n",
-      live->camera_count(), w, h, scene.targets.count, live->world().people(), live->frame_count(),
-      scene.fps, scene.seed, scene.lighting.shadow_strength, scene.lighting.sun_elevation_deg,
-      keys["model"].c_str(), keys["shadow"].c_str(), warmup);
-  std::vector<CameraResult> results;
-  for (int c = 0; c < live->camera_count(); ++c) {
-    CameraResult r;
-    r.name = live->camera(c).name;
-    r.height_m = live->camera(c).model.Centre().z();
-    detect::VibeOptions vibe;
-    vibe.colour = keys["colour"] == "1";
-    if (!keys["radius"].empty()) vibe.radius = std::stoi(keys["radius"]);
-    auto model = detect::CreateBackgroundModel(keys["model"], vibe, {});
-    auto shadow = detect::ParseShadowTest(keys["shadow"]);
-    if (!model.ok() || !shadow.ok()) {
-      std::fprintf(stderr, "bad model or shadow test\n");
-      return 2;
-    }
-    detect::DetectorOptions options;
-    options.shadow = *shadow;
-    if (!keys["ncc"].empty()) options.texture.min_ncc = std::stod(keys["ncc"]);
-    if (!keys["texture"].empty()) options.texture.min_texture = std::stod(keys["texture"]);
-    if (!keys["window"].empty()) options.texture.window_px = std::stoi(keys["window"]);
-    if (!keys["close"].empty()) options.blobs.close_px = std::stoi(keys["close"]);
-    auto detector = detect::Detector::Create(std::move(*model), options);
-    if (!detector.ok()) {
-      std::fprintf(stderr, "%s\n", detector.status().ToString().c_str());
-      return 2;
-    }
-    track::Tracker tracker(track::TrackerOptions{});
-    auto positioner = position::GroundPositioner::Create(live->calibration(c), {});
-    if (!positioner.ok()) return 1;
-    const Eigen::Vector3d centre = live->camera(c).model.Centre();
-    const cv::Size size = live->camera(c).model.image_size;
-    std::map<long, std::vector<cv::Rect2f>> truth_all, truth_visible, detected_all,
-        detected_visible;
-    std::vector<eval::MotBox> truth_mot, track_mot;
-    double detect_ms = 0;
-    for (long k = 0; k < live->frame_count(); ++k) {
-      auto f = live->Render(c, k);
-      if (!f.ok()) return 1;
-      const auto t0 = std::chrono::steady_clock::now();
-      auto detections = (*detector)->Process(f->image);
-      detect_ms +=
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      if (!detections.ok()) return 1;
-      std::vector<cv::Rect2f> boxes;
-      for (const detect::Detection& d : *detections) boxes.push_back(d.box_px);
-      const auto tracks = tracker.Update(boxes, f->image);
-      if (!keys["dump"].empty() && k % 25 == 0) {
-        cv::Mat view = f->image.clone();
-        for (const sim::TargetTruth& t : f->truth) cv::rectangle(view, t.box_px, {0, 255, 0}, 1);
-        for (const cv::Rect2f& b : boxes) cv::rectangle(view, b, {0, 0, 255}, 1);
-        cv::Mat mask;
-        cv::cvtColor((*detector)->foreground(), mask, cv::COLOR_GRAY2BGR);
-        cv::Mat both;
-        cv::hconcat(view, mask, both);
-        cv::imwrite(keys["dump"] + "/" + r.name + "-" + std::to_string(k) + ".png", both);
-      }
-      if (k < warmup) continue;
-      ++r.scored_frames;
-      const long frame = k + 1;
-      truth_all[frame];
-      truth_visible[frame];
-      detected_all[frame] = boxes;
-      std::vector<bool> keep(boxes.size(), true);
-      for (const sim::TargetTruth& t : f->truth) {
-        truth_all[frame].push_back(t.box_px);
-        truth_mot.push_back({frame, t.id, t.box_px});
-        if (t.visibility >= 0.5) {
-          truth_visible[frame].push_back(t.box_px);
-        } else {
-          // A detection of a mostly hidden person is neither a hit nor a false alarm here.
-          for (std::size_t d = 0; d < boxes.size(); ++d) {
-            if (eval::IoU(boxes[d], t.box_px) >= 0.5) keep[d] = false;
-          }
-        }
-        // The geometry alone: the true box's bottom centre. A box cut by the image's bottom or
-        // sides has no foot in it and is left out, here and below.
-        const Eigen::Vector2d foot(t.box_px.x + 0.5 * t.box_px.width, t.box_px.y + t.box_px.height);
-        for (const sim::TargetState& p : live->People(k)) {
-          if (p.id != t.id || Cut(t.box_px, size)) continue;
-          const double distance = (p.position_m - centre.head<2>()).norm();
-          auto g = positioner->Locate(foot);
-          if (g.ok()) r.true_boxes.Add(distance, (g->xy_m - p.position_m).norm());
-        }
-      }
-      for (std::size_t d = 0; d < boxes.size(); ++d) {
-        if (keep[d]) detected_visible[frame].push_back(boxes[d]);
-      }
-      r.truth_boxes += static_cast<long>(f->truth.size());
-      for (const track::TrackOutput& t : tracks) track_mot.push_back({frame, t.id, t.box_px});
-      for (const auto& [d, t] : Match(boxes, f->truth, 0.5)) {
-        const detect::Detection& det = (*detections)[static_cast<std::size_t>(d)];
-        const sim::TargetTruth& truth = f->truth[static_cast<std::size_t>(t)];
-        for (const sim::TargetState& p : live->People(k)) {
-          if (p.id != truth.id || Cut(truth.box_px, size)) continue;
-          const double distance = (p.position_m - centre.head<2>()).norm();
-          auto g = positioner->Locate({det.foot_px.x, det.foot_px.y});
-          if (g.ok()) r.detected.Add(distance, (g->xy_m - p.position_m).norm());
-        }
-      }
-    }
-    r.all = eval::MatchSequence(truth_all, detected_all, 0.5);
-    r.visible = eval::MatchSequence(truth_visible, detected_visible, 0.5);
-    r.mot = eval::EvaluateMot(truth_mot, track_mot, 0.5);
-    r.detect_ms = detect_ms / static_cast<double>(live->frame_count());
-    results.push_back(std::move(r));
-  }
+  return keys;
+}
 
+// The detector the keys ask for (model, shadow test and their settings).
+campos::engine::Result<std::unique_ptr<detect::Detector>> MakeDetector(
+    std::map<std::string, std::string>& keys) {
+  detect::VibeOptions vibe;
+  vibe.colour = keys["colour"] == "1";
+  if (!keys["radius"].empty()) vibe.radius = std::stoi(keys["radius"]);
+  auto model = detect::CreateBackgroundModel(keys["model"], vibe, {});
+  auto shadow = detect::ParseShadowTest(keys["shadow"]);
+  if (!model.ok() || !shadow.ok()) {
+    return campos::engine::InvalidArgument("bad model or shadow test");
+  }
+  detect::DetectorOptions options;
+  options.shadow = *shadow;
+  if (!keys["ncc"].empty()) options.texture.min_ncc = std::stod(keys["ncc"]);
+  if (!keys["texture"].empty()) options.texture.min_texture = std::stod(keys["texture"]);
+  if (!keys["window"].empty()) options.texture.window_px = std::stoi(keys["window"]);
+  if (!keys["close"].empty()) options.blobs.close_px = std::stoi(keys["close"]);
+  return detect::Detector::Create(std::move(*model), options);
+}
+
+// One camera of the scene: detected, tracked and positioned frame by frame, scored after the
+// warm-up frames against the simulator's truth. Nothing when a stage fails.
+std::optional<CameraResult> EvaluateCamera(const sim::LiveScene& scene, int c,
+                                           std::map<std::string, std::string>& keys, long warmup) {
+  const sim::LiveScene* live = &scene;
+  CameraResult r;
+  r.name = live->camera(c).name;
+  r.height_m = live->camera(c).model.Centre().z();
+  auto detector = MakeDetector(keys);
+  if (!detector.ok()) {
+    std::fprintf(stderr, "%s\n", detector.status().ToString().c_str());
+    return std::nullopt;
+  }
+  track::Tracker tracker(track::TrackerOptions{});
+  auto positioner = position::GroundPositioner::Create(live->calibration(c), {});
+  if (!positioner.ok()) return std::nullopt;
+  const Eigen::Vector3d centre = live->camera(c).model.Centre();
+  const cv::Size size = live->camera(c).model.image_size;
+  std::map<long, std::vector<cv::Rect2f>> truth_all, truth_visible, detected_all, detected_visible;
+  std::vector<eval::MotBox> truth_mot, track_mot;
+  double detect_ms = 0;
+  for (long k = 0; k < live->frame_count(); ++k) {
+    auto f = live->Render(c, k);
+    if (!f.ok()) return std::nullopt;
+    const auto t0 = std::chrono::steady_clock::now();
+    auto detections = (*detector)->Process(f->image);
+    detect_ms +=
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (!detections.ok()) return std::nullopt;
+    std::vector<cv::Rect2f> boxes;
+    for (const detect::Detection& d : *detections) boxes.push_back(d.box_px);
+    const auto tracks = tracker.Update(boxes, f->image);
+    if (!keys["dump"].empty() && k % 25 == 0) {
+      cv::Mat view = f->image.clone();
+      for (const sim::TargetTruth& t : f->truth) cv::rectangle(view, t.box_px, {0, 255, 0}, 1);
+      for (const cv::Rect2f& b : boxes) cv::rectangle(view, b, {0, 0, 255}, 1);
+      cv::Mat mask;
+      cv::cvtColor((*detector)->foreground(), mask, cv::COLOR_GRAY2BGR);
+      cv::Mat both;
+      cv::hconcat(view, mask, both);
+      cv::imwrite(keys["dump"] + "/" + r.name + "-" + std::to_string(k) + ".png", both);
+    }
+    if (k < warmup) continue;
+    ++r.scored_frames;
+    const long frame = k + 1;
+    truth_all[frame];
+    truth_visible[frame];
+    detected_all[frame] = boxes;
+    std::vector<bool> keep(boxes.size(), true);
+    for (const sim::TargetTruth& t : f->truth) {
+      truth_all[frame].push_back(t.box_px);
+      truth_mot.push_back({frame, t.id, t.box_px});
+      if (t.visibility >= 0.5) {
+        truth_visible[frame].push_back(t.box_px);
+      } else {
+        // A detection of a mostly hidden person is neither a hit nor a false alarm here.
+        for (std::size_t d = 0; d < boxes.size(); ++d) {
+          if (eval::IoU(boxes[d], t.box_px) >= 0.5) keep[d] = false;
+        }
+      }
+      // The geometry alone: the true box's bottom centre. A box cut by the image's bottom or
+      // sides has no foot in it and is left out, here and below.
+      const Eigen::Vector2d foot(t.box_px.x + 0.5 * t.box_px.width, t.box_px.y + t.box_px.height);
+      for (const sim::TargetState& p : live->People(k)) {
+        if (p.id != t.id || Cut(t.box_px, size)) continue;
+        const double distance = (p.position_m - centre.head<2>()).norm();
+        auto g = positioner->Locate(foot);
+        if (g.ok()) r.true_boxes.Add(distance, (g->xy_m - p.position_m).norm());
+      }
+    }
+    for (std::size_t d = 0; d < boxes.size(); ++d) {
+      if (keep[d]) detected_visible[frame].push_back(boxes[d]);
+    }
+    r.truth_boxes += static_cast<long>(f->truth.size());
+    for (const track::TrackOutput& t : tracks) track_mot.push_back({frame, t.id, t.box_px});
+    for (const auto& [d, t] : Match(boxes, f->truth, 0.5)) {
+      const detect::Detection& det = (*detections)[static_cast<std::size_t>(d)];
+      const sim::TargetTruth& truth = f->truth[static_cast<std::size_t>(t)];
+      for (const sim::TargetState& p : live->People(k)) {
+        if (p.id != truth.id || Cut(truth.box_px, size)) continue;
+        const double distance = (p.position_m - centre.head<2>()).norm();
+        auto g = positioner->Locate({det.foot_px.x, det.foot_px.y});
+        if (g.ok()) r.detected.Add(distance, (g->xy_m - p.position_m).norm());
+      }
+    }
+  }
+  r.all = eval::MatchSequence(truth_all, detected_all, 0.5);
+  r.visible = eval::MatchSequence(truth_visible, detected_visible, 0.5);
+  r.mot = eval::EvaluateMot(truth_mot, track_mot, 0.5);
+  r.detect_ms = detect_ms / static_cast<double>(live->frame_count());
+  return r;
+}
+
+// The detection and tracking table, then the world position errors by distance.
+void PrintTables(const std::vector<CameraResult>& results) {
   std::printf(
       "\n| camera | height m | frames | truth boxes | P@0.5 | R@0.5 | F1@0.5 | F1@0.5, visibility "
       ">= 0.5 | MOTA | IDF1 | ID switches | detect ms/frame |\n");
@@ -360,6 +352,41 @@ int main(int argc, char** argv) {
       std::printf("\n");
     }
   }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string plot = "sim_accuracy.png";
+  std::map<std::string, std::string> keys = ParseKeys(argc, argv, &plot);
+  int w = 640, h = 480;
+  std::sscanf(keys["size"].c_str(), "%dx%d", &w, &h);
+  const long warmup = std::stol(keys["warmup"]);
+  sim::Scene scene = sim::DefaultScene(std::stoi(keys["cameras"]), std::stoi(keys["targets"]),
+                                       std::stod(keys["seconds"]), std::stod(keys["fps"]), {w, h},
+                                       static_cast<std::uint32_t>(std::stoul(keys["seed"])));
+  scene.lighting.shadow_strength = std::stod(keys["shadow_strength"]);
+  scene.lighting.sun_elevation_deg = std::stod(keys["sun_elevation"]);
+  auto live = sim::LiveScene::Create(scene);
+  if (!live.ok()) {
+    std::fprintf(stderr, "%s\n", live.status().ToString().c_str());
+    return 2;
+  }
+  std::printf(
+      "simulated scene: %d cameras %dx%d, %d people at once (%d in all), %ld frames at %g fps, "
+      "seed %u; cast shadows %.2f dark, sun %.0f degrees up; detector %s + %s shadow test; "
+      "frames 1-%ld fed, not scored\n",
+      live->camera_count(), w, h, scene.targets.count, live->world().people(), live->frame_count(),
+      scene.fps, scene.seed, scene.lighting.shadow_strength, scene.lighting.sun_elevation_deg,
+      keys["model"].c_str(), keys["shadow"].c_str(), warmup);
+  std::vector<CameraResult> results;
+  for (int c = 0; c < live->camera_count(); ++c) {
+    auto r = EvaluateCamera(*live, c, keys, warmup);
+    if (!r) return 1;
+    results.push_back(std::move(*r));
+  }
+
+  PrintTables(results);
   Plot(results, plot);
   return 0;
 }
