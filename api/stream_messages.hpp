@@ -14,6 +14,7 @@
 #pragma once
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -29,6 +30,18 @@ namespace campos::api {
 inline constexpr std::string_view kStreamPath = "/api/v1/stream";
 // A client's message larger than this is refused (the connection is closed with 1009).
 inline constexpr std::size_t kMaxStreamClientMessageBytes = 4096;
+
+// The counters of a stream's fan-out to its clients (server/http's hub keeps them, the metrics
+// read them through server/live's sink).
+struct StreamStats {
+  std::size_t clients = 0;               // connected now
+  std::size_t messages_queued = 0;       // waiting in the clients' queues now
+  std::int64_t messages_sent = 0;        // written to a client, in total
+  std::int64_t positions_coalesced = 0;  // positions frames replaced by a newer one before sent
+  std::int64_t messages_dropped = 0;     // other messages dropped from a full queue
+  std::int64_t slow_clients_disconnected = 0;
+  std::int64_t clients_total = 0;  // connections ever accepted
+};
 
 // One world target as the stream shows it. Metres and metres per second in the world frame.
 struct StreamTarget {

@@ -73,16 +73,7 @@ class HubStreamSink final : public StreamSink {
   void PublishTrackEnd(const api::TrackEndMessage& message) override {
     hub_->PublishTrackEnd(message);
   }
-  StreamSinkStats Stats() const override {
-    StreamHubStats h = hub_->Stats();
-    return {.clients = h.clients,
-            .messages_queued = h.messages_queued,
-            .messages_sent = h.messages_sent,
-            .positions_coalesced = h.positions_coalesced,
-            .messages_dropped = h.messages_dropped,
-            .slow_clients_disconnected = h.slow_clients_disconnected,
-            .clients_total = h.clients_total};
-  }
+  StreamSinkStats Stats() const override { return hub_->Stats(); }
 
  private:
   StreamHub* const hub_;

@@ -44,15 +44,7 @@ struct StreamHubOptions {
   bool IsValid(std::string* error) const;
 };
 
-struct StreamHubStats {
-  std::size_t clients = 0;               // connected now
-  std::size_t messages_queued = 0;       // waiting in the clients' queues now
-  std::int64_t messages_sent = 0;        // written to a client, in total
-  std::int64_t positions_coalesced = 0;  // positions frames replaced by a newer one before sent
-  std::int64_t messages_dropped = 0;     // other messages dropped from a full queue
-  std::int64_t slow_clients_disconnected = 0;
-  std::int64_t clients_total = 0;  // connections ever accepted
-};
+using StreamHubStats = api::StreamStats;
 
 // A WebSocket close the transport should send: 1000 normal, 1001 going away, 1008 policy.
 struct StreamClose {

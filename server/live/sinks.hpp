@@ -16,15 +16,7 @@ class TrackWriter;
 }  // namespace store
 
 // The stream's counters, for the metrics (the hub's queue policy: server/http/stream_hub.hpp).
-struct StreamSinkStats {
-  std::size_t clients = 0;               // connected now
-  std::size_t messages_queued = 0;       // waiting in the clients' queues now
-  std::int64_t messages_sent = 0;        // written to a client, in total
-  std::int64_t positions_coalesced = 0;  // positions frames replaced by a newer one before sent
-  std::int64_t messages_dropped = 0;     // other messages dropped from a full queue
-  std::int64_t slow_clients_disconnected = 0;
-  std::int64_t clients_total = 0;  // connections ever accepted
-};
+using StreamSinkStats = api::StreamStats;
 
 // The live stream's receiver. Called from the fusion thread (positions, track ends) and the
 // control and capture threads (camera states); must be thread-safe and must never wait for a
