@@ -157,6 +157,9 @@ describe("the live map of the demo", () => {
     const seen = await openPage(fx.browser, `${fx.server.url}/#/live`);
     const { page, context } = seen;
     await until("targets", async () => (await page.locator(".target-dot").count()) > 0, 60000);
+    // The camera list comes from REST, apart from the stream: on a loaded machine the targets can
+    // be drawn before it is, and a server stopped before it arrives leaves no states to check.
+    await until("the camera list", async () => (await page.locator("#live-cameras li").count()) === 5, 60000);
     assertClean(seen);
     await stopCampos(fx.server);
     await until("greyed targets", async () => (await page.locator(".target-dot.stale").count()) > 0, 10000);
