@@ -2,6 +2,9 @@
 # May depend on engine/ and nlohmann-json; never on sockets, threads, SQLite or Beast.
 add_library(campos_api
   api.cpp
+  audit.cpp
+  audit_resource.cpp
+  auth.cpp
   calibration_json.cpp
   calibration_resource.cpp
   camera.cpp

@@ -1,11 +1,17 @@
 #include "api/api.hpp"
 
+#include <chrono>
+
 #include <nlohmann/json.hpp>
 
 #include "api/problem.hpp"
 
 namespace campos::api {
 namespace {
+
+bool IsMutating(std::string_view method) {
+  return method == "POST" || method == "PUT" || method == "PATCH" || method == "DELETE";
+}
 
 bool HasBody(std::string_view method) {
   return method == "POST" || method == "PUT" || method == "PATCH";
@@ -47,15 +53,10 @@ int NestingDepth(std::string_view text, int limit) {
 
 }  // namespace
 
-bool ApiOptions::IsValid(std::string* error) const {
-  for (char c : api_token) {
-    auto u = static_cast<unsigned char>(c);
-    if (u <= 0x20 || u >= 0x7f) {
-      *error = "the API token must be printable ASCII without spaces";
-      return false;
-    }
-  }
-  return true;
+ApiOptions ApiOptions::WithTokens(Tokens tokens) {
+  ApiOptions options;
+  options.tokens = std::make_shared<const TokenStore>(std::move(tokens));
+  return options;
 }
 
 Api::Api(CameraRepository* cameras, ReadinessCheck readiness, ApiOptions options)
@@ -78,14 +79,25 @@ Api::Api(const ApiServices& services, ApiOptions options) : options_(std::move(o
   AddTrackRoutes(&router_, services);
   AddLiveRoutes(&router_, services);
   AddSiteRoutes(&router_, services);
+  AddSessionRoute(&router_, options_.tokens, options_.map_tiles);
+  if (options_.audit != nullptr) AddAuditRoutes(&router_, options_.audit);
 }
 
 Response Api::Handle(const Request& request) const {
+  Role role = Role::kNone;
+  Response response = Answer(request, &role);
+  if (IsMutating(request.method) && options_.audit != nullptr) Audit(request, role, response);
+  return response;
+}
+
+Response Api::Answer(const Request& request, Role* role) const {
   Router::Match match = router_.Find(request.method, PathOf(request.target));
+  const std::shared_ptr<const Tokens> tokens =
+      options_.tokens ? options_.tokens->Current() : std::make_shared<const Tokens>();
+  *role =
+      RoleOf(request, *tokens, match.handler != nullptr && match.access == Access::kViewerOrQuery);
   if (match.handler == nullptr) return std::move(match.error);
-  if (auto refused = RefuseUnauthorized(request, match.access, options_.api_token)) {
-    return std::move(*refused);
-  }
+  if (auto refused = Refusal(request, match.access, *role)) return std::move(*refused);
   // A POST without a body (an action such as .../activate) needs no media type.
   if (HasBody(request.method) &&
       !(request.body.empty() && request.Header("Content-Type").empty()) &&
@@ -96,6 +108,29 @@ Response Api::Handle(const Request& request) const {
                        (got.empty() ? std::string("(no Content-Type)") : std::string(got)));
   }
   return (*match.handler)(request, match.params);
+}
+
+void Api::Audit(const Request& request, Role role, const Response& response) const {
+  AuditEntry entry;
+  entry.t_ms = options_.clock ? options_.clock()
+                              : std::chrono::duration_cast<std::chrono::milliseconds>(
+                                    std::chrono::system_clock::now().time_since_epoch())
+                                    .count();
+  entry.role = std::string(RoleName(role));
+  entry.client = request.client;
+  entry.method = request.method;
+  entry.target = RedactTokens(request.target);
+  entry.status = response.status;
+  if (response.status >= 400 && response.content_type == kProblemJson) {
+    nlohmann::json problem = nlohmann::json::parse(response.body, nullptr, false);
+    if (problem.is_object() && problem.contains("detail") && problem["detail"].is_string()) {
+      entry.detail = problem["detail"].get<std::string>();
+    }
+  }
+  entry.summary = RedactedSummary(request.body);
+  if (engine::Status s = options_.audit->Append(entry); !s.ok() && options_.on_audit_failure) {
+    options_.on_audit_failure(s);
+  }
 }
 
 std::optional<nlohmann::json> ParseJsonBody(const Request& request, Response* error) {

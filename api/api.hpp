@@ -1,16 +1,21 @@
 // The REST API's façade: one object that answers every request of /api/v1 plus /healthz and
-// /readyz. It owns the routing, the token check, the content-type check and the JSON error model;
-// it reaches storage only through CameraRepository. No sockets here: the server's transport
-// turns Beast messages into Request and Response. Handle is thread-safe when the repository is.
+// /readyz. It owns the routing, the roles' check, the audit log, the content-type check and the
+// JSON error model; it reaches storage only through the repositories. No sockets here: the
+// server's transport turns Beast messages into Request and Response. Handle is thread-safe when the
+// repository is.
 #pragma once
 
+#include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "api/audit.hpp"
+#include "api/auth.hpp"
 #include "api/camera_repository.hpp"
 #include "api/camera_source_check.hpp"
 #include "api/http.hpp"
@@ -22,13 +27,25 @@ namespace campos::api {
 
 inline constexpr std::string_view kApiPrefix = "/api/v1";
 
-struct ApiOptions {
-  // When not empty, the routes that say so (router.hpp's Access: every write, a camera's
-  // snapshot and live MJPEG, the stream) need "Authorization: Bearer <api_token>" (the live
-  // MJPEG and the stream also take ?token=); compared in constant time.
-  std::string api_token;
+// The street map's tiles when the server is not told otherwise (serve --map-tiles).
+inline constexpr std::string_view kDefaultMapTiles =
+    "https://tile.openstreetmap.org/{z}/{x}/{y}.png";
 
-  bool IsValid(std::string* error) const;
+struct ApiOptions {
+  // The tokens and their roles (api/auth.hpp: each route's Access says which role may call it),
+  // shared with the transport (the stream is checked before its upgrade) and replaced on SIGHUP.
+  // Null or empty: no token; every client is an operator.
+  std::shared_ptr<const TokenStore> tokens;
+  // Every mutating request is appended here, allowed or not (null: none is kept), and
+  // GET /api/v1/audit answers from it. When an append fails, `on_audit_failure` is told (the
+  // request itself has been answered).
+  AuditLog* audit = nullptr;
+  std::function<void(const engine::Status&)> on_audit_failure;
+  std::function<std::int64_t()> clock;  // Unix ms of the audit entries; null: the system clock
+  std::string map_tiles = std::string(kDefaultMapTiles);  // GET /api/v1/session says it
+
+  // Options whose tokens are `tokens` (a test's shorthand).
+  static ApiOptions WithTokens(Tokens tokens);
 };
 
 // Says whether the service can serve: the database is open and migrated. Called by /readyz.
@@ -59,12 +76,17 @@ class Api {
   Api(CameraRepository* cameras, ReadinessCheck readiness, ApiOptions options);
   Api(const ApiServices& services, ApiOptions options);
 
+  // Thread-safe. A mutating request is appended to the audit log, whatever its answer.
   Response Handle(const Request& request) const;
 
   // Every path template and its methods: what the OpenAPI document must describe.
   std::vector<RouteInfo> Routes() const { return router_.Routes(); }
 
  private:
+  // The answer, and the role the request had.
+  Response Answer(const Request& request, Role* role) const;
+  void Audit(const Request& request, Role role, const Response& response) const;
+
   Router router_;
   ApiOptions options_;
 };
@@ -81,6 +103,10 @@ void AddCalibrationRoutes(Router* router, const ApiServices& services);  // cali
 void AddTrackRoutes(Router* router, const ApiServices& services);        // tracks_resource
 void AddLiveRoutes(Router* router, const ApiServices& services);  // live_resource: status, ...
 void AddSiteRoutes(Router* router, const ApiServices& services);  // site_resource
+void AddAuditRoutes(Router* router, const AuditLog* audit);       // audit_resource
+// GET /api/v1/session: the caller's role, whether tokens are required, the map's tiles.
+void AddSessionRoute(Router* router, std::shared_ptr<const TokenStore> tokens,
+                     std::string map_tiles);  // audit_resource
 
 // The OpenAPI 3.1 document of every endpoint above.
 const nlohmann::ordered_json& OpenApiDocument();

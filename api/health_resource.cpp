@@ -8,10 +8,10 @@
 namespace campos::api {
 
 void AddHealthRoutes(Router* router, ReadinessCheck readiness) {
-  router->Add("GET", "/healthz", [](const Request&, const PathParams&) {
+  router->Add("GET", "/healthz", Access::kOpen, [](const Request&, const PathParams&) {
     return JsonResponse(200, {{"status", "ok"}, {"version", engine::kVersion}});
   });
-  router->Add("GET", "/readyz", [readiness](const Request&, const PathParams&) {
+  router->Add("GET", "/readyz", Access::kOpen, [readiness](const Request&, const PathParams&) {
     engine::Status status = readiness ? readiness() : engine::Status::Ok();
     if (!status.ok()) return Problem(ProblemKind::kUnavailable, "not ready: " + status.message());
     return JsonResponse(200, {{"status", "ready"}, {"database", "ok"}});

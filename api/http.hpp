@@ -17,6 +17,7 @@ struct Request {
   std::string target;  // origin form, with the query: "/api/v1/cameras?limit=10"
   std::vector<std::pair<std::string, std::string>> headers;  // as received
   std::string body;
+  std::string client;  // the peer's address ("127.0.0.1"), for the audit log; "" when unknown
 
   // The first header of that name (case-insensitive), or "" when absent.
   std::string_view Header(std::string_view name) const;

@@ -187,7 +187,7 @@ void AddLiveRoutes(Router* router, const ApiServices& services) {
   });
 
   // A picture of the site: it needs the token, as the writes do.
-  router->Add("GET", item + "/snapshot.jpg", Access::kToken,
+  router->Add("GET", item + "/snapshot.jpg", Access::kViewer,
               [live, lookup](const Request& request, const PathParams& params) {
                 std::int64_t id = 0;
                 if (auto error = lookup(params, &id)) return *error;
@@ -212,7 +212,7 @@ void AddLiveRoutes(Router* router, const ApiServices& services) {
   // The same picture, live. The token (when one is set) is checked by Api::Handle, from the
   // header or ?token= (an <img> cannot send a header); the transport caps each client's
   // bandwidth and the number of clients.
-  router->Add("GET", item + "/live.mjpeg", Access::kTokenOrQuery,
+  router->Add("GET", item + "/live.mjpeg", Access::kViewerOrQuery,
               [live, cameras, lookup](const Request& request, const PathParams& params) {
                 std::int64_t id = 0;
                 if (auto error = lookup(params, &id)) return *error;

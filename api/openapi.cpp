@@ -24,7 +24,7 @@ constexpr const char* kDocument = R"json(
   "info": {
     "title": "campos",
     "summary": "Camera positioning service",
-    "description": "Registers cameras and serves their state. Errors are RFC 9457 problem details (application/problem+json). When the server has an API token, every mutating request, the stream, the camera snapshots and the live MJPEG need `Authorization: Bearer <token>` (the stream and the live MJPEG also take `?token=`). Every answer can also be 429 (TooManyRequests: the client is over its request rate, --rate-limit per client address; wait the Retry-After seconds) and 503 when the server has --max-connections open.",
+    "description": "Registers cameras and serves their state. Errors are RFC 9457 problem details (application/problem+json). Roles: when the server has tokens (--api-token, the operator's, and --viewer-token), every request but /healthz and /readyz needs one as `Authorization: Bearer <token>` (the stream and the live MJPEG also take `?token=`). The viewer's token may call every operation whose `x-role` is `viewer` or `viewer-or-query` (the reads, the stream, snapshots, live views); the operator's every operation (`x-role` `operator`: the writes and the audit log). No token or a wrong one gets 401; the viewer's token on an operator's operation gets 403. Without tokens every client is an operator. Every mutating request is kept in the audit log (GET /api/v1/audit). Every answer can also be 429 (TooManyRequests: the client is over its request rate, --rate-limit per client address; wait the Retry-After seconds) and 503 when the server has --max-connections open.",
     "license": {"name": "see the repository"}
   },
   "servers": [{"url": "/"}],
@@ -33,6 +33,7 @@ constexpr const char* kDocument = R"json(
       "get": {
         "summary": "Liveness: the process answers",
         "operationId": "getHealth",
+        "x-role": "open",
         "tags": ["health"],
         "responses": {
           "200": {"description": "Alive", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Health"}}}}
@@ -43,6 +44,7 @@ constexpr const char* kDocument = R"json(
       "get": {
         "summary": "Readiness: the database is open and migrated",
         "operationId": "getReadiness",
+        "x-role": "open",
         "tags": ["health"],
         "responses": {
           "200": {"description": "Ready", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Readiness"}}}},
@@ -71,11 +73,10 @@ constexpr const char* kDocument = R"json(
         "summary": "Replace the site's areas (the plan stays)",
         "operationId": "putSite",
         "tags": ["site"],
-        "security": [{"bearer": []}, {}],
         "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/SiteAreas"}}}},
         "responses": {
           "200": {"description": "Stored", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Site"}}}},
-          "x-errors": [400, 401, 413, 415]
+          "x-errors": [400, 413, 415]
         }
       }
     },
@@ -98,21 +99,51 @@ constexpr const char* kDocument = R"json(
         "responses": {"200": {"description": "The OpenAPI 3.1 document", "content": {"application/json": {"schema": {"type": "object"}}}}}
       }
     },
+    "/api/v1/session": {
+      "get": {
+        "summary": "Who the caller is: the role of its token, whether the server needs tokens, the map's tiles",
+        "description": "The dashboard asks this first: it shows its role and hides what the role cannot do, and draws the street map from `map_tiles` (the only tile host its Content-Security-Policy allows).",
+        "operationId": "getSession",
+        "tags": ["health"],
+        "responses": {
+          "200": {"description": "The session", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Session"}}}}
+        }
+      }
+    },
+    "/api/v1/audit": {
+      "get": {
+        "summary": "The audit log: every mutating request, allowed or not, oldest first",
+        "description": "Each entry says when (`time`), who (`role`: none, viewer or operator; `client`: the peer's address), what (`method`, `target` with tokens redacted, `summary`: the body compacted, with URL passwords and fields named like a secret masked, cut at 512 bytes) and how it ended (`status`; `detail`: the problem's detail when it failed). The store keeps the newest 200000 entries. Pages follow `next_cursor` (also a Link header).",
+        "operationId": "getAudit",
+        "x-role": "operator",
+        "tags": ["health"],
+        "parameters": [
+          {"name": "from", "in": "query", "required": false, "description": "Entries at or after this time: RFC 3339 or Unix ms", "schema": {"type": "string"}},
+          {"name": "to", "in": "query", "required": false, "description": "Entries at or before this time: RFC 3339 or Unix ms", "schema": {"type": "string"}},
+          {"name": "limit", "in": "query", "required": false, "schema": {"type": "integer", "minimum": 1, "maximum": 1000, "default": 100}},
+          {"name": "cursor", "in": "query", "required": false, "description": "The next_cursor of the page before", "schema": {"type": "string"}}
+        ],
+        "responses": {
+          "200": {"description": "A page of entries", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/AuditPage"}}}},
+          "x-errors": [400]
+        }
+      }
+    },
     "/api/v1/stream": {
       "get": {
         "summary": "Live world positions, camera states and track ends over a WebSocket",
-        "description": "Connect with a WebSocket (GET with `Upgrade: websocket`, RFC 6455). The server sends JSON text messages, each with `type` and `time` (Unix ms, UTC): `positions` (StreamPositions, at the service's rate), `camera` (StreamCamera, each camera's state first, then on every change), `track_end` (StreamTrackEnd), and answers to the client's `subscribe` (StreamSubscribe) with `subscribed` (StreamSubscribed) or `error` (StreamError, the old filter stays). A client that falls behind gets only the newest positions; one that stays behind is closed with 1008 `too slow`; on shutdown the server closes with 1001. The server pings an idle client and closes a connection that does not answer. Client messages are limited to 4096 bytes. When the server has an API token the stream needs it, as `Authorization: Bearer <token>` or `?token=` (browsers cannot set headers on a WebSocket).",
+        "description": "Connect with a WebSocket (GET with `Upgrade: websocket`, RFC 6455). The server sends JSON text messages, each with `type` and `time` (Unix ms, UTC): `positions` (StreamPositions, at the service's rate), `camera` (StreamCamera, each camera's state first, then on every change), `track_end` (StreamTrackEnd), and answers to the client's `subscribe` (StreamSubscribe) with `subscribed` (StreamSubscribed) or `error` (StreamError, the old filter stays). A client that falls behind gets only the newest positions; one that stays behind is closed with 1008 `too slow`; on shutdown the server closes with 1001. The server pings an idle client and closes a connection that does not answer. Client messages are limited to 4096 bytes. When the server has tokens the stream needs the viewer's or the operator's, as `Authorization: Bearer <token>` or `?token=` (browsers cannot set headers on a WebSocket).",
         "operationId": "openStream",
+        "x-role": "viewer-or-query",
         "tags": ["stream"],
-        "security": [{"bearer": []}, {"token": []}, {}],
         "parameters": [
           {"name": "camera", "in": "query", "required": false, "description": "Only targets seen by one of these cameras (and only their camera messages): ids separated by commas; repeatable", "schema": {"type": "string", "pattern": "^[0-9]+(,[0-9]+)*$"}, "example": "1,3"},
           {"name": "bbox", "in": "query", "required": false, "description": "Only targets inside min_x,min_y,max_x,max_y (metres, world frame, edges included)", "schema": {"type": "string"}, "example": "0,0,10,5"},
-          {"name": "token", "in": "query", "required": false, "description": "The API token, for clients that cannot set headers", "schema": {"type": "string"}}
+          {"name": "token", "in": "query", "required": false, "description": "The viewer's or the operator's token, for clients that cannot set headers", "schema": {"type": "string"}}
         ],
         "responses": {
           "101": {"description": "Switching protocols: the WebSocket is open; messages are StreamMessage", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StreamMessage"}}}},
-          "x-errors": [400, 401]
+          "x-errors": [400]
         }
       }
     },
@@ -137,7 +168,6 @@ constexpr const char* kDocument = R"json(
         "summary": "Register a camera",
         "operationId": "createCamera",
         "tags": ["cameras"],
-        "security": [{"bearer": []}, {}],
         "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CameraCreate"}}}},
         "responses": {
           "201": {
@@ -146,7 +176,7 @@ constexpr const char* kDocument = R"json(
             "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Camera"}}}
           },
           "400": {"$ref": "#/components/responses/CameraBadRequest"},
-          "x-errors": [401, 409, 413, 415]
+          "x-errors": [409, 413, 415]
         }
       }
     },
@@ -165,24 +195,22 @@ constexpr const char* kDocument = R"json(
         "summary": "Change some of a camera's fields",
         "operationId": "updateCamera",
         "tags": ["cameras"],
-        "security": [{"bearer": []}, {}],
         "requestBody": {"required": true, "content": {
           "application/json": {"schema": {"$ref": "#/components/schemas/CameraPatch"}},
           "application/merge-patch+json": {"schema": {"$ref": "#/components/schemas/CameraPatch"}}}},
         "responses": {
           "200": {"description": "The camera after the change", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Camera"}}}},
           "400": {"$ref": "#/components/responses/CameraBadRequest"},
-          "x-errors": [401, 404, 409, 413, 415]
+          "x-errors": [404, 409, 413, 415]
         }
       },
       "delete": {
         "summary": "Delete a camera",
         "operationId": "deleteCamera",
         "tags": ["cameras"],
-        "security": [{"bearer": []}, {}],
         "responses": {
           "204": {"description": "Deleted"},
-          "x-errors": [401, 404]
+          "x-errors": [404]
         }
       }
     },
@@ -207,10 +235,9 @@ constexpr const char* kDocument = R"json(
         "parameters": [
           {"name": "overlay", "in": "query", "required": false, "description": "Draw the detections (orange) and the tracks with their ids (green)", "schema": {"type": "boolean", "default": false}}
         ],
-        "security": [{"bearer": []}, {}],
         "responses": {
           "200": {"description": "The frame", "content": {"image/jpeg": {"schema": {"type": "string", "contentMediaType": "image/jpeg"}}}},
-          "x-errors": [400, 401, 404, 503]
+          "x-errors": [400, 404, 503]
         }
       }
     },
@@ -218,18 +245,18 @@ constexpr const char* kDocument = R"json(
       "parameters": [{"name": "id", "in": "path", "required": true, "schema": {"type": "integer", "minimum": 1}}],
       "get": {
         "summary": "The camera's live picture as MJPEG (multipart/x-mixed-replace), for an <img>",
-        "description": "Streams for as long as the client stays (no Content-Length, Connection: close). The body starts with the line `--campos-mjpeg-frame`; each part has `Content-Type: image/jpeg` and `Content-Length`, the JPEG of the camera's latest processed frame (drawn as the snapshot), then the boundary line again. A part is sent at each tick of `fps` when the camera has a new frame. Each client gets at most the server's --mjpeg-rate bytes a second (frames beyond are skipped for it); at most --mjpeg-clients stream at once (503 with Retry-After beyond). A camera without frames yet streams nothing until its first; a deleted camera's stream ends. When the server has an API token this needs it, as `Authorization: Bearer <token>` or `?token=` (an <img> cannot send headers).",
+        "description": "Streams for as long as the client stays (no Content-Length, Connection: close). The body starts with the line `--campos-mjpeg-frame`; each part has `Content-Type: image/jpeg` and `Content-Length`, the JPEG of the camera's latest processed frame (drawn as the snapshot), then the boundary line again. A part is sent at each tick of `fps` when the camera has a new frame. Each client gets at most the server's --mjpeg-rate bytes a second (frames beyond are skipped for it); at most --mjpeg-clients stream at once (503 with Retry-After beyond). A camera without frames yet streams nothing until its first; a deleted camera's stream ends. When the server has tokens this needs the viewer's or the operator's, as `Authorization: Bearer <token>` or `?token=` (an <img> cannot send headers).",
         "operationId": "getCameraLiveMjpeg",
+        "x-role": "viewer-or-query",
         "tags": ["cameras"],
         "parameters": [
           {"name": "fps", "in": "query", "required": false, "description": "Frames a second at most", "schema": {"type": "number", "minimum": 0.1, "maximum": 10, "default": 5}},
           {"name": "overlay", "in": "query", "required": false, "description": "Draw the detections (orange) and the tracks with their ids (green)", "schema": {"type": "boolean", "default": false}},
-          {"name": "token", "in": "query", "required": false, "description": "The API token, for clients that cannot set headers", "schema": {"type": "string"}}
+          {"name": "token", "in": "query", "required": false, "description": "The viewer's or the operator's token, for clients that cannot set headers", "schema": {"type": "string"}}
         ],
-        "security": [{"bearer": []}, {"token": []}, {}],
         "responses": {
           "200": {"description": "The live picture, one JPEG a part", "content": {"multipart/x-mixed-replace": {"schema": {"type": "string"}, "encoding": {"part": {"contentType": "image/jpeg"}}}}},
-          "x-errors": [400, 401, 404, 503]
+          "x-errors": [400, 404, 503]
         }
       }
     },
@@ -248,7 +275,6 @@ constexpr const char* kDocument = R"json(
         "summary": "Upload a calibration: stored as the next version and made active",
         "operationId": "putCalibration",
         "tags": ["calibrations"],
-        "security": [{"bearer": []}, {}],
         "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/Calibration"}}}},
         "responses": {
           "201": {
@@ -256,7 +282,7 @@ constexpr const char* kDocument = R"json(
             "headers": {"Location": {"description": "The active calibration's URL", "schema": {"type": "string"}}},
             "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StoredCalibration"}}}
           },
-          "x-errors": [400, 401, 404, 413, 415, 422]
+          "x-errors": [400, 404, 413, 415, 422]
         }
       }
     },
@@ -281,11 +307,10 @@ constexpr const char* kDocument = R"json(
         "summary": "Make a stored version the active one (roll back or forward)",
         "operationId": "activateCalibration",
         "tags": ["calibrations"],
-        "security": [{"bearer": []}, {}],
         "description": "Takes no body: send none (or {} as application/json).",
         "responses": {
           "200": {"description": "The version, now active", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/StoredCalibration"}}}},
-          "x-errors": [401, 404, 415]
+          "x-errors": [404, 415]
         }
       }
     },
@@ -295,11 +320,10 @@ constexpr const char* kDocument = R"json(
         "summary": "Solve a calibration from control points or vanishing lines; with apply it is stored and made active",
         "operationId": "solveCalibration",
         "tags": ["calibrations"],
-        "security": [{"bearer": []}, {}],
         "requestBody": {"required": true, "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationSolveRequest"}}}},
         "responses": {
           "200": {"description": "The calibration, the solver's summary and the quality report", "content": {"application/json": {"schema": {"$ref": "#/components/schemas/CalibrationSolveResult"}}}},
-          "x-errors": [400, 401, 404, 413, 415, 422]
+          "x-errors": [400, 404, 413, 415, 422]
         }
       }
     },
@@ -392,8 +416,8 @@ constexpr const char* kDocument = R"json(
     }
   },
   "components": {
-    "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer", "description": "The server's --api-token"},
-      "token": {"type": "apiKey", "in": "query", "name": "token", "description": "The server's --api-token as a query parameter (the stream and the live MJPEG only)"}},
+    "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer", "description": "The operator's token (--api-token) or the viewer's (--viewer-token); see the operations' x-role"},
+      "token": {"type": "apiKey", "in": "query", "name": "token", "description": "A token as a query parameter (the stream and the live MJPEG only)"}},
     "parameters": {
       "MotFps": {"name": "fps", "in": "query", "schema": {"type": "number", "exclusiveMinimum": 0, "maximum": 1000, "default": 10}, "description": "format=mot only: frames per second of its frame numbers (10: the default stream rate, so one stored point a frame)"}
     },
@@ -775,6 +799,33 @@ constexpr const char* kDocument = R"json(
         "type": "string",
         "description": "RFC 4180, CRLF lines, a header row then one row per point: track_id,t_ms,x,y,cov_xx,cov_xy,cov_yy,height,cameras (height empty when unknown; several cameras are quoted, \"1,3\")"
       },
+      "Session": {
+        "type": "object",
+        "required": ["role", "token_required", "map_tiles"],
+        "properties": {
+          "role": {"type": "string", "enum": ["viewer", "operator"], "description": "What the caller's token may do; operator when the server has no tokens"},
+          "token_required": {"type": "boolean"},
+          "map_tiles": {"type": "string", "description": "The street map's tile URL template ({z}/{x}/{y}), the server's --map-tiles"}
+        }
+      },
+      "AuditEntry": {
+        "type": "object",
+        "required": ["id", "time", "role", "client", "method", "target", "status", "detail", "summary"],
+        "properties": {
+          "id": {"type": "integer"}, "time": {"type": "string", "format": "date-time"},
+          "role": {"type": "string", "enum": ["none", "viewer", "operator"]},
+          "client": {"type": "string"}, "method": {"type": "string"}, "target": {"type": "string"},
+          "status": {"type": "integer"}, "detail": {"type": "string"}, "summary": {"type": "string"}
+        }
+      },
+      "AuditPage": {
+        "type": "object",
+        "required": ["entries", "next_cursor"],
+        "properties": {
+          "entries": {"type": "array", "items": {"$ref": "#/components/schemas/AuditEntry"}},
+          "next_cursor": {"type": ["string", "null"]}
+        }
+      },
       "Problem": {
         "type": "object", "required": ["type", "title", "status", "detail"],
         "description": "RFC 9457 problem details",
@@ -792,7 +843,8 @@ constexpr const char* kDocument = R"json(
     "responses": {
       "BadRequest": {"description": "Malformed JSON or an invalid field", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "CameraBadRequest": {"description": "Malformed JSON or an invalid field; or, with field /url, a source that is not there: a file that does not exist, is a folder or cannot be read by the server, an image sequence without its folder or any image, a sim:// scene that does not load or lacks the camera named. Checked at POST, and at PATCH for a url other than the camera's; RTSP, HTTP and V4L2 sources are not probed (their failures show in the camera's status)", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
-      "Unauthorized": {"description": "The API token is missing or wrong", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
+      "Unauthorized": {"description": "The server has tokens, and the request carries none or a wrong one", "headers": {"WWW-Authenticate": {"schema": {"type": "string"}}}, "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
+      "Forbidden": {"description": "The viewer's token, on an operation that needs the operator's", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "NotFound": {"description": "No such resource", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "Conflict": {"description": "The name is taken", "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
       "TooManyRequests": {"description": "The client is over its request rate; the Retry-After header says in how many seconds to try again", "headers": {"Retry-After": {"schema": {"type": "integer", "minimum": 1}}}, "content": {"application/problem+json": {"schema": {"$ref": "#/components/schemas/Problem"}}}},
@@ -809,9 +861,16 @@ constexpr const char* kDocument = R"json(
 // can answer with one of these in "x-errors" ([400, 401, 404]); each becomes a $ref to it before
 // the document is served, in the order of the codes.
 constexpr std::pair<std::string_view, std::string_view> kSharedErrors[] = {
-    {"400", "BadRequest"},    {"401", "Unauthorized"},    {"404", "NotFound"},
-    {"409", "Conflict"},      {"413", "PayloadTooLarge"}, {"415", "UnsupportedMediaType"},
-    {"422", "Unprocessable"}, {"429", "TooManyRequests"}, {"503", "Unavailable"},
+    {"400", "BadRequest"},
+    {"401", "Unauthorized"},
+    {"403", "Forbidden"},
+    {"404", "NotFound"},
+    {"409", "Conflict"},
+    {"413", "PayloadTooLarge"},
+    {"415", "UnsupportedMediaType"},
+    {"422", "Unprocessable"},
+    {"429", "TooManyRequests"},
+    {"503", "Unavailable"},
 };
 
 void ExpandSharedErrors(nlohmann::ordered_json* responses) {
@@ -838,6 +897,28 @@ void ExpandSharedErrors(nlohmann::ordered_json* responses) {
   *responses = std::move(ordered);
 }
 
+// Each operation's "x-role" (api/auth.hpp Access: open, viewer, viewer-or-query, operator;
+// when absent, viewer for a GET and operator otherwise) gives its "security" and adds the 401 and
+// 403 answers it can give to its "x-errors".
+void ApplyRole(std::string_view method, nlohmann::ordered_json* operation) {
+  if (!operation->contains("x-role"))
+    (*operation)["x-role"] = method == "get" ? "viewer" : "operator";
+  const std::string role = (*operation)["x-role"].get<std::string>();
+  if (role == "open") return;
+  nlohmann::ordered_json security = {{{"bearer", nlohmann::ordered_json::array()}}};
+  if (role == "viewer-or-query") security.push_back({{"token", nlohmann::ordered_json::array()}});
+  security.push_back(nlohmann::ordered_json::object());  // a server without tokens needs none
+  (*operation)["security"] = std::move(security);
+  nlohmann::ordered_json& responses = (*operation)["responses"];
+  nlohmann::ordered_json& errors = responses["x-errors"];
+  if (errors.is_null()) errors = nlohmann::ordered_json::array();
+  errors.push_back(401);
+  if (role == "operator") errors.push_back(403);
+  std::vector<int> codes = errors.get<std::vector<int>>();
+  std::sort(codes.begin(), codes.end());
+  errors = codes;
+}
+
 }  // namespace
 
 const nlohmann::ordered_json& OpenApiDocument() {
@@ -847,6 +928,7 @@ const nlohmann::ordered_json& OpenApiDocument() {
     for (auto& [path, item] : doc["paths"].items()) {
       for (auto& [method, operation] : item.items()) {
         if (operation.is_object() && operation.contains("responses")) {
+          ApplyRole(method, &operation);
           ExpandSharedErrors(&operation["responses"]);
         }
       }

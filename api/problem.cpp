@@ -21,6 +21,7 @@ constexpr ProblemInfo kProblems[] = {
     {ProblemKind::kInvalidField, 400, "invalid-field", "Invalid field"},
     {ProblemKind::kBadRequest, 400, "bad-request", "Bad request"},
     {ProblemKind::kUnauthorized, 401, "unauthorized", "Unauthorized"},
+    {ProblemKind::kForbidden, 403, "forbidden", "Forbidden"},
     {ProblemKind::kNotFound, 404, "not-found", "Not found"},
     {ProblemKind::kMethodNotAllowed, 405, "method-not-allowed", "Method not allowed"},
     {ProblemKind::kConflict, 409, "conflict", "Conflict"},

@@ -27,6 +27,7 @@ enum class ProblemKind {
   kInvalidField,      // 400
   kBadRequest,        // 400, anything else about the request
   kUnauthorized,      // 401
+  kForbidden,         // 403: a token whose role may not do this
   kNotFound,          // 404
   kMethodNotAllowed,  // 405
   kConflict,          // 409

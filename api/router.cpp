@@ -37,27 +37,7 @@ std::string_view PathOf(std::string_view target) {
 Access DefaultAccess(std::string_view method) {
   const bool writes =
       method == "POST" || method == "PUT" || method == "PATCH" || method == "DELETE";
-  return writes ? Access::kToken : Access::kOpen;
-}
-
-std::optional<Response> RefuseUnauthorized(const Request& request, Access access,
-                                           std::string_view api_token) {
-  if (api_token.empty() || access == Access::kOpen) return std::nullopt;
-  const std::string_view header = request.Header("Authorization");
-  if (BearerMatches(header, api_token)) return std::nullopt;
-  const bool in_query = access == Access::kTokenOrQuery;
-  const std::optional<std::string> query_token =
-      in_query ? TargetToken(request.target) : std::nullopt;
-  if (query_token && TokenMatches(*query_token, api_token)) return std::nullopt;
-  Response r = Problem(ProblemKind::kUnauthorized,
-                       header.empty() && !query_token
-                           ? (in_query ? "this request needs the API token: ?token=<token> or "
-                                         "Authorization: Bearer <token>"
-                                       : "this request needs the API token: Authorization: Bearer "
-                                         "<token>")
-                           : "the API token is wrong");
-  r.headers.emplace_back("WWW-Authenticate", "Bearer realm=\"campos\"");
-  return r;
+  return writes ? Access::kOperator : Access::kViewer;
 }
 
 void Router::Add(std::string method, std::string path_template, Handler handler) {

@@ -11,6 +11,7 @@
 #include <string_view>
 #include <vector>
 
+#include "api/auth.hpp"
 #include "api/http.hpp"
 
 namespace campos::api {
@@ -28,23 +29,9 @@ class PathParams {
 
 using Handler = std::function<Response(const Request&, const PathParams&)>;
 
-// Who may call a route when the server has an API token (ApiOptions::api_token). The OpenAPI
-// document says the same in each operation's "security" (a test holds them together).
-enum class Access {
-  kOpen,   // anyone: the API's reads
-  kToken,  // "Authorization: Bearer <token>": every write, and what shows the site itself
-  // The header, or the token as ?token=: for what a browser opens without headers (an <img>, a
-  // WebSocket).
-  kTokenOrQuery,
-};
-
-// A route added without an Access: writes (POST, PUT, PATCH, DELETE) need the token, reads not.
+// A route added without an Access: writes (POST, PUT, PATCH, DELETE) are the operator's, reads
+// the viewer's.
 Access DefaultAccess(std::string_view method);
-
-// Nothing when `request` may call a route of `access` on a server whose token is `api_token`
-// (none when empty); else the 401 problem to answer. The token is compared in constant time.
-std::optional<Response> RefuseUnauthorized(const Request& request, Access access,
-                                           std::string_view api_token);
 
 struct RouteInfo {
   std::string path;                  // the template, as in the OpenAPI document

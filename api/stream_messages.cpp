@@ -204,9 +204,10 @@ engine::Result<StreamFilter> ParseSubscribe(std::string_view text) {
   return filter;
 }
 
-std::optional<StreamFilter> AcceptStreamRequest(const Request& request, std::string_view api_token,
+std::optional<StreamFilter> AcceptStreamRequest(const Request& request, const Tokens& tokens,
                                                 Response* rejection) {
-  if (auto refused = RefuseUnauthorized(request, Access::kTokenOrQuery, api_token)) {
+  const Role role = RoleOf(request, tokens, /*query_allowed=*/true);
+  if (auto refused = Refusal(request, Access::kViewerOrQuery, role)) {
     *rejection = std::move(*refused);
     return std::nullopt;
   }
@@ -264,7 +265,7 @@ std::string ErrorMessageJson(std::int64_t time_ms, std::string_view message) {
 void AddStreamRoutes(Router* router) {
   // It needs the token as the WebSocket does (AcceptStreamRequest), so that a plain GET of its
   // URL tells a client whether the token is what its refused upgrade lacked.
-  router->Add("GET", std::string(kStreamPath), Access::kTokenOrQuery,
+  router->Add("GET", std::string(kStreamPath), Access::kViewerOrQuery,
               [](const Request& request, const PathParams&) {
                 if (EqualsIgnoreCase(request.Header("Upgrade"), "websocket")) {
                   return Problem(ProblemKind::kUnavailable,

@@ -21,6 +21,7 @@
 #include <string_view>
 #include <vector>
 
+#include "api/auth.hpp"
 #include "api/http.hpp"
 #include "api/router.hpp"
 #include "engine/status.hpp"
@@ -101,10 +102,10 @@ engine::Result<StreamFilter> ParseStreamQuery(std::string_view query);
 // A client's subscribe message. kInvalidArgument in words; absent or null fields mean "all".
 engine::Result<StreamFilter> ParseSubscribe(std::string_view text);
 
-// The checks before the upgrade. When `api_token` is not empty the request needs it, as
-// "Authorization: Bearer <token>" or as ?token= (browsers cannot set headers on a WebSocket).
-// On failure returns nothing and sets `rejection` to the 401 or 400 problem to answer.
-std::optional<StreamFilter> AcceptStreamRequest(const Request& request, std::string_view api_token,
+// The checks before the upgrade. When `tokens` has any, the request needs the viewer's or the
+// operator's, as "Authorization: Bearer <token>" or as ?token= (browsers cannot set headers on a
+// WebSocket). On failure returns nothing and sets `rejection` to the 401 or 400 problem to answer.
+std::optional<StreamFilter> AcceptStreamRequest(const Request& request, const Tokens& tokens,
                                                 Response* rejection);
 
 // Only the targets that pass `filter`.

@@ -185,10 +185,11 @@ run_service() {
 }
 points_stored() {  # the sum of point_count over every stored track, page by page
   node -e 'const base=process.argv[1];(async()=>{let n=0,cursor="";for(;;){
-    const r=await fetch(base+"/api/v1/tracks?limit=500"+(cursor?"&cursor="+cursor:""));
+    const r=await fetch(base+"/api/v1/tracks?limit=500"+(cursor?"&cursor="+cursor:""),
+      {headers:{Authorization:"Bearer "+process.argv[2]}});
     if(!r.ok)throw new Error("GET tracks: "+r.status);const j=await r.json();
     for(const t of j.tracks)n+=t.point_count;if(!j.next_cursor)break;cursor=j.next_cursor}
-    console.log(n)})().catch(e=>{console.error(e.message);process.exit(1)})' "http://127.0.0.1:$port"
+    console.log(n)})().catch(e=>{console.error(e.message);process.exit(1)})' "http://127.0.0.1:$port" "$token"
 }
 
 step "the service on 127.0.0.1:$port, volume campos-test-data"
@@ -235,9 +236,9 @@ grep -q '"msg":"tracks_flushed"\|tracks_flushed' <<< "$logs" || fail "the log ha
 echo "stopped with exit code 0; $(grep -o '"points_written":[0-9]*' <<< "$logs" | tail -1)"
 podman rm "$name" > /dev/null
 run_service
-code=$(api "$url/api/v1/cameras/$camera_id")
+code=$(api -H "Authorization: Bearer $token" "$url/api/v1/cameras/$camera_id")
 [ "$code" = 200 ] || fail "after the restart GET camera $camera_id answered $code"
-code=$(api "$url/api/v1/cameras/$camera_id/calibration")
+code=$(api -H "Authorization: Bearer $token" "$url/api/v1/cameras/$camera_id/calibration")
 [ "$code" = 200 ] || fail "after the restart the camera has no calibration ($code)"
 after=$(points_stored)
 echo "track points stored: $before before the stop, $after after the restart"

@@ -11,6 +11,7 @@ campos_embed_migrations(
     0004_camera_options.sql
     0005_site.sql
     0006_tracks_by_end.sql
+    0007_audit.sql
 )
 
 # The dashboard (web/), built with Vite into the build tree, then embedded: the binary serves it at
@@ -69,6 +70,7 @@ target_link_libraries(campos_log PUBLIC campos::engine campos::api PRIVATE campo
 # server/store: the SQLite connection and statements, migrations, repositories, track writer,
 # backup.
 add_library(campos_store
+  store/audit_store.cpp
   store/backup.cpp
   store/calibration_store.cpp
   store/camera_store.cpp

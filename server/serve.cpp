@@ -24,6 +24,7 @@
 #include "server/live/notifying_repositories.hpp"
 #include "server/live/sinks.hpp"
 #include "server/log.hpp"
+#include "server/store/audit_store.hpp"
 #include "server/store/calibration_store.hpp"
 #include "server/store/camera_store.hpp"
 #include "server/store/migrations.hpp"
@@ -131,6 +132,24 @@ api::ReadinessCheck Readiness(store::Database* database, Mutex* db_mutex,
   };
 }
 
+// Re-reads the token files (--api-token-file, --viewer-token-file) on SIGHUP: new requests see the
+// new tokens at once; a WebSocket already open stays open. A file that cannot be read, or a pair
+// that cannot serve, keeps the tokens in use and says why. Tokens given as flags or variables
+// stay as they are.
+[[maybe_unused]] void ReloadTokens(const ServeConfig& config, api::TokenStore* tokens,
+                                   const Logger& logger) {
+  if (config.api_token_file.empty() && config.viewer_token_file.empty()) return;
+  engine::Result<api::Tokens> loaded = cli::LoadTokens(config, ReadTextFile);
+  if (!loaded.ok()) {
+    logger.Error("tokens_reload_failed",
+                 {{"error", loaded.status().message()}, {"note", "the tokens in use are kept"}});
+    return;
+  }
+  const bool viewer = !loaded->viewer_token.empty();
+  tokens->Replace(std::move(loaded).value());
+  logger.Info("tokens_reloaded", {{"viewer_token", viewer}});
+}
+
 HttpServerOptions HttpOptions(const ServeConfig& config, StreamHub* hub) {
   HttpServerOptions http;
   http.host = config.listen_host;
@@ -141,18 +160,18 @@ HttpServerOptions HttpOptions(const ServeConfig& config, StreamHub* hub) {
   http.rate_limit.burst = config.rate_burst;
   http.server_header = std::string("campos/") + engine::kVersion;
   http.stream_hub = hub;
-  http.stream_token = config.api_token;
   http.max_mjpeg_clients = config.mjpeg_clients;
   http.mjpeg_bytes_per_second = config.mjpeg_rate;
   return http;
 }
 
-void WarnIfOpenToAll(const ServeConfig& config, const Logger& logger) {
-  if (config.api_token.empty() && !config.ListensOnLoopbackOnly()) {
+void WarnIfOpenToAll(const ServeConfig& config, const api::Tokens& tokens, const Logger& logger) {
+  if (!tokens.any() && !config.ListensOnLoopbackOnly()) {
     logger.Warn("no_api_token",
                 {{"detail",
                   "listening beyond loopback without an API token: anyone who can reach "
-                  "this port can change cameras; set --api-token or CAMPOS_API_TOKEN"}});
+                  "this port can read and change everything; set --api-token (and "
+                  "--viewer-token for read-only clients)"}});
   }
 }
 
@@ -224,6 +243,10 @@ int RunServe(const std::vector<std::string>& args) {
     return 1;
   };
 
+  engine::Result<api::Tokens> initial_tokens = cli::LoadTokens(config, ReadTextFile);
+  if (!initial_tokens.ok()) return fail("config_invalid", initial_tokens.status());
+  auto tokens = std::make_shared<api::TokenStore>(*initial_tokens);
+
   const char* db_event = "";
   engine::Result<std::unique_ptr<store::Database>> db = OpenStore(config, logger, &db_event);
   if (!db.ok()) return fail(db_event, db.status());
@@ -281,9 +304,17 @@ int RunServe(const std::vector<std::string>& args) {
   services.readiness = readiness;
   ingest::LocalSourceChecker source_checker;  // the door: files and sim scenes must be there
   services.sources = &source_checker;
-  api::Api api(services, api::ApiOptions{config.api_token});
+  store::SqliteAuditLog audit(db->get(), &db_mutex);
+  api::ApiOptions api_options;
+  api_options.tokens = tokens;
+  api_options.audit = &audit;
+  api_options.on_audit_failure = [&logger](const engine::Status& s) {
+    logger.Error("audit_append_failed", {{"error", s.message()}});
+  };
+  api::Api api(services, std::move(api_options));
 
   HttpServerOptions http = HttpOptions(config, &hub);
+  http.tokens = tokens;
   auto server = HttpServer::Create(
       http,
       [&api](const api::Request& request) {
@@ -294,7 +325,7 @@ int RunServe(const std::vector<std::string>& args) {
   if (!server.ok()) return fail("listen_failed", server.status());
 
   logger.Info("listening", {{"address", config.listen_host}, {"port", (*server)->port()}});
-  WarnIfOpenToAll(config, logger);
+  WarnIfOpenToAll(config, *initial_tokens, logger);
   ingest::PrepareFfmpegEnvironment();  // process-wide FFmpeg options, before any capture thread
   live.Start();
   (*server)->Run();

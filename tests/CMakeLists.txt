@@ -104,6 +104,7 @@ gtest_discover_tests(engine_image_tests DISCOVERY_TIMEOUT 60)
 
 add_executable(api_tests
   api/api_test.cpp
+  api/auth_test.cpp
   api/calibration_json_test.cpp
   api/calibration_resource_test.cpp
   api/camera_door_test.cpp
@@ -160,6 +161,7 @@ add_executable(integration_tests
   integration/eval_command_test.cpp
   integration/fuse_command_test.cpp
   integration/live_test.cpp
+  integration/roles_test.cpp
   integration/serve_test.cpp
   integration/simulate_command_test.cpp
   integration/track_command_test.cpp

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <sstream>
 #include <thread>
+#include <tuple>
 
 #include "server/cli/flags.hpp"
 
@@ -21,7 +22,17 @@ const std::vector<OptionSpec> kServeOptions = {
     {"db", "CAMPOS_DB", "PATH", "SQLite database file, created when missing", "./campos.db"},
     {"threads", "CAMPOS_THREADS", "N", "HTTP worker threads (1-256)", "one per core"},
     {"api-token", "CAMPOS_API_TOKEN", "TOKEN",
-     "require 'Authorization: Bearer TOKEN' on every mutating request", "none"},
+     "the operator's token: 'Authorization: Bearer TOKEN' may do everything; with any token set, "
+     "every request but /healthz and /readyz needs one",
+     "none"},
+    {"api-token-file", "CAMPOS_API_TOKEN_FILE", "FILE",
+     "read the operator's token from FILE (instead of --api-token); re-read on SIGHUP", "none"},
+    {"viewer-token", "CAMPOS_VIEWER_TOKEN", "TOKEN",
+     "the viewer's token: every read (the API's GETs, the stream, snapshots, live views); needs "
+     "an operator's token",
+     "none"},
+    {"viewer-token-file", "CAMPOS_VIEWER_TOKEN_FILE", "FILE",
+     "read the viewer's token from FILE (instead of --viewer-token); re-read on SIGHUP", "none"},
     {"log-level", "CAMPOS_LOG_LEVEL", "LEVEL", "debug, info, warn or error", "info"},
     {"workers", "CAMPOS_WORKERS", "N", "processing threads for the cameras (1-256)",
      "one per core"},
@@ -92,13 +103,15 @@ Status Apply(const OptionSpec& option, const std::string& value, const std::stri
      : flag == "workers"       ? config->workers
      : flag == "mjpeg-clients" ? config->mjpeg_clients
                                : config->max_connections) = n;
-  } else if (flag == "api-token") {
-    for (char c : value) {
-      auto u = static_cast<unsigned char>(c);
-      if (u <= 0x20 || u >= 0x7f)
-        return bad("the API token must be printable ASCII without spaces");
-    }
-    config->api_token = value;
+  } else if (flag == "api-token" || flag == "viewer-token") {
+    api::Tokens one;
+    (flag == "api-token" ? one.operator_token : one.viewer_token) = value;
+    if (flag == "viewer-token") one.operator_token = "x";  // checks the viewer's alone
+    if (std::optional<std::string> problem = one.Problem()) return bad(*problem);
+    (flag == "api-token" ? config->api_token : config->viewer_token) = value;
+  } else if (flag == "api-token-file" || flag == "viewer-token-file") {
+    if (value.empty()) return bad(std::string(flag) + " must not be empty");
+    (flag == "api-token-file" ? config->api_token_file : config->viewer_token_file) = value;
   } else if (flag == "stream-rate" || flag == "retention-days" || flag == "rate-limit" ||
              flag == "rate-burst" || flag == "mjpeg-rate") {
     struct Range {
@@ -142,6 +155,29 @@ Status Apply(const OptionSpec& option, const std::string& value, const std::stri
 }
 
 }  // namespace
+
+Result<api::Tokens> LoadTokens(const ServeConfig& config,
+                               const std::function<Result<std::string>(const std::string&)>& read) {
+  api::Tokens tokens{config.api_token, config.viewer_token};
+  for (auto [path, token, name] :
+       {std::tuple{&config.api_token_file, &tokens.operator_token, "--api-token-file"},
+        std::tuple{&config.viewer_token_file, &tokens.viewer_token, "--viewer-token-file"}}) {
+    if (path->empty()) continue;
+    Result<std::string> text = read(*path);
+    if (!text.ok()) return InvalidArgument(std::string(name) + ": " + text.status().message());
+    const std::size_t b = text->find_first_not_of(" \t\r\n");
+    const std::size_t e = text->find_last_not_of(" \t\r\n");
+    *token = b == std::string::npos ? "" : text->substr(b, e - b + 1);
+    if (std::size_t nl = token->find('\n'); nl != std::string::npos) {
+      return InvalidArgument(std::string(name) + ": '" + *path + "' must hold one line, the token");
+    }
+    if (token->empty()) {
+      return InvalidArgument(std::string(name) + ": '" + *path + "' is empty");
+    }
+  }
+  if (std::optional<std::string> problem = tokens.Problem()) return InvalidArgument(*problem);
+  return tokens;
+}
 
 bool ServeConfig::ListensOnLoopbackOnly() const {
   return listen_host == "localhost" || listen_host == "::1" || listen_host.rfind("127.", 0) == 0;
@@ -240,6 +276,13 @@ Result<ServeCommandLine> ResolveServeConfig(const ConfigInputs& inputs) {
         return s;
       }
     }
+  }
+  const ServeConfig& c = result.config;
+  if (!c.api_token.empty() && !c.api_token_file.empty()) {
+    return InvalidArgument("give the operator's token once: --api-token or --api-token-file");
+  }
+  if (!c.viewer_token.empty() && !c.viewer_token_file.empty()) {
+    return InvalidArgument("give the viewer's token once: --viewer-token or --viewer-token-file");
   }
   if (result.config.threads == 0) {
     result.config.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));

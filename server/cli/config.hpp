@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "api/auth.hpp"
 #include "engine/status.hpp"
 #include "server/log.hpp"
 
@@ -18,8 +19,11 @@ struct ServeConfig {
   std::string listen_host = "0.0.0.0";
   std::uint16_t listen_port = 8080;  // 0: any free port (the log line "listening" names it)
   std::string db_path = "campos.db";
-  int threads = 0;        // HTTP threads; 0: one per core
-  std::string api_token;  // empty: no token required
+  int threads = 0;                // HTTP threads; 0: one per core
+  std::string api_token;          // the operator's; empty: none (see api/auth.hpp)
+  std::string api_token_file;     // the operator's, read from this file (and on SIGHUP)
+  std::string viewer_token;       // the viewer's; needs an operator's
+  std::string viewer_token_file;  // the viewer's, read from this file (and on SIGHUP)
   LogLevel log_level = LogLevel::kInfo;
   int workers = 0;             // processing threads for the cameras; 0: one per core
   double stream_rate_hz = 10;  // positions messages (and stored points) per second
@@ -59,6 +63,14 @@ struct ServeCommandLine {
 
 // kInvalidArgument with a message naming the flag, variable or file line at fault.
 engine::Result<ServeCommandLine> ResolveServeConfig(const ConfigInputs& inputs);
+
+// The tokens `config` gives: its --api-token and --viewer-token, or the contents of their files
+// (one line; surrounding white space dropped), read with `read`. kInvalidArgument naming the flag
+// when a file cannot be read or the pair cannot serve (api::Tokens::Problem). Serve calls it at
+// start and again on SIGHUP.
+engine::Result<api::Tokens> LoadTokens(
+    const ServeConfig& config,
+    const std::function<engine::Result<std::string>(const std::string&)>& read);
 
 // "host:port", "[v6]:port" or ":port".
 engine::Status ParseListen(std::string_view text, std::string* host, std::uint16_t* port);

@@ -16,6 +16,7 @@
 #include <memory>
 #include <string>
 
+#include "api/auth.hpp"
 #include "api/http.hpp"
 #include "engine/status.hpp"
 #include "server/http/rate_limiter.hpp"
@@ -45,9 +46,10 @@ struct HttpServerOptions {
   // hub (its options give the ping interval and the close timeout). Null: no stream; such
   // requests go to the handler like any other. The hub must outlive the server.
   StreamHub* stream_hub = nullptr;
-  // When not empty the stream needs it: "Authorization: Bearer <token>" or ?token=<token>;
-  // 401 before the upgrade otherwise. Give it the API's token (api::ApiOptions::api_token).
-  std::string stream_token;
+  // When it holds tokens, the stream needs the viewer's or the operator's: "Authorization: Bearer
+  // <token>" or ?token=<token>; 401 before the upgrade otherwise. Give it the API's
+  // (api::ApiOptions::tokens). Null: the stream is open.
+  std::shared_ptr<const api::TokenStore> tokens;
   // Streamed responses (the live MJPEG): at most this many at once, beyond which 503 with
   // Retry-After; and at most this many bytes a second to each, beyond which its frames are
   // skipped (over any time T a client gets at most this rate times T + 1 s, plus one part).

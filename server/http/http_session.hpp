@@ -42,7 +42,8 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
     auto endpoint = stream_.socket().remote_endpoint(ec);
     if (!ec) {
       client_ = RateLimitKey(endpoint.address().to_string());
-      remote_ = endpoint.address().to_string() + ":" + std::to_string(endpoint.port());
+      address_ = endpoint.address().to_string();
+      remote_ = address_ + ":" + std::to_string(endpoint.port());
     }
   }
 
@@ -152,6 +153,7 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
     if (head) request.method = "GET";
     const std::string logged_method = head ? "HEAD" : request.method;
     request.target = std::string(req.target());
+    request.client = address_;
     for (const auto& field : req) {
       request.headers.emplace_back(std::string(field.name_string()), std::string(field.value()));
     }
@@ -223,8 +225,9 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
   // Checks the token and the query, then hands the connection to a WebSocket session.
   void Upgrade(const api::Request& request) {
     api::Response rejection;
-    std::optional<api::StreamFilter> filter =
-        api::AcceptStreamRequest(request, shared_->options.stream_token, &rejection);
+    std::optional<api::StreamFilter> filter = api::AcceptStreamRequest(
+        request, shared_->options.tokens ? *shared_->options.tokens->Current() : api::Tokens{},
+        &rejection);
     if (!filter) {
       return Write(rejection, parser_->get().keep_alive() && !closing_, request.method,
                    request.target);
@@ -324,6 +327,7 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
   std::size_t drained_ = 0;
   std::string remote_ = "?";
   std::string client_ = "?";  // the rate limiter's key
+  std::string address_;       // the peer's address, as the audit log keeps it
   Clock::time_point started_ = Clock::now();
   bool idle_ = false;      // waiting for the next request's header
   bool closing_ = false;   // the server is stopping

@@ -9,6 +9,7 @@
 #include <set>
 
 #include "tests/support/fake_live_view.hpp"
+#include "tests/support/memory_audit_log.hpp"
 #include "tests/support/memory_calibration_repository.hpp"
 #include "tests/support/memory_camera_repository.hpp"
 #include "tests/support/memory_site_repository.hpp"
@@ -47,7 +48,7 @@ class ApiTest : public ::testing::Test {
   }
 
   void UseToken(std::string token) {
-    api_ = std::make_unique<Api>(&repo_, nullptr, ApiOptions{std::move(token)});
+    api_ = std::make_unique<Api>(&repo_, nullptr, ApiOptions::WithTokens({std::move(token), ""}));
   }
 
   testing::MemoryCameraRepository repo_;
@@ -161,7 +162,7 @@ TEST_F(ApiTest, WrongContentTypeIs415) {
             201);
 }
 
-TEST_F(ApiTest, TokenGuardsMutatingRequestsAndTheStream) {
+TEST_F(ApiTest, TokenGuardsEveryRequestButHealth) {
   UseToken("s3cret-token");
   const std::string body = R"({"name":"a","url":"sim://d"})";
   Response missing = Call("POST", "/api/v1/cameras", body);
@@ -176,7 +177,11 @@ TEST_F(ApiTest, TokenGuardsMutatingRequestsAndTheStream) {
   EXPECT_TRUE(repo_.List()->empty());
   EXPECT_EQ(Call("POST", "/api/v1/cameras", body, "application/json", "Bearer s3cret-token").status,
             201);
-  EXPECT_EQ(Call("GET", "/api/v1/cameras").status, 200);
+  // With a token configured, reads need one too (the viewer's or the operator's); health not.
+  ExpectProblem(Call("GET", "/api/v1/cameras", "", ""), 401, "unauthorized");
+  EXPECT_EQ(Call("GET", "/api/v1/cameras", "", "", "Bearer s3cret-token").status, 200);
+  EXPECT_EQ(Call("GET", "/healthz", "", "").status, 200);
+  EXPECT_EQ(Call("GET", "/readyz", "", "").status, 200);
   // A plain GET of the stream's URL needs the token as its WebSocket does: a browser whose upgrade
   // was refused asks it why. With the token it is the usual "use a WebSocket".
   ExpectProblem(Call("GET", "/api/v1/stream", "", ""), 401, "unauthorized");
@@ -296,29 +301,42 @@ TEST_F(ApiTest, OpenApiMatchesRoutes) {
   services.live = &live;
   testing::MemorySiteRepository site;
   services.site = &site;
-  const Api full(services, ApiOptions{});
+  testing::MemoryAuditLog audit;
+  ApiOptions options;
+  options.audit = &audit;
+  const Api full(services, std::move(options));
   std::set<std::string> served;
   for (const RouteInfo& route : full.Routes()) {
     for (const std::string& method : route.methods) served.insert(method + " " + route.path);
   }
   EXPECT_EQ(documented, served);
 
-  // Each route's Access is what its operation's "security" says: none for an open route; the
-  // bearer token (or none, when the server has no token); and ?token= for kTokenOrQuery.
+  // Each route's Access is its operation's "x-role", and its "security" follows: none for an
+  // open route; the bearer token (or none, when the server has no token); and ?token= for
+  // kViewerOrQuery. The 401 answer is documented wherever a token is asked for, 403 wherever
+  // the viewer's is not enough.
   for (const RouteInfo& route : full.Routes()) {
     ASSERT_EQ(route.access.size(), route.methods.size()) << route.path;
     for (std::size_t i = 0; i < route.methods.size(); ++i) {
       std::string method = route.methods[i];
       for (char& c : method) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
       const nlohmann::json& op = doc["paths"][route.path][method];
+      const std::string where = route.methods[i] + " " + route.path;
+      const Access access = route.access[i];
+      const char* role = access == Access::kOpen            ? "open"
+                         : access == Access::kViewer        ? "viewer"
+                         : access == Access::kViewerOrQuery ? "viewer-or-query"
+                                                            : "operator";
+      EXPECT_EQ(op.value("x-role", ""), role) << where;
       nlohmann::json want = nullptr;
-      if (route.access[i] == Access::kToken) {
+      if (access == Access::kViewer || access == Access::kOperator) {
         want = nlohmann::json::parse(R"([{"bearer": []}, {}])");
-      } else if (route.access[i] == Access::kTokenOrQuery) {
+      } else if (access == Access::kViewerOrQuery) {
         want = nlohmann::json::parse(R"([{"bearer": []}, {"token": []}, {}])");
       }
-      EXPECT_EQ(op.contains("security") ? op["security"] : nlohmann::json(nullptr), want)
-          << route.methods[i] << " " << route.path;
+      EXPECT_EQ(op.contains("security") ? op["security"] : nlohmann::json(nullptr), want) << where;
+      EXPECT_EQ(op["responses"].contains("401"), access != Access::kOpen) << where;
+      EXPECT_EQ(op["responses"].contains("403"), access == Access::kOperator) << where;
     }
   }
 

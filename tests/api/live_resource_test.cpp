@@ -28,7 +28,7 @@ class LiveResourceTest : public ::testing::Test {
     ApiServices services;
     services.cameras = &cameras_;
     services.live = &live_;
-    return std::make_unique<Api>(services, ApiOptions{std::move(token)});
+    return std::make_unique<Api>(services, ApiOptions::WithTokens({std::move(token), ""}));
   }
 
   // The live service runs the test's camera.
@@ -136,10 +136,11 @@ TEST_F(LiveResourceTest, WithATokenTheSnapshotNeedsIt) {
   Response ok = guarded.Handle(r);
   EXPECT_EQ(ok.status, 200);
   EXPECT_EQ(ok.body, "\xFF\xD8jpeg");
-  // The camera's status and the metrics stay readable, as every other GET.
-  r.headers.clear();
+  // The camera's status needs it too, as every read does when the server has a token.
   r.target = "/api/v1/cameras/" + std::to_string(id_) + "/status";
   EXPECT_EQ(guarded.Handle(r).status, 200);
+  r.headers.clear();
+  EXPECT_EQ(guarded.Handle(r).status, 401);
 }
 
 TEST_F(LiveResourceTest, LiveMjpegStreamsNewFramesOnly) {

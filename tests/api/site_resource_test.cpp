@@ -21,7 +21,7 @@ class SiteResourceTest : public ::testing::Test {
     services.cameras = &cameras_;
     services.site = &site_;
     services.site_coverage = {1.8, 25};
-    api_ = std::make_unique<Api>(services, ApiOptions{"t0ken"});
+    api_ = std::make_unique<Api>(services, ApiOptions::WithTokens({"t0ken", ""}));
   }
 
   Response Call(std::string method, std::string target, std::string body = "") {

@@ -204,30 +204,33 @@ Request Upgrade(std::string target, std::string authorization = "") {
 }
 
 TEST(StreamMessagesTest, TokenIsRequiredWhenConfigured) {
+  const Tokens kSecret{"s3cret", "v13wer"};
   Response rejection;
-  EXPECT_FALSE(AcceptStreamRequest(Upgrade("/api/v1/stream"), "s3cret", &rejection));
+  EXPECT_FALSE(AcceptStreamRequest(Upgrade("/api/v1/stream"), kSecret, &rejection));
   EXPECT_EQ(rejection.status, 401);
   EXPECT_THAT(rejection.body, HasSubstr("?token="));
 
-  EXPECT_FALSE(AcceptStreamRequest(Upgrade("/api/v1/stream?token=wrong"), "s3cret", &rejection));
+  EXPECT_FALSE(AcceptStreamRequest(Upgrade("/api/v1/stream?token=wrong"), kSecret, &rejection));
   EXPECT_EQ(rejection.status, 401);
   EXPECT_THAT(rejection.body, HasSubstr("wrong"));
 
-  EXPECT_FALSE(AcceptStreamRequest(Upgrade("/api/v1/stream", "Bearer nope"), "s3cret", &rejection));
+  EXPECT_FALSE(AcceptStreamRequest(Upgrade("/api/v1/stream", "Bearer nope"), kSecret, &rejection));
   EXPECT_EQ(rejection.status, 401);
 
   auto by_query =
-      AcceptStreamRequest(Upgrade("/api/v1/stream?camera=2&token=s3cret"), "s3cret", &rejection);
+      AcceptStreamRequest(Upgrade("/api/v1/stream?camera=2&token=s3cret"), kSecret, &rejection);
   ASSERT_TRUE(by_query.has_value());
   EXPECT_THAT(*by_query->cameras, ElementsAre(2));
-  EXPECT_TRUE(AcceptStreamRequest(Upgrade("/api/v1/stream", "Bearer s3cret"), "s3cret", &rejection)
+  EXPECT_TRUE(AcceptStreamRequest(Upgrade("/api/v1/stream", "Bearer s3cret"), kSecret, &rejection)
                   .has_value());
-  EXPECT_TRUE(AcceptStreamRequest(Upgrade("/api/v1/stream"), "", &rejection).has_value());
+  EXPECT_TRUE(
+      AcceptStreamRequest(Upgrade("/api/v1/stream?token=v13wer"), kSecret, &rejection).has_value());
+  EXPECT_TRUE(AcceptStreamRequest(Upgrade("/api/v1/stream"), Tokens{}, &rejection).has_value());
 }
 
 TEST(StreamMessagesTest, BadQueryIsA400BeforeTheUpgrade) {
   Response rejection;
-  EXPECT_FALSE(AcceptStreamRequest(Upgrade("/api/v1/stream?bbox=1,2"), "", &rejection));
+  EXPECT_FALSE(AcceptStreamRequest(Upgrade("/api/v1/stream?bbox=1,2"), Tokens{}, &rejection));
   EXPECT_EQ(rejection.status, 400);
   EXPECT_EQ(rejection.content_type, "application/problem+json");
   EXPECT_THAT(json::parse(rejection.body)["detail"].get<std::string>(), HasSubstr("'bbox'"));

@@ -194,7 +194,8 @@ struct Site {
     services.tracks = &tracks;
     services.live = &live;
     services.readiness = [] { return campos::engine::Status::Ok(); };
-    api = std::make_unique<campos::api::Api>(services, campos::api::ApiOptions{std::move(token)});
+    api = std::make_unique<campos::api::Api>(
+        services, campos::api::ApiOptions::WithTokens({std::move(token), ""}));
   }
 
   // A follow-up request made by the harness (authorised, JSON), checked like the first.

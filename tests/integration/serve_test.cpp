@@ -304,7 +304,7 @@ TEST_F(ServeTest, EveryEndpointRefusesBadInputWithAProblemAndChangesNothing) {
   sqlite3_close(watcher);
 }
 
-TEST_F(ServeTest, TokenFromEnvironmentGuardsMutations) {
+TEST_F(ServeTest, TokenFromEnvironmentGuardsEveryRequestButHealth) {
   StartServer({}, {{"CAMPOS_API_TOKEN", "t0ken"}});
   const std::string body = R"({"name":"a","url":"sim://demo"})";
   HttpReply missing = Http(port(), "POST", kCameras, body);
@@ -312,11 +312,15 @@ TEST_F(ServeTest, TokenFromEnvironmentGuardsMutations) {
   EXPECT_THAT(missing.Header("www-authenticate"), HasSubstr("Bearer"));
   ExpectProblem(Http(port(), "POST", kCameras, body, {{"Authorization", "Bearer nope"}}), 401,
                 "unauthorized");
-  EXPECT_TRUE(CamerasNow().empty());
+  EXPECT_EQ(
+      Http(port(), "GET", kCameras, "", {{"Authorization", "Bearer t0ken"}}).Json()["cameras"],
+      nlohmann::json::array());
   ASSERT_EQ(Http(port(), "POST", kCameras, body, {{"Authorization", "Bearer t0ken"}}).status, 201);
   ExpectProblem(Http(port(), "DELETE", std::string(kCameras) + "/1"), 401, "unauthorized");
-  EXPECT_EQ(Http(port(), "GET", std::string(kCameras) + "/1").status, 200);  // reads stay open
-  // ... but for the camera's picture and the stream, which show the site.
+  // Reads need it too (ServeRolesTest tries every operation); health and readiness not.
+  ExpectProblem(Http(port(), "GET", std::string(kCameras) + "/1"), 401, "unauthorized");
+  EXPECT_EQ(Http(port(), "GET", "/healthz").status, 200);
+  EXPECT_EQ(Http(port(), "GET", "/readyz").status, 200);
   const std::string snapshot = std::string(kCameras) + "/1/snapshot.jpg";
   ExpectProblem(Http(port(), "GET", snapshot), 401, "unauthorized");
   EXPECT_NE(Http(port(), "GET", snapshot, "", {{"Authorization", "Bearer t0ken"}}).status, 401);

@@ -210,7 +210,8 @@ class MjpegServerTest : public ::testing::Test {
     api::ApiServices services;
     services.cameras = &cameras_;
     services.live = &live_;
-    api_ = std::make_unique<api::Api>(services, api::ApiOptions{std::move(token)});
+    api_ =
+        std::make_unique<api::Api>(services, api::ApiOptions::WithTokens({std::move(token), ""}));
     engine::Status started = server_.Start(
         options, [this](const api::Request& request) { return api_->Handle(request); }, &logger_);
     ASSERT_TRUE(started.ok()) << started.message();

@@ -218,7 +218,9 @@ class StreamServerTest : public ::testing::Test {
     hub_ = std::make_unique<StreamHub>(hub_options);
     HttpServerOptions options;
     options.stream_hub = hub_.get();
-    options.stream_token = std::move(token);
+    if (!token.empty()) {
+      options.tokens = std::make_shared<const api::TokenStore>(api::Tokens{std::move(token), ""});
+    }
     engine::Status started = server_.Start(
         options,
         [](const api::Request&) {
