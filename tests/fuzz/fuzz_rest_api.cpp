@@ -5,8 +5,9 @@
 //   byte 0   the request, kRequests[byte % size]: method and path template
 //   byte 1   its variations: bits 0-1 the camera id in the path ("1", "2", "999", "x1"), bits 2-3
 //            the Content-Type (application/json, merge-patch+json with a charset, none,
-//            text/plain), bit 4 the API has a token, bit 5 the request carries it, bit 6 a wrong
-//            one (when bit 5 is clear); for kAny bits 0-1 and 7 choose the method
+//            text/plain), bit 4 the API has tokens (the operator's and the viewer's), bits 5-6
+//            the request's: none, the operator's, a wrong one, the viewer's; for kAny bits 0-1
+//            and 7 choose the method
 //   rest     the body; for the query requests the query string; for the activate request the
 //            version segment (without '/', '?' and '#'); for kAny the first line is the target,
 //            then header lines ("Name: value", up to an empty line or one without ':'), then
@@ -22,6 +23,11 @@
 //   - an error (4xx) is application/problem+json: an object with "type", "title", "detail"
 //     (strings) and "status" (the HTTP status);
 //   - a JSON answer (2xx) is valid JSON;
+//   - roles: with tokens, no token or a wrong one is 401 on every operation but /healthz and
+//     /readyz, the viewer's is 403 exactly on the operations whose x-role is "operator", and the
+//     operator's is never 401 nor 403;
+//   - every mutating request (POST, PUT, PATCH, DELETE) is one entry of the audit log, with the
+//     answer's status and the caller's role, and no token in it;
 //   - what a successful mutation wrote reads back: the created or patched camera is what GET
 //     returns; an uploaded, solved-and-applied or activated calibration is the active one; a
 //     calibration campos answers with can be uploaded again (its JSON writer and reader agree).
@@ -41,6 +47,7 @@
 #include "api/calibration_repository.hpp"
 #include "engine/calib/camera_model.hpp"
 #include "tests/support/fake_live_view.hpp"
+#include "tests/support/memory_audit_log.hpp"
 #include "tests/support/memory_calibration_repository.hpp"
 #include "tests/support/memory_camera_repository.hpp"
 #include "tests/support/memory_track_repository.hpp"
@@ -76,10 +83,12 @@ constexpr const char* kContentTypes[] = {
     "application/json", "application/merge-patch+json; charset=utf-8", "", "text/plain"};
 constexpr const char* kAnyMethods[] = {"GET", "POST", "PUT", "PATCH", "DELETE", "HEAD", "OPTIONS"};
 constexpr const char* kToken = "s3cret";
+constexpr const char* kViewerToken = "v1ewer";
 
 // The statuses the OpenAPI document lists, by "METHOD template"; and all of them, for kAny.
 struct Documented {
   std::map<std::string, std::set<int>> by_operation;
+  std::map<std::string, std::string> role;  // x-role, by "METHOD template"
   std::set<int> any;
 };
 
@@ -92,6 +101,7 @@ const Documented& DocumentedStatuses() {
         if (!operation.is_object() || !operation.contains("responses")) continue;
         std::string upper = method;
         for (char& c : upper) c = static_cast<char>(c - 'a' + 'A');
+        d.role[upper + " " + path] = operation.value("x-role", "");
         for (const auto& [status, response] : operation["responses"].items()) {
           d.by_operation[upper + " " + path].insert(std::stoi(status));
           d.any.insert(std::stoi(status));
@@ -147,6 +157,55 @@ void CheckAnswer(const Request& request, const Response& r, const std::set<int>&
   }
 }
 
+// The roles' invariants, for the operations of kRequests (kAny's path may name none). `caller`:
+// 0 none, 1 the operator's token, 2 a wrong one, 3 the viewer's.
+void CheckRole(const Request& request, const Response& r, const RequestKind& kind, bool with_tokens,
+               int caller) {
+  if (kind.target == Target::kAny) return;
+  const std::string role =
+      DocumentedStatuses().role.at(std::string(kind.method) + " " + kind.path_template);
+  if (!with_tokens || role == "open") {
+    if (r.status == 401 || r.status == 403) Fail("refused on a server without tokens", request, r);
+    return;
+  }
+  if ((caller == 0 || caller == 2) && r.status != 401) {
+    Fail("no token or a wrong one, and not 401", request, r);
+  }
+  if (caller == 1 && (r.status == 401 || r.status == 403)) {
+    Fail("the operator's token refused", request, r);
+  }
+  if (caller == 3 && (r.status == 403) != (role == "operator")) {
+    Fail(role == "operator" ? "the viewer's token not refused on an operator's operation"
+                            : "the viewer's token refused on a read",
+         request, r);
+  }
+}
+
+// A mutating request is one entry of the audit log; a read none. No token is kept (unless the
+// input wrote it into the path or the body itself, outside a ?token= and a field named like a
+// secret, where the log keeps what was sent).
+void CheckAudited(const campos::testing::MemoryAuditLog& audit, const Request& request,
+                  const Response& r) {
+  const std::string& m = request.method;
+  const bool mutating = m == "POST" || m == "PUT" || m == "PATCH" || m == "DELETE";
+  const std::vector<campos::api::AuditEntry> entries = audit.entries();
+  if (entries.size() != (mutating ? 1u : 0u)) Fail("not one audit entry per mutation", request, r);
+  if (!mutating) return;
+  const campos::api::AuditEntry& e = entries.front();
+  if (e.status != r.status || e.method != m) Fail("an audit entry unlike its request", request, r);
+  for (const char* token : {kToken, kViewerToken}) {
+    if (request.target.find(token) != std::string::npos ||
+        request.body.find(token) != std::string::npos) {
+      continue;
+    }
+    for (const std::string* text : {&e.target, &e.summary, &e.detail}) {
+      if (text->find(token) != std::string::npos) {
+        Fail("a token in the audit log: " + *text, request, r);
+      }
+    }
+  }
+}
+
 campos::engine::calib::Calibration LobbyCalibration() {
   campos::engine::calib::Calibration c;
   c.camera.image_size = {1280, 720};
@@ -164,9 +223,10 @@ struct Site {
   campos::testing::MemoryCalibrationRepository calibrations{&cameras};
   campos::testing::MemoryTrackRepository tracks;
   campos::testing::FakeLiveView live;
+  campos::testing::MemoryAuditLog audit;
   std::unique_ptr<campos::api::Api> api;
 
-  explicit Site(std::string token) {
+  explicit Site(bool with_tokens) {
     if (!cameras.Create({"lobby", "sim://demo", true, "", {}}).ok() ||
         !cameras.Create({"yard", "rtsp://10.0.0.7/stream1", true, "", {}}).ok() ||
         !calibrations.Add(1, LobbyCalibration(), "upload", "", true).ok()) {
@@ -194,8 +254,10 @@ struct Site {
     services.tracks = &tracks;
     services.live = &live;
     services.readiness = [] { return campos::engine::Status::Ok(); };
-    api = std::make_unique<campos::api::Api>(
-        services, campos::api::ApiOptions::WithTokens({std::move(token), ""}));
+    campos::api::ApiOptions options = campos::api::ApiOptions::WithTokens(
+        with_tokens ? campos::api::Tokens{kToken, kViewerToken} : campos::api::Tokens{});
+    options.audit = &audit;
+    api = std::make_unique<campos::api::Api>(services, std::move(options));
   }
 
   // A follow-up request made by the harness (authorised, JSON), checked like the first.
@@ -300,7 +362,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
 
   const std::string camera = kCameraIds[flags & 3];
   const bool with_token = (flags & 0x10) != 0;
-  Site site(with_token ? kToken : "");
+  Site site(with_token);
 
   Request request;
   request.method = kind.method;
@@ -359,14 +421,20 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   const std::string content_type = kContentTypes[(flags >> 2) & 3];
   if (!content_type.empty()) request.headers.emplace_back("Content-Type", content_type);
-  if (flags & 0x20) {
+  enum class Caller { kNone, kOperator, kWrong, kViewer };
+  const auto caller = static_cast<Caller>((flags >> 5) & 3);
+  if (caller == Caller::kOperator) {
     request.headers.emplace_back("Authorization", std::string("Bearer ") + kToken);
-  } else if (flags & 0x40) {
+  } else if (caller == Caller::kWrong) {
     request.headers.emplace_back("Authorization", "Bearer wrong");
+  } else if (caller == Caller::kViewer) {
+    request.headers.emplace_back("Authorization", std::string("Bearer ") + kViewerToken);
   }
 
   Response response = site.api->Handle(request);
   CheckAnswer(request, response, allowed);
+  CheckRole(request, response, kind, with_token, static_cast<int>(caller));
+  CheckAudited(site.audit, request, response);
   if (response.status >= 200 && response.status < 300 && kind.target != Target::kAny) {
     CheckReadBack(&site, kind, camera, request, response);
   }
