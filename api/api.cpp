@@ -96,7 +96,13 @@ Response Api::Answer(const Request& request, Role* role) const {
       options_.tokens ? options_.tokens->Current() : std::make_shared<const Tokens>();
   *role =
       RoleOf(request, *tokens, match.handler != nullptr && match.access == Access::kViewerOrQuery);
-  if (match.handler == nullptr) return std::move(match.error);
+  if (match.handler == nullptr) {
+    // Without a token a caller learns nothing of the routes, not even which paths exist.
+    if (tokens->any() && *role == Role::kNone) {
+      if (auto refused = Refusal(request, Access::kViewer, *role)) return std::move(*refused);
+    }
+    return std::move(match.error);
+  }
   if (auto refused = Refusal(request, match.access, *role)) return std::move(*refused);
   // A POST without a body (an action such as .../activate) needs no media type.
   if (HasBody(request.method) &&

@@ -192,6 +192,15 @@ TEST_F(RolesTest, EveryDocumentedOperationAgainstEveryRole) {
   EXPECT_GT(operations, 20);
 }
 
+// Without a token a caller learns nothing of the routes: an unknown path is 401 as a known one.
+TEST_F(RolesTest, UnknownPathsAreRefusedBeforeTheyAreLookedUp) {
+  EXPECT_EQ(Call("GET", "/api/v1/nothing-here", "").status, 401);
+  EXPECT_EQ(Call("DELETE", "/api/v1/cameras/1/x", "wrong").status, 401);
+  EXPECT_EQ(Call("GET", "/api/v1/nothing-here", kBoth.viewer_token).status, 404);
+  EXPECT_EQ(Call("PUT", "/api/v1/cameras", kBoth.viewer_token).status, 405);
+  EXPECT_EQ(Call("GET", "/healthz/x", "").status, 401);
+}
+
 TEST_F(RolesTest, EveryMutatingRequestIsAudited) {
   ASSERT_EQ(Call("POST", "/api/v1/cameras", kBoth.operator_token,
                  R"({"name":"gate","url":"rtsp://admin:s3cret@10.0.0.5/x"})")

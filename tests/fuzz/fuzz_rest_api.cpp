@@ -24,7 +24,7 @@
 //     (strings) and "status" (the HTTP status);
 //   - a JSON answer (2xx) is valid JSON;
 //   - roles: with tokens, no token or a wrong one is 401 on every operation but /healthz and
-//     /readyz, the viewer's is 403 exactly on the operations whose x-role is "operator", and the
+//     /readyz (and on every path that names none), the viewer's is 403 exactly on the operations whose x-role is "operator", and the
 //     operator's is never 401 nor 403;
 //   - every mutating request (POST, PUT, PATCH, DELETE) is one entry of the audit log, with the
 //     answer's status and the caller's role, and no token in it;
@@ -174,7 +174,9 @@ void CheckRole(const Request& request, const Response& r, const RequestKind& kin
   if (caller == 1 && (r.status == 401 || r.status == 403)) {
     Fail("the operator's token refused", request, r);
   }
-  if (caller == 3 && (r.status == 403) != (role == "operator")) {
+  // A path that matches no route (an empty segment) is 404 for a viewer, whatever its template.
+  const bool routed = r.body.find("no resource at") == std::string::npos;
+  if (caller == 3 && routed && (r.status == 403) != (role == "operator")) {
     Fail(role == "operator" ? "the viewer's token not refused on an operator's operation"
                             : "the viewer's token refused on a read",
          request, r);
