@@ -1,5 +1,7 @@
 #include "api/source_url.hpp"
 
+#include <algorithm>
+#include <cctype>
 #include <charconv>
 #include <map>
 #include <vector>
@@ -249,22 +251,169 @@ Result<SourceSpec> ParseSourceUrl(std::string_view url) {
   return spec;
 }
 
-std::string MaskUrlPassword(std::string_view url) {
-  std::size_t scheme_end = url.find("://");
-  if (scheme_end == std::string_view::npos) return std::string(url);
-  std::size_t start = scheme_end + 3;
-  std::size_t authority_end = url.find_first_of("/?#", start);
-  std::string_view authority =
-      url.substr(start, authority_end == std::string_view::npos ? std::string_view::npos
-                                                                : authority_end - start);
-  std::size_t at = authority.rfind('@');
-  if (at == std::string_view::npos) return std::string(url);
-  std::size_t colon = authority.substr(0, at).find(':');
-  if (colon == std::string_view::npos) return std::string(url);
-  std::string masked(url.substr(0, start + colon + 1));
-  masked += "***";
-  masked += url.substr(start + at);
+namespace {
+
+bool IsNetworkUrl(std::string_view url) {
+  for (std::string_view scheme : {"rtsp://", "rtsps://", "http://", "https://"}) {
+    if (StartsWithIgnoreCase(url, scheme)) return true;
+  }
+  return false;
+}
+
+// Where a network URL's user info lies: url[begin, at) is "user" or "user:password", url[at]
+// is its '@'; colon is the ':' between user and password, or npos.
+struct UserInfoSpan {
+  std::size_t begin = 0;
+  std::size_t colon = std::string_view::npos;
+  std::size_t at = 0;
+};
+
+std::optional<UserInfoSpan> FindUserInfo(std::string_view url) {
+  if (!IsNetworkUrl(url)) return std::nullopt;
+  const std::size_t begin = url.find("://") + 3;
+  const std::size_t end = std::min(url.find_first_of("/?#", begin), url.size());
+  const std::size_t at = url.substr(0, end).rfind('@');
+  if (at == std::string_view::npos || at < begin) return std::nullopt;
+  UserInfoSpan span{.begin = begin, .at = at};
+  const std::size_t colon = url.substr(0, at).find(':', begin);
+  if (colon != std::string_view::npos) span.colon = colon;
+  return span;
+}
+
+int HexValue(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+
+// User info "%XX" sequences decoded (RFC 3986: a '+' is itself); a '%' not followed by two hex
+// digits is kept as it is.
+std::string DecodeUserInfo(std::string_view text) {
+  std::string out;
+  for (std::size_t i = 0; i < text.size(); ++i) {
+    if (text[i] == '%' && i + 2 < text.size() && HexValue(text[i + 1]) >= 0 &&
+        HexValue(text[i + 2]) >= 0) {
+      out += static_cast<char>(HexValue(text[i + 1]) * 16 + HexValue(text[i + 2]));
+      i += 2;
+    } else {
+      out += text[i];
+    }
+  }
+  return out;
+}
+
+// Every byte but RFC 3986's unreserved ones (letters, digits, '-', '.', '_', '~') as "%XX".
+std::string EncodeUserInfo(std::string_view text, bool upper) {
+  const char* digits = upper ? "0123456789ABCDEF" : "0123456789abcdef";
+  std::string out;
+  for (char c : text) {
+    auto u = static_cast<unsigned char>(c);
+    if (std::isalnum(u) || c == '-' || c == '.' || c == '_' || c == '~') {
+      out += c;
+    } else {
+      out += '%';
+      out += digits[u >> 4];
+      out += digits[u & 0xf];
+    }
+  }
+  return out;
+}
+
+// `text` with every occurrence of `secret` (not empty) replaced by kMaskedPassword.
+void ReplaceAll(std::string* text, const std::string& secret) {
+  std::size_t from = 0;
+  while ((from = text->find(secret, from)) != std::string::npos) {
+    text->replace(from, secret.size(), kMaskedPassword);
+    from += kMaskedPassword.size();
+  }
+}
+
+}  // namespace
+
+std::optional<UrlCredentials> ParseUrlCredentials(std::string_view url) {
+  std::optional<UserInfoSpan> span = FindUserInfo(url);
+  if (!span) return std::nullopt;
+  UrlCredentials credentials;
+  if (span->colon == std::string_view::npos) {
+    credentials.user = std::string(url.substr(span->begin, span->at - span->begin));
+  } else {
+    credentials.user = std::string(url.substr(span->begin, span->colon - span->begin));
+    credentials.password = std::string(url.substr(span->colon + 1, span->at - span->colon - 1));
+  }
+  return credentials;
+}
+
+std::string MaskCredentials(std::string_view url) {
+  std::optional<UserInfoSpan> span = FindUserInfo(url);
+  if (!span || span->colon == std::string_view::npos) return std::string(url);
+  std::string masked(url.substr(0, span->colon + 1));
+  masked += kMaskedPassword;
+  masked += url.substr(span->at);
   return masked;
+}
+
+std::string MaskCredentialsInText(std::string_view text) {
+  // In free text a URL also ends at white space, quotes and angle brackets.
+  constexpr std::string_view kAuthorityEnd = "/?# \t\r\n'\"<>";
+  std::string out;
+  std::size_t copied = 0;
+  std::size_t from = 0;
+  while ((from = text.find("://", from)) != std::string_view::npos) {
+    const std::size_t start = from + 3;
+    const std::size_t end = std::min(text.find_first_of(kAuthorityEnd, start), text.size());
+    const std::string_view authority = text.substr(start, end - start);
+    const std::size_t at = authority.rfind('@');
+    const std::size_t colon = authority.find(':');
+    if (at != std::string_view::npos && colon != std::string_view::npos && colon < at) {
+      out += text.substr(copied, start + colon + 1 - copied);
+      out += kMaskedPassword;
+      copied = start + at;
+    }
+    from = end;
+  }
+  out += text.substr(copied);
+  return out;
+}
+
+std::string ScrubSecrets(std::string_view text, std::string_view url) {
+  std::string scrubbed = MaskCredentialsInText(text);
+  std::optional<UrlCredentials> credentials = ParseUrlCredentials(url);
+  if (!credentials || !credentials->password || credentials->password->empty()) return scrubbed;
+  const std::string& written = *credentials->password;
+  const std::string decoded = DecodeUserInfo(written);
+  std::vector<std::string> forms = {written, decoded, EncodeUserInfo(decoded, true),
+                                    EncodeUserInfo(decoded, false)};
+  // The longest first: a shorter form inside a longer one must not leave the rest behind.
+  std::sort(forms.begin(), forms.end(), [](const std::string& a, const std::string& b) {
+    return a.size() != b.size() ? a.size() > b.size() : a < b;
+  });
+  forms.erase(std::unique(forms.begin(), forms.end()), forms.end());
+  for (const std::string& form : forms) {
+    if (!form.empty()) ReplaceAll(&scrubbed, form);
+  }
+  return scrubbed;
+}
+
+engine::Result<std::string> MergeKeptCredentials(std::string_view sent,
+                                                 std::optional<std::string_view> stored) {
+  std::optional<UserInfoSpan> span = FindUserInfo(sent);
+  if (!span || span->colon == std::string_view::npos ||
+      sent.substr(span->colon + 1, span->at - span->colon - 1) != kMaskedPassword) {
+    return std::string(sent);
+  }
+  std::optional<UrlCredentials> kept;
+  if (stored) kept = ParseUrlCredentials(*stored);
+  if (!kept || !kept->password) {
+    return InvalidArgument(
+        std::string("has *** for its password, which stands for the camera's stored password, "
+                    "and ") +
+        (stored ? "this camera has none" : "a new camera has none") + ": send the password itself");
+  }
+  std::string merged(sent.substr(0, span->colon + 1));
+  merged += *kept->password;
+  merged += sent.substr(span->at);
+  return merged;
 }
 
 }  // namespace campos::api

@@ -17,6 +17,7 @@
 // URL is not an HTTP query, and paths are taken literally.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -56,8 +57,54 @@ struct SourceSpec {
 // value out of range).
 engine::Result<SourceSpec> ParseSourceUrl(std::string_view url);
 
-// `url` with the password of its user info replaced by "***" ("rtsp://admin:***@10.0.0.7/s"),
-// for logs and messages. Other URLs come back unchanged.
-std::string MaskUrlPassword(std::string_view url);
+// Camera credentials: the user info of a network URL (rtsp, rtsps, http, https), as in
+// "rtsp://USER:PASSWORD@10.0.0.5/stream". The password is write-only: the camera repository
+// keeps the URL as given (the live pipeline opens it so), and everything else the service shows
+// (the API's answers, the stream, status, logs, metrics, errors) shows it masked, with free text
+// that may echo it scrubbed. These functions are that masking, in one place; pure and
+// thread-safe. The other source forms (files, devices, image sequences, sim://) have no
+// credentials: they come back unchanged.
+
+// What a masked password reads as, and, in a URL a client sends, what stands for the stored one.
+inline constexpr std::string_view kMaskedPassword = "***";
+
+// A network URL's user info, as written (percent-encoded or not: never decoded here).
+struct UrlCredentials {
+  std::string user;
+  std::optional<std::string> password;  // nullopt: no ':' (a user only); "" an empty password
+};
+
+// The user info of a network URL; nullopt when it has none or is not a network URL. The
+// authority ends at the first '/', '?' or '#' after "://", and the user info at its last '@'
+// (a raw '@' in a password is taken as part of it, as FFmpeg does); the user ends at the first
+// ':'.
+std::optional<UrlCredentials> ParseUrlCredentials(std::string_view url);
+
+// `url` as the service shows it: the password replaced by "***" (an empty one too, so that the
+// mask says nothing of it), the user kept: "rtsp://admin:***@10.0.0.5/stream". A URL with a
+// user only, without user info, or of a form that has none comes back unchanged.
+std::string MaskCredentials(std::string_view url);
+
+// `text` with the password of every "scheme://user:password@" in it replaced by "***", whatever
+// the scheme (free text names URLs FFmpeg and others build: "tcp://", "rtp://").
+std::string MaskCredentialsInText(std::string_view text);
+
+// `text` as the service may show it when it may echo `url` (an error from FFmpeg, GStreamer or
+// OpenCV, a message naming the URL): MaskCredentialsInText, and then every occurrence of the
+// url's password (not the user) replaced by "***": as written in the URL, percent-decoded, and
+// percent-encoded (upper and lower case hex digits). A URL without a password leaves the second
+// step out.
+std::string ScrubSecrets(std::string_view text, std::string_view url);
+
+// The URL to store when a client sends `sent` for a camera whose URL is `stored` (nullopt: a new
+// camera). In a sent URL the password "***" stands for the stored password, so that the masked
+// URL sent back (or edited in place: a new host, path or user) keeps it:
+//   stored rtsp://admin:pw@10.0.0.5/s, sent rtsp://admin:***@10.0.0.9/s ->
+//   rtsp://admin:pw@10.0.0.9/s
+// Any other user info in `sent` replaces the stored one, and a sent URL without user info has no
+// credentials; both come back as sent. InvalidArgument, in words that follow "url ", when
+// `sent` says "***" and there is no stored password to keep (a new camera, or one without).
+engine::Result<std::string> MergeKeptCredentials(std::string_view sent,
+                                                 std::optional<std::string_view> stored);
 
 }  // namespace campos::api

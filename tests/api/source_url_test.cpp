@@ -126,13 +126,138 @@ TEST(ParseSourceUrlTest, UnsupportedFormsAreRefusedAsTheApiRefusesThem) {
   EXPECT_THAT(Error("file:///a b.mp4"), HasSubstr("spaces"));
 }
 
-TEST(MaskUrlPasswordTest, HidesThePasswordOnly) {
-  EXPECT_EQ(MaskUrlPassword("rtsp://admin:s3cret@10.0.0.7:554/s?x=1"),
+TEST(MaskCredentialsTest, ReplacesThePasswordAndKeepsTheUser) {
+  EXPECT_EQ(MaskCredentials("rtsp://admin:s3cret@10.0.0.7:554/s?x=1"),
             "rtsp://admin:***@10.0.0.7:554/s?x=1");
-  EXPECT_EQ(MaskUrlPassword("rtsp://admin@10.0.0.7/s"), "rtsp://admin@10.0.0.7/s");
-  EXPECT_EQ(MaskUrlPassword("http://10.0.0.7/a@b"), "http://10.0.0.7/a@b");
-  EXPECT_EQ(MaskUrlPassword("file:///a:b@c.mp4"), "file:///a:b@c.mp4");
-  EXPECT_EQ(MaskUrlPassword("/dev/video0"), "/dev/video0");
+  EXPECT_EQ(MaskCredentials("rtsp://admin:s3cret@10.0.0.5/stream"),
+            "rtsp://admin:***@10.0.0.5/stream");
+  EXPECT_EQ(MaskCredentials("RTSPS://Admin:x@cam.local"), "RTSPS://Admin:***@cam.local");
+  EXPECT_EQ(MaskCredentials("https://u:p@[::1]:8443/mjpeg"), "https://u:***@[::1]:8443/mjpeg");
+  EXPECT_EQ(MaskCredentials("http://u:p@[fe80::1%25eth0]/v"), "http://u:***@[fe80::1%25eth0]/v");
+}
+
+TEST(MaskCredentialsTest, AnEmptyPasswordIsMaskedTooSoThatTheMaskSaysNothingOfIt) {
+  EXPECT_EQ(MaskCredentials("rtsp://admin:@10.0.0.7/s"), "rtsp://admin:***@10.0.0.7/s");
+  EXPECT_EQ(MaskCredentials("rtsp://:pw@10.0.0.7/s"), "rtsp://:***@10.0.0.7/s");
+}
+
+TEST(MaskCredentialsTest, EncodedOrRawAtAndColonInThePasswordAreMaskedWhole) {
+  EXPECT_EQ(MaskCredentials("rtsp://admin:p%40ss%3Aw0rd@10.0.0.7/s"),
+            "rtsp://admin:***@10.0.0.7/s");
+  // A raw '@' or ':' in the password: the user info ends at the last '@', the user at the first
+  // ':', as FFmpeg reads them.
+  EXPECT_EQ(MaskCredentials("rtsp://admin:p@ss:w@10.0.0.7:554/s"),
+            "rtsp://admin:***@10.0.0.7:554/s");
+  EXPECT_EQ(MaskCredentials("rtsp://ad%3Amin:pw@10.0.0.7/s"), "rtsp://ad%3Amin:***@10.0.0.7/s");
+}
+
+TEST(MaskCredentialsTest, UrlsWithoutAPasswordComeBackUnchanged) {
+  for (const char* url : {"rtsp://admin@10.0.0.7/s", "rtsp://10.0.0.7/s", "rtsp://[::1]:554/s",
+                          "http://10.0.0.7/a?b=c", "file:///a:b@c.mp4", "file:rel/a:b@c.mp4",
+                          "v4l2:///dev/video0", "/dev/video0?width=640", "frames/%06d.jpg",
+                          "sim://demo?camera=cam1", "sim://a:b@c.json", ""}) {
+    EXPECT_EQ(MaskCredentials(url), url);
+    EXPECT_EQ(ParseUrlCredentials(url).has_value(), std::string(url) == "rtsp://admin@10.0.0.7/s")
+        << url;
+  }
+}
+
+TEST(ParseUrlCredentialsTest, SplitsUserAndPasswordAsWritten) {
+  auto both = ParseUrlCredentials("rtsp://admin:p%40ss@10.0.0.7/s");
+  ASSERT_TRUE(both.has_value());
+  EXPECT_EQ(both->user, "admin");
+  EXPECT_EQ(both->password, "p%40ss");
+  auto user_only = ParseUrlCredentials("http://viewer@10.0.0.7/");
+  ASSERT_TRUE(user_only.has_value());
+  EXPECT_EQ(user_only->user, "viewer");
+  EXPECT_FALSE(user_only->password.has_value());
+  auto empty = ParseUrlCredentials("rtsp://admin:@h");
+  ASSERT_TRUE(empty.has_value());
+  EXPECT_EQ(empty->password, "");
+  auto ipv6 = ParseUrlCredentials("rtsp://u:v@[2001:db8::5]:8554/x");
+  ASSERT_TRUE(ipv6.has_value());
+  EXPECT_EQ(ipv6->user, "u");
+  EXPECT_EQ(ipv6->password, "v");
+}
+
+TEST(MaskCredentialsInTextTest, MasksEveryUrlOfAnySchemeAndNothingElse) {
+  EXPECT_EQ(MaskCredentialsInText("a http://u:p@h/x and rtsp://v:q@k:554 b"),
+            "a http://u:***@h/x and rtsp://v:***@k:554 b");
+  EXPECT_EQ(MaskCredentialsInText("Opening 'tcp://u:secret@10.0.0.7:554?timeout=0' failed"),
+            "Opening 'tcp://u:***@10.0.0.7:554?timeout=0' failed");
+  EXPECT_EQ(MaskCredentialsInText("tcp://127.0.0.1:554 user@host"),
+            "tcp://127.0.0.1:554 user@host");
+  EXPECT_EQ(MaskCredentialsInText("no url: a:b@c"), "no url: a:b@c");
+  EXPECT_EQ(MaskCredentialsInText("ends rtsp://u:p@h"), "ends rtsp://u:***@h");
+  EXPECT_EQ(MaskCredentialsInText("://"), "://");
+}
+
+TEST(ScrubSecretsTest, RemovesThePasswordRawDecodedAndEncodedFromFreeText) {
+  const std::string url = "rtsp://admin:p%40ss%3Aw0rd!@10.0.0.7/s";
+  // Written as in the URL, decoded, encoded again (both cases of hex), and inside a URL.
+  std::string text =
+      "auth p%40ss%3Aw0rd! failed; p@ss:w0rd! rejected; p%40ss%3Aw0rd%21 and p%40ss%3aw0rd%21; "
+      "rtsp://admin:p%40ss%3Aw0rd!@10.0.0.7/s";
+  std::string scrubbed = ScrubSecrets(text, url);
+  EXPECT_EQ(scrubbed, "auth *** failed; *** rejected; *** and ***; rtsp://admin:***@10.0.0.7/s");
+  EXPECT_THAT(scrubbed, ::testing::Not(HasSubstr("w0rd")));
+}
+
+TEST(ScrubSecretsTest, WithoutAPasswordOnlyUrlsAreMasked) {
+  EXPECT_EQ(ScrubSecrets("admin failed at rtsp://x:y@h/", "rtsp://admin@10.0.0.7/s"),
+            "admin failed at rtsp://x:***@h/");
+  EXPECT_EQ(ScrubSecrets("cannot open file '/v/a.mp4'", "file:///v/a.mp4"),
+            "cannot open file '/v/a.mp4'");
+  EXPECT_EQ(ScrubSecrets("admin: nothing", "rtsp://admin:@h/"), "admin: nothing");
+}
+
+TEST(ScrubSecretsTest, TheUserStaysReadable) {
+  EXPECT_EQ(ScrubSecrets("401 for admin with hunter2", "rtsp://admin:hunter2@10.0.0.7/s"),
+            "401 for admin with ***");
+}
+
+std::string Merged(std::string_view sent, std::optional<std::string_view> stored) {
+  auto merged = MergeKeptCredentials(sent, stored);
+  EXPECT_TRUE(merged.ok()) << sent << ": " << merged.status().message();
+  return merged.ok() ? *merged : "";
+}
+
+TEST(MergeKeptCredentialsTest, TheMaskedUrlSentBackKeepsTheStoredOne) {
+  const std::string stored = "rtsp://admin:p%40ss@10.0.0.5:554/stream?ch=1";
+  EXPECT_EQ(Merged(MaskCredentials(stored), stored), stored);
+}
+
+TEST(MergeKeptCredentialsTest, EditedInPlaceItKeepsThePassword) {
+  const std::string stored = "rtsp://admin:pw@10.0.0.5/stream";
+  EXPECT_EQ(Merged("rtsp://admin:***@10.0.0.9:8554/other", stored),
+            "rtsp://admin:pw@10.0.0.9:8554/other");
+  EXPECT_EQ(Merged("rtsp://operator:***@10.0.0.5/stream", stored),
+            "rtsp://operator:pw@10.0.0.5/stream");
+  EXPECT_EQ(Merged("rtsps://admin:***@[2001:db8::1]/s", stored),
+            "rtsps://admin:pw@[2001:db8::1]/s");
+  EXPECT_EQ(Merged("rtsp://admin:***@h/", "rtsp://admin:@h/"), "rtsp://admin:@h/");
+}
+
+TEST(MergeKeptCredentialsTest, NewUserInfoReplacesAndNoneRemoves) {
+  const std::string stored = "rtsp://admin:pw@10.0.0.5/stream";
+  EXPECT_EQ(Merged("rtsp://admin:new@10.0.0.5/stream", stored), "rtsp://admin:new@10.0.0.5/stream");
+  EXPECT_EQ(Merged("rtsp://admin@10.0.0.5/stream", stored), "rtsp://admin@10.0.0.5/stream");
+  EXPECT_EQ(Merged("rtsp://10.0.0.5/stream", stored), "rtsp://10.0.0.5/stream");
+  EXPECT_EQ(Merged("sim://demo?camera=cam1", stored), "sim://demo?camera=cam1");
+  EXPECT_EQ(Merged("rtsp://admin:****@h/", stored), "rtsp://admin:****@h/");
+}
+
+TEST(MergeKeptCredentialsTest, StarsWithNothingStoredAreRefused) {
+  auto fresh = MergeKeptCredentials("rtsp://admin:***@10.0.0.5/s", std::nullopt);
+  ASSERT_FALSE(fresh.ok());
+  EXPECT_EQ(fresh.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(fresh.status().message(),
+              AllOf(HasSubstr("***"), HasSubstr("stored password"), HasSubstr("a new camera")));
+  for (const char* stored : {"rtsp://10.0.0.5/s", "rtsp://admin@10.0.0.5/s", "file:///a.mp4"}) {
+    auto none = MergeKeptCredentials("rtsp://admin:***@10.0.0.5/s", stored);
+    ASSERT_FALSE(none.ok()) << stored;
+    EXPECT_THAT(none.status().message(), HasSubstr("this camera has none")) << stored;
+  }
 }
 
 }  // namespace

@@ -66,7 +66,7 @@ CameraCapture::CameraCapture(std::string url, CaptureOptions options, FrameSink 
                              StateSink on_state, const Logger* logger, SourceFactory factory,
                              LogCamera camera)
     : url_(std::move(url)),
-      masked_url_(MaskUrlPassword(url_)),
+      masked_url_(MaskCredentials(url_)),
       options_(std::move(options)),
       on_frame_(std::move(on_frame)),
       on_state_(std::move(on_state)),

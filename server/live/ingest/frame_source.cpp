@@ -141,7 +141,7 @@ class OpenCvSource final : public FrameSource {
 
   void Close() override { capture_.release(); }
 
-  std::string Describe() const override { return MaskUrlPassword(spec_.url); }
+  std::string Describe() const override { return MaskCredentials(spec_.url); }
 
   StreamFailure failure() const override { return failure_; }
 
@@ -399,7 +399,7 @@ Result<std::unique_ptr<FrameSource>> MakeFrameSource(const SourceSpec& spec,
 
 Result<engine::sim::Scene> SimScene(const SourceSpec& spec) {
   if (spec.kind != SourceKind::kSim) {
-    return InvalidArgument("'" + MaskUrlPassword(spec.url) + "' is not a sim:// source");
+    return InvalidArgument("'" + MaskCredentials(spec.url) + "' is not a sim:// source");
   }
   if (spec.location == "demo") {
     return engine::sim::DefaultScene(spec.sim_cameras, spec.sim_targets, kDemoSeconds, kDemoFps,
@@ -427,7 +427,7 @@ Status CheckSimCamera(const engine::sim::Scene& scene, const SourceSpec& spec) {
 
 Result<std::shared_ptr<const engine::sim::LiveScene>> SharedLiveScene(const SourceSpec& spec) {
   if (spec.kind != SourceKind::kSim) {
-    return InvalidArgument("'" + MaskUrlPassword(spec.url) + "' is not a sim:// source");
+    return InvalidArgument("'" + MaskCredentials(spec.url) + "' is not a sim:// source");
   }
   std::string key;
   if (spec.location == "demo") {

@@ -26,8 +26,9 @@
 namespace campos::server::ingest {
 
 // A source URL is parsed once, at the API's door (api/source_url.hpp); ingest opens what it says.
-using api::MaskUrlPassword;
+using api::MaskCredentials;
 using api::ParseSourceUrl;
+using api::ScrubSecrets;
 using api::SourceKind;
 using api::SourceKindName;
 using api::SourceSpec;

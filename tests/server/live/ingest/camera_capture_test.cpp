@@ -86,7 +86,7 @@ class FakeSource final : public FrameSource {
   }
 
   void Close() override {}
-  std::string Describe() const override { return MaskUrlPassword(url_); }
+  std::string Describe() const override { return MaskCredentials(url_); }
 
  private:
   std::shared_ptr<Script> script_;
