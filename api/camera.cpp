@@ -242,7 +242,16 @@ Status ValidateCameraUrl(std::string_view url) {
     std::string prefix = std::string(scheme) + "://";
     if (!StartsWithIgnoreCase(url, prefix)) continue;
     std::string_view rest = url.substr(prefix.size());
-    std::string_view authority = rest.substr(0, rest.find_first_of("/?#"));
+    std::size_t authority_end = rest.find_first_of("/?#");
+    std::string_view authority = rest.substr(0, authority_end);
+    // A '@' past the host is most often a password with a raw '/', '?' or '#', which would end
+    // the host early and leave the password in the path, where no mask can tell it.
+    if (authority_end != std::string_view::npos &&
+        rest.find('@', authority_end) != std::string_view::npos) {
+      return InvalidArgument(
+          "has a '@' after its host: in a user or password write '@' as %40, '/' as %2F, '?' as "
+          "%3F and '#' as %23");
+    }
     return ValidateAuthority(authority, scheme);
   }
   if (StartsWithIgnoreCase(url, "file:")) {
@@ -277,6 +286,11 @@ Status ValidateCameraUrl(std::string_view url) {
   if (url.find("://") == std::string_view::npos && IsImageSequence(url.substr(0, url.find('?')))) {
     return Status::Ok();
   }
+  // Named in the message only when it cannot hold credentials (no '@'): a mistyped scheme
+  // ("rtsp:/admin:pw@host") is not masked by what masks URLs.
+  if (url.find('@') != std::string_view::npos) {
+    return InvalidArgument(std::string("is not a supported source: ") + kAccepted);
+  }
   return InvalidArgument("'" + std::string(url.substr(0, 64)) +
                          "' is not a supported source: " + kAccepted);
 }
@@ -290,6 +304,12 @@ std::optional<CameraCreate> ParseCameraCreate(const nlohmann::json& body,
     if (!body.contains("url")) errors->push_back({"/url", "url is required"});
   }
   if (!ok || !fields.name || !fields.url) return std::nullopt;
+  // A new camera has no stored password for "***" to keep.
+  if (engine::Result<std::string> url = MergeKeptCredentials(*fields.url, std::nullopt);
+      !url.ok()) {
+    errors->push_back({"/url", "url " + url.status().message()});
+    return std::nullopt;
+  }
   CameraCreate create;
   create.name = *fields.name;
   create.url = *fields.url;
@@ -310,7 +330,7 @@ nlohmann::ordered_json CameraToJson(const Camera& camera) {
   return {
       {"id", camera.id},
       {"name", camera.name},
-      {"url", camera.url},
+      {"url", MaskCredentials(camera.url)},  // the password is write-only
       {"enabled", camera.enabled},
       {"description", camera.description},
       {"options", CameraOptionsToJson(camera.options)},

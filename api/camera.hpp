@@ -1,5 +1,5 @@
 // The camera resource: what an operator registers, how it is validated, and its JSON form.
-//   {"id": 3, "name": "lobby", "url": "rtsp://10.0.0.7/stream1", "enabled": true,
+//   {"id": 3, "name": "lobby", "url": "rtsp://admin:***@10.0.0.7/stream1", "enabled": true,
 //    "description": "", "created_at": "2026-12-12T05:20:33.120Z", "updated_at": "..."}
 #pragma once
 
@@ -39,7 +39,8 @@ struct CameraOptions {
 struct Camera {
   std::int64_t id = 0;  // assigned by the store, never reused
   std::string name;     // unique, compared without regard to ASCII case
-  std::string url;      // see ValidateCameraUrl
+  std::string url;      // see ValidateCameraUrl; as given, credentials included (the live
+                        // pipeline opens it): shown only masked (MaskCredentials)
   bool enabled = true;
   std::string description;
   std::int64_t created_at_ms = 0;  // Unix time, milliseconds, UTC
@@ -74,16 +75,22 @@ struct CameraPatch {
 //   an image sequence: a path with one printf integer field and an image extension
 //                      ("frames/%06d.jpg")
 //   sim://SCENE                             (the simulator)
-// No white space or control characters anywhere, at most kMaxCameraUrlBytes bytes.
+// No white space or control characters anywhere, at most kMaxCameraUrlBytes bytes; in a
+// network URL no '@' after the host (a user or password writes it, and '/', '?', '#', encoded).
+// The message never repeats the user info.
 engine::Status ValidateCameraUrl(std::string_view url);
 
 // Parses and validates request bodies. On failure the result is empty and `errors` names every
 // field at fault (unknown fields, wrong types, out-of-range values, missing required fields).
+// A create's url may not have "***" for its password (it keeps a stored one: there is none);
+// a patch's url is taken as sent: the resource merges it with the stored one
+// (MergeKeptCredentials).
 std::optional<CameraCreate> ParseCameraCreate(const nlohmann::json& body,
                                               std::vector<FieldError>* errors);
 std::optional<CameraPatch> ParseCameraPatch(const nlohmann::json& body,
                                             std::vector<FieldError>* errors);
 
+// The camera as the API shows it, its url masked (MaskCredentials).
 nlohmann::ordered_json CameraToJson(const Camera& camera);
 
 nlohmann::ordered_json CameraOptionsToJson(const CameraOptions& options);

@@ -1,4 +1,5 @@
-// /api/v1/cameras and /api/v1/cameras/{id}: create, list, get, update, delete.
+// /api/v1/cameras and /api/v1/cameras/{id}: create, list, get, update, delete. A camera's url
+// is shown masked (CameraToJson); a PATCH's url keeps the stored password where it says "***".
 #include <memory>
 #include <optional>
 
@@ -7,6 +8,7 @@
 #include "api/api.hpp"
 #include "api/calibration_repository.hpp"
 #include "api/problem.hpp"
+#include "api/source_url.hpp"
 #include "engine/thread_annotations.hpp"
 
 namespace campos::api {
@@ -100,7 +102,20 @@ std::optional<Response> CheckSource(const CameraSourceChecker* sources,
   if (sources == nullptr || !url) return std::nullopt;
   engine::Status s = sources->Check(*url);
   if (s.ok()) return std::nullopt;
-  return InvalidFields({{"/url", "url " + s.message()}});
+  return InvalidFields({{"/url", "url " + ScrubSecrets(s.message(), *url)}});
+}
+
+// The url a PATCH stores: the sent one, its "***" password standing for the stored camera's
+// (MergeKeptCredentials). `*stored_url` is the camera's url before the patch.
+std::optional<Response> MergeUrl(CameraRepository* cameras, std::int64_t id, CameraPatch* patch,
+                                 std::string* stored_url) {
+  engine::Result<Camera> stored = cameras->Get(id);
+  if (!stored.ok()) return ProblemFromStatus(stored.status());
+  engine::Result<std::string> merged = MergeKeptCredentials(*patch->url, stored->url);
+  if (!merged.ok()) return InvalidFields({{"/url", "url " + merged.status().message()}});
+  patch->url = *std::move(merged);
+  *stored_url = std::move(stored->url);
+  return std::nullopt;
 }
 
 }  // namespace
@@ -184,11 +199,15 @@ void AddCameraRoutes(Router* router, CameraRepository* cameras, CalibrationRepos
                 std::vector<FieldError> errors;
                 std::optional<CameraPatch> patch = ParseCameraPatch(*body, &errors);
                 if (!patch) return InvalidFields(std::move(errors));
-                // A url sent again unchanged (the edit form sends every field) is not what comes in
-                // at the door: a camera whose file went away can still be renamed or disabled.
-                if (sources != nullptr && patch->url) {
-                  engine::Result<Camera> stored = cameras->Get(*id);
-                  if (stored.ok() && stored->url != *patch->url) {
+                if (patch->url) {
+                  std::string stored_url;
+                  if (auto refused = MergeUrl(cameras, *id, &*patch, &stored_url)) {
+                    return std::move(*refused);
+                  }
+                  // A url sent again unchanged (the edit form sends every field) is not what
+                  // comes in at the door: a camera whose file went away can still be renamed or
+                  // disabled.
+                  if (stored_url != *patch->url) {
                     if (auto refused = CheckSource(sources, patch->url)) return std::move(*refused);
                   }
                 }

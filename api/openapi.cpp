@@ -492,7 +492,7 @@ constexpr const char* kDocument = R"json(
       },
       "CameraUrl": {
         "type": "string", "minLength": 1, "maxLength": 2048,
-        "description": "rtsp://, rtsps://, http://, https:// (with a host), file:///absolute/path or file:relative/path, v4l2:///dev/videoN or /dev/videoN, an image sequence such as frames/%06d.jpg, or sim://SCENE",
+        "description": "rtsp://, rtsps://, http://, https:// (with a host), file:///absolute/path or file:relative/path, v4l2:///dev/videoN or /dev/videoN, an image sequence such as frames/%06d.jpg, or sim://SCENE. Credentials (rtsp://user:password@host/...) are write-only: every answer shows the password as *** (rtsp://admin:***@192.0.2.10/stream1; a user alone is shown as it is). In a url sent, the password *** stands for the camera's stored password, so that the url as shown, sent back or edited in place (another host, path or user), keeps it; other user info replaces the stored one, and a url without user info has no credentials. *** with no stored password (at POST, or for a camera without one) is 400. In a user or password write @, :, /, ? and # percent-encoded; no @ may follow the host.",
         "examples": ["rtsp://192.0.2.10:554/stream1", "/dev/video0", "frames/%06d.jpg", "sim://demo"]
       },
       "CameraCreate": {

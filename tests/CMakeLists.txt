@@ -107,6 +107,7 @@ add_executable(api_tests
   api/calibration_json_test.cpp
   api/calibration_resource_test.cpp
   api/camera_door_test.cpp
+  api/camera_secrets_test.cpp
   api/camera_test.cpp
   api/http_test.cpp
   api/live_resource_test.cpp

@@ -151,6 +151,50 @@ TEST(CameraToJson, HasEveryField) {
       R"("created_at":"2025-12-12T05:20:33.120Z","updated_at":"2025-12-12T05:20:34.000Z"})");
 }
 
+TEST(CameraToJson, ShowsTheUrlMaskedNeverThePassword) {
+  Camera c;
+  c.url = "rtsp://admin:p%40ss@10.0.0.5/stream";
+  EXPECT_EQ(CameraToJson(c)["url"], "rtsp://admin:***@10.0.0.5/stream");
+  c.url = "rtsp://admin@10.0.0.5/stream";
+  EXPECT_EQ(CameraToJson(c)["url"], "rtsp://admin@10.0.0.5/stream");
+}
+
+TEST(ValidateCameraUrl, AnAtAfterTheHostIsRefusedWithoutRepeatingTheUrl) {
+  // A password with a raw '/' ends the host early: its rest would sit in the path, unmasked.
+  engine::Status s = ValidateCameraUrl("rtsp://admin:12/34@10.0.0.5/stream");
+  ASSERT_FALSE(s.ok());
+  EXPECT_THAT(s.message(), HasSubstr("%2F"));
+  EXPECT_THAT(s.message(), ::testing::Not(HasSubstr("34")));
+  EXPECT_FALSE(ValidateCameraUrl("http://cam/video?user=a@b").ok());
+  EXPECT_TRUE(ValidateCameraUrl("rtsp://admin:12%2F34@10.0.0.5/stream").ok());
+  EXPECT_TRUE(ValidateCameraUrl("rtsp://admin:p@ss@10.0.0.5/stream").ok());
+}
+
+TEST(ValidateCameraUrl, AnUnsupportedUrlWithUserInfoIsNotRepeated) {
+  for (const char* url : {"ftp://admin:hunter2@cam/s", "rtsp:/admin:hunter2@cam/s"}) {
+    engine::Status s = ValidateCameraUrl(url);
+    ASSERT_FALSE(s.ok()) << url;
+    EXPECT_THAT(s.message(), HasSubstr("not a supported source")) << url;
+    EXPECT_THAT(s.message(), ::testing::Not(HasSubstr("hunter2"))) << url;
+  }
+  EXPECT_THAT(ValidateCameraUrl("ftp://cam/s").message(), HasSubstr("'ftp://cam/s'"));
+}
+
+TEST(ParseCameraCreate, StarsForAPasswordAreRefusedAtCreation) {
+  std::vector<FieldError> errors;
+  auto create = ParseCameraCreate(
+      nlohmann::json::parse(R"({"name":"a","url":"rtsp://admin:***@10.0.0.5/s"})"), &errors);
+  EXPECT_FALSE(create.has_value());
+  ASSERT_EQ(errors.size(), 1u);
+  EXPECT_EQ(errors[0].field, "/url");
+  EXPECT_THAT(errors[0].detail, HasSubstr("send the password itself"));
+  // A patch's stars are the resource's to resolve against the stored camera.
+  errors.clear();
+  EXPECT_TRUE(
+      ParseCameraPatch(nlohmann::json::parse(R"({"url":"rtsp://admin:***@10.0.0.5/s"})"), &errors)
+          .has_value());
+}
+
 TEST(CameraOptions, ParsedNormalisedAndChecked) {
   std::vector<FieldError> errors;
   auto create = ParseCameraCreate(
