@@ -2,13 +2,16 @@
 
 #include <cstdio>
 
+#include "api/source_url.hpp"
+
 namespace campos::server::cli {
 
 engine::Status OpenVideo(const std::string& video, cv::VideoCapture* capture) {
   std::string path = video.rfind("file://", 0) == 0 ? video.substr(7) : video;
   const int backend = path.find('%') != std::string::npos ? cv::CAP_IMAGES : cv::CAP_FFMPEG;
   if (!capture->open(path, backend) || !capture->isOpened()) {
-    return engine::NotFound("cannot open '" + video + "' as a video or image sequence");
+    return engine::NotFound("cannot open '" + api::MaskCredentials(video) +
+                            "' as a video or image sequence");
   }
   return engine::Status::Ok();
 }

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include "server/live/ingest/ffmpeg_log.hpp"
+
 namespace campos::server::ingest {
 namespace {
 
@@ -127,6 +129,9 @@ CaptureSnapshot CameraCapture::Snapshot() const {
 
 void CameraCapture::Log(LogLevel level, std::string_view event, nlohmann::json fields) const {
   if (logger_ == nullptr || !logger_->Enabled(level)) return;
+  for (auto& [name, value] : fields.items()) {
+    if (value.is_string()) value = ScrubSecrets(value.get_ref<const std::string&>(), url_);
+  }
   fields["url"] = masked_url_;
   logger_->Log(level, event, fields);
 }
@@ -137,7 +142,8 @@ void CameraCapture::CountFailure(StreamFailure failure) {
   ++failures_[static_cast<std::size_t>(failure)];
 }
 
-void CameraCapture::SetState(CameraState state, const std::string& error) {
+void CameraCapture::SetState(CameraState state, const std::string& raw_error) {
+  const std::string error = raw_error.empty() ? raw_error : ScrubSecrets(raw_error, url_);
   MutexLock sink_lock(&sink_mutex_);
   {
     MutexLock lock(&mutex_);
@@ -163,6 +169,7 @@ void CameraCapture::Fail(const std::string& error, StreamFailure failure) {
 void CameraCapture::Run() {
   // This thread's lines, and FFmpeg's while it opens and reads, name the camera.
   ScopedLogCamera log_camera(camera_);
+  ScopedFfmpegSecret ffmpeg_secret(url_);
   {
     std::string error;
     if (!options_.IsValid(&error)) {

@@ -21,6 +21,10 @@
 // (notices stalls). The sinks are called on those threads, one call at a time and in the order
 // of the changes; they must return quickly and must not call Stop. Stop, Snapshot and the
 // destructor are thread-safe.
+//
+// Credentials: the source is opened with the URL as given; whatever the capture says of it (the
+// errors it hands the state sink and keeps, its log lines, FFmpeg's lines on its thread) has the
+// URL's password scrubbed (api::ScrubSecrets), since FFmpeg and OpenCV may echo the URL.
 #pragma once
 
 #include <array>
@@ -87,7 +91,8 @@ class CameraCapture {
   // Called on the capture thread for each frame; Frame::seq is the capture's count (0, 1, ...).
   using FrameSink = std::function<void(Frame&&)>;
   // Called on each change of state (and of the error while reconnecting), on the capture or the
-  // watchdog thread; `error` is empty for connecting and streaming.
+  // watchdog thread; `error` is empty for connecting and streaming, and scrubbed of the URL's
+  // password.
   using StateSink = std::function<void(api::CameraState, const std::string& error)>;
 
   // `options` must be valid (see IsValid; invalid ones make the capture fail at Start with the
@@ -107,7 +112,6 @@ class CameraCapture {
   // progress returns (at worst after the read timeout; waits between tries are cut short).
   void Stop() EXCLUDES(stop_mutex_, mutex_);
   CaptureSnapshot Snapshot() const EXCLUDES(mutex_);  // thread-safe
-  const std::string& url() const { return url_; }
 
  private:
   void Run();
@@ -124,9 +128,10 @@ class CameraCapture {
   // Counts a failure of `failure`'s class and makes it the class of the error to come.
   void CountFailure(StreamFailure failure) EXCLUDES(mutex_);
   bool stopping() const EXCLUDES(mutex_);
+  // Logs `fields` (an object) with the masked URL; its text values scrubbed.
   void Log(LogLevel level, std::string_view event, nlohmann::json fields) const;
 
-  const std::string url_;
+  const std::string url_;  // credentials included: for opening the source only
   const std::string masked_url_;
   const CaptureOptions options_;
   const FrameSink on_frame_;

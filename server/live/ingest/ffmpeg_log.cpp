@@ -7,6 +7,8 @@
 #include <map>
 #include <mutex>
 
+#include "api/source_url.hpp"
+
 extern "C" {
 #include <libavutil/log.h>
 }
@@ -22,6 +24,7 @@ constexpr std::size_t kMaxRemembered = 64;      // distinct lines a thread remem
 std::atomic<const Logger*> g_logger{nullptr};
 std::atomic<double> g_repeat_window_s{kFfmpegRepeatWindowS};
 thread_local FfmpegLineCapture* t_capture = nullptr;
+thread_local const ScopedFfmpegSecret* t_secret = nullptr;
 
 // What one thread's FFmpeg lines need between calls.
 struct ThreadLines {
@@ -121,7 +124,7 @@ bool Complete(void* avcl, int level, const char* fmt, va_list vl, std::string* l
   while (!pending.empty() && (pending.back() == '\n' || pending.back() == '\r')) {
     pending.pop_back();
   }
-  *line = MaskPasswordsInText(std::move(pending));
+  *line = ScrubFfmpegLine(pending);
   *line_level = t_lines.pending_level;
   *component = std::move(t_lines.pending_component);
   pending.clear();
@@ -185,23 +188,16 @@ void FfmpegLineCapture::Add(std::string line) {
   if (lines_.size() < kMaxLines) lines_.push_back(std::move(line));
 }
 
-std::string MaskPasswordsInText(std::string text) {
-  std::size_t from = 0;
-  while ((from = text.find("://", from)) != std::string::npos) {
-    std::size_t start = from + 3;
-    std::size_t end = text.find_first_of("/?# \t\r\n'\"", start);
-    if (end == std::string::npos) end = text.size();
-    std::size_t at = text.rfind('@', end);
-    if (at != std::string::npos && at >= start) {
-      std::size_t colon = text.find(':', start);
-      if (colon != std::string::npos && colon < at) {
-        text.replace(colon + 1, at - colon - 1, "***");
-        end = colon + 1 + 3 + (end - at);
-      }
-    }
-    from = end;
-  }
-  return text;
+ScopedFfmpegSecret::ScopedFfmpegSecret(std::string url)
+    : previous_(t_secret), url_(std::move(url)) {
+  t_secret = this;
+}
+
+ScopedFfmpegSecret::~ScopedFfmpegSecret() { t_secret = previous_; }
+
+std::string ScrubFfmpegLine(std::string_view line) {
+  if (t_secret != nullptr) return api::ScrubSecrets(line, t_secret->url());
+  return api::MaskCredentialsInText(line);
 }
 
 }  // namespace campos::server::ingest

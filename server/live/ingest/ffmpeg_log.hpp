@@ -12,13 +12,15 @@
 // - Repeats: a line whose text, digits aside, was logged on the same thread within the last
 //   kFfmpegRepeatWindowS (SetFfmpegRepeatWindow) is not written again; the next one written after
 //   the window says how many were left out ("repeated": N).
-// - Passwords in URLs ("rtsp://user:pass@") are masked.
+// - Passwords in URLs ("rtsp://user:pass@") are masked, and on a thread with a
+//   ScopedFfmpegSecret its URL's password is scrubbed wherever it appears (api::ScrubSecrets).
 // - A line split over several calls (FFmpeg builds some from pieces) is written once complete.
 // Lines at warning or worse are also handed to the thread's FfmpegLineCapture, if any, so that a
 // failed open or read can say why (stream_failure.hpp).
 #pragma once
 
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "server/log.hpp"
@@ -60,7 +62,25 @@ class FfmpegLineCapture {
   std::vector<std::string> lines_;
 };
 
-// `text` with the password of every URL's user info replaced by "***".
-std::string MaskPasswordsInText(std::string text);
+// While one lives, the FFmpeg lines logged on its thread (written and captured) are scrubbed of
+// `url`'s password (api::ScrubSecrets): a camera's capture thread opens its stream under one.
+// Nests (the innermost counts). Not thread-safe: create and destroy it on one thread.
+class ScopedFfmpegSecret {
+ public:
+  explicit ScopedFfmpegSecret(std::string url);
+  ~ScopedFfmpegSecret();
+  ScopedFfmpegSecret(const ScopedFfmpegSecret&) = delete;
+  ScopedFfmpegSecret& operator=(const ScopedFfmpegSecret&) = delete;
+
+  const std::string& url() const { return url_; }
+
+ private:
+  const ScopedFfmpegSecret* previous_;
+  const std::string url_;
+};
+
+// An FFmpeg line as written: every URL's password masked, and the calling thread's
+// ScopedFfmpegSecret's (if any) scrubbed.
+std::string ScrubFfmpegLine(std::string_view line);
 
 }  // namespace campos::server::ingest

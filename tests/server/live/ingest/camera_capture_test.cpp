@@ -381,5 +381,55 @@ TEST(CameraCaptureTest, LogsAndErrorsNeverShowThePassword) {
   EXPECT_THAT(text.str(), Not(HasSubstr("s3cret")));
 }
 
+// A source whose failures repeat its URL as given and its password decoded, as FFmpeg's and
+// OpenCV's messages may.
+class EchoingSource final : public FrameSource {
+ public:
+  explicit EchoingSource(std::string url) : url_(std::move(url)) {}
+  engine::Status Open() override {
+    return engine::Unavailable("cannot open " + url_ + ": 401 for password 'p@ss:w0rd'");
+  }
+  engine::Result<Frame> Read() override { return engine::Unavailable("not open"); }
+  void Close() override {}
+  std::string Describe() const override { return url_; }
+
+ private:
+  std::string url_;
+};
+
+TEST(CameraCaptureTest, ErrorsThatEchoTheUrlAreScrubbedInTheSinkTheSnapshotAndTheLog) {
+  campos::testing::TempDir dir;
+  std::string log_path = dir.File("log.jsonl");
+  std::FILE* log_file = std::fopen(log_path.c_str(), "w");
+  ASSERT_NE(log_file, nullptr);
+  Recorder recorder;
+  const std::string url = "rtsp://admin:p%40ss%3Aw0rd@127.0.0.1:9/x";
+  std::string last_error;
+  {
+    Logger logger(LogLevel::kDebug, log_file);
+    CameraCapture capture(url, FastOptions(), nullptr, recorder.StateSink(), &logger,
+                          [](const std::string& u,
+                             const SourceOptions&) -> engine::Result<std::unique_ptr<FrameSource>> {
+                            return std::unique_ptr<FrameSource>(std::make_unique<EchoingSource>(u));
+                          });
+    capture.Start();
+    ASSERT_TRUE(WaitFor([&] { return capture.Snapshot().reconnects >= 2; }));
+    last_error = capture.Snapshot().last_error;
+    capture.Stop();
+  }
+  std::fclose(log_file);
+  std::ifstream in(log_path);
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(last_error.substr(0, last_error.find(';')),
+            "cannot open rtsp://admin:***@127.0.0.1:9/x: 401 for password '***'");
+  for (const std::string& error : recorder.errors()) {
+    EXPECT_THAT(error, Not(HasSubstr("w0rd"))) << error;
+  }
+  EXPECT_THAT(recorder.errors(), ::testing::Contains(HasSubstr("rtsp://admin:***@127.0.0.1:9/x")));
+  EXPECT_THAT(text.str(), HasSubstr("\"event\":\"camera_reconnecting\""));
+  EXPECT_THAT(text.str(), Not(HasSubstr("w0rd")));
+}
+
 }  // namespace
 }  // namespace campos::server::ingest

@@ -1,7 +1,8 @@
 // FFmpeg's log through ours: av_log called as FFmpeg calls it (with a context of its own
 // AVClass), and what our log file then holds: one JSON object a line, FFmpeg's levels mapped,
 // the thread's camera, repeats left out and counted, lines split over calls joined, passwords
-// masked; and what a FfmpegLineCapture keeps for explaining a failure.
+// masked (and a thread's secret scrubbed); and what a FfmpegLineCapture keeps for explaining a
+// failure.
 #include "server/live/ingest/ffmpeg_log.hpp"
 
 #include <gmock/gmock.h>
@@ -144,9 +145,23 @@ TEST_F(FfmpegLogTest, PasswordsAreMasked) {
   std::vector<json> lines = Lines();
   ASSERT_EQ(lines.size(), 1u);
   EXPECT_EQ(lines[0]["message"], "Opening 'rtsp://admin:***@10.0.0.7/s' failed");
-  EXPECT_EQ(MaskPasswordsInText("a http://u:p@h/x and rtsp://v:q@k:554 b"),
-            "a http://u:***@h/x and rtsp://v:***@k:554 b");
-  EXPECT_EQ(MaskPasswordsInText("tcp://127.0.0.1:554 user@host"), "tcp://127.0.0.1:554 user@host");
+}
+
+TEST_F(FfmpegLogTest, OnAThreadWithASecretItsPasswordIsScrubbedWrittenAndCaptured) {
+  FfmpegLineCapture capture;
+  {
+    ScopedFfmpegSecret secret("rtsp://admin:hunter%402@10.0.0.7/s");
+    av_log(&tcp_context, AV_LOG_ERROR, "auth with '%s' refused\n", "hunter@2");
+    av_log(&tcp_context, AV_LOG_ERROR, "Opening 'rtsp://admin:hunter%%402@10.0.0.7' failed\n");
+  }
+  av_log(&tcp_context, AV_LOG_ERROR, "after: hunter@2\n");  // no secret on this thread now
+  EXPECT_THAT(capture.lines(),
+              ElementsAre("auth with '***' refused", "Opening 'rtsp://admin:***@10.0.0.7' failed",
+                          "after: hunter@2"));
+  std::vector<json> lines = Lines();
+  ASSERT_EQ(lines.size(), 3u);
+  EXPECT_EQ(lines[0]["message"], "auth with '***' refused");
+  EXPECT_EQ(lines[1]["message"], "Opening 'rtsp://admin:***@10.0.0.7' failed");
 }
 
 TEST_F(FfmpegLogTest, ACaptureKeepsWarningsAndErrorsWhateverOurLevel) {
