@@ -1,6 +1,8 @@
 #include "server/store/sqlite.hpp"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <unistd.h>
 
 namespace campos::server::store {
 
@@ -33,9 +35,21 @@ StatusCode CodeFor(int rc) {
   }
 }
 
+// A database the service creates holds camera passwords in clear (docs/security.md): it is
+// created empty, readable and writable by its owner only (0600), before SQLite opens it. SQLite
+// gives its -wal and -shm files the database's mode. An existing file keeps the mode it has (the
+// operator's choice); a file that appears meanwhile, or a folder that is not there, is left to
+// SQLite to open or to report.
+void CreateOwnerOnly(const std::string& path) {
+  if (path.empty() || path == ":memory:" || path.rfind("file:", 0) == 0) return;
+  int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd >= 0) ::close(fd);
+}
+
 }  // namespace
 
 Result<std::unique_ptr<Database>> Database::Open(const std::string& path, Options options) {
+  if (options.create && !options.read_only) CreateOwnerOnly(path);
   sqlite3* db = nullptr;
   int flags = (options.read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE) |
               SQLITE_OPEN_NOMUTEX | (options.create && !options.read_only ? SQLITE_OPEN_CREATE : 0);
