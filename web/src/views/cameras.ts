@@ -8,6 +8,8 @@ import { append, clear, errorText, h, notify, stateColour } from "../ui";
 import type { View } from "./view";
 
 const STATUS_PERIOD_MS = 2000;
+// A url as the server shows one with a password: "scheme://user:***@host...".
+const HAS_MASKED_PASSWORD = /^[a-z][a-z0-9+.-]*:\/\/[^/?#]*:\*\*\*@/i;
 const THUMBNAIL_FPS = 2;  // the grid: enough to see people move, light on a site of many cameras
 const ENLARGED_FPS = 10;  // the most the server streams
 // A live picture that failed (the server refused it or went away) is asked for again after this,
@@ -303,6 +305,9 @@ class CamerasPage {
       h("h2", { style: "margin-top:0" }, camera ? `Edit ${camera.name}` : "Add a camera"),
       field("name", "Name", camera?.name ?? "", { required: "", maxlength: "128" }),
       field("url", "Stream URL", camera?.url ?? "", { required: "", placeholder: "rtsp://192.0.2.10:554/stream1, /dev/video0, file:///path/video.mp4, sim://demo?camera=cam1" }),
+      // The server never sends a password: the url comes masked ("rtsp://admin:***@host/..."),
+      // and "***" sent back stands for the stored one, so an unchanged form keeps it.
+      camera && HAS_MASKED_PASSWORD.test(camera.url) ? h("div", { class: "muted small", id: "camera-url-hint" }, "*** keeps the stored password") : null,
       field("description", "Description", camera?.description ?? ""),
       h("div", { class: "toolbar" },
         h("label", { class: "inline" }, h("input", { type: "checkbox", name: "enabled", "data-field": "enabled", checked: camera ? camera.enabled : true }), "Enabled"),
