@@ -161,6 +161,7 @@ add_executable(integration_tests
   integration/eval_command_test.cpp
   integration/fuse_command_test.cpp
   integration/live_test.cpp
+  integration/secrets_test.cpp
   integration/serve_test.cpp
   integration/simulate_command_test.cpp
   integration/track_command_test.cpp
