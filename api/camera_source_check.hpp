@@ -16,8 +16,10 @@ class CameraSourceChecker {
  public:
   virtual ~CameraSourceChecker() = default;
 
-  // `url` has passed ValidateCameraUrl. Ok, or why the camera could not read it, in words that
-  // follow "url " ("file '/videos/a.mp4' does not exist"); the API answers 400 naming /url.
+  // `url` has passed ValidateCameraUrl; it is the url as it will be stored, credentials
+  // included (a PATCH's "***" already replaced by the stored password). Ok, or why the camera
+  // could not read it, in words that follow "url " ("file '/videos/a.mp4' does not exist"); the
+  // API answers 400 naming /url, the words scrubbed of the url's password (ScrubSecrets).
   virtual engine::Status Check(const std::string& url) const = 0;
 };
 

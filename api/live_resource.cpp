@@ -1,5 +1,6 @@
 // The running cameras: GET /api/v1/cameras/{id}/status, GET /api/v1/cameras/{id}/snapshot.jpg,
-// GET /api/v1/cameras/{id}/live.mjpeg and GET /metrics (Prometheus).
+// GET /api/v1/cameras/{id}/live.mjpeg and GET /metrics (Prometheus). A status's errors are
+// scrubbed of the camera's password (api/source_url.hpp).
 #include <cmath>
 #include <cstdlib>
 #include <functional>
@@ -11,6 +12,7 @@
 #include "api/camera_repository.hpp"
 #include "api/live_view.hpp"
 #include "api/problem.hpp"
+#include "api/source_url.hpp"
 
 namespace campos::api {
 
@@ -170,21 +172,29 @@ void AddLiveRoutes(Router* router, const ApiServices& services) {
     return std::nullopt;
   };
 
-  router->Add("GET", item + "/status", [live, lookup](const Request&, const PathParams& params) {
-    std::int64_t id = 0;
-    if (auto error = lookup(params, &id)) return *error;
-    auto status = live->Status(id);
-    if (!status.ok()) {
-      // Stored but not started yet (just added: the live service starts it within moments). A
-      // dashboard polls this right after adding a camera: that is normal use, not an error.
-      CameraStatus starting;
-      starting.id = id;
-      starting.state = CameraState::kConnecting;
-      starting.positioning_error = "the camera is starting";
-      return JsonResponse(200, StatusToJson(starting));
-    }
-    return JsonResponse(200, StatusToJson(*status));
-  });
+  router->Add("GET", item + "/status",
+              [live, cameras, lookup](const Request&, const PathParams& params) {
+                std::int64_t id = 0;
+                if (auto error = lookup(params, &id)) return *error;
+                auto status = live->Status(id);
+                // The live service scrubs its errors already; the API, which has the url, makes
+                // sure: an error in words is free text that may echo it.
+                if (engine::Result<Camera> camera = cameras->Get(id); status.ok() && camera.ok()) {
+                  status->last_error = ScrubSecrets(status->last_error, camera->url);
+                  status->positioning_error = ScrubSecrets(status->positioning_error, camera->url);
+                }
+                if (!status.ok()) {
+                  // Stored but not started yet (just added: the live service starts it within
+                  // moments). A dashboard polls this right after adding a camera: that is normal
+                  // use, not an error.
+                  CameraStatus starting;
+                  starting.id = id;
+                  starting.state = CameraState::kConnecting;
+                  starting.positioning_error = "the camera is starting";
+                  return JsonResponse(200, StatusToJson(starting));
+                }
+                return JsonResponse(200, StatusToJson(*status));
+              });
 
   // A picture of the site: it needs the token, as the writes do.
   router->Add("GET", item + "/snapshot.jpg", Access::kToken,

@@ -51,6 +51,23 @@ class LiveResourceTest : public ::testing::Test {
   std::int64_t id_ = 0;
 };
 
+TEST_F(LiveResourceTest, AStatusErrorThatEchoesThePasswordIsScrubbed) {
+  std::int64_t id =
+      cameras_.Create({"door", "rtsp://admin:hunter%232@10.0.0.5/s", true, "", {}})->id;
+  CameraStatus s;
+  s.id = id;
+  s.state = CameraState::kReconnecting;
+  s.last_error = "cannot open rtsp://admin:hunter%232@10.0.0.5/s: 401 (hunter#2 refused)";
+  s.positioning_error = "hunter#2";
+  live_.SetStatus(s);
+  Response r = Get("/api/v1/cameras/" + std::to_string(id) + "/status");
+  ASSERT_EQ(r.status, 200) << r.body;
+  nlohmann::json j = nlohmann::json::parse(r.body);
+  EXPECT_EQ(j["last_error"], "cannot open rtsp://admin:***@10.0.0.5/s: 401 (*** refused)");
+  EXPECT_EQ(j["positioning_error"], "***");
+  EXPECT_THAT(r.body, ::testing::Not(HasSubstr("hunter")));
+}
+
 TEST_F(LiveResourceTest, StatusAnswersFromTheLiveView) {
   CameraStatus s;
   s.id = id_;
