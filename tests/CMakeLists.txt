@@ -108,6 +108,7 @@ add_executable(api_tests
   api/calibration_json_test.cpp
   api/calibration_resource_test.cpp
   api/camera_door_test.cpp
+  api/camera_secrets_test.cpp
   api/camera_test.cpp
   api/http_test.cpp
   api/live_resource_test.cpp
@@ -162,6 +163,7 @@ add_executable(integration_tests
   integration/fuse_command_test.cpp
   integration/live_test.cpp
   integration/roles_test.cpp
+  integration/secrets_test.cpp
   integration/serve_test.cpp
   integration/simulate_command_test.cpp
   integration/track_command_test.cpp
