@@ -4,6 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "api/source_url.hpp"
+
 namespace campos::api {
 namespace {
 
@@ -18,28 +20,9 @@ bool NamesASecret(std::string_view name) {
   return false;
 }
 
-// "rtsp://admin:pw@host/x" -> "rtsp://admin:***@host/x"; "scheme://pw@host" (a user alone, which
-// some cameras take as the password) keeps its user. Every URL of the text is masked.
-std::string MaskUrlPasswords(std::string text) {
-  std::size_t from = 0;
-  while ((from = text.find("://", from)) != std::string::npos) {
-    const std::size_t start = from + 3;
-    const std::size_t end = text.find_first_of("/?# \"", start);
-    const std::size_t at = text.rfind('@', end == std::string::npos ? text.size() : end);
-    if (at != std::string::npos && at >= start) {
-      const std::size_t colon = text.find(':', start);
-      if (colon != std::string::npos && colon < at) {
-        text.replace(colon + 1, at - colon - 1, "***");
-      }
-    }
-    from = start;
-  }
-  return text;
-}
-
 void Redact(json* value) {
   if (value->is_string()) {
-    *value = MaskUrlPasswords(value->get<std::string>());
+    *value = MaskCredentialsInText(value->get<std::string>());
   } else if (value->is_object()) {
     for (auto& [name, member] : value->items()) {
       if (NamesASecret(name) && !member.is_null()) {

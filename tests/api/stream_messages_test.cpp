@@ -204,27 +204,30 @@ Request Upgrade(std::string target, std::string authorization = "") {
 }
 
 TEST(StreamMessagesTest, TokenIsRequiredWhenConfigured) {
-  const Tokens kSecret{"s3cret", "v13wer"};
+  const Tokens kStreamTokens{"s3cret", "v13wer"};
   Response rejection;
-  EXPECT_FALSE(AcceptStreamRequest(Upgrade("/api/v1/stream"), kSecret, &rejection));
+  EXPECT_FALSE(AcceptStreamRequest(Upgrade("/api/v1/stream"), kStreamTokens, &rejection));
   EXPECT_EQ(rejection.status, 401);
   EXPECT_THAT(rejection.body, HasSubstr("?token="));
 
-  EXPECT_FALSE(AcceptStreamRequest(Upgrade("/api/v1/stream?token=wrong"), kSecret, &rejection));
+  EXPECT_FALSE(
+      AcceptStreamRequest(Upgrade("/api/v1/stream?token=wrong"), kStreamTokens, &rejection));
   EXPECT_EQ(rejection.status, 401);
   EXPECT_THAT(rejection.body, HasSubstr("wrong"));
 
-  EXPECT_FALSE(AcceptStreamRequest(Upgrade("/api/v1/stream", "Bearer nope"), kSecret, &rejection));
+  EXPECT_FALSE(
+      AcceptStreamRequest(Upgrade("/api/v1/stream", "Bearer nope"), kStreamTokens, &rejection));
   EXPECT_EQ(rejection.status, 401);
 
-  auto by_query =
-      AcceptStreamRequest(Upgrade("/api/v1/stream?camera=2&token=s3cret"), kSecret, &rejection);
+  auto by_query = AcceptStreamRequest(Upgrade("/api/v1/stream?camera=2&token=s3cret"),
+                                      kStreamTokens, &rejection);
   ASSERT_TRUE(by_query.has_value());
   EXPECT_THAT(*by_query->cameras, ElementsAre(2));
-  EXPECT_TRUE(AcceptStreamRequest(Upgrade("/api/v1/stream", "Bearer s3cret"), kSecret, &rejection)
-                  .has_value());
   EXPECT_TRUE(
-      AcceptStreamRequest(Upgrade("/api/v1/stream?token=v13wer"), kSecret, &rejection).has_value());
+      AcceptStreamRequest(Upgrade("/api/v1/stream", "Bearer s3cret"), kStreamTokens, &rejection)
+          .has_value());
+  EXPECT_TRUE(AcceptStreamRequest(Upgrade("/api/v1/stream?token=v13wer"), kStreamTokens, &rejection)
+                  .has_value());
   EXPECT_TRUE(AcceptStreamRequest(Upgrade("/api/v1/stream"), Tokens{}, &rejection).has_value());
 }
 

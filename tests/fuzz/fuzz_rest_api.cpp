@@ -24,8 +24,8 @@
 //     (strings) and "status" (the HTTP status);
 //   - a JSON answer (2xx) is valid JSON;
 //   - roles: with tokens, no token or a wrong one is 401 on every operation but /healthz and
-//     /readyz (and on every path that names none), the viewer's is 403 exactly on the operations whose x-role is "operator", and the
-//     operator's is never 401 nor 403;
+//     /readyz (and on every path that names none), the viewer's is 403 exactly on the operations
+//     whose x-role is "operator", and the operator's is never 401 nor 403;
 //   - every mutating request (POST, PUT, PATCH, DELETE) is one entry of the audit log, with the
 //     answer's status and the caller's role, and no token in it;
 //   - what a successful mutation wrote reads back: the created or patched camera is what GET
