@@ -84,7 +84,11 @@ constexpr const char* kDocument = R"json(
       "get": {
         "summary": "The site's floor-plan image (placed as GET /api/v1/site's plan says)",
         "operationId": "getSitePlan",
+        "x-role": "viewer-or-query",
         "tags": ["site"],
+        "parameters": [
+          {"name": "token", "in": "query", "required": false, "description": "The viewer's or the operator's token, for an <img>, which sends no header", "schema": {"type": "string"}}
+        ],
         "responses": {
           "200": {"description": "The plan", "content": {"image/png": {"schema": {"type": "string", "contentEncoding": "binary"}}}},
           "x-errors": [404]

@@ -36,15 +36,17 @@ void AddSiteRoutes(Router* router, const ApiServices& services) {
     return JsonResponse(200, SiteToJson(*stored, coverage));
   });
 
-  router->Add("GET", path + "/plan.png", [site](const Request&, const PathParams&) {
-    engine::Result<std::string> png = site->PlanPng();
-    if (!png.ok()) return ProblemFromStatus(png.status());
-    Response r;
-    r.content_type = "image/png";
-    r.body = std::move(*png);
-    r.headers.emplace_back("Cache-Control", "no-cache");
-    return r;
-  });
+  // An <img> (the map's overlay) sends no header: the token may come as ?token=.
+  router->Add("GET", path + "/plan.png", Access::kViewerOrQuery,
+              [site](const Request&, const PathParams&) {
+                engine::Result<std::string> png = site->PlanPng();
+                if (!png.ok()) return ProblemFromStatus(png.status());
+                Response r;
+                r.content_type = "image/png";
+                r.body = std::move(*png);
+                r.headers.emplace_back("Cache-Control", "no-cache");
+                return r;
+              });
 }
 
 }  // namespace campos::api

@@ -44,7 +44,7 @@ describe("cameras view: live pictures", () => {
     // One more than the page streams at once: its thumbnail is the snapshot, refreshed.
     const extra = await rest(fx.server, "POST", "/api/v1/cameras", { name: "Gate (extra)", url: "sim://demo?camera=cam2" }, TOKEN);
     assert.equal(extra.status, 201);
-    const cameras = (await rest(fx.server, "GET", "/api/v1/cameras")).json.cameras;
+    const cameras = (await rest(fx.server, "GET", "/api/v1/cameras", undefined, TOKEN)).json.cameras;
     const live = cameras.filter((c) => c.id !== nowhere.json.id);
     assert.ok(live.length >= 5, `the demo's cameras and the extra one (${cameras.length})`);
 
@@ -74,7 +74,8 @@ describe("cameras view: live pictures", () => {
       assert.equal(src, `/api/v1/cameras/${id}/live.mjpeg?fps=2&overlay=true&token=${TOKEN}`);
       assert.ok(askedOf(id).some((l) => l.includes('"status":200') && l.includes("token=redacted")), `camera ${id} was streamed`);
     }
-    assert.equal(await page.evaluate(async () => (await fetch("/api/v1/cameras")).status), 200);
+    // Reads need the token too (ServeRolesTest tries each without): the dashboard's header has it.
+    assert.equal(await page.evaluate(async (t) => (await fetch("/api/v1/cameras", { headers: { Authorization: `Bearer ${t}` } })).status, TOKEN), 200);
     // The server never logs the token.
     assert.ok(!log.includes(TOKEN), "the token is not in the log");
     assert.ok(liveRequests(log).some((l) => l.includes("token=redacted")));
@@ -97,7 +98,8 @@ describe("cameras view: live pictures", () => {
     // Still 4 streams: the enlarged camera's thumbnail gave up its slot.
     await until("the thumbnail to yield", async () => (await page.locator('img[data-mode="stream"]').count()) === 4, 10000);
     assert.equal(await page.locator(`#camera-grid .camera-tile[data-camera-id="${pick.id}"] img`).getAttribute("data-mode"), "snapshot");
-    assert.equal(await page.evaluate(async () => (await fetch("/api/v1/cameras")).status), 200);
+    // Reads need the token too (ServeRolesTest tries each without): the dashboard's header has it.
+    assert.equal(await page.evaluate(async (t) => (await fetch("/api/v1/cameras", { headers: { Authorization: `Bearer ${t}` } })).status, TOKEN), 200);
     await page.screenshot({ path: path.join(artifacts, "cameras-live.png"), fullPage: true });
     // Still nothing asked of the camera without frames, after several status rounds.
     assert.deepEqual(askedOf(nowhere.json.id), []);
