@@ -82,16 +82,21 @@ add_library(campos_store
 target_link_libraries(campos_store PUBLIC campos::api campos_log SQLite::SQLite3 Threads::Threads
                                    PRIVATE campos_warnings)
 
-# server/http: the Beast listener, HTTP and WebSocket sessions, stream hub, limits, web assets.
+# server/http: the Beast listener, HTTP and WebSocket sessions over TCP or TLS, stream hub,
+# limits, origins (CORS, the TLS port's redirect), web assets. TLS is OpenSSL's (Debian's
+# libssl-dev, 3.0), inside server/http only: its public header is plain C++.
+find_package(OpenSSL 3.0 REQUIRED)
 add_library(campos_http
   http/http_server.cpp
+  http/origin.cpp
   http/rate_limiter.cpp
   http/stream_hub.cpp
+  http/tls_context.cpp
   http/web_assets.cpp
   ${CMAKE_BINARY_DIR}/generated/server/web_files.cpp
 )
 target_link_libraries(campos_http PUBLIC campos::api campos_log Boost::headers Threads::Threads
-                                  PRIVATE campos_warnings)
+                                  PRIVATE OpenSSL::SSL OpenSSL::Crypto campos_warnings)
 # Beast/Asio: no deprecated interfaces, and a header-only build.
 target_compile_definitions(campos_http PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
 

@@ -48,16 +48,22 @@ target_link_libraries(campos_test_paths PRIVATE campos_warnings)
 
 # The helpers that drive real processes and sockets (the campos binary, the RTSP server, HTTP and
 # WebSocket clients), compiled once for the tests and the benchmarks that use them.
+# test_ca and tls_client: a CA and certificates made with OpenSSL's API, and HTTPS and WSS clients
+# that check them (the TLS tests); run_program runs the other programs tests use (openssl, curl).
+find_package(OpenSSL 3.0 REQUIRED)
 add_library(campos_test_support STATIC
   support/campos_process.cpp
   support/http_client.cpp
   support/loopback.cpp
   support/rtsp_fixture.cpp
+  support/run_program.cpp
+  support/test_ca.cpp
+  support/tls_client.cpp
   support/ws_client.cpp
 )
 target_link_libraries(campos_test_support
   PUBLIC campos_test_paths Threads::Threads
-  PRIVATE nlohmann_json::nlohmann_json Boost::headers campos_warnings)
+  PRIVATE nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL OpenSSL::Crypto campos_warnings)
 # Beast is header-only: every file that includes it must see the same configuration as
 # campos_server's, or the linker mixes two versions of its templates (an ODR violation). PUBLIC:
 # the programs linking these helpers compile their own Beast code the same way.
@@ -125,8 +131,10 @@ add_executable(server_tests
   server/cli/flags_test.cpp
   server/cli/health_command_test.cpp
   server/http/mjpeg_test.cpp
+  server/http/origin_test.cpp
   server/http/rate_limiter_test.cpp
   server/http/stream_hub_test.cpp
+  server/http/tls_server_test.cpp
   server/live/ingest/camera_capture_test.cpp
   server/live/ingest/ffmpeg_log_test.cpp
   server/live/ingest/frame_source_test.cpp

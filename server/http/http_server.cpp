@@ -3,6 +3,7 @@
 #include "server/http/http_server.hpp"
 
 #include "server/http/http_session.hpp"
+#include "server/http/tls_context.hpp"
 
 namespace campos::server {
 
@@ -32,20 +33,32 @@ struct HttpServer::Impl {
         RefuseConnection(std::move(socket));
         return Accept();
       }
-      auto session = std::make_shared<Session>(std::move(socket), shared);
-      bool open = shared->Register(session);
-      session->Start();
-      if (!open) session->Shutdown();
+      if (std::shared_ptr<ssl::context> context = TlsContext()) {
+        Open(std::make_shared<TlsDetector>(std::move(socket), shared, std::move(context)));
+      } else {
+        Open(std::make_shared<Session<PlainStream>>(PlainStream(std::move(socket)), shared,
+                                                    beast::flat_buffer(), SessionMode::kServe));
+      }
       Accept();
     });
   }
 
+  template <typename S>
+  void Open(const std::shared_ptr<S>& session) {
+    bool open = shared->Register(session);
+    session->Start();
+    if (!open) session->Shutdown();
+  }
+
   // A connection beyond the limit: a 503 into its empty send buffer (so it never blocks), then
-  // closed. Logged at most once a second while it lasts.
+  // closed; over TLS closed unanswered (an answer would need a handshake, the very cost the
+  // limit saves). Logged at most once a second while it lasts.
   void RefuseConnection(tcp::socket socket) {
     beast::error_code ignored;
     socket.non_blocking(true, ignored);
-    socket.write_some(net::buffer(TooManyConnections()), ignored);
+    if (!shared->options.tls.enabled()) {
+      socket.write_some(net::buffer(TooManyConnections()), ignored);
+    }
     socket.shutdown(tcp::socket::shutdown_both, ignored);
     socket.close(ignored);
     ++refused;
@@ -56,6 +69,74 @@ struct HttpServer::Impl {
           {{"max_connections", shared->options.max_connections}, {"refused", refused}});
       last_refusal_log = now;
     }
+  }
+
+  // The TLS context new connections get; null without TLS. Thread-safe.
+  std::shared_ptr<ssl::context> TlsContext() {
+    MutexLock lock(&tls_mutex);
+    return tls_context;
+  }
+
+  // Loads the TLS files into a new context for the connections accepted from now on, and logs
+  // the certificate (`event`: "tls_ready", "tls_reloaded"). The old one stays when they fail.
+  engine::Status LoadTls(const char* event) {
+    const TlsOptions& tls = shared->options.tls;
+    TlsCertificateInfo info;
+    auto context = MakeTlsContext(tls, &info);
+    if (!context.ok()) return context.status();
+    {
+      MutexLock lock(&tls_mutex);
+      tls_context = std::move(context).value();
+    }
+    shared->logger->Info(event, {{"cert", tls.cert_file},
+                                 {"subject", info.subject},
+                                 {"serial", info.serial},
+                                 {"not_after", info.not_after}});
+    if (info.expired) {
+      shared->logger->Warn("tls_certificate_expired",
+                           {{"cert", tls.cert_file},
+                            {"not_after", info.not_after},
+                            {"detail",
+                             "browsers refuse an expired certificate: renew it, then "
+                             "send SIGHUP"}});
+    }
+    return engine::Status::Ok();
+  }
+
+  // SIGHUP or HttpServer::Reload().
+  engine::Status DoReload() {
+    engine::Status status = engine::Status::Ok();
+    if (shared->options.tls.enabled()) {
+      status = LoadTls("tls_reloaded");
+      if (!status.ok()) {
+        shared->logger->Error("tls_reload_failed",
+                              {{"error", status.message()},
+                               {"detail", "the certificate loaded before stays in use"}});
+      }
+    }
+    if (shared->options.on_reload) {
+      try {
+        shared->options.on_reload();
+      } catch (const std::exception& e) {
+        shared->logger->Error("reload_exception", {{"what", e.what()}});
+      }
+    }
+    return status;
+  }
+
+  // SIGINT and SIGTERM stop; SIGHUP reloads, then waits for the next signal. On `strand`.
+  void WaitForSignal() {
+    signals.async_wait([this](beast::error_code ec, int signal) {
+      if (ec) return;
+      if (signal == SIGHUP) {
+        shared->logger->Info("signal", {{"signal", "SIGHUP"}});
+        (void)DoReload();
+        if (!stopping) WaitForSignal();
+        return;
+      }
+      shared->logger->Info("signal", {{"signal", signal == SIGINT ? "SIGINT" : "SIGTERM"}});
+      DoStop();
+    });
   }
 
   // Runs on `strand`.
@@ -87,6 +168,8 @@ struct HttpServer::Impl {
   long refused = 0;       // connections refused over max_connections; on `strand`
   Clock::time_point last_refusal_log{};
   std::uint16_t port = 0;
+  Mutex tls_mutex;
+  std::shared_ptr<ssl::context> tls_context GUARDED_BY(tls_mutex);  // null without TLS
 };
 
 bool HttpServerOptions::IsValid(std::string* error) const {
@@ -109,6 +192,23 @@ bool HttpServerOptions::IsValid(std::string* error) const {
   if (!(mjpeg_bytes_per_second >= 1000)) {
     *error = "mjpeg_bytes_per_second must be at least 1000";
     return false;
+  }
+  if (tls.cert_file.empty() != tls.key_file.empty()) {
+    *error = tls.cert_file.empty() ? "a TLS key needs its certificate file too"
+                                   : "a TLS certificate needs its key file too";
+    return false;
+  }
+  for (const std::string& origin : cors_origins) {
+    std::string why;
+    std::optional<std::string> normal = NormaliseOrigin(origin, &why);
+    if (!normal) {
+      *error = "CORS origin " + why;
+      return false;
+    }
+    if (*normal != origin) {
+      *error = "CORS origin '" + origin + "' is not written as browsers send it: '" + *normal + "'";
+      return false;
+    }
   }
   return rate_limit.IsValid(error);
 }
@@ -150,6 +250,9 @@ engine::Result<std::unique_ptr<HttpServer>> HttpServer::Create(const HttpServerO
   impl->shared = std::make_shared<Shared>(options);
   impl->shared->handler = std::move(handler);
   impl->shared->logger = logger;
+  if (options.tls.enabled()) {
+    if (engine::Status s = impl->LoadTls("tls_ready"); !s.ok()) return s;
+  }
   Impl* raw = impl.get();
   impl->shared->on_idle = [raw] {
     net::post(raw->strand, [raw] {
@@ -166,11 +269,8 @@ void HttpServer::Run() {
   if (impl.shared->options.handle_signals) {
     impl.signals.add(SIGINT);
     impl.signals.add(SIGTERM);
-    impl.signals.async_wait([&impl](beast::error_code ec, int signal) {
-      if (ec) return;
-      impl.shared->logger->Info("signal", {{"signal", signal == SIGINT ? "SIGINT" : "SIGTERM"}});
-      impl.DoStop();
-    });
+    impl.signals.add(SIGHUP);
+    net::post(impl.strand, [&impl] { impl.WaitForSignal(); });
   }
   net::post(impl.strand, [&impl] {
     if (!impl.stopping) impl.Accept();
@@ -197,6 +297,8 @@ HttpServerStats HttpServer::Stats() const {
   stats.mjpeg_bytes_sent = s.parts_bytes.load();
   return stats;
 }
+
+engine::Status HttpServer::Reload() { return impl_->DoReload(); }
 
 void HttpServer::Stop() {
   Impl* impl = impl_.get();

@@ -5,8 +5,10 @@
 // Stop() closes those too (1001 going away). A response with a stream (api::Response::stream,
 // the live MJPEG) becomes a session of its own that writes a part at each tick of the stream's
 // rate, within a byte rate per client and a number of such clients per server; Stop() ends
-// those at once. Beast stays inside http_server.cpp (it is costly to
-// compile), so this header is plain C++.
+// those at once. With TLS options the port speaks HTTPS and WSS (TLS 1.2 or later); a plain HTTP
+// request reaching it is redirected to https:// or refused. Every answer carries the transport's
+// headers (nosniff, no referrer, HSTS over TLS) and, for origins listed, CORS. Beast and OpenSSL
+// stay inside http_server.cpp (they are costly to compile), so this header is plain C++.
 #pragma once
 
 #include <chrono>
@@ -15,6 +17,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "api/http.hpp"
 #include "engine/status.hpp"
@@ -24,6 +27,24 @@
 namespace campos::server {
 
 class StreamHub;  // server/stream_hub.hpp
+
+// What a plain HTTP request on the TLS port gets.
+enum class PlainHttpPolicy {
+  kRedirect,  // 308 to https://<its Host><its target>, then the connection closes
+  kRefuse,    // the connection closes without an answer
+};
+
+// HTTPS and WSS on the server's port. Off while both files are empty.
+struct TlsOptions {
+  // PEM files, read at Create() and again at each Reload() (SIGHUP). The certificate file holds
+  // the server's certificate, then its chain (a Let's Encrypt fullchain.pem); the key file its
+  // private key, unencrypted (privkey.pem).
+  std::string cert_file;
+  std::string key_file;
+  PlainHttpPolicy plain_http = PlainHttpPolicy::kRedirect;
+
+  bool enabled() const { return !cert_file.empty() || !key_file.empty(); }
+};
 
 struct HttpServerOptions {
   std::string host = "0.0.0.0";
@@ -39,7 +60,8 @@ struct HttpServerOptions {
   std::chrono::milliseconds read_timeout{30000};
   // After a stop, requests in flight get this long to finish before the server exits anyway.
   std::chrono::milliseconds shutdown_grace{10000};
-  bool handle_signals = true;  // SIGINT and SIGTERM stop the server
+  // SIGINT and SIGTERM stop the server; SIGHUP does what Reload() does.
+  bool handle_signals = true;
   std::string server_header = "campos";
   // The live stream: GET /api/v1/stream with "Upgrade: websocket" becomes a WebSocket fed by this
   // hub (its options give the ping interval and the close timeout). Null: no stream; such
@@ -53,6 +75,16 @@ struct HttpServerOptions {
   // skipped (over any time T a client gets at most this rate times T + 1 s, plus one part).
   int max_mjpeg_clients = 32;
   double mjpeg_bytes_per_second = 2e6;
+  // TLS (both files, or neither).
+  TlsOptions tls;
+  // The origins whose pages may call the API from a browser (CORS), each "scheme://host[:port]"
+  // as NormaliseOrigin (server/http/origin.hpp) gives it. Empty: no cross-origin access, and no
+  // Access-Control-* header on any answer.
+  std::vector<std::string> cors_origins;
+  // Called at each SIGHUP (on an io thread) or Reload() (on its caller's thread), after the
+  // certificate is reloaded, whether or not that worked: to re-read what else the process keeps
+  // in files. Must be thread-safe; exceptions are logged and go no further.
+  std::function<void()> on_reload;
 
   bool IsValid(std::string* error) const;
 };
@@ -72,7 +104,9 @@ using RequestHandler = std::function<api::Response(const api::Request&)>;
 
 class HttpServer {
  public:
-  // Binds and listens; kUnavailable with the reason ("address already in use") when it cannot.
+  // Binds and listens; kUnavailable with the reason ("address already in use") when it cannot,
+  // kInvalidArgument when the options are not valid or the TLS files cannot be loaded (the
+  // message names the file).
   static engine::Result<std::unique_ptr<HttpServer>> Create(const HttpServerOptions& options,
                                                             RequestHandler handler,
                                                             const Logger* logger);
@@ -90,6 +124,12 @@ class HttpServer {
 
   // Thread-safe; may be called before, during or after Run.
   void Stop();
+
+  // Re-reads the TLS certificate and key (when TLS is on) into a new context that the
+  // connections accepted from now on use (open ones keep theirs), then calls options.on_reload.
+  // When the files cannot be loaded, the certificate in use stays: the error says why (naming
+  // the file), and is logged. What SIGHUP does when handle_signals. Thread-safe.
+  engine::Status Reload();
 
   // Thread-safe.
   HttpServerStats Stats() const;

@@ -1,6 +1,7 @@
-// One HTTP/1.1 connection: reads requests, applies the limits, answers through the request
-// handler, and hands a WebSocket upgrade or a streamed response to its own session.
-// Internal to server/http/http_server.cpp.
+// One HTTP/1.1 connection, over plain TCP or TLS: reads requests, applies the limits, answers
+// through the request handler, and hands a WebSocket upgrade or a streamed response to its own
+// session; or, for a plain request on the TLS port, answers 308 to https://. Also the session
+// that tells TLS from plain HTTP on the TLS port. Internal to server/http/http_server.cpp.
 #pragma once
 
 #include <utility>  // first: g++ 12 with C++20 needs it before Boost.Asio (std::exchange)
@@ -33,17 +34,42 @@ inline const std::string& TooManyConnections() {
   return answer;
 }
 
-class Session : public Connection, public std::enable_shared_from_this<Session> {
+// "address:port" of an endpoint, an IPv6 address in brackets (as in a URL's authority).
+inline std::string Authority(const tcp::endpoint& endpoint) {
+  const std::string address = endpoint.address().to_string();
+  const std::string port = std::to_string(endpoint.port());
+  return endpoint.address().is_v6() ? "[" + address + "]:" + port : address + ":" + port;
+}
+
+// What an HTTP session does with the requests it reads.
+enum class SessionMode {
+  kServe,     // answers them: the API and the dashboard, the stream, the live MJPEG
+  kRedirect,  // a plain connection to the TLS port: 308 to https://, then closes
+};
+
+// Over a PlainStream (http://) or a TlsStream (https://: the TLS handshake first; at the end,
+// close_notify within kDrainTimeout, and HSTS on every answer).
+template <typename Stream>
+class Session : public Connection, public std::enable_shared_from_this<Session<Stream>> {
  public:
-  Session(tcp::socket&& socket, std::shared_ptr<Shared> shared)
-      : stream_(std::move(socket)), shared_(std::move(shared)), executor_(stream_.get_executor()) {
+  // `buffer`: what was read off the connection already (the bytes the TLS detection looked at).
+  // `tls_context`: a TlsStream's context, kept as long as the stream (null for a PlainStream).
+  Session(Stream&& stream, std::shared_ptr<Shared> shared, beast::flat_buffer&& buffer,
+          SessionMode mode, std::shared_ptr<ssl::context> tls_context = nullptr)
+      : tls_context_(std::move(tls_context)),
+        stream_(std::move(stream)),
+        shared_(std::move(shared)),
+        executor_(stream_.get_executor()),
+        buffer_(std::move(buffer)),
+        mode_(mode) {
     ++shared_->active;
     beast::error_code ec;
-    auto endpoint = stream_.socket().remote_endpoint(ec);
+    auto endpoint = Socket().remote_endpoint(ec);
     if (!ec) {
       client_ = RateLimitKey(endpoint.address().to_string());
       remote_ = endpoint.address().to_string() + ":" + std::to_string(endpoint.port());
     }
+    if (auto local = Socket().local_endpoint(ec); !ec) local_ = Authority(local);
   }
 
   ~Session() override {
@@ -51,28 +77,62 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
   }
 
   void Start() {
-    net::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->ReadHeader(); });
+    net::dispatch(executor_, [self = this->shared_from_this()] {
+      if constexpr (kIsTls<Stream>) {
+        self->Handshake();
+      } else {
+        self->ReadHeader();
+      }
+    });
   }
 
-  // Posted by the server on stop: a connection waiting for its next request closes now; one in
-  // the middle of a request closes after its answer.
+  // Posted by the server on stop: a connection waiting for its next request (or its TLS
+  // handshake) closes now; one in the middle of a request closes after its answer.
   void Shutdown() override {
-    net::post(executor_, [self = shared_from_this()] {
+    net::post(executor_, [self = this->shared_from_this()] {
       self->closing_ = true;
-      if (self->idle_ && !self->upgraded_) self->stream_.socket().cancel();
+      if (self->idle_ && !self->upgraded_) {
+        beast::error_code ignored;
+        self->Socket().cancel(ignored);
+      }
     });
   }
 
  private:
+  tcp::socket& Socket() { return beast::get_lowest_layer(stream_).socket(); }
+
+  // TLS: the handshake (given what the detection read already), within the read timeout.
+  void Handshake() {
+    beast::get_lowest_layer(stream_).expires_after(shared_->options.read_timeout);
+    idle_ = true;
+    stream_.async_handshake(
+        ssl::stream_base::server, buffer_.data(),
+        [self = this->shared_from_this()](beast::error_code ec, std::size_t used) {
+          self->idle_ = false;
+          self->buffer_.consume(used);
+          if (ec) {
+            if (ec != net::error::operation_aborted) {
+              self->shared_->logger->Debug("tls_handshake_failed",
+                                           {{"remote", self->remote_}, {"error", ec.message()}});
+            }
+            return CloseSocket(self->stream_);
+          }
+          self->handshaken_ = true;
+          if (self->closing_) return self->Close(false);
+          self->ReadHeader();
+        });
+  }
+
   void ReadHeader() {
     parser_.emplace();
     parser_->body_limit(shared_->options.max_body_bytes);
     parser_->header_limit(static_cast<std::uint32_t>(shared_->options.max_header_bytes));
-    stream_.expires_after(shared_->options.read_timeout);
+    beast::get_lowest_layer(stream_).expires_after(shared_->options.read_timeout);
     idle_ = true;
-    http::async_read_header(
-        stream_, buffer_, *parser_,
-        [self = shared_from_this()](beast::error_code ec, std::size_t) { self->OnHeader(ec); });
+    http::async_read_header(stream_, buffer_, *parser_,
+                            [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
+                              self->OnHeader(ec);
+                            });
   }
 
   void OnHeader(beast::error_code ec) {
@@ -84,7 +144,7 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
         !parser_->is_done()) {
       continue_.emplace(http::status::continue_, req.version());
       http::async_write(stream_, *continue_,
-                        [self = shared_from_this()](beast::error_code wec, std::size_t) {
+                        [self = this->shared_from_this()](beast::error_code wec, std::size_t) {
                           if (wec) return self->Fail(wec, "write 100-continue");
                           self->ReadBody();
                         });
@@ -95,15 +155,17 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
 
   void ReadBody() {
     http::async_read(stream_, buffer_, *parser_,
-                     [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                     [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
                        if (ec) return self->OnReadError(ec);
                        self->HandleRequest();
                      });
   }
 
   void OnReadError(beast::error_code ec) {
+    // A client may end a TLS connection without close_notify (stream_truncated): browsers do.
     if (ec == http::error::end_of_stream || ec == net::error::operation_aborted ||
-        ec == net::error::eof || ec == net::error::connection_reset) {
+        ec == net::error::eof || ec == net::error::connection_reset ||
+        ec == ssl::error::stream_truncated) {
       return Close(false);
     }
     if (ec == beast::error::timeout) {
@@ -159,6 +221,10 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
       return Write(TooManyRequests(wait), req.keep_alive() && !closing_, logged_method,
                    request.target);
     }
+    if (mode_ == SessionMode::kRedirect) return Redirect(request.target, logged_method);
+    if (std::optional<api::Response> preflight = shared_->cors.Preflight(request)) {
+      return Write(*preflight, req.keep_alive() && !closing_, logged_method, request.target);
+    }
     if (shared_->options.stream_hub != nullptr && websocket::is_upgrade(req) &&
         api::PathOf(request.target) == api::kStreamPath) {
       return Upgrade(request);
@@ -203,7 +269,14 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
     } while (!shared_->parts_open.compare_exchange_weak(open, open + 1));
     std::string header = "HTTP/1.1 200 OK\r\nServer: " + shared_->options.server_header +
                          "\r\nContent-Type: " + response.content_type + "\r\n";
-    for (const auto& [name, value] : response.headers) header += name + ": " + value + "\r\n";
+    const auto added = AddedHeaders();
+    for (const auto& [name, value] : response.headers) {
+      const bool replaced = std::any_of(added.begin(), added.end(), [&name = name](const auto& a) {
+        return api::EqualsIgnoreCase(a.first, name);
+      });
+      if (!replaced) header += name + ": " + value + "\r\n";
+    }
+    for (const auto& [name, value] : added) header += name + ": " + value + "\r\n";
     header += "Connection: close\r\n\r\n" + response.body;
     double ms = std::chrono::duration<double, std::milli>(Clock::now() - started_).count();
     shared_->logger->Info("http_request", {{"method", method},
@@ -213,8 +286,9 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
                                            {"ms", std::round(ms * 1000) / 1000},
                                            {"remote", remote_}});
     upgraded_ = true;
-    auto session = std::make_shared<PartSession>(std::move(stream_), shared_, remote_, target,
-                                                 std::move(response.stream), std::move(header));
+    auto session = std::make_shared<PartSession<Stream>>(std::move(stream_), shared_, remote_,
+                                                         target, std::move(response.stream),
+                                                         std::move(header), tls_context_);
     bool registered = shared_->Register(session);
     session->Start();
     if (!registered || closing_) session->Shutdown();
@@ -230,11 +304,50 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
                    request.target);
     }
     upgraded_ = true;
-    auto ws = std::make_shared<WsSession>(std::move(stream_), shared_, std::move(*filter), remote_,
-                                          parser_->release());
+    auto ws = std::make_shared<WsSession<Stream>>(std::move(stream_), shared_, std::move(*filter),
+                                                  remote_, parser_->release(), tls_context_);
     bool open = shared_->Register(ws);
     ws->Start();
     if (!open || closing_) ws->Shutdown();
+  }
+
+  // A plain request on the TLS port (kRedirect): 308 to the same host and target over https://,
+  // or 400 when its Host header or target could not be trusted to name one; then the connection
+  // closes.
+  void Redirect(const std::string& target, const std::string& method) {
+    const auto& req = parser_->get();
+    std::optional<std::string_view> host;
+    if (auto it = req.find(http::field::host); it != req.end()) host = it->value();
+    std::string error;
+    std::optional<std::string> location = HttpsRedirectLocation(host, local_, target, &error);
+    api::Response answer;
+    if (location) {
+      answer.status = 308;
+      answer.content_type = "text/plain; charset=utf-8";
+      answer.body = "This port speaks HTTPS: " + *location + "\n";
+      answer.headers.emplace_back("Location", *location);
+    } else {
+      answer = api::Problem(api::ProblemKind::kBadRequest,
+                            "this port speaks HTTPS, and the request names no place to send it "
+                            "to: " +
+                                error);
+    }
+    Write(answer, /*keep_alive=*/false, method, target);
+  }
+
+  // The headers the transport adds to an answer of this connection's current request, over
+  // what the handler set: TransportHeaders, and the CORS policy's for the request's Origin.
+  std::vector<std::pair<std::string, std::string>> AddedHeaders() const {
+    std::vector<std::pair<std::string, std::string>> headers;
+    for (const auto& [name, value] : TransportHeaders(kIsTls<Stream>)) {
+      headers.emplace_back(std::string(name), std::string(value));
+    }
+    if (mode_ == SessionMode::kServe && shared_->cors.enabled()) {
+      std::string_view origin;
+      if (parser_ && parser_->is_header_done()) origin = parser_->get()[http::field::origin];
+      for (auto& header : shared_->cors.ResponseHeaders(origin)) headers.push_back(header);
+    }
+    return headers;
   }
 
   // `streamed`: the answer of a HEAD whose GET streams parts (it has no length to give).
@@ -246,6 +359,16 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
     res->set(http::field::server, shared_->options.server_header);
     if (!response.content_type.empty()) res->set(http::field::content_type, response.content_type);
     for (const auto& [name, value] : response.headers) res->insert(name, value);
+    for (const auto& [name, value] : AddedHeaders()) {
+      std::string_view had = (*res)[name];
+      if (api::EqualsIgnoreCase(name, "Vary") && !had.empty()) {
+        if (had.find("Origin") == std::string_view::npos) {
+          res->set(name, std::string(had) + ", " + value);
+        }
+      } else {
+        res->set(name, value);
+      }
+    }
     res->body() = response.body;
     res->keep_alive(keep_alive);
     res->prepare_payload();
@@ -269,13 +392,14 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
                                            {"ms", std::round(ms * 1000) / 1000},
                                            {"remote", remote_}});
     response_ = res;
-    http::async_write(stream_, *res,
-                      [self = shared_from_this(), keep_alive](beast::error_code ec, std::size_t) {
-                        self->response_.reset();
-                        if (ec) return self->Fail(ec, "write");
-                        if (!keep_alive || self->closing_) return self->Close(true);
-                        self->ReadHeader();
-                      });
+    http::async_write(
+        stream_, *res,
+        [self = this->shared_from_this(), keep_alive](beast::error_code ec, std::size_t) {
+          self->response_.reset();
+          if (ec) return self->Fail(ec, "write");
+          if (!keep_alive || self->closing_) return self->Close(true);
+          self->ReadHeader();
+        });
   }
 
   void Fail(beast::error_code ec, const char* what) {
@@ -287,33 +411,41 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
   }
 
   // Ends the connection. With `linger`, half-closes first and reads what the client still sends
-  // (briefly), so that an early answer such as 413 is not lost to a TCP reset.
+  // (briefly), so that an early answer such as 413 is not lost to a TCP reset; without, closes
+  // at once. Over TLS, after close_notify.
   void Close(bool linger) {
-    beast::error_code ignored;
-    if (!linger) {
-      stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
-      stream_.socket().close(ignored);
-      return;
+    if constexpr (kIsTls<Stream>) {
+      if (!handshaken_) return CloseSocket(stream_);
+      SendCloseNotify(stream_, [self = this->shared_from_this(), linger] {
+        if (!linger) return CloseSocket(self->stream_);
+        self->HalfCloseAndDrain();
+      });
+    } else {
+      if (!linger) return CloseSocket(stream_);
+      HalfCloseAndDrain();
     }
-    stream_.socket().shutdown(tcp::socket::shutdown_send, ignored);
-    stream_.expires_after(kDrainTimeout);
+  }
+
+  // What the client sends now is read off the socket and dropped (TLS records undecrypted).
+  void HalfCloseAndDrain() {
+    beast::error_code ignored;
+    Socket().shutdown(tcp::socket::shutdown_send, ignored);
+    beast::get_lowest_layer(stream_).expires_after(kDrainTimeout);
     Drain();
   }
 
   void Drain() {
-    stream_.async_read_some(net::buffer(drain_),
-                            [self = shared_from_this()](beast::error_code ec, std::size_t n) {
-                              self->drained_ += n;
-                              if (ec || self->drained_ > kMaxDrainBytes) {
-                                beast::error_code ignored;
-                                self->stream_.socket().close(ignored);
-                                return;
-                              }
-                              self->Drain();
-                            });
+    beast::get_lowest_layer(stream_).async_read_some(
+        net::buffer(drain_),
+        [self = this->shared_from_this()](beast::error_code ec, std::size_t n) {
+          self->drained_ += n;
+          if (ec || self->drained_ > kMaxDrainBytes) return CloseSocket(self->stream_);
+          self->Drain();
+        });
   }
 
-  beast::tcp_stream stream_;
+  std::shared_ptr<ssl::context> tls_context_;  // before stream_: outlives it
+  Stream stream_;
   std::shared_ptr<Shared> shared_;
   net::any_io_executor executor_;  // stream_'s, kept: stream_ is moved out on an upgrade
   beast::flat_buffer buffer_;
@@ -324,10 +456,87 @@ class Session : public Connection, public std::enable_shared_from_this<Session> 
   std::size_t drained_ = 0;
   std::string remote_ = "?";
   std::string client_ = "?";  // the rate limiter's key
+  std::string local_;         // the address and port the client connected to
+  const SessionMode mode_;
   Clock::time_point started_ = Clock::now();
-  bool idle_ = false;      // waiting for the next request's header
-  bool closing_ = false;   // the server is stopping
-  bool upgraded_ = false;  // stream_ now belongs to a WsSession
+  bool idle_ = false;        // waiting for the next request's header (or the TLS handshake)
+  bool closing_ = false;     // the server is stopping
+  bool upgraded_ = false;    // stream_ now belongs to a WsSession or a PartSession
+  bool handshaken_ = false;  // TLS: the handshake succeeded (close_notify may be sent)
+};
+
+// A new connection to the TLS port: tells TLS from plain HTTP by its first bytes (within the
+// read timeout), then hands it to a Session of the one kind or the other: TLS with the context
+// current when it was accepted; plain to a kRedirect session, or closed unanswered
+// (PlainHttpPolicy::kRefuse).
+class TlsDetector : public Connection, public std::enable_shared_from_this<TlsDetector> {
+ public:
+  TlsDetector(tcp::socket&& socket, std::shared_ptr<Shared> shared,
+              std::shared_ptr<ssl::context> context)
+      : stream_(std::move(socket)),
+        executor_(stream_.get_executor()),
+        shared_(std::move(shared)),
+        context_(std::move(context)) {
+    ++shared_->active;
+    beast::error_code ec;
+    if (auto endpoint = stream_.socket().remote_endpoint(ec); !ec) remote_ = Authority(endpoint);
+  }
+
+  ~TlsDetector() override {
+    if (--shared_->active == 0 && shared_->on_idle) shared_->on_idle();
+  }
+
+  void Start() {
+    net::dispatch(executor_, [self = shared_from_this()] {
+      self->stream_.expires_after(self->shared_->options.read_timeout);
+      beast::async_detect_ssl(self->stream_, self->buffer_, [self](beast::error_code ec, bool tls) {
+        self->OnDetected(ec, tls);
+      });
+    });
+  }
+
+  void Shutdown() override {
+    net::post(executor_, [self = shared_from_this()] {
+      self->closing_ = true;
+      if (self->handed_) return;  // the session it went to is shut down on its own
+      beast::error_code ignored;
+      self->stream_.socket().cancel(ignored);
+    });
+  }
+
+ private:
+  void OnDetected(beast::error_code ec, bool tls) {
+    if (ec || closing_) return CloseSocket(stream_);
+    if (tls) {
+      auto session =
+          std::make_shared<Session<TlsStream>>(TlsStream(std::move(stream_), *context_), shared_,
+                                               std::move(buffer_), SessionMode::kServe, context_);
+      return Hand(session);
+    }
+    if (shared_->options.tls.plain_http == PlainHttpPolicy::kRefuse) {
+      shared_->logger->Debug("http_plain_refused", {{"remote", remote_}});
+      return CloseSocket(stream_);
+    }
+    Hand(std::make_shared<Session<PlainStream>>(std::move(stream_), shared_, std::move(buffer_),
+                                                SessionMode::kRedirect));
+  }
+
+  template <typename S>
+  void Hand(const std::shared_ptr<S>& session) {
+    handed_ = true;
+    const bool open = shared_->Register(session);
+    session->Start();
+    if (!open) session->Shutdown();
+  }
+
+  PlainStream stream_;
+  net::any_io_executor executor_;  // stream_'s, kept: stream_ is moved out to the session
+  std::shared_ptr<Shared> shared_;
+  std::shared_ptr<ssl::context> context_;
+  beast::flat_buffer buffer_;
+  std::string remote_ = "?";
+  bool closing_ = false;  // the server is stopping
+  bool handed_ = false;   // stream_ now belongs to a Session
 };
 
 }  // namespace campos::server::http_internal

@@ -13,14 +13,20 @@ namespace campos::server::http_internal {
 // taken the previous part; ticks are skipped (counted) otherwise, so a slow client gets fewer
 // frames and never a backlog, and holds nothing but its socket. A read stays pending all along,
 // so that a client that goes away is noticed (end of file, reset) even while no part is due.
-// Ends when the client leaves, a write fails, the stream ends (kEnd) or the server stops.
+// Ends when the client leaves, a write fails, the stream ends (kEnd) or the server stops. Over a
+// TlsStream the end sends close_notify (within kDrainTimeout) unless a part is being written,
+// which would cut a record: then the socket closes at once, as a PlainStream's always does.
 constexpr int kPartsSendBufferBytes = 256 << 10;
 
-class PartSession : public Connection, public std::enable_shared_from_this<PartSession> {
+template <typename Stream>
+class PartSession : public Connection, public std::enable_shared_from_this<PartSession<Stream>> {
  public:
-  PartSession(beast::tcp_stream&& stream, std::shared_ptr<Shared> shared, std::string remote,
-              std::string target, std::shared_ptr<api::PartStream> parts, std::string header)
-      : stream_(std::move(stream)),
+  // `tls_context`: a TlsStream's context, kept as long as the stream (null for a PlainStream).
+  PartSession(Stream&& stream, std::shared_ptr<Shared> shared, std::string remote,
+              std::string target, std::shared_ptr<api::PartStream> parts, std::string header,
+              std::shared_ptr<ssl::context> tls_context)
+      : tls_context_(std::move(tls_context)),
+        stream_(std::move(stream)),
         shared_(std::move(shared)),
         remote_(std::move(remote)),
         target_(std::move(target)),
@@ -47,25 +53,28 @@ class PartSession : public Connection, public std::enable_shared_from_this<PartS
   }
 
   void Start() {
-    net::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->WriteHeader(); });
+    net::dispatch(stream_.get_executor(),
+                  [self = this->shared_from_this()] { self->WriteHeader(); });
   }
 
   void Shutdown() override {
     net::post(stream_.get_executor(),
-              [self = shared_from_this()] { self->End("server stopping"); });
+              [self = this->shared_from_this()] { self->End("server stopping"); });
   }
 
  private:
   void WriteHeader() {
     if (ended_) return;
-    stream_.expires_never();  // the connection lasts as long as the client watches
+    // The connection lasts as long as the client watches.
+    beast::get_lowest_layer(stream_).expires_never();
     beast::error_code ignored;
     // Some frames' worth: a client that reads slower than the parts come shows as a write that
     // does not finish (its next ticks are skipped), not as megabytes buffered for it.
-    stream_.socket().set_option(net::socket_base::send_buffer_size(kPartsSendBufferBytes), ignored);
+    beast::get_lowest_layer(stream_).socket().set_option(
+        net::socket_base::send_buffer_size(kPartsSendBufferBytes), ignored);
     writing_ = true;
     net::async_write(stream_, net::buffer(header_),
-                     [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                     [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
                        self->writing_ = false;
                        if (ec) return self->End("write failed: " + ec.message());
                        self->last_refill_ = Clock::now();
@@ -76,13 +85,18 @@ class PartSession : public Connection, public std::enable_shared_from_this<PartS
 
   // Bytes from the client are not expected (a browser sends none); they are read and dropped.
   void Read() {
-    stream_.async_read_some(
-        net::buffer(read_buffer_), [self = shared_from_this()](beast::error_code ec, std::size_t) {
-          if (ec) {
-            return self->End(ec == net::error::eof ? "client left" : "read: " + ec.message());
-          }
-          self->Read();
-        });
+    reading_ = true;
+    stream_.async_read_some(net::buffer(read_buffer_), [self = this->shared_from_this()](
+                                                           beast::error_code ec, std::size_t) {
+      self->reading_ = false;
+      if (self->ended_) return self->Goodbye();  // End() cancelled this read
+      if (ec) {
+        return self->End(ec == net::error::eof || ec == ssl::error::stream_truncated
+                             ? "client left"
+                             : "read: " + ec.message());
+      }
+      self->Read();
+    });
   }
 
   // The next multiple of the period on the steady clock: clients at one rate tick together.
@@ -93,7 +107,7 @@ class PartSession : public Connection, public std::enable_shared_from_this<PartS
     const double next_s = (std::floor(now_s * fps) + 1) / fps;
     timer_.expires_at(Clock::time_point(
         std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(next_s))));
-    timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+    timer_.async_wait([self = this->shared_from_this()](beast::error_code ec) {
       if (ec) return;
       self->Tick();
     });
@@ -131,7 +145,7 @@ class PartSession : public Connection, public std::enable_shared_from_this<PartS
         current_.body ? net::buffer(*current_.body) : net::const_buffer(),
         net::buffer(current_.tail)};
     net::async_write(stream_, buffers,
-                     [self = shared_from_this(), size](beast::error_code ec, std::size_t) {
+                     [self = this->shared_from_this(), size](beast::error_code ec, std::size_t) {
                        self->writing_ = false;
                        self->current_ = {};
                        if (ec) return self->End("write failed: " + ec.message());
@@ -142,19 +156,38 @@ class PartSession : public Connection, public std::enable_shared_from_this<PartS
                      });
   }
 
-  // Closes the socket: what is pending (the read, a write, the timer) ends with an error and
-  // lets go of the session.
+  // Ends the connection: what is pending (the read, a write, the timer) ends with an error and
+  // lets go of the session. A plain socket closes now; TLS says goodbye first (Goodbye), once
+  // the pending read has let go of the stream, unless a write is still in flight.
   void End(std::string reason) {
     if (ended_) return;
     ended_ = true;
     end_reason_ = std::move(reason);
     timer_.cancel();
-    beast::error_code ignored;
-    stream_.socket().shutdown(tcp::socket::shutdown_both, ignored);
-    stream_.socket().close(ignored);
+    if constexpr (kIsTls<Stream>) {
+      if (!writing_) {
+        if (!reading_) return Goodbye();
+        beast::error_code ignored;
+        beast::get_lowest_layer(stream_).socket().cancel(ignored);  // then Goodbye
+        return;
+      }
+    }
+    CloseSocket(stream_);
   }
 
-  beast::tcp_stream stream_;
+  // After End, with nothing pending on the stream: TLS's close_notify, then the socket closes.
+  void Goodbye() {
+    if constexpr (kIsTls<Stream>) {
+      if (!writing_) {
+        return SendCloseNotify(stream_,
+                               [self = this->shared_from_this()] { CloseSocket(self->stream_); });
+      }
+    }
+    CloseSocket(stream_);
+  }
+
+  std::shared_ptr<ssl::context> tls_context_;  // before stream_: outlives it
+  Stream stream_;
   std::shared_ptr<Shared> shared_;
   std::string remote_;
   std::string target_;
@@ -172,6 +205,7 @@ class PartSession : public Connection, public std::enable_shared_from_this<PartS
   std::int64_t bytes_ = 0;
   std::string end_reason_;
   bool writing_ = false;
+  bool reading_ = false;  // a read is pending
   bool ended_ = false;
 };
 

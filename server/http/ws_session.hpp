@@ -8,17 +8,22 @@
 
 namespace campos::server::http_internal {
 
-// A WebSocket of /api/v1/stream: sends what the hub queues for its client, one message at a time,
-// and reads the client's subscribe messages. Ends on a close (either side), an error, a ping
-// that gets no answer, or the hub's request (too slow, shutting down).
 // The kernel send buffer of a WebSocket connection: some seconds of positions for a site.
 constexpr int kStreamSendBufferBytes = 64 << 10;
 
-class WsSession : public Connection, public std::enable_shared_from_this<WsSession> {
+// A WebSocket of /api/v1/stream: sends what the hub queues for its client, one message at a time,
+// and reads the client's subscribe messages. Ends on a close (either side), an error, a ping
+// that gets no answer, or the hub's request (too slow, shutting down). Over a PlainStream (ws://)
+// or a TlsStream (wss://, whose close ends TLS too, within the same close timeout).
+template <typename Stream>
+class WsSession : public Connection, public std::enable_shared_from_this<WsSession<Stream>> {
  public:
-  WsSession(beast::tcp_stream&& stream, std::shared_ptr<Shared> shared, api::StreamFilter filter,
-            std::string remote, http::request<http::string_body>&& request)
-      : ws_(std::move(stream)),
+  // `tls_context`: a TlsStream's context, kept as long as the stream (null for a PlainStream).
+  WsSession(Stream&& stream, std::shared_ptr<Shared> shared, api::StreamFilter filter,
+            std::string remote, http::request<http::string_body>&& request,
+            std::shared_ptr<ssl::context> tls_context)
+      : tls_context_(std::move(tls_context)),
+        ws_(std::move(stream)),
         shared_(std::move(shared)),
         hub_(shared_->options.stream_hub),
         filter_(std::move(filter)),
@@ -34,11 +39,11 @@ class WsSession : public Connection, public std::enable_shared_from_this<WsSessi
   }
 
   void Start() {
-    net::dispatch(ws_.get_executor(), [self = shared_from_this()] { self->Accept(); });
+    net::dispatch(ws_.get_executor(), [self = this->shared_from_this()] { self->Accept(); });
   }
 
   void Shutdown() override {
-    net::post(ws_.get_executor(), [self = shared_from_this()] {
+    net::post(ws_.get_executor(), [self = this->shared_from_this()] {
       self->shutting_down_ = true;
       if (self->accepted_) self->StartClose({1001, "server shutting down"});
     });
@@ -62,6 +67,7 @@ class WsSession : public Connection, public std::enable_shared_from_this<WsSessi
     ws_.set_option(websocket::stream_base::decorator(
         [server = shared_->options.server_header](websocket::response_type& res) {
           res.set(http::field::server, server);
+          for (const auto& [name, value] : TransportHeaders(kIsTls<Stream>)) res.set(name, value);
         }));
     ws_.read_message_max(api::kMaxStreamClientMessageBytes);
     // A small kernel send buffer, so that a client that stops reading shows as a write that does
@@ -70,7 +76,7 @@ class WsSession : public Connection, public std::enable_shared_from_this<WsSessi
     beast::error_code ignored;
     beast::get_lowest_layer(ws_).socket().set_option(
         net::socket_base::send_buffer_size(kStreamSendBufferBytes), ignored);
-    ws_.async_accept(request_, [self = shared_from_this()](beast::error_code ec) {
+    ws_.async_accept(request_, [self = this->shared_from_this()](beast::error_code ec) {
       self->request_ = {};
       if (ec) return self->Fail(ec, "ws_accept");
       self->OnAccepted();
@@ -79,7 +85,7 @@ class WsSession : public Connection, public std::enable_shared_from_this<WsSessi
 
   void OnAccepted() {
     accepted_ = true;
-    std::weak_ptr<WsSession> weak = weak_from_this();
+    std::weak_ptr<WsSession> weak = this->weak_from_this();
     auto executor = ws_.get_executor();
     client_ = hub_->Connect(filter_, [weak, executor] {
       net::post(executor, [weak] {
@@ -111,7 +117,7 @@ class WsSession : public Connection, public std::enable_shared_from_this<WsSessi
     writing_ = true;
     current_ = std::move(item->text);
     ws_.async_write(net::buffer(*current_),
-                    [self = shared_from_this()](beast::error_code ec, std::size_t) {
+                    [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
                       self->writing_ = false;
                       self->current_.reset();
                       if (ec) return self->Fail(ec, "ws_write");
@@ -121,19 +127,20 @@ class WsSession : public Connection, public std::enable_shared_from_this<WsSessi
   }
 
   void Read() {
-    ws_.async_read(read_buffer_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
-      if (ec) return self->Fail(ec, "ws_read");
-      std::string text = beast::buffers_to_string(self->read_buffer_.data());
-      self->read_buffer_.consume(self->read_buffer_.size());
-      if (!self->closing_) {
-        if (self->ws_.got_text()) {
-          self->client_->Receive(text);
-        } else {
-          self->client_->Receive("binary frame");  // answered as an error in words
-        }
-      }
-      self->Read();
-    });
+    ws_.async_read(read_buffer_,
+                   [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
+                     if (ec) return self->Fail(ec, "ws_read");
+                     std::string text = beast::buffers_to_string(self->read_buffer_.data());
+                     self->read_buffer_.consume(self->read_buffer_.size());
+                     if (!self->closing_) {
+                       if (self->ws_.got_text()) {
+                         self->client_->Receive(text);
+                       } else {
+                         self->client_->Receive("binary frame");  // answered as an error in words
+                       }
+                     }
+                     self->Read();
+                   });
   }
 
   // Sends the close frame (after a write in flight, if any); the socket goes when the client
@@ -144,13 +151,13 @@ class WsSession : public Connection, public std::enable_shared_from_this<WsSessi
     shared_->logger->Info("ws_closing",
                           {{"remote", remote_}, {"code", close.code}, {"reason", close.reason}});
     close_timer_.expires_after(Seconds(hub_->options().close_timeout_s));
-    close_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+    close_timer_.async_wait([self = this->shared_from_this()](beast::error_code ec) {
       if (ec) return;
       self->CloseSocket();
     });
     ws_.async_close(
         websocket::close_reason(static_cast<websocket::close_code>(close.code), close.reason),
-        [self = shared_from_this()](beast::error_code ec) {
+        [self = this->shared_from_this()](beast::error_code ec) {
           if (ec) return self->Fail(ec, "ws_close");
           // The read loop sees the client's close answer and ends the session.
         });
@@ -170,16 +177,12 @@ class WsSession : public Connection, public std::enable_shared_from_this<WsSessi
   void CloseSocket() {
     closing_ = true;
     close_timer_.cancel();
-    beast::error_code ignored;
-    auto& socket = beast::get_lowest_layer(ws_).socket();
-    if (socket.is_open()) {
-      socket.shutdown(tcp::socket::shutdown_both, ignored);
-      socket.close(ignored);
-    }
+    http_internal::CloseSocket(ws_);
     if (client_) client_->Detach();
   }
 
-  websocket::stream<beast::tcp_stream> ws_;
+  std::shared_ptr<ssl::context> tls_context_;  // before ws_: outlives it
+  websocket::stream<Stream> ws_;
   std::shared_ptr<Shared> shared_;
   StreamHub* hub_;
   api::StreamFilter filter_;
