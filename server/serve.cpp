@@ -144,6 +144,11 @@ HttpServerOptions HttpOptions(const ServeConfig& config, StreamHub* hub) {
   http.stream_token = config.api_token;
   http.max_mjpeg_clients = config.mjpeg_clients;
   http.mjpeg_bytes_per_second = config.mjpeg_rate;
+  http.tls.cert_file = config.tls_cert;
+  http.tls.key_file = config.tls_key;
+  http.tls.plain_http =
+      config.tls_redirect_plain_http ? PlainHttpPolicy::kRedirect : PlainHttpPolicy::kRefuse;
+  http.cors_origins = config.cors_origins;
   return http;
 }
 
@@ -153,6 +158,13 @@ void WarnIfOpenToAll(const ServeConfig& config, const Logger& logger) {
                 {{"detail",
                   "listening beyond loopback without an API token: anyone who can reach "
                   "this port can change cameras; set --api-token or CAMPOS_API_TOKEN"}});
+  }
+  if (config.tls_cert.empty() && !config.ListensOnLoopbackOnly()) {
+    logger.Warn("no_tls",
+                {{"detail",
+                  "listening beyond loopback without TLS: tokens, camera credentials and "
+                  "positions cross the network readable by anyone on the path; set --tls-cert "
+                  "and --tls-key (or serve behind a TLS proxy)"}});
   }
 }
 

@@ -130,6 +130,7 @@ add_executable(server_tests
   server/cli/demo_test.cpp
   server/cli/flags_test.cpp
   server/cli/health_command_test.cpp
+  server/cli/tls_config_test.cpp
   server/http/mjpeg_test.cpp
   server/http/origin_test.cpp
   server/http/rate_limiter_test.cpp

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "server/cli/flags.hpp"
+#include "server/http/origin.hpp"
 
 extern char** environ;
 
@@ -41,6 +42,19 @@ const std::vector<OptionSpec> kServeOptions = {
      "bytes per second at most to each live MJPEG view (1000-1000000000); frames beyond are "
      "skipped",
      "2000000"},
+    {"tls-cert", "CAMPOS_TLS_CERT", "FILE",
+     "serve HTTPS and WSS with this PEM certificate and its chain (e.g. fullchain.pem); needs "
+     "--tls-key; read again on SIGHUP",
+     "none: plain HTTP"},
+    {"tls-key", "CAMPOS_TLS_KEY", "FILE",
+     "the unencrypted PEM private key of --tls-cert (e.g. privkey.pem)", "none"},
+    {"tls-plain-http", "CAMPOS_TLS_PLAIN_HTTP", "redirect|refuse",
+     "with TLS, a plain HTTP request on the port gets a 308 to https:// (redirect) or its "
+     "connection closed unanswered (refuse)",
+     "redirect"},
+    {"cors-origin", "CAMPOS_CORS_ORIGIN", "ORIGINS",
+     "comma-separated scheme://host[:port] origins whose pages may call the API (CORS)",
+     "none: no cross-origin access"},
     {"demo", "CAMPOS_DEMO", "true|false",
      "when the database has no cameras, register the demo site (simulated cameras, and PETS "
      "2009 View_001 when its video is found)",
@@ -131,6 +145,18 @@ Status Apply(const OptionSpec& option, const std::string& value, const std::stri
     } else {
       return bad("demo must be true or false, not '" + value + "'");
     }
+  } else if (flag == "tls-cert" || flag == "tls-key") {
+    if (value.empty()) return bad(std::string(flag) + " must name a PEM file");
+    (flag == "tls-cert" ? config->tls_cert : config->tls_key) = value;
+  } else if (flag == "tls-plain-http") {
+    if (value != "redirect" && value != "refuse") {
+      return bad("tls-plain-http must be redirect or refuse, not '" + value + "'");
+    }
+    config->tls_redirect_plain_http = value == "redirect";
+  } else if (flag == "cors-origin") {
+    engine::Result<std::vector<std::string>> origins = ParseOriginList(value);
+    if (!origins.ok()) return bad(origins.status().message());
+    config->cors_origins = std::move(origins).value();
   } else if (flag == "demo-video") {
     config->demo_video = value;
   } else if (flag == "log-level") {
@@ -240,6 +266,13 @@ Result<ServeCommandLine> ResolveServeConfig(const ConfigInputs& inputs) {
         return s;
       }
     }
+  }
+  if (result.config.tls_cert.empty() != result.config.tls_key.empty()) {
+    return InvalidArgument(result.config.tls_cert.empty()
+                               ? "--tls-key (CAMPOS_TLS_KEY) is set but not --tls-cert "
+                                 "(CAMPOS_TLS_CERT): give both files, or neither"
+                               : "--tls-cert (CAMPOS_TLS_CERT) is set but not --tls-key "
+                                 "(CAMPOS_TLS_KEY): give both files, or neither");
   }
   if (result.config.threads == 0) {
     result.config.threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));

@@ -29,8 +29,13 @@ struct ServeConfig {
   double rate_burst = 200;     // requests a client may make at once
   int mjpeg_clients = 32;      // live MJPEG views streamed at once
   double mjpeg_rate = 2e6;     // bytes per second at most to each live MJPEG view
-  bool demo = false;           // register the demo site when the database has no cameras
-  std::string demo_video;      // PETS 2009 View_001 for the demo; empty: look in build/data
+  // HTTPS and WSS: PEM files, both or neither (ResolveServeConfig refuses one alone).
+  std::string tls_cert;
+  std::string tls_key;
+  bool tls_redirect_plain_http = true;    // --tls-plain-http redirect; false: refuse
+  std::vector<std::string> cors_origins;  // normalised (server/http/origin.hpp); empty: no CORS
+  bool demo = false;                      // register the demo site when the database has no cameras
+  std::string demo_video;  // PETS 2009 View_001 for the demo; empty: look in build/data
 
   // True when listen_host can only be reached from this machine.
   bool ListensOnLoopbackOnly() const;
