@@ -171,6 +171,7 @@ add_executable(integration_tests
   integration/live_test.cpp
   integration/serve_test.cpp
   integration/simulate_command_test.cpp
+  integration/tls_test.cpp
   integration/track_command_test.cpp
 )
 target_link_libraries(integration_tests PRIVATE
