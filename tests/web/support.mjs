@@ -131,6 +131,13 @@ export function launchBrowser() {
   return chromium.launch({ executablePath: chromiumPath, args: launchArgs });
 }
 
+// A headless Chromium whose environment is `env` instead of this process's: HOME pointing at a
+// home whose NSS database (~/.pki/nssdb) trusts a test CA, which is where Chromium on Linux
+// looks for the roots a user added (tests/web/tls.test.mjs).
+export function launchBrowserWithEnv(env) {
+  return chromium.launch({ executablePath: chromiumPath, args: launchArgs, env });
+}
+
 // A new page (in its own context) that records, in `problems`, every console error, uncaught
 // exception, failed request and HTTP answer of 400 or more. A test ends with
 // assertClean(problems): normal use of the dashboard makes none. A test that provokes a refusal on
