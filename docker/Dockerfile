@@ -22,7 +22,7 @@ RUN apt-get update -q \
  && apt-get install -y -q --no-install-recommends \
       build-essential cmake ninja-build pkg-config \
       libboost-dev libopencv-dev libavutil-dev libeigen3-dev nlohmann-json3-dev libcli11-dev \
-      libsqlite3-dev \
+      libsqlite3-dev libssl-dev \
       nodejs npm ca-certificates \
  && rm -rf /var/lib/apt/lists/*
 WORKDIR /src
@@ -72,7 +72,8 @@ FROM prebuilt AS prebuilt-simcam
 FROM ${BINARIES} AS binaries
 FROM ${BINARIES}-simcam AS simcam-binaries
 
-# --- Runtime: the binary and the shared libraries it links, on the slim base. ---
+# --- Runtime: the binary and the shared libraries it links, on the slim base (OpenSSL's
+# libssl3 and libcrypto3 among them when the base lacks them: runtime-libs finds them by ldd). ---
 FROM ${RUNTIME_IMAGE} AS runtime
 ARG RUNTIME_IMAGE
 ARG VERSION=0.1.0
