@@ -253,6 +253,16 @@ engine::Result<std::unique_ptr<HttpServer>> HttpServer::Create(const HttpServerO
   if (options.tls.enabled()) {
     if (engine::Status s = impl->LoadTls("tls_ready"); !s.ok()) return s;
   }
+  // The signals are the server's from here on: one that comes before Run() waits for it (a
+  // SIGHUP during the start-up must not end the process, as it would by default).
+  if (options.handle_signals) {
+    for (int signal : {SIGINT, SIGTERM, SIGHUP}) {
+      if (impl->signals.add(signal, ec); ec) {
+        return engine::Internal("cannot handle signal " + std::to_string(signal) + ": " +
+                                ec.message());
+      }
+    }
+  }
   Impl* raw = impl.get();
   impl->shared->on_idle = [raw] {
     net::post(raw->strand, [raw] {
@@ -267,10 +277,9 @@ std::uint16_t HttpServer::port() const { return impl_->port; }
 void HttpServer::Run() {
   Impl& impl = *impl_;
   if (impl.shared->options.handle_signals) {
-    impl.signals.add(SIGINT);
-    impl.signals.add(SIGTERM);
-    impl.signals.add(SIGHUP);
-    net::post(impl.strand, [&impl] { impl.WaitForSignal(); });
+    net::post(impl.strand, [&impl] {
+      if (!impl.stopping) impl.WaitForSignal();  // a Stop() before Run() cancelled them
+    });
   }
   net::post(impl.strand, [&impl] {
     if (!impl.stopping) impl.Accept();

@@ -60,7 +60,8 @@ struct HttpServerOptions {
   std::chrono::milliseconds read_timeout{30000};
   // After a stop, requests in flight get this long to finish before the server exits anyway.
   std::chrono::milliseconds shutdown_grace{10000};
-  // SIGINT and SIGTERM stop the server; SIGHUP does what Reload() does.
+  // SIGINT and SIGTERM stop the server; SIGHUP does what Reload() does. From Create() on: one
+  // that comes before Run() is acted on once Run() starts.
   bool handle_signals = true;
   std::string server_header = "campos";
   // The live stream: GET /api/v1/stream with "Upgrade: websocket" becomes a WebSocket fed by this

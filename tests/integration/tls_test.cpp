@@ -203,8 +203,9 @@ TEST_F(TlsTest, DowngradesAreRefusedByTheServer) {
 
 TEST_F(TlsTest, SighupReloadsTheCertificate) {
   StartServer();
-  ASSERT_EQ(ServedSerial(), SerialHex(100));
-  // Renewed: a new certificate and key at the same paths.
+  EXPECT_THAT(server_->Log(), HasSubstr("\"serial\":\"" + SerialHex(100) + "\""));
+  // Renewed: a new certificate and key at the same paths. The signal comes as soon as campos
+  // says it listens, maybe before it serves: it is handled from then on all the same.
   ASSERT_TRUE(ca_.Issue(cert_, key_, Numbered(101))) << ca_.error();
   ASSERT_EQ(kill(server_->pid(), SIGHUP), 0);
   ASSERT_TRUE(server_->WaitForLog("\"serial\":\"" + SerialHex(101) + "\"")) << server_->Log();
