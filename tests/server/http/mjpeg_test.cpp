@@ -266,7 +266,9 @@ TEST_F(MjpegServerTest, PartsAreJpegFramesInMultipartFraming) {
     EXPECT_EQ(image.rows, 240);
   }
   EXPECT_EQ(live_.last_overlay(), true);
-  EXPECT_GE(server_->Stats().mjpeg_parts_sent, 3);
+  // A part is counted when its write completes, which may come after the client has read it.
+  EXPECT_TRUE(WaitFor([&] { return server_->Stats().mjpeg_parts_sent >= 3; }))
+      << server_->Stats().mjpeg_parts_sent;
 }
 
 TEST_F(MjpegServerTest, TheSameFrameIsSentOnce) {
