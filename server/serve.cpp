@@ -136,8 +136,7 @@ api::ReadinessCheck Readiness(store::Database* database, Mutex* db_mutex,
 // new tokens at once; a WebSocket already open stays open. A file that cannot be read, or a pair
 // that cannot serve, keeps the tokens in use and says why. Tokens given as flags or variables
 // stay as they are.
-[[maybe_unused]] void ReloadTokens(const ServeConfig& config, api::TokenStore* tokens,
-                                   const Logger& logger) {
+void ReloadTokens(const ServeConfig& config, api::TokenStore* tokens, const Logger& logger) {
   if (config.api_token_file.empty() && config.viewer_token_file.empty()) return;
   engine::Result<api::Tokens> loaded = cli::LoadTokens(config, ReadTextFile);
   if (!loaded.ok()) {
@@ -162,6 +161,11 @@ HttpServerOptions HttpOptions(const ServeConfig& config, StreamHub* hub) {
   http.stream_hub = hub;
   http.max_mjpeg_clients = config.mjpeg_clients;
   http.mjpeg_bytes_per_second = config.mjpeg_rate;
+  http.tls.cert_file = config.tls_cert;
+  http.tls.key_file = config.tls_key;
+  http.tls.plain_http =
+      config.tls_redirect_plain_http ? PlainHttpPolicy::kRedirect : PlainHttpPolicy::kRefuse;
+  http.cors_origins = config.cors_origins;
   return http;
 }
 
@@ -172,6 +176,13 @@ void WarnIfOpenToAll(const ServeConfig& config, const api::Tokens& tokens, const
                   "listening beyond loopback without an API token: anyone who can reach "
                   "this port can read and change everything; set --api-token (and "
                   "--viewer-token for read-only clients)"}});
+  }
+  if (config.tls_cert.empty() && !config.ListensOnLoopbackOnly()) {
+    logger.Warn("no_tls",
+                {{"detail",
+                  "listening beyond loopback without TLS: tokens, camera credentials and "
+                  "positions cross the network readable by anyone on the path; set --tls-cert "
+                  "and --tls-key (or serve behind a TLS proxy)"}});
   }
 }
 
@@ -315,6 +326,7 @@ int RunServe(const std::vector<std::string>& args) {
 
   HttpServerOptions http = HttpOptions(config, &hub);
   http.tokens = tokens;
+  http.on_reload = [&config, tokens, &logger] { ReloadTokens(config, tokens.get(), logger); };
   auto server = HttpServer::Create(
       http,
       [&api](const api::Request& request) {
