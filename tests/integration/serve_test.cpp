@@ -191,22 +191,47 @@ TEST_F(ServeTest, EveryEndpointRefusesBadInputWithAProblemAndChangesNothing) {
 
   sqlite3* watcher = nullptr;
   ASSERT_EQ(sqlite3_open_v2(db_.c_str(), &watcher, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  auto data_version = [&] {
+  // Every row of every table but the audit log (which keeps each refused write: that is its
+  // job), as text: what a refused request must leave as it was.
+  auto stored = [&] {
+    std::string all;
+    std::vector<std::string> tables;
     sqlite3_stmt* st = nullptr;
-    std::int64_t v = -1;
-    if (sqlite3_prepare_v2(watcher, "PRAGMA data_version", -1, &st, nullptr) == SQLITE_OK &&
-        sqlite3_step(st) == SQLITE_ROW) {
-      v = sqlite3_column_int64(st, 0);
+    if (sqlite3_prepare_v2(watcher,
+                           "SELECT name FROM sqlite_master WHERE type = 'table' AND name != "
+                           "'audit' ORDER BY name",
+                           -1, &st, nullptr) == SQLITE_OK) {
+      while (sqlite3_step(st) == SQLITE_ROW) {
+        tables.emplace_back(reinterpret_cast<const char*>(sqlite3_column_text(st, 0)));
+      }
     }
     sqlite3_finalize(st);
-    return v;
+    for (const std::string& table : tables) {
+      all += "[" + table + "]";
+      if (sqlite3_prepare_v2(watcher, ("SELECT * FROM " + table).c_str(), -1, &st, nullptr) !=
+          SQLITE_OK) {
+        all += "unreadable";
+        continue;
+      }
+      while (sqlite3_step(st) == SQLITE_ROW) {
+        for (int c = 0; c < sqlite3_column_count(st); ++c) {
+          const unsigned char* text = sqlite3_column_text(st, c);
+          all += text ? reinterpret_cast<const char*>(text) : "NULL";
+          all += '|';
+        }
+        all += '\n';
+      }
+      sqlite3_finalize(st);
+    }
+    return all;
   };
   auto state = [&] {
     return CamerasNow().dump() +
            Http(port(), "GET", std::string(kCameras) + "/1/calibration/history").body;
   };
   const std::string before = state();
-  const std::int64_t version = data_version();
+  const std::string rows = stored();
+  const std::int64_t audited = QueryInt(db_, "SELECT count(*) FROM audit");
 
   nlohmann::json doc = Http(port(), "GET", "/api/v1/openapi.json").Json();
   const std::vector<std::string> bad_ids = {
@@ -298,7 +323,9 @@ TEST_F(ServeTest, EveryEndpointRefusesBadInputWithAProblemAndChangesNothing) {
   }
   EXPECT_GE(operations, 19);
   EXPECT_GE(requests, 180);
-  EXPECT_EQ(data_version(), version) << "a refused request committed something";
+  EXPECT_EQ(stored(), rows) << "a refused request committed something";
+  // ... but for its audit entries: the refused writes are kept.
+  EXPECT_GT(QueryInt(db_, "SELECT count(*) FROM audit WHERE status >= 400"), audited);
   EXPECT_EQ(state(), before);
   EXPECT_EQ(Http(port(), "GET", "/healthz").status, 200);
   sqlite3_close(watcher);
