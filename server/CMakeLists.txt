@@ -152,7 +152,7 @@ add_library(campos::server ALIAS campos_server)
 target_link_libraries(campos_server
   PUBLIC campos::api campos_store campos_http campos_live opencv_videoio opencv_imgcodecs
          Boost::headers SQLite::SQLite3 Threads::Threads CLI11::CLI11
-  PRIVATE campos_warnings)
+  PRIVATE OpenSSL::SSL OpenSSL::Crypto campos_warnings)
 target_compile_definitions(campos_server PRIVATE BOOST_BEAST_USE_STD_STRING_VIEW BOOST_ASIO_NO_DEPRECATED)
 # The embedded files are string literals longer than the 65536 characters the standard asks
 # compilers to support; g++ and clang take them, and clang's -Wpedantic says so.

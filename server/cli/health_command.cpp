@@ -4,8 +4,10 @@
 
 #include <boost/asio/connect.hpp>
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/ssl.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
 #include <charconv>
 #include <chrono>
 #include <cstdio>
@@ -28,9 +30,10 @@ constexpr char kUsage[] =
     "database is open and migrated. Exits 0 when it is ready, 1 when it is not or does not\n"
     "answer in time, 2 for a usage error. The container image's HEALTHCHECK runs it.\n\n"
     "Options:\n"
-    "  --url URL          http://HOST:PORT/PATH to ask (default: the address 'campos serve'\n"
+    "  --url URL          http[s]://HOST:PORT/PATH to ask (default: the address 'campos serve'\n"
     "                     would listen on, from CAMPOS_LISTEN or CAMPOS_CONFIG, on loopback\n"
-    "                     when it listens on every address; path /readyz)\n"
+    "                     when it listens on every address, over HTTPS when it has\n"
+    "                     CAMPOS_TLS_CERT; path /readyz; the certificate is not verified)\n"
     "  --timeout SECONDS  give up after this long (0.1-60; default 3)\n"
     "  -h, --help         show this help\n";
 
@@ -40,20 +43,43 @@ bool ParsePort(std::string_view text) {
   return ec == std::errc() && end == text.data() + text.size() && port >= 1 && port <= 65535;
 }
 
+// GET target.path on an open stream (plain or TLS) and its answer; throws system_error.
+template <typename Stream>
+http::response<http::string_body> Ask(Stream& stream, const HealthTarget& target,
+                                      std::chrono::steady_clock::time_point deadline) {
+  http::request<http::empty_body> request(http::verb::get, target.path, 11);
+  request.set(http::field::host, target.host);
+  request.set(http::field::user_agent, "campos-health");
+  request.set(http::field::connection, "close");
+  beast::get_lowest_layer(stream).expires_at(deadline);
+  http::write(stream, request);
+  beast::flat_buffer buffer;
+  http::response_parser<http::string_body> parser;
+  parser.body_limit(64 * 1024);
+  beast::get_lowest_layer(stream).expires_at(deadline);
+  http::read(stream, buffer, parser);
+  return parser.release();
+}
+
 }  // namespace
 
 Result<HealthTarget> ParseHealthUrl(const std::string& url) {
-  constexpr std::string_view kScheme = "http://";
-  if (url.compare(0, kScheme.size(), kScheme) != 0) {
-    return InvalidArgument("the health URL must start with http://, not '" + url + "'");
+  HealthTarget target;
+  std::string_view rest;
+  for (std::string_view scheme : {"http://", "https://"}) {
+    if (url.compare(0, scheme.size(), scheme) == 0) {
+      target.tls = scheme == "https://";
+      rest = std::string_view(url).substr(scheme.size());
+    }
   }
-  std::string_view rest = std::string_view(url).substr(kScheme.size());
+  if (rest.data() == nullptr) {
+    return InvalidArgument("the health URL must start with http:// or https://, not '" + url + "'");
+  }
   std::size_t slash = rest.find('/');
   std::string_view authority = rest.substr(0, slash);
-  HealthTarget target;
   if (slash != std::string_view::npos) target.path = std::string(rest.substr(slash));
   std::string_view host = authority;
-  std::string_view port = "80";
+  std::string_view port = target.tls ? "443" : "80";
   if (!authority.empty() && authority.front() == '[') {
     std::size_t close = authority.find(']');
     if (close == std::string_view::npos) return InvalidArgument("unclosed '[' in '" + url + "'");
@@ -75,7 +101,7 @@ Result<HealthTarget> ParseHealthUrl(const std::string& url) {
   return target;
 }
 
-Result<HealthTarget> LocalHealthTarget(const std::string& listen_host, int listen_port) {
+Result<HealthTarget> LocalHealthTarget(const std::string& listen_host, int listen_port, bool tls) {
   if (listen_port < 1 || listen_port > 65535) {
     return InvalidArgument("campos serve listens on a port chosen at start-up; pass --url");
   }
@@ -88,6 +114,7 @@ Result<HealthTarget> LocalHealthTarget(const std::string& listen_host, int liste
     target.host = listen_host;
   }
   target.port = std::to_string(listen_port);
+  target.tls = tls;
   return target;
 }
 
@@ -105,7 +132,8 @@ int RunHealth(const std::vector<std::string>& args) {
     // The same resolution as `campos serve` with no flags: the environment, then the file.
     auto config = ResolveServeConfig(ConfigInputs{{}, ProcessEnvironment(), ReadTextFile});
     if (!config.ok()) return config.status();
-    return LocalHealthTarget(config->config.listen_host, config->config.listen_port);
+    return LocalHealthTarget(config->config.listen_host, config->config.listen_port,
+                             !config->config.tls_cert.empty());
   }();
   if (!target.ok()) {
     std::fprintf(stderr, "campos health: %s\n", target.status().message().c_str());
@@ -113,33 +141,33 @@ int RunHealth(const std::vector<std::string>& args) {
   }
 
   const std::string where =
-      "http://" +
+      std::string(target->tls ? "https://" : "http://") +
       (target->host.find(':') != std::string::npos ? "[" + target->host + "]" : target->host) +
       ":" + target->port + target->path;
   try {
     asio::io_context io;
-    beast::tcp_stream stream(io);
     const auto deadline = std::chrono::steady_clock::now() +
                           std::chrono::duration_cast<std::chrono::steady_clock::duration>(
                               std::chrono::duration<double>(timeout_s));
     asio::ip::tcp::resolver resolver(io);
     auto endpoints = resolver.resolve(target->host, target->port);
-    stream.expires_at(deadline);
-    stream.connect(endpoints);
-    http::request<http::empty_body> request(http::verb::get, target->path, 11);
-    request.set(http::field::host, target->host);
-    request.set(http::field::user_agent, "campos-health");
-    request.set(http::field::connection, "close");
-    stream.expires_at(deadline);
-    http::write(stream, request);
-    beast::flat_buffer buffer;
-    http::response_parser<http::string_body> parser;
-    parser.body_limit(64 * 1024);
-    stream.expires_at(deadline);
-    http::read(stream, buffer, parser);
-    const auto& response = parser.get();
-    beast::error_code ignored;
-    stream.socket().shutdown(asio::ip::tcp::socket::shutdown_both, ignored);
+    http::response<http::string_body> response;
+    if (target->tls) {
+      asio::ssl::context context(asio::ssl::context::tls_client);
+      context.set_verify_mode(asio::ssl::verify_none);
+      beast::ssl_stream<beast::tcp_stream> stream(io, context);
+      beast::get_lowest_layer(stream).expires_at(deadline);
+      beast::get_lowest_layer(stream).connect(endpoints);
+      stream.handshake(asio::ssl::stream_base::client);
+      response = Ask(stream, *target, deadline);
+    } else {
+      beast::tcp_stream stream(io);
+      stream.expires_at(deadline);
+      stream.connect(endpoints);
+      response = Ask(stream, *target, deadline);
+      beast::error_code ignored;
+      stream.socket().shutdown(asio::ip::tcp::socket::shutdown_both, ignored);
+    }
     std::string body = response.body();
     while (!body.empty() && (body.back() == '\n' || body.back() == '\r')) body.pop_back();
     if (response.result_int() == 200) {

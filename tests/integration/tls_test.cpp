@@ -125,6 +125,24 @@ TEST_F(TlsTest, TheRestApiOverHttps) {
   EXPECT_THAT(untrusted.output, HasSubstr("certificate"));
 }
 
+// The image's HEALTHCHECK (`campos health`, no flags) finds the server's TLS in its environment,
+// as the container gives it, and asks over HTTPS.
+TEST_F(TlsTest, TheHealthCheckAsksOverHttps) {
+  StartServer();
+  const std::map<std::string, std::string> env = {
+      {"CAMPOS_LISTEN", "127.0.0.1:" + std::to_string(port())},
+      {"CAMPOS_TLS_CERT", cert_},
+      {"CAMPOS_TLS_KEY", key_}};
+  RunResult health = RunCampos({"health"}, env);
+  EXPECT_EQ(health.exit_code, 0) << health.output;
+  EXPECT_THAT(health.output, HasSubstr("https://127.0.0.1:"));
+  EXPECT_THAT(health.output, HasSubstr("ready"));
+  // Asked over plain HTTP, the TLS port redirects: not ready, and it says what it got.
+  RunResult plain = RunCampos({"health", "--url", "http://127.0.0.1:" + std::to_string(port())});
+  EXPECT_EQ(plain.exit_code, 1);
+  EXPECT_THAT(plain.output, HasSubstr("308"));
+}
+
 TEST_F(TlsTest, TheStreamOverWss) {
   StartServer();
   HttpReply created = Https(port(), "POST", "/api/v1/cameras", Trusting(),

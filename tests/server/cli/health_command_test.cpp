@@ -22,10 +22,16 @@ TEST(ParseHealthUrl, HostPortAndPath) {
   EXPECT_EQ(v6->host, "::1");
   EXPECT_EQ(v6->port, "9000");
   EXPECT_EQ(v6->path, "/healthz");
+  EXPECT_FALSE(v6->tls);
+
+  auto secure = ParseHealthUrl("https://campos.example");
+  ASSERT_TRUE(secure.ok());
+  EXPECT_TRUE(secure->tls);
+  EXPECT_EQ(secure->port, "443");
 }
 
 TEST(ParseHealthUrl, RefusesWhatItCannotAsk) {
-  for (const char* bad : {"https://campos/readyz", "campos:8080", "http://:8080/", "http://h:0/",
+  for (const char* bad : {"ftp://campos/readyz", "campos:8080", "http://:8080/", "http://h:0/",
                           "http://h:65536/", "http://h:80x/", "http://[::1/", "http://[::1]x/"}) {
     auto t = ParseHealthUrl(bad);
     EXPECT_FALSE(t.ok()) << bad;
@@ -42,6 +48,8 @@ TEST(LocalHealthTarget, WildcardsAreAskedOnLoopback) {
   EXPECT_EQ(named->host, "192.168.1.4");
   EXPECT_EQ(named->port, "9000");
   EXPECT_FALSE(LocalHealthTarget("127.0.0.1", 0).ok());
+  EXPECT_FALSE(LocalHealthTarget("0.0.0.0", 8080)->tls);
+  EXPECT_TRUE(LocalHealthTarget("0.0.0.0", 8443, /*tls=*/true)->tls);
 }
 
 }  // namespace
