@@ -307,6 +307,7 @@ int RunServe(const std::vector<std::string>& args) {
   store::SqliteAuditLog audit(db->get(), &db_mutex);
   api::ApiOptions api_options;
   api_options.tokens = tokens;
+  api_options.map_tiles = config.map_tiles;  // GET /api/v1/session; the pages' policy allows it
   api_options.audit = &audit;
   api_options.on_audit_failure = [&logger](const engine::Status& s) {
     logger.Error("audit_append_failed", {{"error", s.message()}});
@@ -315,10 +316,11 @@ int RunServe(const std::vector<std::string>& args) {
 
   HttpServerOptions http = HttpOptions(config, &hub);
   http.tokens = tokens;
+  const WebAssets web(WebAssetOptions{config.map_tiles});
   auto server = HttpServer::Create(
       http,
-      [&api](const api::Request& request) {
-        if (std::optional<api::Response> page = ServeWebAsset(request)) return std::move(*page);
+      [&api, &web](const api::Request& request) {
+        if (std::optional<api::Response> page = web.Serve(request)) return std::move(*page);
         return api.Handle(request);
       },
       &logger);

@@ -129,6 +129,7 @@ add_executable(server_tests
   server/http/mjpeg_test.cpp
   server/http/rate_limiter_test.cpp
   server/http/stream_hub_test.cpp
+  server/http/web_assets_test.cpp
   server/live/ingest/camera_capture_test.cpp
   server/live/ingest/ffmpeg_log_test.cpp
   server/live/ingest/frame_source_test.cpp

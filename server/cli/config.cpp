@@ -58,6 +58,10 @@ const std::vector<OptionSpec> kServeOptions = {
      "false"},
     {"demo-video", "CAMPOS_DEMO_VIDEO", "PATH", "the PETS 2009 View_001 video for the demo",
      "build/data/vtest.avi beside the binary's build"},
+    {"map-tiles", "CAMPOS_MAP_TILES", "URL_TEMPLATE",
+     "the dashboard's street map tiles, an http:// or https:// URL with {z}, {x} and {y} (and "
+     "{s} for a subdomain); the page may load images from that host and no other",
+     api::kDefaultMapTiles.data()},
     {"config", "CAMPOS_CONFIG", "FILE",
      "config file of 'key = value' lines (keys: the long options)", "none"},
 };
@@ -146,6 +150,10 @@ Status Apply(const OptionSpec& option, const std::string& value, const std::stri
     }
   } else if (flag == "demo-video") {
     config->demo_video = value;
+  } else if (flag == "map-tiles") {
+    engine::Result<std::string> source = MapTilesSource(value);
+    if (!source.ok()) return bad(source.status().message());
+    config->map_tiles = value;
   } else if (flag == "log-level") {
     auto level = ParseLogLevel(value);
     if (!level) return bad("log level must be debug, info, warn or error, not '" + value + "'");

@@ -11,6 +11,7 @@
 
 #include "api/auth.hpp"
 #include "engine/status.hpp"
+#include "server/http/web_assets.hpp"
 #include "server/log.hpp"
 
 namespace campos::server::cli {
@@ -35,6 +36,9 @@ struct ServeConfig {
   double mjpeg_rate = 2e6;     // bytes per second at most to each live MJPEG view
   bool demo = false;           // register the demo site when the database has no cameras
   std::string demo_video;      // PETS 2009 View_001 for the demo; empty: look in build/data
+  // The street map's tile URL template: the dashboard's tiles, and the only image host its
+  // Content-Security-Policy allows (http/web_assets.hpp MapTilesSource says what is valid).
+  std::string map_tiles = std::string(api::kDefaultMapTiles);
 
   // True when listen_host can only be reached from this machine.
   bool ListensOnLoopbackOnly() const;

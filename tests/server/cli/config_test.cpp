@@ -134,6 +134,21 @@ TEST(ServeConfig, ErrorsNameTheirSource) {
               HasSubstr("c:1: threads must be"));
 }
 
+TEST(ServeConfig, MapTiles) {
+  EXPECT_EQ(Resolve({})->config.map_tiles, "https://tile.openstreetmap.org/{z}/{x}/{y}.png");
+  const std::string local = "http://127.0.0.1:8081/{z}/{x}/{y}.png";
+  EXPECT_EQ(Resolve({"--map-tiles", local})->config.map_tiles, local);
+  EXPECT_EQ(Resolve({}, {{"CAMPOS_MAP_TILES", local}})->config.map_tiles, local);
+  EXPECT_EQ(
+      Resolve({"--config", "c"}, {}, {{"c", "map-tiles = " + local + "\n"}})->config.map_tiles,
+      local);
+  EXPECT_THAT(Resolve({"--map-tiles", "https://tiles.example.org/{z}/{x}.png"}).status().message(),
+              HasSubstr("--map-tiles: the URL template's path must contain {z}, {x} and {y}"));
+  EXPECT_THAT(
+      Resolve({}, {{"CAMPOS_MAP_TILES", "file:///tiles/{z}/{x}/{y}.png"}}).status().message(),
+      HasSubstr("CAMPOS_MAP_TILES: the URL template must start with https:// or http://"));
+}
+
 TEST(ServeConfig, HelpStopsParsing) {
   auto r = Resolve({"--help", "--nonsense"});
   ASSERT_TRUE(r.ok());
