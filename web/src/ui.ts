@@ -4,12 +4,16 @@ type Child = Node | string | number | null | undefined | false;
 type Attrs = Record<string, string | number | boolean | EventListener | null | undefined>;
 
 // h("button", {class: "x", onclick: f}, "Save"): an element with attributes, listeners and children.
+// A `style` is set through the CSSOM (element.style), never as a style="" attribute: the page's
+// Content-Security-Policy (style-src 'self') refuses style attributes, not the CSSOM.
 export function h<K extends keyof HTMLElementTagNameMap>(tag: K, attrs: Attrs = {}, ...children: Child[]): HTMLElementTagNameMap[K] {
   const el = document.createElement(tag);
   for (const [key, value] of Object.entries(attrs)) {
     if (value === null || value === undefined || value === false) continue;
     if (key.startsWith("on") && typeof value === "function") {
       el.addEventListener(key.slice(2), value as EventListener);
+    } else if (key === "style") {
+      el.style.cssText = String(value);
     } else if (value === true) {
       el.setAttribute(key, "");
     } else {
