@@ -1,6 +1,8 @@
 // The REST client: every call of the dashboard goes through here. It adds the API token when one
-// is known, turns problem+json answers into ApiError, and tells the app when the server is
-// unreachable or asks for a token. A 429 (the server's rate limit) is retried after the
+// is known, in the Authorization header (never a cookie: the dashboard sets none, so no other
+// site's page can make the browser send it), turns problem+json answers into ApiError, and tells
+// the app when the server is unreachable, asks for a token, or refuses what the token's role may
+// not do (403). A 429 (the server's rate limit) is retried after the
 // Retry-After it gives, up to MAX_RETRIES times; a caller that shows progress passes onRetry to
 // show the wait.
 import type { Problem } from "./types";
@@ -55,6 +57,7 @@ type Listener = () => void;
 
 export class Api {
   private unauthorizedListeners: Listener[] = [];
+  private forbiddenListeners: Listener[] = [];
   private reachabilityListeners: ((reachable: boolean) => void)[] = [];
   private retryListeners: ((path: string, waitMs: number, attempt: number) => void)[] = [];
   reachable = true;
@@ -70,6 +73,9 @@ export class Api {
 
   onUnauthorized(f: Listener): void {
     this.unauthorizedListeners.push(f);
+  }
+  onForbidden(f: Listener): void {
+    this.forbiddenListeners.push(f);
   }
   onReachability(f: (reachable: boolean) => void): void {
     this.reachabilityListeners.push(f);
@@ -128,6 +134,7 @@ export class Api {
       // not JSON: keep the status text
     }
     if (res.status === 401) for (const f of this.unauthorizedListeners) f();
+    if (res.status === 403) for (const f of this.forbiddenListeners) f();
     throw new ApiError(res.status, problem);
   }
 

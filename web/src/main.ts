@@ -1,7 +1,8 @@
-// The dashboard's entry: the routes, the connection indicator, the token prompt, and the live
-// stream that every view shares.
+// The dashboard's entry: the routes, the connection indicator, the role the server gives this
+// dashboard's token (session.ts), the token prompt, and the live stream that every view shares.
 import "./style.css";
 import { api } from "./api";
+import { canWrite, refreshSession, session } from "./session";
 import { refreshServerSite } from "./site";
 import { stream } from "./stream";
 import { clear, h, prompt } from "./ui";
@@ -73,6 +74,48 @@ function showConnection(): void {
 stream.onStatus(showConnection);
 api.onReachability(showConnection);
 
+// The role, beside the connection: what this dashboard's token may do ("open" when the server
+// needs no token, and anyone who reaches it may change everything).
+const roleBadge = document.getElementById("role")!;
+function showRole(): void {
+  const s = session();
+  roleBadge.hidden = s === null;
+  document.body.dataset.role = s?.role ?? "unknown";
+  document.body.classList.toggle("read-only", !canWrite());
+  if (!s) return;
+  roleBadge.dataset.role = s.role;
+  roleBadge.className = `role ${s.role}`;
+  if (s.role === "viewer") {
+    roleBadge.textContent = "viewer";
+    roleBadge.title = "This dashboard's token is a viewer's: it shows the site and changes nothing";
+  } else if (s.token_required) {
+    roleBadge.textContent = "operator";
+    roleBadge.title = "This dashboard's token is an operator's: it may change cameras, calibrations and the site";
+  } else {
+    roleBadge.textContent = "open";
+    roleBadge.title = "This campos server needs no token: anyone who reaches it may change everything";
+  }
+}
+
+// The session and the site, read again (a new token, a role that changed), then the view again.
+async function reload(): Promise<void> {
+  try {
+    await Promise.all([refreshSession(), refreshServerSite()]);
+  } finally {
+    showRole();
+    route();
+  }
+}
+
+// A 403 may mean that the token's role changed on the server (its token files were reloaded):
+// read the session again, and show the view anew when it did.
+api.onForbidden(async () => {
+  if (await refreshSession()) {
+    showRole();
+    route();
+  }
+});
+
 // A 401 from REST means the server has a token and ours is missing or wrong: ask for it once.
 let asking = false;
 api.onUnauthorized(async () => {
@@ -84,7 +127,7 @@ api.onUnauthorized(async () => {
   if (values && values.token) {
     api.token = values.token.trim();
     stream.restart();
-    route();
+    await reload();
   }
 });
 
@@ -104,6 +147,7 @@ if (fromUrl) {
 window.addEventListener("hashchange", route);
 stream.start();
 showConnection();
-// The site's areas and plan first: the first map fits the site.
-void refreshServerSite().finally(route);
+// The session and the site's areas and plan first: the first view knows its role, and the first
+// map fits the site.
+void reload();
 document.body.appendChild(h("footer", { class: "sr-only" }, "campos dashboard"));

@@ -1,5 +1,6 @@
 // The site's map settings: an optional floor-plan image placed in the world frame, and an optional
-// geo-reference that puts the world frame on a street map, kept in this browser's localStorage;
+// geo-reference that puts the world frame on a street map, kept in this browser's localStorage
+// (the street map's tiles are the server's: session.ts);
 // and the server's site (GET /api/v1/site): the areas the map outlines and fits, the plan the
 // server keeps (shown unless this browser has its own), and fusion's coverage rule, which the
 // cameras' footprints follow.
@@ -57,29 +58,29 @@ export interface FloorPlan {
 export interface SiteSettings {
   floor_plan: FloorPlan | null;
   geo: GeoReference | null;
-  tiles: string;  // the street map's tile URL template
 }
 
 const KEY = "campos.site";
-export const DEFAULT_TILES = "https://tile.openstreetmap.org/{z}/{x}/{y}.png";
 
+// A "tiles" entry that an older dashboard kept here is ignored: the tile host is the server's
+// (campos serve --map-tiles), the only one the page's Content-Security-Policy allows.
 export function loadSite(): SiteSettings {
   try {
     const raw = localStorage.getItem(KEY);
     if (raw) {
       const s = JSON.parse(raw) as Partial<SiteSettings>;
-      return { floor_plan: s.floor_plan ?? serverFloorPlan(), geo: s.geo ?? null, tiles: s.tiles || DEFAULT_TILES };
+      return { floor_plan: s.floor_plan ?? serverFloorPlan(), geo: s.geo ?? null };
     }
   } catch {
     // a damaged entry: start again
   }
-  return { floor_plan: serverFloorPlan(), geo: null, tiles: DEFAULT_TILES };
+  return { floor_plan: serverFloorPlan(), geo: null };
 }
 
 // Throws when the browser's storage is full (a large plan image). The server's plan is not kept
 // here: it comes from the server each time.
 export function saveSite(s: SiteSettings): void {
-  const own = s.floor_plan?.from_server ? { ...s, floor_plan: null } : s;
+  const own: SiteSettings = { floor_plan: s.floor_plan?.from_server ? null : s.floor_plan, geo: s.geo };
   localStorage.setItem(KEY, JSON.stringify(own));
 }
 

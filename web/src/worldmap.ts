@@ -5,7 +5,20 @@
 import L from "leaflet";
 import "leaflet/dist/leaflet.css";
 import { latLonToWorld, worldToLatLon } from "./geometry";
+import { mapTiles } from "./session";
 import { floorPlanBounds, type SiteSettings } from "./site";
+
+// The credit a tile layer shows: OpenStreetMap's, as its tile usage policy asks, for its tiles;
+// the tile host's name for others.
+export function tileAttribution(template: string): string {
+  let host = "";
+  try {
+    host = new URL(template.replace(/^(\w+:\/\/)\{s\}\./, "$1").replace(/\{[^}]*\}/g, "0")).hostname;
+  } catch {
+    return "";
+  }
+  return host === "openstreetmap.org" || host.endsWith(".openstreetmap.org") ? "© OpenStreetMap contributors" : `Tiles: ${host}`;
+}
 
 export class WorldMap {
   readonly map: L.Map;
@@ -24,7 +37,9 @@ export class WorldMap {
       attributionControl: this.geo,
     });
     if (this.geo) {
-      L.tileLayer(site.tiles, { maxZoom: 22, maxNativeZoom: 19, attribution: "© OpenStreetMap contributors" }).addTo(this.map);
+      // The server's template: the page's Content-Security-Policy allows images from its host only.
+      const tiles = mapTiles();
+      L.tileLayer(tiles, { maxZoom: 22, maxNativeZoom: 19, attribution: tileAttribution(tiles) }).addTo(this.map);
     }
     if (site.floor_plan) {
       const [[x0, y0], [x1, y1]] = floorPlanBounds(site.floor_plan);

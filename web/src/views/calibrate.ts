@@ -12,6 +12,7 @@
 // (WizardActions). The method panel, the active calibration's card and the draft are here.
 import { api, ApiError } from "../api";
 import { projectToImage } from "../geometry";
+import { canWrite } from "../session";
 import type { Camera, StoredCalibration } from "../types";
 import { append, clear, errorText, h } from "../ui";
 import { draftFromInputs, emptyDraft, isFiniteNumber, isRecord, parseDraft, type Draft, type Method } from "./calibrate/draft";
@@ -34,6 +35,15 @@ export const calibrateView: View = (root, params) => {
     append(page, h("h2", {}, "Calibrate"),
       h("p", { class: "err" }, idText ? `"${idText}" is not a camera id.` : "No camera chosen."),
       h("p", {}, h("a", { href: "#/cameras" }, "Choose a camera in Cameras")));
+    return () => undefined;
+  }
+  if (!canWrite()) {
+    // Solving and applying are an operator's: a viewer is told so, and nothing is asked of the
+    // server (not even the camera's snapshot).
+    append(page, h("h2", {}, "Calibrate"),
+      h("p", { class: "card read-only-note", id: "calib-read-only" },
+        "Calibrating a camera needs an operator's token: this dashboard's is a viewer's, which shows the site and changes nothing."),
+      h("p", {}, h("a", { href: "#/cameras" }, "Back to the cameras")));
     return () => undefined;
   }
   return new CalibrationPage(page, Number(idText)).unmount;

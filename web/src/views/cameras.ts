@@ -1,7 +1,9 @@
 // The cameras: each with its state, rates, drops and last error; add, edit, enable or disable and
-// delete; below them a grid of every camera's live picture (its MJPEG, with its detections and
-// tracks drawn over it), one of which can be enlarged.
+// delete (an operator's: a viewer sees none of them, session.ts); below them a grid of every
+// camera's live picture (its MJPEG, with its detections and tracks drawn over it), one of which
+// can be enlarged.
 import { api, ApiError } from "../api";
+import { canWrite } from "../session";
 import { stream } from "../stream";
 import type { Camera, CameraCreate, CameraOptions, CameraStatus } from "../types";
 import { append, clear, errorText, h, notify, stateColour } from "../ui";
@@ -191,6 +193,7 @@ class CamerasPage {
   };
 
   private readonly render = () => {
+    const write = canWrite();
     clear(this.table);
     if (this.cameras.length === 0) {
       append(this.table, h("tr", {}, h("td", { colspan: 7, class: "muted" }, "No camera yet: add one with its stream URL (rtsp://, /dev/video0, a file, or sim://demo).")));
@@ -211,10 +214,10 @@ class CamerasPage {
         h("td", {},
           h("div", { class: "toolbar", style: "margin:0" },
             h("button", { "data-action": "live", onclick: () => this.showSnapshot(c.id) }, "Live"),
-            h("a", { href: `#/calibrate/${c.id}` }, h("button", { "data-action": "calibrate" }, "Calibrate")),
-            h("button", { "data-action": "edit", onclick: () => this.showForm(c) }, "Edit"),
-            h("button", { "data-action": "toggle", onclick: () => this.toggle(c) }, c.enabled ? "Disable" : "Enable"),
-            h("button", { class: "danger", "data-action": "delete", onclick: () => this.remove(c) }, "Delete"))));
+            write && h("a", { href: `#/calibrate/${c.id}` }, h("button", { "data-action": "calibrate" }, "Calibrate")),
+            write && h("button", { "data-action": "edit", onclick: () => this.showForm(c) }, "Edit"),
+            write && h("button", { "data-action": "toggle", onclick: () => this.toggle(c) }, c.enabled ? "Disable" : "Enable"),
+            write && h("button", { class: "danger", "data-action": "delete", onclick: () => this.remove(c) }, "Delete"))));
       append(this.table, row);
     }
     this.renderGrid();
@@ -294,6 +297,7 @@ class CamerasPage {
   // The add or edit form; `camera` null adds one.
   private readonly showForm = (camera: Camera | null) => {
     clear(this.formBox);
+    if (!canWrite()) return;
     const o: CameraOptions = camera?.options ?? {};
     const field = (name: string, label: string, value: string, attrs: Record<string, string> = {}) =>
       h("label", {}, label, h("input", { name, value, "data-field": name, ...attrs }));
@@ -446,7 +450,7 @@ class CamerasPage {
 
   constructor(root: HTMLElement) {
     append(root, h("div", { class: "page" },
-      h("div", { class: "toolbar" }, h("h2", { style: "margin:0" }, "Cameras"), this.addButton),
+      h("div", { class: "toolbar" }, h("h2", { style: "margin:0" }, "Cameras"), canWrite() && this.addButton),
       this.formBox,
       h("table", { id: "camera-table" },
         h("thead", {}, h("tr", {},

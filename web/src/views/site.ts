@@ -1,12 +1,16 @@
 // The site's map settings: a floor-plan image with its scale and one anchor point, and an optional
 // geo-reference (the world origin's latitude and longitude and the bearing of +X) that puts the
-// world frame on a street map. Saved in this browser (see site.ts).
-import { loadSite, saveSite, DEFAULT_TILES, type SiteSettings } from "../site";
+// world frame on a street map. Saved in this browser (see site.ts). The street map's tiles are the
+// server's (campos serve --map-tiles), shown here, not chosen: the page's Content-Security-Policy
+// allows images from that host only. A viewer sees the settings and cannot change them.
+import { canWrite, mapTiles } from "../session";
+import { loadSite, saveSite, type SiteSettings } from "../site";
 import { append, errorText, h, notify } from "../ui";
 import type { View } from "./view";
 
 export const siteView: View = (root) => {
   const site: SiteSettings = loadSite();
+  const writable = canWrite();
   const num = (name: string, label: string, value: number | string, step = "any") =>
     h("label", { class: "inline" }, label, h("input", { type: "number", name, value: String(value), step, "data-field": name, style: "width:8em" }));
   const fp = site.floor_plan;
@@ -74,7 +78,8 @@ export const siteView: View = (root) => {
       num("lat", "Origin latitude ", g?.lat ?? 0),
       num("lon", "longitude ", g?.lon ?? 0),
       num("bearing", "Bearing of +X (° clockwise from north) ", g?.x_bearing_deg ?? 90)),
-    h("label", {}, "Tile URL", h("input", { name: "tiles", value: site.tiles, placeholder: DEFAULT_TILES })),
+    h("p", { class: "small" }, "Street map tiles: ", h("code", { id: "site-tiles" }, mapTiles()),
+      h("span", { class: "muted" }, " (set on the server: campos serve --map-tiles; the page loads map images from that host only)")),
     h("div", { class: "buttons" }, h("button", { type: "submit", class: "primary" }, "Save geo-reference")));
   geoForm.addEventListener("submit", (ev) => {
     ev.preventDefault();
@@ -89,11 +94,14 @@ export const siteView: View = (root) => {
     } else {
       site.geo = null;
     }
-    site.tiles = q("tiles").value.trim() || DEFAULT_TILES;
     store(site.geo ? "Geo-reference saved" : "Geo-reference off: the live map is a metric plane");
   });
 
   const store = (done: string) => {
+    if (!writable) {
+      notify("A viewer cannot change the site's settings", "error");
+      return;
+    }
     try {
       saveSite(site);
       notify(done);
@@ -102,6 +110,15 @@ export const siteView: View = (root) => {
     }
   };
 
-  append(root, h("div", { class: "page" }, h("h2", {}, "Site"), planForm, geoForm));
+  if (!writable) {
+    // Shown, not editable: every field and button off (and store() refuses).
+    for (const form of [planForm, geoForm]) {
+      for (const el of Array.from(form.querySelectorAll<HTMLInputElement | HTMLButtonElement>("input, button"))) el.disabled = true;
+    }
+  }
+  append(root, h("div", { class: "page" }, h("h2", {}, "Site"),
+    writable ? null : h("p", { class: "card read-only-note", id: "site-read-only" },
+      "A viewer sees the site's settings and cannot change them: that needs an operator's token."),
+    planForm, geoForm));
   return () => undefined;
 };
