@@ -33,8 +33,82 @@ describe("dashboard", () => {
     assert.ok(Number(await page.locator("#target-count").textContent()) > 0);
     // The demo's four cameras are calibrated: their footprints and states are listed.
     await until("the camera list", async () => (await page.locator("#live-cameras li").count()) >= 4);
+    // A server without tokens: the top bar says anyone may change everything.
+    assert.equal(await page.locator("#role").textContent(), "open");
     await page.screenshot({ path: path.join(artifacts, "live.png") });
     assertClean(seen);
+    await context.close();
+  });
+
+  // The page's policy, from the server's headers, holds in the browser: what it forbids is
+  // refused and reported (so that every test's assertClean fails on a violation), and the
+  // dashboard's own styles, set through the CSSOM, are not refused.
+  test("the page runs under its Content-Security-Policy, and a violation is reported", async () => {
+    const res = await fetch(`${fx.server.url}/`);
+    const policy = res.headers.get("content-security-policy");
+    assert.match(policy, /(^|; )script-src 'self'(;|$)/);
+    assert.match(policy, /(^|; )style-src 'self'(;|$)/);
+    assert.match(policy, /(^|; )img-src 'self' data: blob: https:\/\/tile\.openstreetmap\.org(;|$)/);
+    assert.match(policy, /(^|; )frame-ancestors 'none'(;|$)/);
+    assert.equal(res.headers.get("x-frame-options"), "DENY");
+    const seen = await openPage("#/live");
+    const { page, context } = seen;
+    assert.equal(seen.policy, policy);
+    await until("the camera list", async () => (await page.locator("#live-cameras li .dot").count()) >= 4, 30000);
+    // The colour dots' backgrounds come through h()'s style, the CSSOM: applied, and not refused.
+    const dot = await page.locator("#live-cameras li .dot").first().evaluate((e) => getComputedStyle(e).backgroundColor);
+    assert.notEqual(dot, "rgba(0, 0, 0, 0)");
+    assert.deepEqual(seen.problems, []);
+
+    // An inline script, an inline handler, a string evaluated as code (a string timer: code that
+    // page.evaluate runs itself is exempt from the policy, what it schedules is not), a style
+    // attribute and an image from another host.
+    await page.evaluate(() => {
+      const script = document.createElement("script");
+      script.textContent = "window.inlineRan = true;";
+      document.body.appendChild(script);
+      const button = document.createElement("button");
+      button.setAttribute("onclick", "window.handlerRan = true");
+      document.body.appendChild(button);
+      button.click();
+      setTimeout("window.evalRan = true", 0);
+      const styled = document.createElement("div");
+      styled.id = "styled-by-attribute";
+      styled.setAttribute("style", "width: 123px");
+      document.body.appendChild(styled);
+      const img = document.createElement("img");
+      img.src = "https://tiles.elsewhere.invalid/1/2/3.png";
+      document.body.appendChild(img);
+    });
+    const violations = await until("the five violations reported", () => {
+      const v = seen.problems.filter((p) => p.kind === "csp");
+      const d = new Set(v.map((p) => p.directive));
+      return ["script-src-elem", "script-src-attr", "script-src", "style-src-attr", "img-src"].every((x) => d.has(x)) ? v : null;
+    }, 10000, 100);
+    assert.ok(violations.some((p) => p.directive === "script-src" && p.blocked === "eval"));
+    assert.ok(violations.some((p) => p.directive === "img-src" && p.blocked.startsWith("https://tiles.elsewhere.invalid/")));
+    assert.ok(violations.every((p) => p.disposition === "enforce"));
+    // Refused, not only reported: none of it took effect.
+    assert.deepEqual(await page.evaluate(() => ({
+      inline: window.inlineRan ?? false, handler: window.handlerRan ?? false, evaluated: window.evalRan ?? false,
+      styled: document.getElementById("styled-by-attribute").getBoundingClientRect().width === 123,
+    })), { inline: false, handler: false, evaluated: false, styled: false });
+    assert.throws(() => assertClean(seen), /style-src-attr/);
+    await context.close();
+  });
+
+  test("another site cannot frame the dashboard", async () => {
+    const context = await fx.browser.newContext();
+    const page = await context.newPage();
+    const refusals = [];
+    page.on("console", (m) => { if (/frame-ancestors/.test(m.text())) refusals.push(m.text()); });
+    await page.setContent(`<iframe id="f" src="${fx.server.url}/#/live" width="600" height="400"></iframe>`);
+    await until("the framing refused", () => refusals.length > 0, 10000, 100);
+    // The frame holds the browser's error page, never the dashboard.
+    const frame = page.frames().find((f) => f !== page.mainFrame());
+    assert.ok(frame);
+    assert.ok(!frame.url().startsWith(fx.server.url), frame.url());
+    assert.equal(await frame.locator("#view").count(), 0);
     await context.close();
   });
 
@@ -170,6 +244,8 @@ describe("dashboard against a server with a token", () => {
     await page.click('.dialog-form button[type="submit"]');
     await until("the stream to open", () => page.evaluate(() => window.campos.stream.status === "open"), 30000);
     assert.equal(await page.locator("#connection").textContent(), "live");
+    // The token given is the operator's (--api-token): the top bar says so.
+    await until("the role in the top bar", async () => (await page.locator("#role").textContent()) === "operator", 30000);
     await page.screenshot({ path: path.join(artifacts, "token.png") });
     await stopCampos(fx.server);
     await until("the indicator to say the stream is down", async () =>

@@ -132,17 +132,27 @@ export function launchBrowser() {
 }
 
 // A new page (in its own context) that records, in `problems`, every console error, uncaught
-// exception, failed request and HTTP answer of 400 or more. A test ends with
-// assertClean(problems): normal use of the dashboard makes none. A test that provokes a refusal on
-// purpose names the requests it expects to be refused (expectRefused), each of which must then
-// have happened; nothing else is let through. With `token`, the dashboard knows the API token
-// from the start (as after a user typed it once).
+// exception, failed request, HTTP answer of 400 or more, and Content-Security-Policy violation (the
+// document's securitypolicyviolation events, from before the page's first script, handed to the
+// test through a binding). A test ends with assertClean(problems): normal use of the dashboard
+// makes none. A test that provokes a refusal on purpose names the requests it expects to be
+// refused (expectRefused), each of which must then have happened; nothing else is let through.
+// With `token`, the dashboard knows the API token from the start (as after a user typed it once).
+// `policy` is the Content-Security-Policy the page was served with.
 export async function openPage(browser, url, { width = 1400, height = 900, token } = {}) {
   const context = await browser.newContext({ viewport: { width, height } });
-  if (token) await context.addInitScript((t) => localStorage.setItem("campos.token", t), token);
-  const page = await context.newPage();
   const problems = [];
   const refused = [];  // the answers >= 400: {method, url, status}
+  await context.exposeBinding("__camposCspViolation", (_source, v) => problems.push({ kind: "csp", ...v,
+    text: `${v.disposition} ${v.directive} refused ${v.blocked || "(inline)"} at ${v.source}:${v.line}${v.sample ? ` (${v.sample})` : ""}` }));
+  await context.addInitScript(() => {
+    document.addEventListener("securitypolicyviolation", (e) => {
+      window.__camposCspViolation({ directive: e.effectiveDirective, blocked: e.blockedURI, source: e.sourceFile,
+        line: e.lineNumber, sample: e.sample, disposition: e.disposition });
+    });
+  });
+  if (token) await context.addInitScript((t) => localStorage.setItem("campos.token", t), token);
+  const page = await context.newPage();
   page.on("console", (m) => { if (m.type() === "error") problems.push({ kind: "console", text: m.text() }); });
   page.on("pageerror", (e) => problems.push({ kind: "exception", text: String(e) }));
   page.on("requestfailed", (r) => {
@@ -154,14 +164,16 @@ export async function openPage(browser, url, { width = 1400, height = 900, token
   page.on("response", (r) => {
     if (r.status() >= 400) refused.push({ method: r.request().method(), url: r.url(), status: r.status() });
   });
-  await page.goto(url);
-  return { page, context, problems, refused };
+  const response = await page.goto(url);
+  const policy = response?.headers()["content-security-policy"] ?? "";
+  return { page, context, problems, refused, policy };
 }
 
-// Fails unless the page made no problems. `expected` lists the refusals the test provoked, as
-// {method, path (a substring of the URL), status}; each must have happened, and every console
-// error must be Chromium's line for one of them.
-export function assertClean({ problems, refused }, expected = []) {
+// Fails unless the page made no problems and was served with a Content-Security-Policy that
+// allows no inline script (so that every test of the dashboard runs under it). `expected` lists
+// the refusals the test provoked, as {method, path (a substring of the URL), status}; each must
+// have happened, and every console error must be Chromium's line for one of them.
+export function assertClean({ problems, refused, policy }, expected = []) {
   const unexpected = refused.filter((r) => !expected.some((e) => e.method === r.method && r.url.includes(e.path) && e.status === r.status));
   const missing = expected.filter((e) => !refused.some((r) => e.method === r.method && r.url.includes(e.path) && e.status === r.status));
   const statuses = new Set(refused.filter((r) => !unexpected.includes(r)).map((r) => r.status));
@@ -170,7 +182,8 @@ export function assertClean({ problems, refused }, expected = []) {
     const m = /^Failed to load resource: the server responded with a status of (\d+)/.exec(p.text);
     return !(m && statuses.has(Number(m[1])));
   });
-  if (unexpected.length || missing.length || errors.length) {
-    throw new Error("the page was not clean:\n" + JSON.stringify({ unexpected, missing, errors }, null, 2));
+  const unguarded = /(^|;)\s*script-src 'self'\s*(;|$)/.test(policy ?? "") ? null : policy ?? "(none)";
+  if (unexpected.length || missing.length || errors.length || unguarded !== null) {
+    throw new Error("the page was not clean:\n" + JSON.stringify({ unexpected, missing, errors, unguarded }, null, 2));
   }
 }
