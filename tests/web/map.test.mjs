@@ -87,7 +87,9 @@ describe("the live map of the demo", () => {
       const img = document.querySelector("#live-map img.leaflet-image-layer");
       return img && img.complete && img.naturalWidth > 0 ? { src: img.getAttribute("src"), width: img.naturalWidth } : null;
     }), 15000);
-    assert.ok(plan.src.endsWith("/api/v1/site/plan.png"), plan.src);
+    // Fetched through the API client (a token would go in its header), shown from memory.
+    assert.ok(plan.src.startsWith("blob:"), plan.src);
+    assert.ok(await page.evaluate(() => performance.getEntriesByType("resource").some((e) => e.name.endsWith("/api/v1/site/plan.png"))));
     assert.equal(plan.width, 800);
     // Every area vertex is in view, and the view is not much wider than the site.
     const xs = site.areas.flatMap((a) => a.outline.map((p) => p[0]));

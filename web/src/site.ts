@@ -16,15 +16,31 @@ interface ServerSite {
 }
 
 let server: ServerSite | null = null;
+let planUrl: string | null = null;  // the server's plan image, as the page shows it
 export const DEFAULT_COVERAGE: Coverage = { person_height_m: 1.7, min_person_px: 30 };
 
-// Reads the server's site; on failure the map goes on without it (and says nothing more here:
-// the Api reports an unreachable server).
+// Reads the server's site, and its plan image through the API client (with the token in its
+// header, which an <img> cannot send; no token in a URL), shown from memory as a blob: URL; on
+// failure the map goes on without them (and says nothing more here: the Api reports an
+// unreachable server).
 export async function refreshServerSite(): Promise<void> {
   try {
     server = await api.get<ServerSite>("/api/v1/site");
   } catch {
     server = null;
+  }
+  if (planUrl?.startsWith("blob:")) URL.revokeObjectURL(planUrl);
+  planUrl = null;
+  const image = server?.plan?.image;
+  if (!image) return;
+  if (!image.startsWith("/")) {
+    planUrl = image;  // a data: URL
+    return;
+  }
+  try {
+    planUrl = URL.createObjectURL(await api.blob(image, "image/*"));
+  } catch {
+    planUrl = null;
   }
 }
 
@@ -39,13 +55,13 @@ export function siteCoverage(): Coverage {
 // The server's plan as a FloorPlan, or null.
 function serverFloorPlan(): FloorPlan | null {
   const p = server?.plan;
-  if (!p) return null;
-  return { image: p.image, metres_per_px: p.metres_per_px, anchor_px: p.anchor_px, anchor_world: p.anchor_world,
+  if (!p || !planUrl) return null;
+  return { image: planUrl, metres_per_px: p.metres_per_px, anchor_px: p.anchor_px, anchor_world: p.anchor_world,
     width_px: p.width_px, height_px: p.height_px, opacity: 0.85, from_server: true };
 }
 
 export interface FloorPlan {
-  image: string;           // a data: URL
+  image: string;           // a data: URL (or, for the server's plan, a blob: URL)
   metres_per_px: number;   // the plan's scale
   anchor_px: [number, number];   // a pixel of the plan (x right, y down from the top-left) ...
   anchor_world: [number, number];  // ... and the world point (metres) it shows
