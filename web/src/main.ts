@@ -2,7 +2,7 @@
 // dashboard's token (session.ts), the token prompt, and the live stream that every view shares.
 import "./style.css";
 import { api } from "./api";
-import { canWrite, refreshSession, session } from "./session";
+import { refreshSession, session } from "./session";
 import { refreshServerSite } from "./site";
 import { stream } from "./stream";
 import { clear, h, prompt } from "./ui";
@@ -81,7 +81,6 @@ function showRole(): void {
   const s = session();
   roleBadge.hidden = s === null;
   document.body.dataset.role = s?.role ?? "unknown";
-  document.body.classList.toggle("read-only", !canWrite());
   if (!s) return;
   roleBadge.dataset.role = s.role;
   roleBadge.className = `role ${s.role}`;
@@ -98,14 +97,33 @@ function showRole(): void {
 }
 
 // The session and the site, read again (a new token, a role that changed), then the view again.
-async function reload(): Promise<void> {
-  try {
-    await Promise.all([refreshSession(), refreshServerSite()]);
-  } finally {
-    showRole();
-    route();
+// One reload at a time: a call while one runs makes it read once more before the view is shown.
+let reloading: Promise<void> | null = null;
+let readAgain = false;
+function reload(): Promise<void> {
+  if (reloading) {
+    readAgain = true;
+    return reloading;
   }
+  reloading = (async () => {
+    try {
+      do {
+        readAgain = false;
+        await Promise.all([refreshSession(), refreshServerSite()]);
+      } while (readAgain);
+    } finally {
+      reloading = null;
+      showRole();
+      route();
+    }
+  })();
+  return reloading;
 }
+
+// A server that was unreachable when the page loaded gave no session: read it once it answers.
+api.onReachability((reachable) => {
+  if (reachable && session() === null) void reload();
+});
 
 // A 403 may mean that the token's role changed on the server (its token files were reloaded):
 // read the session again, and show the view anew when it did.

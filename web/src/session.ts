@@ -2,7 +2,7 @@
 // changes cameras, calibrations and the site, a viewer only looks — whether the server asks for a
 // token at all, and the street map's tile URL template (campos serve --map-tiles), the one tile
 // host the page's Content-Security-Policy lets images come from. The views hide what the role
-// cannot do; the server refuses it anyway (403), so this is for the operator's eyes, not a lock.
+// cannot do; the server refuses it anyway (403), so this is for the user's eyes, not a lock.
 import { api, ApiError } from "./api";
 
 export type Role = "operator" | "viewer" | "open";
@@ -13,7 +13,7 @@ export interface Session {
   map_tiles: string;
 }
 
-// The server's default template (server/http/web_assets.hpp kDefaultMapTiles), for a session
+// The server's default template (api/api.hpp kDefaultMapTiles), for a session
 // that does not name one.
 export const DEFAULT_TILES = "https://tile.openstreetmap.org/{z}/{x}/{y}.png";
 
@@ -40,9 +40,6 @@ export async function refreshSession(): Promise<boolean> {
     next = parse(await api.get<unknown>("/api/v1/session"));
   } catch (e) {
     if (!(e instanceof ApiError)) throw e;
-    // INTERIM, until GET /api/v1/session is in main: a server without it has the one token of
-    // before roles, which writes need; the server still refuses what the token cannot do.
-    if (e.status === 404) next = { role: api.token ? "operator" : "open", token_required: false, map_tiles: DEFAULT_TILES };
   }
   const changed = JSON.stringify(next) !== JSON.stringify(current);
   current = next;
