@@ -134,11 +134,15 @@ describe("the dashboard's roles", () => {
     // The token travels in a header: the page keeps no cookie.
     assert.deepEqual(await context.cookies(), []);
     assert.equal(await page.evaluate(() => document.cookie), "");
-    // Before the token, the session (and what else the page asked for) was refused with a 401.
+    // Before the token, the session (and what else the page asked for) was refused with a 401,
+    // and so was the stream's upgrade (Chromium's console says so in its own words): nothing else.
     const unauthorized = seen.refused.filter((r) => r.status === 401);
     assert.ok(unauthorized.some((r) => r.url.endsWith("/api/v1/session")));
-    assertClean(seen, [...new Map(unauthorized.map((r) => [new URL(r.url).pathname, r])).values()]
-      .map((r) => ({ method: r.method, path: new URL(r.url).pathname, status: 401 })));
+    const upgrade = /^WebSocket connection to '.*\/api\/v1\/stream' failed: HTTP Authentication failed/;
+    assert.ok(seen.problems.some((p) => upgrade.test(p.text)));
+    assertClean({ ...seen, problems: seen.problems.filter((p) => !upgrade.test(p.text)) },
+      [...new Map(unauthorized.map((r) => [new URL(r.url).pathname, r])).values()]
+        .map((r) => ({ method: r.method, path: new URL(r.url).pathname, status: 401 })));
     await context.close();
   });
 
