@@ -1,5 +1,6 @@
 // The site's map settings: an optional floor-plan image placed in the world frame, and an optional
-// geo-reference that puts the world frame on a street map, kept in this browser's localStorage;
+// geo-reference that puts the world frame on a street map, kept in this browser's localStorage
+// (the street map's tiles are the server's: session.ts);
 // and the server's site (GET /api/v1/site): the areas the map outlines and fits, the plan the
 // server keeps (shown unless this browser has its own), and fusion's coverage rule, which the
 // cameras' footprints follow.
@@ -15,15 +16,31 @@ interface ServerSite {
 }
 
 let server: ServerSite | null = null;
+let planUrl: string | null = null;  // the server's plan image, as the page shows it
 export const DEFAULT_COVERAGE: Coverage = { person_height_m: 1.7, min_person_px: 30 };
 
-// Reads the server's site; on failure the map goes on without it (and says nothing more here:
-// the Api reports an unreachable server).
+// Reads the server's site, and its plan image through the API client (with the token in its
+// header, which an <img> cannot send; no token in a URL), shown from memory as a blob: URL; on
+// failure the map goes on without them (and says nothing more here: the Api reports an
+// unreachable server).
 export async function refreshServerSite(): Promise<void> {
   try {
     server = await api.get<ServerSite>("/api/v1/site");
   } catch {
     server = null;
+  }
+  if (planUrl?.startsWith("blob:")) URL.revokeObjectURL(planUrl);
+  planUrl = null;
+  const image = server?.plan?.image;
+  if (!image) return;
+  if (!image.startsWith("/")) {
+    planUrl = image;  // a data: URL
+    return;
+  }
+  try {
+    planUrl = URL.createObjectURL(await api.blob(image, "image/*"));
+  } catch {
+    planUrl = null;
   }
 }
 
@@ -38,13 +55,13 @@ export function siteCoverage(): Coverage {
 // The server's plan as a FloorPlan, or null.
 function serverFloorPlan(): FloorPlan | null {
   const p = server?.plan;
-  if (!p) return null;
-  return { image: p.image, metres_per_px: p.metres_per_px, anchor_px: p.anchor_px, anchor_world: p.anchor_world,
+  if (!p || !planUrl) return null;
+  return { image: planUrl, metres_per_px: p.metres_per_px, anchor_px: p.anchor_px, anchor_world: p.anchor_world,
     width_px: p.width_px, height_px: p.height_px, opacity: 0.85, from_server: true };
 }
 
 export interface FloorPlan {
-  image: string;           // a data: URL
+  image: string;           // a data: URL (or, for the server's plan, a blob: URL)
   metres_per_px: number;   // the plan's scale
   anchor_px: [number, number];   // a pixel of the plan (x right, y down from the top-left) ...
   anchor_world: [number, number];  // ... and the world point (metres) it shows
@@ -57,29 +74,29 @@ export interface FloorPlan {
 export interface SiteSettings {
   floor_plan: FloorPlan | null;
   geo: GeoReference | null;
-  tiles: string;  // the street map's tile URL template
 }
 
 const KEY = "campos.site";
-export const DEFAULT_TILES = "https://tile.openstreetmap.org/{z}/{x}/{y}.png";
 
+// A "tiles" entry that an older dashboard kept here is ignored: the tile host is the server's
+// (campos serve --map-tiles), the only one the page's Content-Security-Policy allows.
 export function loadSite(): SiteSettings {
   try {
     const raw = localStorage.getItem(KEY);
     if (raw) {
       const s = JSON.parse(raw) as Partial<SiteSettings>;
-      return { floor_plan: s.floor_plan ?? serverFloorPlan(), geo: s.geo ?? null, tiles: s.tiles || DEFAULT_TILES };
+      return { floor_plan: s.floor_plan ?? serverFloorPlan(), geo: s.geo ?? null };
     }
   } catch {
     // a damaged entry: start again
   }
-  return { floor_plan: serverFloorPlan(), geo: null, tiles: DEFAULT_TILES };
+  return { floor_plan: serverFloorPlan(), geo: null };
 }
 
 // Throws when the browser's storage is full (a large plan image). The server's plan is not kept
 // here: it comes from the server each time.
 export function saveSite(s: SiteSettings): void {
-  const own = s.floor_plan?.from_server ? { ...s, floor_plan: null } : s;
+  const own: SiteSettings = { floor_plan: s.floor_plan?.from_server ? null : s.floor_plan, geo: s.geo };
   localStorage.setItem(KEY, JSON.stringify(own));
 }
 
