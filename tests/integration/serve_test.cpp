@@ -684,7 +684,7 @@ TEST_F(ServeTest, HealthCommandAsksReadyz) {
   RunResult missing = RunCampos({"health", "--url", base + "/no-such-path"});
   EXPECT_EQ(missing.exit_code, 1) << missing.output;
   EXPECT_THAT(missing.output, HasSubstr("answered 404"));
-  EXPECT_EQ(RunCampos({"health", "--url", "https://127.0.0.1/readyz"}).exit_code, 2);
+  EXPECT_EQ(RunCampos({"health", "--url", "ftp://127.0.0.1/readyz"}).exit_code, 2);
   EXPECT_EQ(RunCampos({"health", "--timeout", "0"}).exit_code, 2);
 
   ASSERT_EQ(server_->Stop(), 0);
