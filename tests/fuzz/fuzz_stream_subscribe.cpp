@@ -130,7 +130,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   campos::api::Response rejection;
   // The query ends at a '#': AcceptStreamRequest reads what a transport would pass on.
   const std::string before_fragment = input.substr(0, input.find('#'));
-  auto open = campos::api::AcceptStreamRequest(request, "", &rejection);
+  auto open = campos::api::AcceptStreamRequest(request, campos::api::Tokens{}, &rejection);
   auto expected = campos::api::ParseStreamQuery(before_fragment);
   if (open.has_value() != expected.ok()) {
     Fail("AcceptStreamRequest and ParseStreamQuery disagree", input);
@@ -138,7 +138,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (open && !(*open == *expected)) Fail("AcceptStreamRequest gave another filter", input);
   if (!open) CheckRejection(rejection, input);
 
-  auto guarded = campos::api::AcceptStreamRequest(request, "s3cret", &rejection);
+  auto guarded = campos::api::AcceptStreamRequest(request, campos::api::Tokens{"s3cret", "v1ewer"},
+                                                  &rejection);
   if (!guarded) CheckRejection(rejection, input);
   return 0;
 }
