@@ -118,10 +118,10 @@ bool HttpConnection::WaitClosed() {
   }
 }
 
-std::optional<HttpReply> HttpConnection::Request(
-    const std::string& method, const std::string& target, const std::string& body,
-    const std::vector<std::pair<std::string, std::string>>& headers) {
-  std::string request = method + " " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\n";
+std::string FormatRequest(const std::string& method, const std::string& target,
+                          const std::string& host, const std::string& body,
+                          const std::vector<std::pair<std::string, std::string>>& headers) {
+  std::string request = method + " " + target + " HTTP/1.1\r\nHost: " + host + "\r\n";
   bool has_type = false;
   for (const auto& [k, v] : headers) {
     request += k + ": " + v + "\r\n";
@@ -131,8 +131,13 @@ std::optional<HttpReply> HttpConnection::Request(
   if (!body.empty() || method == "POST" || method == "PATCH" || method == "PUT") {
     request += "Content-Length: " + std::to_string(body.size()) + "\r\n";
   }
-  request += "\r\n" + body;
-  if (!SendRaw(request)) return std::nullopt;
+  return request + "\r\n" + body;
+}
+
+std::optional<HttpReply> HttpConnection::Request(
+    const std::string& method, const std::string& target, const std::string& body,
+    const std::vector<std::pair<std::string, std::string>>& headers) {
+  if (!SendRaw(FormatRequest(method, target, "127.0.0.1", body, headers))) return std::nullopt;
   return ReadReply(true, method == "HEAD");
 }
 

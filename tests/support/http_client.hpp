@@ -29,6 +29,12 @@ struct HttpReply {
 // to hold a status code.
 bool ParseResponseHead(const std::string& head, HttpReply* reply);
 
+// A whole HTTP/1.1 request as bytes: the request line, Host, `headers`, a JSON Content-Type when
+// a body has none, Content-Length for a body or a POST, PATCH or PUT, then the body.
+std::string FormatRequest(const std::string& method, const std::string& target,
+                          const std::string& host, const std::string& body,
+                          const std::vector<std::pair<std::string, std::string>>& headers);
+
 class HttpConnection {
  public:
   explicit HttpConnection(int port, std::chrono::milliseconds timeout = std::chrono::seconds(30));

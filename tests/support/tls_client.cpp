@@ -91,12 +91,6 @@ std::string Serial(X509* cert) {
   BN_free(bn);
   return out;
 }
-
-std::string Lower(std::string s) {
-  for (char& c : s) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return s;
-}
-
 }  // namespace
 
 struct TlsConnection::Impl {
@@ -229,18 +223,7 @@ std::optional<HttpReply> TlsConnection::ReadReply() {
 std::optional<HttpReply> TlsConnection::Request(
     const std::string& method, const std::string& target, const std::string& body,
     const std::vector<std::pair<std::string, std::string>>& headers) {
-  std::string request = method + " " + target + " HTTP/1.1\r\nHost: localhost\r\n";
-  bool has_type = false;
-  for (const auto& [k, v] : headers) {
-    request += k + ": " + v + "\r\n";
-    has_type = has_type || Lower(k) == "content-type";
-  }
-  if (!body.empty() && !has_type) request += "Content-Type: application/json\r\n";
-  if (!body.empty() || method == "POST" || method == "PATCH" || method == "PUT") {
-    request += "Content-Length: " + std::to_string(body.size()) + "\r\n";
-  }
-  request += "\r\n" + body;
-  if (!SendRaw(request)) return std::nullopt;
+  if (!SendRaw(FormatRequest(method, target, "localhost", body, headers))) return std::nullopt;
   return ReadReply();
 }
 
