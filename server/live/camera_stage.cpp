@@ -23,18 +23,14 @@ std::int64_t UnixNowMs() {
 std::string TrackLabel(const engine::track::TrackOutput& track) { return std::to_string(track.id); }
 
 // The snapshot's and the live MJPEG's picture: the frame, with the overlay its detections
-// (orange, thin) and its tracks with their labels (green), as JPEG quality 80.
+// (orange, thin) and its tracks with their labels (green), as JPEG quality 80. `image` is the
+// caller's own copy (LastPicture), so the overlay is drawn on it in place.
 engine::Result<std::string> EncodePicture(cv::Mat image,
                                           const std::vector<engine::detect::Detection>& detections,
                                           const std::vector<engine::track::TrackOutput>& tracks,
                                           bool overlay) {
   if (overlay) {
-    // Drawn on a copy: `image` shares its pixels with the camera's last frame.
-    if (image.channels() == 1) {
-      cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
-    } else {
-      image = image.clone();
-    }
+    if (image.channels() == 1) cv::cvtColor(image, image, cv::COLOR_GRAY2BGR);
     for (const auto& d : detections) {
       cv::rectangle(image, cv::Rect(d.box_px), cv::Scalar(0, 200, 255), 1);
     }
@@ -210,7 +206,12 @@ engine::Result<cv::Mat> CameraStage::LastPicture(bool overlay,
     *dets = last_detections_;
     *tracks = last_tracks_;
   }
-  return last_frame_;
+  // A deep copy, taken under the lock: the caller encodes it on its own thread while the worker
+  // replaces and frees last_frame_. Sharing the buffer instead would order that free after the
+  // caller's reads only through cv::Mat's reference count, which OpenCV also drops inside its
+  // library (cvtColor, imencode), where ThreadSanitizer cannot see it; a copy of a D1 frame costs
+  // about 0.1 ms, once per frame and picture kind (LiveJpeg's cache).
+  return last_frame_.clone();
 }
 
 engine::Result<std::string> CameraStage::SnapshotJpeg(bool overlay) const {

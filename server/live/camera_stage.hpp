@@ -81,8 +81,8 @@ class CameraStage {
       EXCLUDES(jpeg_mutex_, state_mutex_);
 
  private:
-  // The last frame and, for the overlay, its detections and tracks; Unavailable before the
-  // first frame. `serial`, when not null, gets the frame's serial.
+  // A copy of the last frame and, for the overlay, its detections and tracks; Unavailable before
+  // the first frame. `serial`, when not null, gets the frame's serial.
   engine::Result<cv::Mat> LastPicture(bool overlay, std::vector<engine::detect::Detection>* dets,
                                       std::vector<engine::track::TrackOutput>* tracks,
                                       std::uint64_t* serial) const EXCLUDES(state_mutex_);
