@@ -90,13 +90,14 @@ describe("history", () => {
     // Keep this client's bucket empty (the test and the browser are one address) until the bulk
     // query has met a 429; then the bucket refills at RATE a second and the retry goes through.
     let draining = true, shot = false, refusedOnce = false;
-    const drain = (async () => {
+    const drainLoop = async () => {
       while (draining) {
         const r = await fetch(`${fx.server.url}/healthz`);
         await r.arrayBuffer();
         if (r.status === 429) refusedOnce = true;
       }
-    })();
+    };
+    const drain = Promise.all([drainLoop(), drainLoop()]);  // two, so a token waits less
     page.on("response", async (r) => {
       if (r.status() === 429 && r.url().includes("/api/v1/tracks/points") && !shot) {
         draining = false;
@@ -107,8 +108,14 @@ describe("history", () => {
       }
     });
     await until("the bucket empty", () => refusedOnce, 20000, 20);
-    await page.click("#history-load");
-    const d = await loaded(page);
+    // The page's query races the drain for each token the bucket regains (one every 1/RATE s) and
+    // wins when it comes between a refill and the drain's next request: rarely, but more often on a
+    // loaded machine. A load that met no 429 is done again, until one meets it.
+    let d;
+    for (let attempt = 1; attempt <= 5 && !shot; attempt++) {
+      await page.click("#history-load");
+      d = await loaded(page);
+    }
     assert.ok(Number(d.tracks) > 0, `loaded after the retry: ${JSON.stringify(d)}`);
     const retries = await page.evaluate(() => window.campos.api.retries);
     assert.ok(retries >= 1, `retries: ${retries}`);
