@@ -2,6 +2,7 @@
 # May depend on the C++ standard library, OpenCV and Eigen only (scripts/check-layers enforces it).
 add_library(campos_engine
   assignment.cpp
+  object_class.cpp
   status.cpp
   calib/calibration.cpp
   calib/camera_model.cpp

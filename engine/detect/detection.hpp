@@ -3,6 +3,8 @@
 
 #include <opencv2/core/types.hpp>
 
+#include "engine/object_class.hpp"
+
 namespace campos::engine::detect {
 
 struct Detection {
@@ -14,7 +16,9 @@ struct Detection {
   cv::Point2f foot_px;
   cv::Point2f head_px;  // the mean column of the mask's top rows, at the top row
   float area_px = 0;    // mask pixels
-  float score = 0;      // [0, 1]: how much of the box the mask fills
+  // [0, 1]: how much of the box the mask fills (motion), or the class's confidence (a CNN)
+  float score = 0;
+  ObjectClass cls = ObjectClass::kUnknown;  // the motion detector's are all unknown
 };
 
 }  // namespace campos::engine::detect

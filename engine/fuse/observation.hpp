@@ -1,12 +1,14 @@
 // The message between a camera's pipeline and fusion: one positioned target of one camera at one
 // capture time. A plain value with no pointers into either side, so that it can cross a process
-// (a broker topic per site) as it is: every field is a number.
+// (a broker topic per site) as it is: every field is a number (the class an enumeration).
 #pragma once
 
 #include <cstdint>
 #include <limits>
 
 #include <Eigen/Core>
+
+#include "engine/object_class.hpp"
 
 namespace campos::engine::fuse {
 
@@ -18,6 +20,7 @@ struct WorldObservation {
   Eigen::Matrix2d covariance_m2 = Eigen::Matrix2d::Identity() * 0.01;  // of xy_m
   double height_m = std::numeric_limits<double>::quiet_NaN();          // NaN: unknown
   double width_m = std::numeric_limits<double>::quiet_NaN();
+  ObjectClass cls = ObjectClass::kUnknown;  // its image track's class
 };
 
 }  // namespace campos::engine::fuse

@@ -19,6 +19,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "engine/object_class.hpp"
 #include "engine/track/kalman_box.hpp"
 
 namespace campos::engine::track {
@@ -65,6 +66,7 @@ struct TrackOutput {
   int detection = -1;       // index of the detection that updated it, -1: flow or standing
   bool standing = false;    // stopped: its box is held where the target stood
   bool coasting = false;    // missed this frame: the box is the filter's prediction
+  ObjectClass cls = ObjectClass::kUnknown;  // what its detections agree it is
 };
 
 struct TrackerStats {
