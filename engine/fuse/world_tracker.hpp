@@ -75,6 +75,7 @@ struct WorldTrack {
   double width_m = 0;                                       // NaN while unknown
   double time_s = 0;                                        // of the estimate (the last update)
   std::vector<std::int64_t> cameras;  // ids of those that see it now (seen_window_s), ascending
+  ObjectClass cls = ObjectClass::kUnknown;  // what its observations agree it is
   int hits = 0;
   // The last time two or more cameras saw it together (within seen_window_s of each other);
   // NaN if never. A track corroborated by two cameras a moment ago is a target, even while one
