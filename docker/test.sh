@@ -135,6 +135,11 @@ if [ "$mode" = prebuilt ]; then
   strip --strip-unneeded -o "$prebuilt/simcam/campos-rtsp-server" "$prebuilt_dir/tests/rtsp_server"
   podman run --rm "$base" ldconfig -p > "$work/base-sonames.txt" || fail "ldconfig -p in $base"
   docker/runtime-libs "$prebuilt/out/usr/local/bin/campos" "$work/base-sonames.txt" "$prebuilt/out"
+  # The detector model, as scripts/setup installed it on this machine.
+  models="${CAMPOS_MODEL_DIR:-/usr/local/share/campos/models}"
+  [ -f "$models/nanodet-g.onnx" ] || fail "no detector model in $models: run scripts/setup"
+  mkdir -p "$prebuilt/out/usr/local/share/campos/models"
+  cp "$models"/* "$prebuilt/out/usr/local/share/campos/models/"
   "$prebuilt/out/usr/local/bin/campos" --version
 else
   # Not part of this build's context.
