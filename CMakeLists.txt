@@ -94,7 +94,7 @@ endif()
 # The version, generated once so that the engine, the API and the CLI agree.
 configure_file(cmake/version.hpp.in ${CMAKE_BINARY_DIR}/generated/engine/version.hpp @ONLY)
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc video videoio imgcodecs calib3d)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc video videoio imgcodecs calib3d dnn)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.10 REQUIRED)
 find_package(Boost 1.74 REQUIRED)

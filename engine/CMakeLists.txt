@@ -3,6 +3,7 @@
 add_library(campos_engine
   assignment.cpp
   object_class.cpp
+  sha256.cpp
   status.cpp
   calib/calibration.cpp
   calib/camera_model.cpp
@@ -15,6 +16,7 @@ add_library(campos_engine
   calib/vanishing_fit.cpp
   calib/vanishing_input.cpp
   detect/blobs.cpp
+  detect/cnn_detector.cpp
   detect/detector.cpp
   detect/mog2.cpp
   detect/shadow.cpp
@@ -68,9 +70,10 @@ add_library(campos::engine ALIAS campos_engine)
 target_include_directories(campos_engine PUBLIC
   ${PROJECT_SOURCE_DIR}
   ${CMAKE_BINARY_DIR}/generated)
-# The OpenCV modules the engine computes with. Not videoio or imgcodecs: the engine reads no files
-# or streams, and those two bring some 240 shared libraries (FFmpeg, GStreamer, GDAL) that every
-# program linking them loads at its start (0.3 s, and 0.5 s under AddressSanitizer, per test).
+# The OpenCV modules the engine computes with (dnn: the CNN detector; it adds protobuf and a few
+# small libraries). Not videoio or imgcodecs: the engine reads no files or streams, and those two
+# bring some 240 shared libraries (FFmpeg, GStreamer, GDAL) that every program linking them loads
+# at its start (0.3 s, and 0.5 s under AddressSanitizer, per test).
 target_link_libraries(campos_engine
-  PUBLIC opencv_core opencv_imgproc opencv_video opencv_calib3d Eigen3::Eigen
+  PUBLIC opencv_core opencv_imgproc opencv_video opencv_calib3d opencv_dnn Eigen3::Eigen
   PRIVATE campos_warnings)
