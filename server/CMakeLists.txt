@@ -119,6 +119,7 @@ add_library(campos_live
   live/fusion_stage.cpp
   live/live_service.cpp
   live/metrics.cpp
+  live/model_file.cpp
   live/scan_bus.cpp
 )
 # live/ feeds the track writer of store/; the stream reaches http/ only through serve.cpp.

@@ -496,7 +496,7 @@ Result<std::shared_ptr<const CnnModel>> CnnModel::FromBytes(std::string onnx_byt
   return std::shared_ptr<const CnnModel>(std::move(model));
 }
 
-cv::Size CnnModel::InputSizeFor(cv::Size frame, const CnnOptions& options) const {
+cv::Size CnnModel::InputSize(cv::Size frame, const CnnOptions& options) const {
   return fixed_input_.empty() ? CnnInputSize(frame, options) : fixed_input_;
 }
 
@@ -550,7 +550,7 @@ Result<std::vector<Detection>> CnnModel::Detect(const cv::Mat& bgr_or_grey,
       (bgr_or_grey.channels() != 1 && bgr_or_grey.channels() != 3 && bgr_or_grey.channels() != 4)) {
     return InvalidArgument("the frame must be 8-bit BGR, BGRA or grey");
   }
-  const cv::Size input = InputSizeFor(bgr_or_grey.size(), options);
+  const cv::Size input = InputSize(bgr_or_grey.size(), options);
   auto net = NetFor(input);
   if (!net.ok()) return net.status();
 

@@ -116,11 +116,12 @@ class CnnModel {
 
   // The size the net is given for a `frame`-sized picture: the model's fixed size, or
   // CnnInputSize.
-  cv::Size InputSizeFor(cv::Size frame, const CnnOptions& options) const;
+  cv::Size InputSize(cv::Size frame, const CnnOptions& options) const;
 
   const std::string& sha256() const { return sha256_; }  // lower-case hex of the bytes
-  // The input size the model is made for; empty when it takes any multiples of 32.
-  cv::Size fixed_input() const { return fixed_input_; }
+  // True when the model is made for one input size (InputSize gives it); false when it takes any
+  // multiples of 32.
+  bool fixed_input() const { return !fixed_input_.empty(); }
   std::size_t size_bytes() const { return bytes_.size(); }
 
   CnnModel(const CnnModel&) = delete;
