@@ -10,6 +10,10 @@ target_link_libraries(detect_accuracy PRIVATE campos::engine opencv_videoio open
 add_executable(detect_speed detect_speed.cpp)
 target_link_libraries(detect_speed PRIVATE campos::engine opencv_videoio opencv_imgcodecs benchmark::benchmark campos_warnings)
 
+# The CNN detector on PETS: ms per frame at each input size, persons' P/R/F1, MOT det output.
+add_executable(cnn_speed cnn_speed.cpp)
+target_link_libraries(cnn_speed PRIVATE campos::engine campos_live opencv_videoio opencv_imgcodecs campos_warnings)
+
 add_executable(track_speed track_speed.cpp)
 target_link_libraries(track_speed PRIVATE campos::engine benchmark::benchmark campos_warnings)
 
@@ -61,7 +65,7 @@ if(TARGET campos_test_support)
 endif()
 
 add_dependencies(benchmarks
-  detect_accuracy detect_speed track_speed calib_wildtrack calib_vanishing wildtrack_export sim_render sim_accuracy store_bench
+  detect_accuracy detect_speed cnn_speed track_speed calib_wildtrack calib_vanishing wildtrack_export sim_render sim_accuracy store_bench
   history_fill)
 if(TARGET campos_test_support)
   add_dependencies(benchmarks service_bench fault_rtsp fault_kill)
