@@ -78,6 +78,7 @@ add_executable(engine_tests
   engine/calib/points_solver_test.cpp
   engine/calib/quality_test.cpp
   engine/calib/vanishing_test.cpp
+  engine/detect/cnn_detector_test.cpp
   engine/detect/detector_test.cpp
   engine/detect/shadow_test.cpp
   engine/detect/vibe_test.cpp
@@ -94,6 +95,7 @@ add_executable(engine_tests
   engine/sim/renderer_test.cpp
   engine/sim/scene_test.cpp
   engine/sim/world_test.cpp
+  engine/sha256_test.cpp
   engine/status_test.cpp
   engine/track/tracker_test.cpp
 )
@@ -149,6 +151,7 @@ add_executable(server_tests
   server/live/live_service_test.cpp
   server/store/backup_test.cpp
   server/live/metrics_test.cpp
+  server/live/model_file_test.cpp
   server/live/scan_bus_test.cpp
   server/store/calibration_store_test.cpp
   server/store/camera_store_test.cpp

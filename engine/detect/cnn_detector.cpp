@@ -239,15 +239,15 @@ Result<NanoDetLayout> MatchNanoDetOutputs(const std::vector<std::vector<int>>& s
                                           cv::Size input) {
   const std::string prefix = "the model's outputs are not NanoDet's: ";
   const std::string expected =
-      "6 outputs: for each stride 8, 16, 32 class scores [1, N, " +
+      "NanoDet has 6: for each stride 8, 16, 32 class scores [1, N, " +
       std::to_string(kNanoDetClasses) + "] and box distributions [1, N, " +
       std::to_string(kNanoDetBoxValues) + "], N = " + std::to_string(Cells(input, 8)) + ", " +
       std::to_string(Cells(input, 16)) + ", " + std::to_string(Cells(input, 32)) + " cells for a " +
       SizeText(input) + " input";
-  if (shapes.size() != 6) {
-    return InvalidArgument(prefix + "it has " + std::to_string(shapes.size()) + " output" +
-                           (shapes.size() == 1 ? "" : "s") + ", NanoDet " + expected);
-  }
+  auto refuse = [&](const std::string& why) {
+    return InvalidArgument(prefix + why + "; " + expected);
+  };
+  if (shapes.empty()) return refuse("the net has no outputs");
   NanoDetLayout layout;
   layout.scores.fill(-1);
   layout.boxes.fill(-1);
@@ -255,37 +255,44 @@ Result<NanoDetLayout> MatchNanoDetOutputs(const std::vector<std::vector<int>>& s
     const std::vector<int>& shape = shapes[i];
     const std::string which = "output " + std::to_string(i) + " " + ShapeText(shape);
     const bool rank_ok = shape.size() == 2 || (shape.size() == 3 && shape[0] == 1);
-    if (!rank_ok) {
-      return InvalidArgument(prefix + which + " is not [1, N, C]; NanoDet has " + expected);
-    }
+    if (!rank_ok) return refuse(which + " is not [1, N, C]");
     const int rows = shape[shape.size() - 2];
     const int last = shape.back();
     std::array<int, 3>* slot = nullptr;
     if (last == kNanoDetClasses) slot = &layout.scores;
     if (last == kNanoDetBoxValues) slot = &layout.boxes;
     if (!slot) {
-      return InvalidArgument(prefix + which + ": its last dimension is neither " +
-                             std::to_string(kNanoDetClasses) + " (class scores) nor " +
-                             std::to_string(kNanoDetBoxValues) + " (4 sides x " +
-                             std::to_string(kNanoDetBins) + " bins); NanoDet has " + expected);
+      return refuse(which + ": its last dimension is neither " + std::to_string(kNanoDetClasses) +
+                    " (class scores) nor " + std::to_string(kNanoDetBoxValues) + " (4 sides x " +
+                    std::to_string(kNanoDetBins) + " bins)");
     }
     int k = -1;
     for (int s = 0; s < 3; ++s) {
       if (rows == Cells(input, kNanoDetStrides[s])) k = s;
     }
-    if (k < 0) {
-      return InvalidArgument(prefix + which + ": " + std::to_string(rows) +
-                             " cells match no stride; NanoDet has " + expected);
-    }
+    if (k < 0) return refuse(which + ": its " + std::to_string(rows) + " cells match no stride");
+    const char* kind = slot == &layout.scores ? "class scores" : "box distributions";
     if ((*slot)[k] >= 0) {
-      return InvalidArgument(
-          prefix + "outputs " + std::to_string((*slot)[k]) + " and " + std::to_string(i) +
-          " are both " + (slot == &layout.scores ? "class scores" : "box distributions") +
-          " of stride " + std::to_string(kNanoDetStrides[k]) + "; NanoDet has " + expected);
+      return refuse("outputs " + std::to_string((*slot)[k]) + " and " + std::to_string(i) +
+                    " are both the " + kind + " of stride " + std::to_string(kNanoDetStrides[k]));
     }
     (*slot)[k] = static_cast<int>(i);
   }
-  // Six outputs, each a distinct (kind, stride): every slot is filled.
+  std::string missing;
+  for (int k = 0; k < 3; ++k) {
+    const std::string n = std::to_string(Cells(input, kNanoDetStrides[k]));
+    const std::string stride = "stride " + std::to_string(kNanoDetStrides[k]);
+    if (layout.scores[k] < 0) {
+      missing += (missing.empty() ? "" : ", ") + stride + " lacks its class scores [1, " + n +
+                 ", " + std::to_string(kNanoDetClasses) + "]";
+    }
+    if (layout.boxes[k] < 0) {
+      missing += (missing.empty() ? "" : ", ") + stride + " lacks its box distributions [1, " + n +
+                 ", " + std::to_string(kNanoDetBoxValues) + "]";
+    }
+  }
+  if (!missing.empty()) return refuse(missing);
+  // Each output filled a distinct (kind, stride) slot and all six are filled: six outputs.
   return layout;
 }
 
@@ -465,7 +472,8 @@ Result<std::shared_ptr<const CnnModel>> CnnModel::FromBytes(std::string onnx_byt
   if (dims[2] > 0 && dims[3] > 0) {
     fixed = cv::Size(static_cast<int>(dims[3]), static_cast<int>(dims[2]));
     if (fixed.width % 32 || fixed.height % 32) {
-      return InvalidArgument("the model's input size is not a multiple of 32: " + input_text);
+      return InvalidArgument("the model's input is " + SizeText(fixed) + ", not multiples of 32 (" +
+                             input_text + ")");
     }
   } else if (dims[2] > 0 || dims[3] > 0) {
     return InvalidArgument("the model fixes one side of its input and not the other: " +
