@@ -199,10 +199,24 @@ file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/integration_labels.cmake
   "endif()\n")
 set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES ${CMAKE_CURRENT_BINARY_DIR}/integration_labels.cmake)
 
+# The installed CNN detector on real PETS frames (scripts/setup installs the model; the video is
+# fetched once, by the test fixture.pets_video, into build/data/vtest.avi of the checkout): apart
+# from integration_tests, which drive the binary, since it calls the engine and server/live
+# directly.
+add_executable(cnn_integration_tests integration/cnn_pets_test.cpp)
+target_link_libraries(cnn_integration_tests PRIVATE
+  campos_live campos_test_paths opencv_videoio GTest::gmock_main campos_warnings)
+add_test(NAME fixture.pets_video COMMAND ${PROJECT_SOURCE_DIR}/scripts/fetch-vtest)
+set_tests_properties(fixture.pets_video PROPERTIES FIXTURES_SETUP pets_video LABELS integration)
+gtest_discover_tests(cnn_integration_tests DISCOVERY_TIMEOUT 60
+                     PROPERTIES LABELS integration TIMEOUT 300 FIXTURES_REQUIRED pets_video)
+
 # What scripts/test builds: every test program (with campos and the RTSP server they run); and
 # what the ThreadSanitizer stage runs (the tests labelled threaded).
 add_custom_target(campos_threaded_tests DEPENDS server_tests integration_tests)
-add_custom_target(campos_tests DEPENDS engine_tests engine_image_tests api_tests campos_threaded_tests)
+# cnn_integration_tests: with the integration tests, not the threaded ones (one thread of its own).
+add_custom_target(campos_tests DEPENDS engine_tests engine_image_tests api_tests campos_threaded_tests
+                                     cnn_integration_tests)
 
 find_program(CAMPOS_NODE node REQUIRED)
 # The dashboard end to end: headless Chromium against the real binary (tests/web). Not in the
