@@ -48,6 +48,19 @@ double WorldTracker::LastUpdate(const Track& t) {
   return last;
 }
 
+void WorldTracker::Vote(Track* t, ObjectClass cls, int count) {
+  if (cls == ObjectClass::kUnknown || count <= 0) return;
+  t->votes[static_cast<std::size_t>(cls)] += count;
+  // The current class wins ties, so that a class does not flicker on an even count.
+  int best = t->cls == ObjectClass::kUnknown ? 0 : t->votes[static_cast<std::size_t>(t->cls)];
+  for (int c = 1; c < kObjectClassCount; ++c) {
+    if (t->votes[static_cast<std::size_t>(c)] > best) {
+      best = t->votes[static_cast<std::size_t>(c)];
+      t->cls = static_cast<ObjectClass>(c);
+    }
+  }
+}
+
 void WorldTracker::Predict(Track* t, double time_s) const {
   const double dt = time_s - t->time_s;
   if (!(dt > 0)) return;
@@ -103,6 +116,7 @@ void WorldTracker::Update(Track* t, const WorldObservation& o) {
   learn(&t->width_m, o.width_m);
   t->seen[o.camera_id] = o.time_s;
   NoteViews(t, o.time_s);
+  Vote(t, o.cls, 1);
   ++t->hits;
   if (t->id == 0 && t->hits >= options_.min_hits) {
     t->id = next_id_++;
@@ -144,7 +158,7 @@ void WorldTracker::MergeDuplicates(double time_s) {
           together = true;
         }
       }
-      if (together) continue;
+      if (together || !ClassesCompatible(ta.cls, tb.cls)) continue;
       const Eigen::Matrix2d s = ta.p.topLeftCorner<2, 2>() + tb.p.topLeftCorner<2, 2>();
       const Eigen::Vector2d d = ta.x.head<2>() - tb.x.head<2>();
       if (d.dot(s.inverse() * d) > options_.merge_chi2) continue;
@@ -160,6 +174,9 @@ void WorldTracker::MergeDuplicates(double time_s) {
       keep.p = (ik + id).inverse();
       keep.x = keep.p * (ik * keep.x + id * drop.x);
       keep.hits += drop.hits;
+      for (int c = 1; c < kObjectClassCount; ++c) {
+        Vote(&keep, static_cast<ObjectClass>(c), drop.votes[static_cast<std::size_t>(c)]);
+      }
       for (const auto& [camera, when] : drop.seen) {
         keep.seen[camera] = std::max(keep.seen[camera], when);
       }
@@ -204,6 +221,7 @@ void WorldTracker::KeepBindings(const std::vector<WorldObservation>& scan, Match
     if (it == binding_.end()) continue;
     const int i = index_of_key(it->second);
     if (i < 0 || track_used[static_cast<std::size_t>(i)] ||
+        !ClassesCompatible(tracks_[static_cast<std::size_t>(i)].cls, o.cls) ||
         Mahalanobis2(tracks_[static_cast<std::size_t>(i)], o) > options_.sticky_gate_chi2) {
       continue;
     }
@@ -240,6 +258,7 @@ void WorldTracker::AssignByCost(const std::vector<WorldObservation>& scan, Match
       const TargetShape ts{t.x.head<2>(), t.width_m, t.height_m};
       for (int b = 0; b < c; ++b) {
         const WorldObservation& o = scan[static_cast<std::size_t>(cols[b])];
+        if (!ClassesCompatible(t.cls, o.cls)) continue;
         const double d2 = Mahalanobis2(t, o);
         if (d2 > options_.gate_chi2) continue;
         const double f = Similarity(ts, {o.xy_m, o.width_m, o.height_m}, options_.weights);
@@ -282,9 +301,11 @@ void WorldTracker::RecoverDrifted(const std::vector<WorldObservation>& scan, dou
     const double forbidden = 1e9;
     std::vector<double> cost(static_cast<std::size_t>(r) * c, forbidden);
     for (int a = 0; a < r; ++a) {
+      const Track& t = tracks_[static_cast<std::size_t>(rows[a])];
       for (int b = 0; b < c; ++b) {
-        const double d2 = Mahalanobis2(tracks_[static_cast<std::size_t>(rows[a])],
-                                       scan[static_cast<std::size_t>(cols[b])]);
+        const WorldObservation& o = scan[static_cast<std::size_t>(cols[b])];
+        if (!ClassesCompatible(t.cls, o.cls)) continue;
+        const double d2 = Mahalanobis2(t, o);
         if (d2 <= options_.recover_chi2) cost[static_cast<std::size_t>(a) * c + b] = d2;
       }
     }
@@ -329,6 +350,7 @@ void WorldTracker::ApplyMatching(const std::vector<WorldObservation>& scan, doub
       nt.height_m = o.height_m;
       nt.width_m = o.width_m;
       nt.seen[o.camera_id] = o.time_s;
+      Vote(&nt, o.cls, 1);
       nt.hits = 1;
       if (options_.min_hits <= 1) {
         nt.id = next_id_++;
@@ -382,6 +404,7 @@ std::vector<WorldTrack> WorldTracker::Tracks(double time_s) {
     w.width_m = t.width_m;
     w.time_s = t.time_s;
     w.hits = t.hits;
+    w.cls = t.cls;
     w.corroborated_s = std::isfinite(t.corroborated_s) ? t.corroborated_s : std::nan("");
     for (const auto& [camera, when] : t.seen) {
       if (when >= time_s - options_.seen_window_s) w.cameras.push_back(camera);

@@ -19,12 +19,18 @@
 // body_sigma_m models what the pixel covariance does not: two cameras see a body from different
 // sides, so their foot points differ by about its depth.
 //
+// Classes: an observation is associated (sticky, by cost, recovered) only with a track of a
+// compatible class (engine::ClassesCompatible: the same class, or either unknown), and two tracks
+// of incompatible classes are never merged. A track's class is the one most of its classified
+// observations name (unknown ones do not vote; a tie keeps the class it had).
+//
 // Life cycle: tentative until min_hits updates (from any cameras), confirmed, ended after
 // max_gap_s without an update. Hand-off: a target leaving camera A and appearing in camera B near
 // its predicted position is a new local track of B that step 2 gives the existing world track.
 // Ids are given at confirmation, from 1. Not thread-safe: one tracker per site, fed in time order.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <map>
@@ -121,7 +127,12 @@ class WorldTracker {
     long key = 0;                         // internal, stable while the track lives
     std::map<std::int64_t, double> seen;  // camera id -> last update time
     double corroborated_s = -std::numeric_limits<double>::infinity();  // see WorldTrack
+    std::array<int, kObjectClassCount> votes{};  // classified observations, by class
+    ObjectClass cls = ObjectClass::kUnknown;     // the most voted class (see above)
   };
+
+  // Counts `count` votes for `cls` (none for unknown) and sets t->cls to the most voted class.
+  static void Vote(Track* t, ObjectClass cls, int count);
 
   // Marks `t` corroborated at `time_s` when two or more cameras updated it within seen_window_s.
   void NoteViews(Track* t, double time_s) const;

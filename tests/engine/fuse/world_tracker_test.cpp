@@ -171,6 +171,76 @@ TEST(WorldTracker, OneCamerasObservationsNeverMerge) {
   EXPECT_EQ(w.Tracks(0.4).size(), 2u);
 }
 
+WorldObservation Classed(WorldObservation o, ObjectClass cls) {
+  o.cls = cls;
+  return o;
+}
+
+// A person and a car at one place: camera b's car never joins camera a's person track (nor is
+// merged into it), while b's person does; unknown observations go with either.
+TEST(WorldTracker, AssociatesOnlyCompatibleClasses) {
+  WorldTracker w({});
+  long person_id = 0;
+  for (int k = 0; k < 20; ++k) {
+    const double t = k / 10.0;
+    const Eigen::Vector2d p(0.5 * t, 1.0);
+    w.AddScan({Classed(Obs(t, kA, 1, p), ObjectClass::kPerson)});
+    // Camera b: a car where the person is, slowly drifting off; from the second half b sees the
+    // person too, unknown (a motion box).
+    const Eigen::Vector2d car = p + Eigen::Vector2d(0.05, 0.3 * t);
+    if (k < 10) {
+      w.AddScan({Classed(Obs(t, kB, 5, car), ObjectClass::kCar)});
+    } else {
+      w.AddScan({Classed(Obs(t, kB, 5, car), ObjectClass::kCar),
+                 Classed(Obs(t, kB, 6, p), ObjectClass::kUnknown)});
+    }
+    auto tracks = w.Tracks(t);
+    if (k >= 2 && k < 10) {
+      ASSERT_EQ(tracks.size(), 2u) << "frame " << k;
+      EXPECT_NE(tracks[0].cls, tracks[1].cls);
+      for (const auto& tr : tracks) {
+        EXPECT_THAT(tr.cameras, ::testing::ElementsAre(tr.cls == ObjectClass::kPerson ? kA : kB));
+        if (tr.cls == ObjectClass::kPerson) person_id = tr.id;
+      }
+    }
+  }
+  // The unknown observations joined the person; the car is still a car.
+  auto tracks = w.Tracks(1.9);
+  std::vector<WorldTrack> persons;
+  for (const auto& tr : tracks) {
+    if (tr.cls == ObjectClass::kPerson) persons.push_back(tr);
+  }
+  ASSERT_EQ(persons.size(), 1u);
+  ASSERT_EQ(tracks.size(), 2u);
+  EXPECT_EQ(persons[0].id, person_id);
+  EXPECT_THAT(persons[0].cameras, ::testing::ElementsAre(kA, kB));
+  EXPECT_EQ(w.stats().merged, 0);
+}
+
+// A track's class is the most voted one; unknown observations do not vote, and once classified
+// it takes no observation of another class, even from the local track bound to it.
+TEST(WorldTracker, ClassIsTheVoteOfItsObservations) {
+  WorldTracker w({});
+  const ObjectClass seq[] = {ObjectClass::kUnknown, ObjectClass::kUnknown, ObjectClass::kPerson,
+                             ObjectClass::kUnknown, ObjectClass::kPerson};
+  for (int k = 0; k < 5; ++k) {
+    const double t = k / 10.0;
+    w.AddScan({Classed(Obs(t, kA, 1, {0.3 * t, 0}), seq[k])});
+    auto tracks = w.Tracks(t);
+    if (k == 0) continue;  // tentative
+    ASSERT_EQ(tracks.size(), 1u) << "scan " << k;
+    EXPECT_EQ(tracks[0].cls, k < 2 ? ObjectClass::kUnknown : ObjectClass::kPerson) << "scan " << k;
+  }
+  // The image track now says bicycle: a new world track, not the person's.
+  w.AddScan({Classed(Obs(0.5, kA, 1, {0.15, 0}), ObjectClass::kBicycle)});
+  w.AddScan({Classed(Obs(0.6, kA, 1, {0.18, 0}), ObjectClass::kBicycle)});
+  auto tracks = w.Tracks(0.6);
+  ASSERT_EQ(tracks.size(), 2u);
+  EXPECT_EQ(tracks[0].cls, ObjectClass::kPerson);
+  EXPECT_EQ(tracks[1].cls, ObjectClass::kBicycle);
+  EXPECT_EQ(w.stats().rebound, 1);
+}
+
 TEST(WorldTracker, OutOfOrderScansAreDroppedAndCounted) {
   WorldTracker w({});
   w.AddScan({Obs(1.0, kA, 1, {0, 0})});
