@@ -96,6 +96,7 @@ add_executable(engine_tests
   engine/sim/world_test.cpp
   engine/status_test.cpp
   engine/track/tracker_test.cpp
+  engine/track/tracker_detections_test.cpp
 )
 target_link_libraries(engine_tests PRIVATE campos::engine campos_test_paths GTest::gmock_main campos_warnings)
 campos_unity_by_folder(engine_tests)

@@ -88,6 +88,28 @@ bool TrackerOptions::IsValid(std::string* error) const {
   if (flow_points < 4 || min_flow_points < 3 || min_flow_points > flow_points) {
     return fail("need 3 <= min_flow_points <= flow_points, flow_points >= 4");
   }
+  if (!(low_score >= 0 && low_score <= high_score && high_score <= 1)) {
+    return fail("need 0 <= low_score <= high_score <= 1");
+  }
+  if (!(new_track_score >= high_score && new_track_score <= 1)) {
+    return fail("new_track_score must be from high_score to 1");
+  }
+  if (!(second_iou > 0 && second_iou <= 1)) return fail("second_iou must be above 0 and at most 1");
+  if (confirm_window < 1 || confirm_window > 1000) {
+    return fail("confirm_window must be from 1 to 1000 (detector runs)");
+  }
+  if (max_lost_frames < 0 || max_lost_frames > 100000) {
+    return fail("max_lost_frames must be from 0 to 100000");
+  }
+  if (report_coasting_frames > max_lost_frames) {
+    return fail("report_coasting_frames must be at most max_lost_frames");
+  }
+  if (!(size_tolerance > 1 && size_tolerance <= 100)) {
+    return fail("size_tolerance must be above 1 and at most 100 (a factor)");
+  }
+  if (!(person_aspect > 0 && person_aspect <= 2)) {
+    return fail("person_aspect must be above 0 and at most 2 (width over height)");
+  }
   return true;
 }
 
@@ -348,6 +370,238 @@ std::vector<TrackOutput> Tracker::Update(const std::vector<cv::Rect2f>& detectio
   }
   tracks_ = std::move(kept);
   StartTracks(detections, det_hist, used, &out);
+  if (!grey_.empty()) grey_.copyTo(previous_grey_);
+  return out;
+}
+
+// ---- Update(TrackerInput): scored, classified detections (see tracker.hpp). ----
+
+bool Tracker::PersonSized(const cv::Rect2f& box, ObjectClass cls, float* expected) const {
+  *expected = 0;
+  if (!expected_height_px_ || (cls != ObjectClass::kPerson && cls != ObjectClass::kUnknown)) {
+    return true;
+  }
+  // The foot of a box is its bottom centre (a CNN's box has no mask to take a foot from).
+  const float e = expected_height_px_(cv::Point2f(box.x + box.width / 2, box.y + box.height));
+  if (!(e > 1) || !std::isfinite(e)) return true;  // no usable expectation there
+  *expected = e;
+  const double ratio = box.height / e;
+  return ratio <= options_.size_tolerance && ratio * options_.size_tolerance >= 1;
+}
+
+void Tracker::Candidates(const TrackerInput& input, const cv::Mat& frame,
+                         std::vector<Candidate>* high, std::vector<Candidate>* low) {
+  const bool colour = !frame.empty() && frame.channels() == 3 && options_.appearance_weight > 0;
+  float expected = 0;
+  if (input.detected) {
+    for (std::size_t j = 0; j < input.detections.size(); ++j) {
+      const detect::Detection& d = input.detections[j];
+      if (!(d.score >= options_.low_score) || d.box_px.width <= 0 || d.box_px.height <= 0) continue;
+      if (!PersonSized(d.box_px, d.cls, &expected)) {
+        ++stats_.size_rejected;
+        continue;
+      }
+      Candidate c{d.box_px, d.score, d.cls, static_cast<int>(j), -1, cv::Mat()};
+      if (d.score >= options_.high_score) {
+        if (colour) c.histogram = Histogram(frame, d.box_px);
+        high->push_back(std::move(c));
+      } else {
+        low->push_back(std::move(c));
+      }
+    }
+  }
+  for (std::size_t k = 0; k < input.continuation.size(); ++k) {
+    const detect::Detection& d = input.continuation[k];
+    if (d.box_px.width <= 0 || d.box_px.height <= 0) continue;
+    if (!PersonSized(d.box_px, d.cls, &expected)) {
+      ++stats_.size_rejected;
+      continue;
+    }
+    // A blob of one person's height but several persons' width: people side by side, whom the
+    // background model merged. Cut it into that many equal columns.
+    int parts = 1;
+    if (expected > 0) {
+      parts = static_cast<int>(std::lround(d.box_px.width / (options_.person_aspect * expected)));
+      parts = std::clamp(parts, 1, 8);
+    }
+    if (parts > 1) ++stats_.blobs_split;
+    const float w = d.box_px.width / static_cast<float>(parts);
+    for (int p = 0; p < parts; ++p) {
+      cv::Rect2f box(d.box_px.x + static_cast<float>(p) * w, d.box_px.y, w, d.box_px.height);
+      low->push_back({box, d.score, d.cls, -1, static_cast<int>(k), cv::Mat()});
+    }
+  }
+}
+
+void Tracker::MatchStage(const std::vector<int>& rows, const std::vector<Candidate>& candidates,
+                         bool appearance, double min_iou, std::vector<int>* track_match,
+                         std::vector<char>* used) const {
+  std::vector<int> cols;
+  for (int j = 0; j < static_cast<int>(candidates.size()); ++j) {
+    if (!(*used)[static_cast<std::size_t>(j)]) cols.push_back(j);
+  }
+  if (rows.empty() || cols.empty()) return;
+  const int r = static_cast<int>(rows.size());
+  const int c = static_cast<int>(cols.size());
+  const double forbidden = 2.0 * (r + c + 1);
+  std::vector<double> cost(static_cast<std::size_t>(r) * c, forbidden);
+  for (int a = 0; a < r; ++a) {
+    const Track& t = tracks_[static_cast<std::size_t>(rows[a])];
+    const cv::Rect2f predicted = t.filter.Box();
+    for (int b = 0; b < c; ++b) {
+      const Candidate& d = candidates[static_cast<std::size_t>(cols[b])];
+      const double iou = IoU(predicted, d.box);
+      double& cell = cost[static_cast<std::size_t>(a) * c + b];
+      if (!appearance) {
+        if (iou >= min_iou) cell = 1.0 - iou;
+        continue;
+      }
+      const double look = AppearanceDistance(t.histogram, d.histogram);
+      const bool gate =
+          (iou >= min_iou || t.filter.Mahalanobis2(d.box) <= options_.max_mahalanobis2) &&
+          look <= options_.max_appearance_distance;
+      const double w = t.histogram.empty() || d.histogram.empty() ? 0 : options_.appearance_weight;
+      if (gate) cell = (1 - w) * (1.0 - iou) + w * look;
+    }
+  }
+  const std::vector<int> match = SolveAssignment(cost, r, c);
+  for (int a = 0; a < r; ++a) {
+    if (match[a] < 0 || cost[static_cast<std::size_t>(a) * c + match[a]] >= forbidden) continue;
+    (*track_match)[static_cast<std::size_t>(rows[a])] = cols[match[a]];
+    (*used)[static_cast<std::size_t>(cols[match[a]])] = 1;
+  }
+}
+
+void Tracker::Vote(Track* t, const Candidate& c) {
+  if (c.cls == ObjectClass::kUnknown) return;
+  t->votes[static_cast<std::size_t>(c.cls)] += std::max(c.score, 1e-3f);
+  // The current class wins ties, so that it does not flicker.
+  float best = t->cls == ObjectClass::kUnknown ? 0 : t->votes[static_cast<std::size_t>(t->cls)];
+  for (int k = 1; k < kObjectClassCount; ++k) {
+    if (t->votes[static_cast<std::size_t>(k)] > best) {
+      best = t->votes[static_cast<std::size_t>(k)];
+      t->cls = static_cast<ObjectClass>(k);
+    }
+  }
+}
+
+void Tracker::AbsorbCandidate(Track* t, const Candidate& c) {
+  Absorb(t, c.box, c.histogram);
+  t->last_box = t->filter.Box();
+  t->since_update = 0;
+  Vote(t, c);
+}
+
+std::vector<TrackOutput> Tracker::Update(const TrackerInput& input, const cv::Mat& frame) {
+  PrepareFrame(frame);
+  std::vector<Candidate> high;
+  std::vector<Candidate> low;  // low-score detections, then continuation boxes
+  Candidates(input, frame, &high, &low);
+
+  const std::size_t n = tracks_.size();
+  std::vector<int> high_of(n, -1);
+  std::vector<int> low_of(n, -1);
+  std::vector<char> high_used(high.size(), 0);
+  std::vector<char> low_used(low.size(), 0);
+  std::vector<int> confirmed;
+  std::vector<int> tracked;  // confirmed and matched at the last detector run
+  std::vector<int> tentative;
+  for (int i = 0; i < static_cast<int>(n); ++i) {
+    const Track& t = tracks_[static_cast<std::size_t>(i)];
+    if (t.id == 0) {
+      tentative.push_back(i);
+      continue;
+    }
+    confirmed.push_back(i);
+    if (t.misses == 0) tracked.push_back(i);
+  }
+  if (input.detected) {
+    MatchStage(confirmed, high, true, options_.min_iou, &high_of, &high_used);
+    std::vector<int> rest;
+    for (int i : tracked) {
+      if (high_of[static_cast<std::size_t>(i)] < 0) rest.push_back(i);
+    }
+    MatchStage(rest, low, false, options_.second_iou, &low_of, &low_used);
+    MatchStage(tentative, high, true, options_.min_iou, &high_of, &high_used);
+  } else {
+    MatchStage(tracked, low, false, options_.second_iou, &low_of, &low_used);
+  }
+
+  std::vector<TrackOutput> out;
+  std::vector<Track> kept;
+  kept.reserve(n + high.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    Track& t = tracks_[i];
+    const Candidate* c = high_of[i] >= 0  ? &high[static_cast<std::size_t>(high_of[i])]
+                         : low_of[i] >= 0 ? &low[static_cast<std::size_t>(low_of[i])]
+                                          : nullptr;
+    if (c != nullptr) {
+      if (t.id != 0 && t.misses > 0) ++stats_.lost_resumed;
+      if (c->continuation >= 0) {
+        ++stats_.continuation_updates;
+      } else if (low_of[i] >= 0) {
+        ++stats_.low_score_updates;
+      }
+      AbsorbCandidate(&t, *c);
+    } else {
+      ++t.since_update;
+      if (input.detected) ++t.misses;
+    }
+    if (t.id == 0 && input.detected) {
+      ++t.runs;
+      // Confirmed by min_hits matches within confirm_window runs; ended once it cannot be.
+      if (t.hits >= options_.min_hits) {
+        t.id = next_id_++;
+        ++stats_.tracks_started;
+      } else if (options_.min_hits - t.hits >
+                 std::max(options_.confirm_window, options_.min_hits) - t.runs) {
+        continue;
+      }
+    }
+    const cv::Point2f centre = Centre(t.filter.Box());
+    const bool outside = !frame.empty() && (centre.x < 0 || centre.y < 0 ||
+                                            centre.x >= frame.cols || centre.y >= frame.rows);
+    if (t.since_update > options_.max_lost_frames || outside) {
+      if (t.id != 0) ++stats_.tracks_ended;
+      continue;
+    }
+    if (t.id != 0) {
+      if (c != nullptr) {
+        out.push_back({t.id, t.last_box, t.filter.Velocity(), c->detection, false, false, t.cls,
+                       c->continuation});
+      } else if (t.since_update <= options_.report_coasting_frames ||
+                 (!input.detected && options_.report_skipped && t.misses == 0)) {
+        out.push_back({t.id, t.filter.Box(), t.filter.Velocity(), -1, false, true, t.cls, -1});
+      }
+    }
+    kept.push_back(std::move(t));
+  }
+  tracks_ = std::move(kept);
+
+  // Unmatched high-score boxes start tracks; continuation and low-score boxes never do.
+  for (std::size_t j = 0; j < high.size() && input.detected; ++j) {
+    const Candidate& c = high[j];
+    if (high_used[j] || c.score < options_.new_track_score) continue;
+    Track t{KalmanBox(c.box, options_.kalman),
+            c.box,
+            0,
+            1,
+            0,
+            0,
+            c.histogram.clone(),
+            {Centre(c.box)},
+            false,
+            0,
+            Centre(c.box)};
+    t.runs = 1;
+    Vote(&t, c);
+    if (options_.min_hits <= 1) {
+      t.id = next_id_++;
+      ++stats_.tracks_started;
+      out.push_back({t.id, c.box, {0, 0}, c.detection, false, false, t.cls, -1});
+    }
+    tracks_.push_back(std::move(t));
+  }
   if (!grey_.empty()) grey_.copyTo(previous_grey_);
   return out;
 }

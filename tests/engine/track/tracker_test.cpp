@@ -123,7 +123,8 @@ TEST(Tracker, ATargetThatLeavesTheImageEnds) {
   Tracker t(o);
   cv::Mat frame(100, 200, CV_8UC3, cv::Scalar(50, 50, 50));
   for (int i = 0; i < 10; ++i) t.Update({cv::Rect2f(150.0f + 4 * i, 30, 20, 40)}, frame);
-  for (int i = 0; i < 10; ++i) t.Update({}, frame);  // walking on, out of the right edge
+  for (int i = 0; i < 10; ++i)
+    t.Update(std::vector<cv::Rect2f>{}, frame);  // walking on, out of the right edge
   EXPECT_EQ(t.stats().tracks_ended, 1);
 }
 
@@ -206,7 +207,8 @@ TEST(Tracker, OpticalFlowCarriesATexturedTargetThroughMissedDetections) {
   int x = 20;
   for (int i = 0; i < 8; ++i, x += 4) t.Update({cv::Rect2f(x, 50, 30, 60)}, frame_at(x));
   std::vector<TrackOutput> last;
-  for (int i = 0; i < 5; ++i, x += 4) last = t.Update({}, frame_at(x));  // the detector misses it
+  for (int i = 0; i < 5; ++i, x += 4)
+    last = t.Update(std::vector<cv::Rect2f>{}, frame_at(x));  // the detector misses it
   ASSERT_EQ(last.size(), 1u);
   EXPECT_EQ(last[0].id, 1);
   EXPECT_EQ(last[0].detection, -1);
