@@ -489,6 +489,7 @@ void Tracker::AbsorbCandidate(Track* t, const Candidate& c) {
   Absorb(t, c.box, c.histogram);
   t->last_box = t->filter.Box();
   t->since_update = 0;
+  if (c.detection >= 0 && c.score >= options_.high_score) t->since_high = 0;
   Vote(t, c);
 }
 
@@ -547,6 +548,9 @@ std::vector<TrackOutput> Tracker::Update(const TrackerInput& input, const cv::Ma
       ++t.since_update;
       if (input.detected) ++t.misses;
     }
+    // Low-score and continuation boxes carry a track, within the lost buffer only: left on its
+    // own, such a box is as likely clutter (a static object the detector half believes in).
+    if (c == nullptr || c->detection < 0 || c->score < options_.high_score) ++t.since_high;
     if (t.id == 0 && input.detected) {
       ++t.runs;
       // Confirmed by min_hits matches within confirm_window runs; ended once it cannot be.
@@ -561,7 +565,7 @@ std::vector<TrackOutput> Tracker::Update(const TrackerInput& input, const cv::Ma
     const cv::Point2f centre = Centre(t.filter.Box());
     const bool outside = !frame.empty() && (centre.x < 0 || centre.y < 0 ||
                                             centre.x >= frame.cols || centre.y >= frame.rows);
-    if (t.since_update > options_.max_lost_frames || outside) {
+    if (t.since_high > options_.max_lost_frames || outside) {
       if (t.id != 0) ++stats_.tracks_ended;
       continue;
     }

@@ -88,10 +88,11 @@ struct TrackerOptions {
   KalmanBoxOptions kalman;
 
   // Update(TrackerInput) only; the defaults are ByteTrack's published ones where it has one
-  // (track_thresh 0.5, det_thresh = track_thresh + 0.1, second match 0.5, track_buffer 30).
-  double high_score = 0.5;       // boxes scoring at least this are stage 1's and start tracks
+  // (MOT17: track_thresh 0.6, new tracks from track_thresh + 0.1, second match IoU 0.5,
+  // track_buffer 30).
+  double high_score = 0.6;       // boxes scoring at least this are stage 1's and start tracks
   double low_score = 0.1;        // boxes scoring under this are ignored
-  double new_track_score = 0.6;  // a box left unmatched starts a track when scoring this
+  double new_track_score = 0.7;  // a box left unmatched starts a track when scoring this
   double second_iou = 0.5;       // stage 2: low-score and continuation boxes by IoU >= this
   int confirm_window = 3;    // min_hits matches within this many detector runs (at least min_hits)
   int max_lost_frames = 30;  // frames a confirmed track lives without any box
@@ -187,6 +188,7 @@ class Tracker {
     // Update(TrackerInput) only:
     int runs = 0;          // detector runs since birth, birth included (while tentative)
     int since_update = 0;  // frames since a box last updated it
+    int since_high = 0;    // frames since a high-score box last updated it
     std::array<float, kObjectClassCount> votes{};  // score-weighted, by class
     ObjectClass cls = ObjectClass::kUnknown;
   };

@@ -124,6 +124,26 @@ TEST(TrackerDetections, LowScoreBoxesContinueTracksButNeverStartOne) {
   EXPECT_EQ(t.stats().low_score_updates, 25);
 }
 
+// Low-score boxes alone carry a track for max_lost_frames at most: a static object the detector
+// half believes in must not hold a track that walked past it.
+TEST(TrackerDetections, LowScoreBoxesAloneCarryATrackOnlyWithinMaxLostFrames) {
+  TrackerOptions o;
+  o.max_lost_frames = 30;
+  Tracker t(o);
+  for (int f = 0; f < 5; ++f) t.Update(Ran({Det(Walker(f), 0.9f)}));
+  int reported = 0;
+  for (int f = 5; f < 60; ++f) {
+    auto out = t.Update(Ran({Det(Walker(5), 0.3f)}));  // it stopped, and scores low
+    reported += static_cast<int>(out.size());
+    if (f >= 5 + 30) {
+      EXPECT_TRUE(out.empty()) << "frame " << f;
+    }
+  }
+  EXPECT_EQ(reported, 30);
+  EXPECT_EQ(t.stats().tracks_ended, 1);
+  EXPECT_EQ(t.stats().tracks_started, 1);  // and low-score boxes started none after it
+}
+
 TEST(TrackerDetections, HighScoreBoxesAreMatchedBeforeLowScoreOnes) {
   // Two walkers one above the other; a low-score box overlaps both. Stage 1 gives each its own
   // high-score box, so the low-score box continues neither; when walker b's high box goes, the
