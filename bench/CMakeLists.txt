@@ -13,6 +13,10 @@ target_link_libraries(detect_speed PRIVATE campos::engine opencv_videoio opencv_
 add_executable(track_speed track_speed.cpp)
 target_link_libraries(track_speed PRIVATE campos::engine benchmark::benchmark campos_warnings)
 
+# The tracker on given detections, every K-th frame, with motion boxes between (PETS MOT rows).
+add_executable(track_detections track_detections.cpp)
+target_link_libraries(track_detections PRIVATE campos::engine opencv_videoio campos_warnings)
+
 add_executable(calib_wildtrack calib_wildtrack.cpp)
 target_link_libraries(calib_wildtrack PRIVATE campos::engine nlohmann_json::nlohmann_json campos_warnings)
 
@@ -61,7 +65,7 @@ if(TARGET campos_test_support)
 endif()
 
 add_dependencies(benchmarks
-  detect_accuracy detect_speed track_speed calib_wildtrack calib_vanishing wildtrack_export sim_render sim_accuracy store_bench
+  detect_accuracy detect_speed track_speed track_detections calib_wildtrack calib_vanishing wildtrack_export sim_render sim_accuracy store_bench
   history_fill)
 if(TARGET campos_test_support)
   add_dependencies(benchmarks service_bench fault_rtsp fault_kill)
