@@ -27,8 +27,10 @@
 // A tentative track is confirmed by min_hits matches within confirm_window detector runs (its
 // birth included), and ends as soon as it can no longer be. A confirmed track the detector
 // misses is *lost*: predicted by its filter, reported for report_coasting_frames, and ended
-// when no box has updated it for max_lost_frames frames or its centre leaves the image; a
-// high-score box found again on it (stage 1) takes it up, identity kept.
+// when no high-score box has updated it for max_lost_frames frames (low-score and continuation
+// boxes carry it that long at most: alone, they are as likely a static object the detector half
+// believes in) or its centre leaves the image; a high-score box found again on it (stage 1)
+// takes it up, identity kept. Stage 2 is ByteTrack's: lost tracks take no low-score box.
 // On a frame the detector skipped nothing counts a miss: tentative tracks wait, confirmed ones
 // take the continuation boxes (stage 2's rule) or coast on their velocity, and with
 // report_skipped are reported all the same, so that every frame has boxes.
@@ -95,7 +97,7 @@ struct TrackerOptions {
   double new_track_score = 0.7;  // a box left unmatched starts a track when scoring this
   double second_iou = 0.5;       // stage 2: low-score and continuation boxes by IoU >= this
   int confirm_window = 3;    // min_hits matches within this many detector runs (at least min_hits)
-  int max_lost_frames = 30;  // frames a confirmed track lives without any box
+  int max_lost_frames = 30;  // frames a confirmed track lives without a high-score box
   bool report_skipped = true;  // confirmed tracks are reported on frames the detector skipped
   // With an expected height: the factor a person's box height may be off it (2: half to twice),
   // and a person's width as a share of the expected height (for splitting blobs).
