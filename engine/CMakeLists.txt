@@ -29,6 +29,7 @@ add_library(campos_engine
   fuse/reporting.cpp
   fuse/world_tracker.cpp
   pipeline/camera_pipeline.cpp
+  pipeline/frame_detector.cpp
   position/ground_positioner.cpp
   sim/ground.cpp
   sim/live_scene.cpp

@@ -139,6 +139,7 @@ add_library(campos_server
   cli/config.cpp
   cli/demo.cpp
   cli/detect_command.cpp
+  cli/detector_choice.cpp
   cli/eval_command.cpp
   cli/flags.cpp
   cli/fuse_command.cpp

@@ -9,6 +9,8 @@
 #include <optional>
 #include <string_view>
 
+#include <opencv2/core/utility.hpp>
+
 #include "api/api.hpp"
 #include "engine/thread_annotations.hpp"
 #include "engine/version.hpp"
@@ -21,6 +23,7 @@
 #include "server/live/ingest/frame_source.hpp"
 #include "server/live/ingest/source_check.hpp"
 #include "server/live/live_service.hpp"
+#include "server/live/model_file.hpp"
 #include "server/live/notifying_repositories.hpp"
 #include "server/live/sinks.hpp"
 #include "server/log.hpp"
@@ -293,6 +296,21 @@ int RunServe(const std::vector<std::string>& args) {
   live_options.workers = config.workers;
   live_options.positions_rate_hz = config.stream_rate_hz;
   live_options.first_track_id = max_track_id + 1;
+  // The CNN detector's model, shared by the cameras whose detector is cnn or hybrid. Without it
+  // they run the motion model, and their status says why (live/camera_stage.hpp). Each worker
+  // runs its own copy of the net; the workers are the parallelism, so OpenCV's own threads are
+  // one (cv::setNumThreads is process-wide).
+  cv::setNumThreads(1);
+  const std::string model_path = config.model_path.empty() ? DefaultModelPath() : config.model_path;
+  if (auto model = LoadModelFile(model_path); model.ok()) {
+    live_options.pipeline.cnn_model = std::move(*model);
+    logger.Info("model_loaded",
+                {{"path", model_path}, {"sha256", live_options.pipeline.cnn_model->sha256()}});
+  } else {
+    live_options.model_error =
+        "the model " + model_path + " is not usable (" + model.status().message() + ")";
+    logger.Warn("model_unavailable", {{"path", model_path}, {"reason", model.status().message()}});
+  }
   if (std::string why; !live_options.IsValid(&why)) {
     return fail("config_invalid", engine::InvalidArgument(why));
   }

@@ -89,6 +89,7 @@ add_executable(engine_tests
   engine/fuse/reporting_test.cpp
   engine/fuse/world_tracker_test.cpp
   engine/pipeline/camera_pipeline_test.cpp
+  engine/pipeline/frame_detector_test.cpp
   engine/position/ground_positioner_test.cpp
   engine/sim/live_scene_test.cpp
   engine/sim/plan_test.cpp

@@ -37,7 +37,7 @@ bool PipelineOptions::IsValid(std::string* error) const {
     *error = s.status().message();
     return false;
   }
-  return true;
+  return DetectorOptions().IsValid(error);
 }
 
 std::optional<fuse::WorldObservation> ObserveBox(const position::GroundPositioner& positioner,
@@ -84,12 +84,42 @@ std::optional<fuse::WorldObservation> ObserveBox(const position::GroundPositione
   return o;
 }
 
+FrameDetectorOptions PipelineOptions::DetectorOptions() const {
+  FrameDetectorOptions o;
+  o.kind = detector;
+  o.model = model;
+  o.shadow = shadow;
+  o.vibe = vibe;
+  o.mog2 = mog2;
+  o.cnn_model = cnn_model;
+  o.cnn = cnn;
+  o.hybrid = hybrid;
+  return o;
+}
+
+void CameraPipeline::SetExpectedHeights() {
+  // A person of the observation's assumed height standing at the foot pixel: the rows between
+  // the foot and the head's projection. Nothing where the foot is not on the visible ground.
+  const double height_m =
+      options_.observation.upright_height_m > 0 ? options_.observation.upright_height_m : 1.7;
+  const calib::Calibration calibration = positioner_->calibration();
+  tracker_->SetExpectedHeight([calibration, height_m](const cv::Point2f& foot_px) -> float {
+    const double z = calibration.ground_z_m;
+    auto ground = calibration.camera.BackProjectToPlane(Eigen::Vector2d(foot_px.x, foot_px.y), z);
+    if (!ground.ok()) return 0;
+    auto head = calibration.camera.Project(Eigen::Vector3d(ground->x(), ground->y(), z + height_m));
+    if (!head.ok()) return 0;
+    const double rows = foot_px.y - head->y();
+    return rows > 0 ? static_cast<float>(rows) : 0.0f;
+  });
+}
+
 Result<std::unique_ptr<CameraPipeline>> CameraPipeline::Create(
     std::int64_t camera_id, const PipelineOptions& options,
     const std::optional<calib::Calibration>& calibration) {
   std::string error;
   if (!options.IsValid(&error)) return InvalidArgument(error);
-  auto detector = detect::CreateDetector(options.model, options.shadow, options.vibe, options.mog2);
+  auto detector = FrameDetector::Create(options.DetectorOptions());
   if (!detector.ok()) return detector.status();
   std::unique_ptr<CameraPipeline> p(new CameraPipeline());
   p->camera_id_ = camera_id;
@@ -104,6 +134,7 @@ Result<std::unique_ptr<CameraPipeline>> CameraPipeline::Create(
     auto positioner = position::GroundPositioner::Create(*calibration, position);
     if (positioner.ok()) {
       p->positioner_ = std::move(*positioner);
+      p->SetExpectedHeights();
     } else {
       p->positioning_error_ = "calibration not usable: " + positioner.status().message();
     }
@@ -124,28 +155,44 @@ Result<PipelineOutput> CameraPipeline::Process(const cv::Mat& frame, double time
     }
   }
   PipelineOutput out;
-  auto found = detector_->Process(frame);
+  auto found = detector_->Process(frame, time_s);
   if (!found.ok()) return found.status();
-  out.detections = std::move(*found);
+  out.cnn_ran = found->cnn_ran;
   std::vector<cv::Rect2f> boxes;
-  boxes.reserve(out.detections.size());
-  for (const auto& d : out.detections) boxes.push_back(d.box_px);
-  // Boxes only, as `campos fuse` measured it: appearance and flow cost time for little on the
-  // ground, where fusion's filter carries identities.
-  out.tracks = tracker_->Update(boxes);
+  if (options_.detector == DetectorKind::kMotion) {
+    out.detections = std::move(found->shown);
+    boxes.reserve(out.detections.size());
+    for (const auto& d : out.detections) boxes.push_back(d.box_px);
+    // Boxes only, as `campos fuse` measured it: appearance and flow cost time for little on the
+    // ground, where fusion's filter carries identities.
+    out.tracks = tracker_->Update(boxes);
+  } else {
+    out.tracks = tracker_->Update(found->input, options_.cnn_appearance ? frame : cv::Mat());
+    out.detections = std::move(found->shown);
+  }
   if (!positioner_) return out;
   for (const auto& t : out.tracks) {
     // The measured box, not the image filter's estimate: the filtering is fusion's, where all
-    // cameras' evidence meets. Tracks not updated by a detection give no observation.
-    if (t.detection < 0) continue;
+    // cameras' evidence meets. Tracks not updated by a box (the CNN's, or the motion model's
+    // between its runs) give no observation.
+    const cv::Rect2f* box = nullptr;
+    if (options_.detector == DetectorKind::kMotion) {
+      if (t.detection >= 0) box = &boxes[static_cast<std::size_t>(t.detection)];
+    } else if (t.detection >= 0) {
+      box = &found->input.detections[static_cast<std::size_t>(t.detection)].box_px;
+    } else if (t.continuation >= 0) {
+      box = &found->input.continuation[static_cast<std::size_t>(t.continuation)].box_px;
+    }
+    if (box == nullptr) continue;
     bool clipped = false;
     bool refused = false;
-    auto o =
-        ObserveBox(*positioner_, options_.observation, boxes[static_cast<std::size_t>(t.detection)],
-                   t.id, camera_id_, time_s, &clipped, &refused);
+    auto o = ObserveBox(*positioner_, options_.observation, *box, t.id, camera_id_, time_s,
+                        &clipped, &refused);
     out.clipped += clipped;
     out.refused += refused;
-    if (o) out.observations.push_back(std::move(*o));
+    if (!o) continue;
+    o->cls = t.cls;
+    out.observations.push_back(std::move(*o));
   }
   return out;
 }

@@ -8,6 +8,12 @@
 // target of assumed height (GroundPositioner::LocateUpright), the pixel noise a floor or a share
 // of the box. A box cut by the image's bottom edge has no foot in view and gives none.
 //
+// The detector is one of the kinds of frame_detector.hpp (motion, cnn, hybrid). The motion kind
+// tracks as it always has (boxes only, Tracker::Update of rectangles); the CNN kinds give the
+// tracker their scored, classified boxes and, for the hybrid, the motion model's as
+// continuation (track::TrackerInput). Once calibrated, the tracker knows how tall a person
+// standing at each foot pixel is (Tracker::SetExpectedHeight).
+//
 // Owns its detector, tracker and positioner. Not thread-safe: one pipeline per camera, fed in
 // frame order (frames may be skipped: the tracker sees a larger step).
 #pragma once
@@ -23,6 +29,7 @@
 #include "engine/calib/calibration.hpp"
 #include "engine/detect/detector.hpp"
 #include "engine/fuse/observation.hpp"
+#include "engine/pipeline/frame_detector.hpp"
 #include "engine/position/ground_positioner.hpp"
 #include "engine/status.hpp"
 #include "engine/track/tracker.hpp"
@@ -40,20 +47,31 @@ struct ObservationOptions {
 };
 
 struct PipelineOptions {
+  DetectorKind detector = DetectorKind::kMotion;
   std::string model = "ours";   // background model: "ours" or "mog2"
   std::string shadow = "both";  // shadow tests, as ParseShadowTest reads them
   detect::VibeOptions vibe;
   detect::Mog2Options mog2;
+  std::shared_ptr<const detect::CnnModel> cnn_model;  // for the cnn and hybrid detectors
+  detect::CnnOptions cnn;
+  HybridOptions hybrid;
+  // The CNN kinds' tracker also compares the boxes' colours (track::TrackerOptions'
+  // appearance), which needs the frame; the motion kind tracks boxes only, as `campos fuse`
+  // measured it.
+  bool cnn_appearance = true;
   track::TrackerOptions tracker;  // min_hits 1 by default here: fusion confirms on the ground
   position::PositionOptions position;
   ObservationOptions observation;
 
   PipelineOptions() { tracker.min_hits = 1; }
   bool IsValid(std::string* error) const;
+  // The detection stage's part of these options.
+  FrameDetectorOptions DetectorOptions() const;
 };
 
 struct PipelineOutput {
-  std::vector<detect::Detection> detections;
+  std::vector<detect::Detection> detections;  // the frame's boxes (FrameDetections::shown)
+  bool cnn_ran = false;
   std::vector<track::TrackOutput> tracks;            // confirmed image tracks this frame updated
   std::vector<fuse::WorldObservation> observations;  // empty without a calibration
   int refused = 0;  // tracked boxes whose foot is above the horizon or too far
@@ -86,14 +104,18 @@ class CameraPipeline {
   bool positioning() const { return positioner_.has_value(); }
   const std::string& positioning_error() const { return positioning_error_; }
   std::int64_t camera_id() const { return camera_id_; }
-  const detect::Detector& detector() const { return *detector_; }
+  DetectorKind detector_kind() const { return detector_->kind(); }
+  const FrameDetectorStats& detector_stats() const { return detector_->stats(); }
+  const track::TrackerStats& tracker_stats() const { return tracker_->stats(); }
 
  private:
   CameraPipeline() = default;
+  // Tells the tracker the height of a person at each foot pixel, from the calibration.
+  void SetExpectedHeights();
 
   std::int64_t camera_id_ = 0;
   PipelineOptions options_;
-  std::unique_ptr<detect::Detector> detector_;
+  std::unique_ptr<FrameDetector> detector_;
   std::unique_ptr<track::Tracker> tracker_;
   std::optional<position::GroundPositioner> positioner_;
   std::string positioning_error_;

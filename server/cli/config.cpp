@@ -76,6 +76,11 @@ const std::vector<OptionSpec> kServeOptions = {
      "the dashboard's street map tiles, an http:// or https:// URL with {z}, {x} and {y} (and "
      "{s} for a subdomain); the page may load images from that host and no other",
      api::kDefaultMapTiles.data()},
+    {"model", "CAMPOS_MODEL", "FILE",
+     "the person and vehicle detector's ONNX model (NanoDet's outputs), checked against "
+     "FILE.sha256 when that exists; the cameras whose detector is cnn or hybrid use it, and run "
+     "the motion model when it cannot be loaded",
+     "/usr/local/share/campos/models/nanodet-g.onnx, as scripts/setup installs it"},
     {"config", "CAMPOS_CONFIG", "FILE",
      "config file of 'key = value' lines (keys: the long options)", "none"},
 };
@@ -176,6 +181,8 @@ Status Apply(const OptionSpec& option, const std::string& value, const std::stri
     config->cors_origins = std::move(origins).value();
   } else if (flag == "demo-video") {
     config->demo_video = value;
+  } else if (flag == "model") {
+    config->model_path = value;
   } else if (flag == "map-tiles") {
     engine::Result<std::string> source = MapTilesSource(value);
     if (!source.ok()) return bad(source.status().message());

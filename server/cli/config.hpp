@@ -44,6 +44,8 @@ struct ServeConfig {
   // The street map's tile URL template: the dashboard's tiles, and the only image host its
   // Content-Security-Policy allows (http/web_assets.hpp MapTilesSource says what is valid).
   std::string map_tiles = std::string(api::kDefaultMapTiles);
+  // The CNN detector's ONNX file; empty: the installed one (live/model_file DefaultModelPath).
+  std::string model_path;
 
   // True when listen_host can only be reached from this machine.
   bool ListensOnLoopbackOnly() const;

@@ -8,6 +8,8 @@
 #include <opencv2/videoio.hpp>
 
 #include "engine/detect/detector.hpp"
+#include "engine/pipeline/frame_detector.hpp"
+#include "server/cli/detector_choice.hpp"
 #include "server/cli/flags.hpp"
 #include "server/cli/offline_io.hpp"
 #include "server/cli/progress.hpp"
@@ -17,12 +19,26 @@ namespace {
 
 constexpr const char* kUsage =
     "Usage: campos detect VIDEO [OPTIONS]\n\n"
-    "Runs the detection stage (background model, shadow test, blobs) over a video file or an\n"
-    "image sequence (frames/%06d.jpg) and writes MOT detection rows\n"
+    "Runs the detection stage over a video file or an image sequence (frames/%06d.jpg) and\n"
+    "writes MOT detection rows\n"
     "  frame,-1,left,top,width,height,score,-1,-1,-1   (frames from 1)\n"
+    "and, with --class-column, the box's class after them (person, bicycle, car, motorcycle,\n"
+    "bus, truck, or unknown for the motion model's).\n"
     "A progress bar and a summary go to stderr.\n\n"
     "Options:\n"
-    "  --model ours|mog2        background model (default ours: the sample-based model)\n"
+    "  --detector motion|cnn|hybrid\n"
+    "                           motion: the background model, shadow test and blobs; cnn: the\n"
+    "                           person and vehicle CNN on every frame; hybrid (the default when\n"
+    "                           the model is installed, else motion): the CNN --cnn-hz times a\n"
+    "                           second of video and the motion model on every frame (the rows\n"
+    "                           of a frame are the CNN's when it ran, else the motion model's)\n"
+    "  --model FILE             the CNN's ONNX file (default: the one scripts/setup installs,\n"
+    "                           or $CAMPOS_MODEL)\n"
+    "  --cnn-hz HZ              the hybrid's CNN runs a second (default 2.5)\n"
+    "  --min-score S            the CNN's boxes scoring under S are dropped (default 0.1)\n"
+    "  --classes LIST           only the boxes of these classes, joined by ',' (person,car)\n"
+    "  --class-column           end each row with the box's class\n"
+    "  --background ours|mog2   background model (default ours: the sample-based model)\n"
     "  --shadow band|colour|texture|both|none, or tests joined by '+' (band+texture)\n"
     "                           shadow test (default both: the paper's border-band test on\n"
     "                           blobs, then the colour test on pixels; on a grey model the\n"
@@ -39,6 +55,12 @@ constexpr const char* kUsage =
 int RunDetect(const std::vector<std::string>& args) {
   std::vector<std::string> videos;
   std::string model_name = "ours";
+  std::string detector_name;
+  std::string model_path;
+  engine::pipeline::HybridOptions hybrid;
+  engine::detect::CnnOptions cnn;
+  std::string classes;
+  bool class_column = false;
   std::string shadow_name = "both";
   std::string out_path;
   engine::detect::VibeOptions vibe;
@@ -47,7 +69,15 @@ int RunDetect(const std::vector<std::string>& args) {
   long seed = vibe.seed;
   bool grey = false;
   Flags flags("detect", kUsage);
-  flags.Text("--model", "needs a value", &model_name);
+  flags.Text("--background", "needs a value", &model_name);
+  flags.Text("--detector", "needs motion, cnn or hybrid", &detector_name);
+  flags.Text("--model", "needs a file", &model_path);
+  flags.Text("--classes", "needs class names joined by ','", &classes);
+  flags.Switch("--class-column", &class_column);
+  flags.Number("--cnn-hz", "needs a number of runs a second", &hybrid.cnn_hz);
+  double min_score = cnn.min_score;
+  flags.Number("--min-score", "needs a score in (0, 1]", &min_score,
+               [](double v) { return v > 0 && v <= 1; });
   flags.Text("--shadow", "needs a value", &shadow_name);
   flags.Text("--out", "needs a value", &out_path);
   flags.Switch("--grey,--gray", &grey);
@@ -63,9 +93,27 @@ int RunDetect(const std::vector<std::string>& args) {
   if (videos.empty()) return flags.UsageError("no video given");
   const std::string& video = videos.front();
   vibe.colour = !grey;
+  cnn.min_score = static_cast<float>(min_score);
   vibe.seed = static_cast<std::uint32_t>(seed);
 
-  auto detector = engine::detect::CreateDetector(model_name, shadow_name, vibe, mog2);
+  auto row_classes = ParseRowClasses(classes, class_column);
+  if (!row_classes.ok()) return flags.UsageError(row_classes.status().message());
+  auto choice = ChooseDetector(detector_name, model_path);
+  if (!choice.ok()) {
+    std::fprintf(stderr, "campos detect: %s\n", choice.status().message().c_str());
+    return 1;
+  }
+  if (!choice->note.empty()) std::fprintf(stderr, "campos detect: %s\n", choice->note.c_str());
+  engine::pipeline::FrameDetectorOptions options;
+  options.kind = choice->kind;
+  options.model = model_name;
+  options.shadow = shadow_name;
+  options.vibe = vibe;
+  options.mog2 = mog2;
+  options.cnn_model = choice->model;
+  options.cnn = cnn;
+  options.hybrid = hybrid;
+  auto detector = engine::pipeline::FrameDetector::Create(options);
   if (!detector.ok()) return flags.UsageError(detector.status().message());
 
   OfflineRun io;
@@ -86,7 +134,10 @@ int RunDetect(const std::vector<std::string>& args) {
     ++frames;
     size = frame.size();
     auto t0 = std::chrono::steady_clock::now();
-    auto detections = (*detector)->Process(frame);
+    // The stream's time, as the live service schedules the hybrid's CNN by.
+    const double fps = capture.get(cv::CAP_PROP_FPS);
+    const double time_s = static_cast<double>(frames - 1) / (fps > 0 ? fps : 10.0);
+    auto detections = (*detector)->Process(frame, time_s);
     ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     if (!detections.ok()) {
@@ -94,9 +145,11 @@ int RunDetect(const std::vector<std::string>& args) {
                    detections.status().message().c_str());
       return 1;
     }
-    for (const auto& d : *detections) {
-      std::snprintf(line, sizeof line, "%ld,-1,%.1f,%.1f,%.1f,%.1f,%.3f,-1,-1,-1\n", frames,
-                    d.box_px.x, d.box_px.y, d.box_px.width, d.box_px.height, d.score);
+    for (const auto& d : detections->shown) {
+      if (!row_classes->Keeps(d.cls)) continue;
+      std::snprintf(line, sizeof line, "%ld,-1,%.1f,%.1f,%.1f,%.1f,%.3f,-1,-1,-1%s\n", frames,
+                    d.box_px.x, d.box_px.y, d.box_px.width, d.box_px.height, d.score,
+                    row_classes->Tail(d.cls).c_str());
       *out << line;
       ++rows;
     }
@@ -114,14 +167,23 @@ int RunDetect(const std::vector<std::string>& args) {
   double mean = 0;
   for (double v2 : ms) mean += v2;
   mean = ms.empty() ? 0 : mean / static_cast<double>(ms.size());
-  const auto& st = (*detector)->stats();
-  std::fprintf(
-      stderr,
-      "campos detect: %ld frames (%dx%d), %ld detections, %.2f ms per frame (median), %.2f "
-      "(mean); model %s, shadow test %s; blobs %ld, too small %ld, shadows removed %ld "
-      "blobs and %ld pixels\n",
-      frames, size.width, size.height, rows, median, mean, (*detector)->model().Name().c_str(),
-      shadow_name.c_str(), st.blobs_found, st.removed_small, st.removed_shadow, st.shadow_pixels);
+  std::fprintf(stderr,
+               "campos detect: %ld frames (%dx%d), %ld detections, %.2f ms per frame (median), "
+               "%.2f (mean); detector %s",
+               frames, size.width, size.height, rows, median, mean,
+               std::string(engine::pipeline::DetectorKindName(choice->kind)).c_str());
+  if (const engine::detect::Detector* motion = (*detector)->motion()) {
+    const auto& st = motion->stats();
+    std::fprintf(stderr,
+                 "; model %s, shadow test %s; blobs %ld, too small %ld, shadows removed %ld "
+                 "blobs and %ld pixels",
+                 motion->model().Name().c_str(), shadow_name.c_str(), st.blobs_found,
+                 st.removed_small, st.removed_shadow, st.shadow_pixels);
+  }
+  if (choice->kind != engine::pipeline::DetectorKind::kMotion) {
+    std::fprintf(stderr, "; the CNN ran on %ld frames", (*detector)->stats().cnn_runs);
+  }
+  std::fprintf(stderr, "\n");
   return 0;
 }
 

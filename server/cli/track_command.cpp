@@ -7,10 +7,14 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "engine/calib/import.hpp"
 #include "engine/detect/detector.hpp"
 #include "engine/eval/mot_metrics.hpp"
+#include "engine/pipeline/camera_pipeline.hpp"
 #include "engine/track/tracker.hpp"
+#include "server/cli/calibration_files.hpp"
 #include "server/cli/config.hpp"  // ReadTextFile
+#include "server/cli/detector_choice.hpp"
 #include "server/cli/flags.hpp"
 #include "server/cli/offline_io.hpp"
 #include "server/cli/progress.hpp"
@@ -22,10 +26,22 @@ constexpr const char* kUsage =
     "Usage: campos track VIDEO [OPTIONS]\n\n"
     "Detects and tracks moving targets in a video file or image sequence and writes MOT rows\n"
     "  frame,id,left,top,width,height,conf,-1,-1,-1   (frames from 1)\n"
+    "and, with --class-column, the track's class after them.\n"
     "With --detections the detector is skipped: the tracker takes MOT detection rows\n"
     "(frame,-1,left,top,width,height,score,...) and still reads VIDEO for its optical flow.\n\n"
     "Options:\n"
-    "  --model ours|mog2        background model (default ours)\n"
+    "  --detector motion|cnn|hybrid\n"
+    "                           as campos detect takes it (default hybrid when the model is\n"
+    "                           installed, else motion); cnn and hybrid track as a camera of the\n"
+    "                           live service does (engine/pipeline), with the settings below\n"
+    "  --model FILE             the CNN's ONNX file (default: the installed one)\n"
+    "  --cnn-hz HZ              the hybrid's CNN runs a second of video (default 2.5)\n"
+    "  --calibration FILE       the camera's calibration (cnn, hybrid): the tracker then knows\n"
+    "                           a person's height in pixels at each foot position\n"
+    "  --classes LIST           only the tracks of these classes, joined by ',' (person,car;\n"
+    "                           unknown: the motion model's)\n"
+    "  --class-column           end each row with the track's class\n"
+    "  --background ours|mog2   background model (default ours)\n"
     "  --shadow TEST                    shadow test, as campos detect takes it (default both)\n"
     "  --detections FILE        use these detections instead of the detector\n"
     "  --min-score S            ignore given detections scoring under S (default 0)\n"
@@ -79,6 +95,12 @@ engine::Result<GivenDetections> ReadGivenDetections(const std::string& path, dou
 int RunTrack(const std::vector<std::string>& args) {
   std::vector<std::string> videos;
   std::string model_name = "ours";
+  std::string detector_name;
+  std::string model_path;
+  std::string calibration_path;
+  engine::pipeline::HybridOptions hybrid;
+  std::string classes;
+  bool class_column = false;
   std::string shadow_name = "both";
   std::string detections_path;
   std::string out_path;
@@ -86,7 +108,13 @@ int RunTrack(const std::vector<std::string>& args) {
   long max_frames = -1;
   engine::track::TrackerOptions tracker_options;
   Flags flags("track", kUsage);
-  flags.Text("--model", "needs a value", &model_name);
+  flags.Text("--background", "needs a value", &model_name);
+  flags.Text("--detector", "needs motion, cnn or hybrid", &detector_name);
+  flags.Text("--model", "needs a file", &model_path);
+  flags.Text("--calibration", "needs a file", &calibration_path);
+  flags.Text("--classes", "needs class names joined by ','", &classes);
+  flags.Switch("--class-column", &class_column);
+  flags.Number("--cnn-hz", "needs a number of runs a second", &hybrid.cnn_hz);
   flags.Text("--shadow", "needs a value", &shadow_name);
   flags.Text("--detections", "needs a file", &detections_path);
   flags.Text("--out", "needs a file", &out_path);
@@ -105,6 +133,8 @@ int RunTrack(const std::vector<std::string>& args) {
   if (videos.empty()) return flags.UsageError("no video given");
   const std::string& video = videos.front();
 
+  auto row_classes = ParseRowClasses(classes, class_column);
+  if (!row_classes.ok()) return flags.UsageError(row_classes.status().message());
   GivenDetections given;
   if (!detections_path.empty()) {
     auto read = ReadGivenDetections(detections_path, min_score);
@@ -116,10 +146,48 @@ int RunTrack(const std::vector<std::string>& args) {
   }
 
   std::unique_ptr<engine::detect::Detector> detector;
+  std::unique_ptr<engine::pipeline::CameraPipeline> pipeline;
   if (detections_path.empty()) {
-    auto made = engine::detect::CreateDetector(model_name, shadow_name, {}, {});
-    if (!made.ok()) return flags.UsageError(made.status().message());
-    detector = std::move(*made);
+    auto choice = ChooseDetector(detector_name, model_path);
+    if (!choice.ok()) {
+      std::fprintf(stderr, "campos track: %s\n", choice.status().message().c_str());
+      return 1;
+    }
+    if (!choice->note.empty()) std::fprintf(stderr, "campos track: %s\n", choice->note.c_str());
+    if (choice->kind == engine::pipeline::DetectorKind::kMotion) {
+      auto made = engine::detect::CreateDetector(model_name, shadow_name, {}, {});
+      if (!made.ok()) return flags.UsageError(made.status().message());
+      detector = std::move(*made);
+    } else {
+      std::optional<engine::calib::Calibration> calibration;
+      if (!calibration_path.empty()) {
+        // Our calibration JSON, or a Tsai XML (as PETS 2009 publishes its cameras').
+        engine::Result<engine::calib::Calibration> read = engine::InvalidArgument("unread");
+        if (calibration_path.size() > 4 &&
+            calibration_path.compare(calibration_path.size() - 4, 4, ".xml") == 0) {
+          auto text = ReadTextFile(calibration_path);
+          read = text.ok() ? engine::calib::ImportTsaiXml(*text, calibration_path)
+                           : engine::Result<engine::calib::Calibration>(text.status());
+        } else {
+          read = ReadCalibration(calibration_path);
+        }
+        if (!read.ok()) {
+          std::fprintf(stderr, "campos track: %s\n", read.status().message().c_str());
+          return 1;
+        }
+        calibration = std::move(*read);
+      }
+      engine::pipeline::PipelineOptions options;
+      options.detector = choice->kind;
+      options.model = model_name;
+      options.shadow = shadow_name;
+      options.cnn_model = choice->model;
+      options.hybrid = hybrid;
+      options.tracker = tracker_options;
+      auto made = engine::pipeline::CameraPipeline::Create(0, options, calibration);
+      if (!made.ok()) return flags.UsageError(made.status().message());
+      pipeline = std::move(*made);
+    }
   }
   std::string error;
   if (!tracker_options.IsValid(&error)) return flags.UsageError(error);
@@ -143,6 +211,28 @@ int RunTrack(const std::vector<std::string>& args) {
     auto t0 = std::chrono::steady_clock::now();
     std::vector<cv::Rect2f> boxes;
     std::vector<double> scores;
+    if (pipeline) {
+      const double rate = capture.get(cv::CAP_PROP_FPS);
+      auto result =
+          pipeline->Process(frame, static_cast<double>(frames - 1) / (rate > 0 ? rate : 10.0));
+      if (!result.ok()) {
+        std::fprintf(stderr, "\ncampos track: frame %ld: %s\n", frames,
+                     result.status().message().c_str());
+        return 1;
+      }
+      ms +=
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      for (const auto& t : result->tracks) {
+        if (!row_classes->Keeps(t.cls)) continue;
+        std::snprintf(line, sizeof line, "%ld,%ld,%.1f,%.1f,%.1f,%.1f,%.3f,-1,-1,-1%s\n", frames,
+                      t.id, t.box_px.x, t.box_px.y, t.box_px.width, t.box_px.height,
+                      t.detection >= 0 ? 1.0 : 0.5, row_classes->Tail(t.cls).c_str());
+        *out << line;
+        ++rows;
+      }
+      progress.Update(frames);
+      continue;
+    }
     if (detector) {
       auto found = detector->Process(frame);
       if (!found.ok()) {
@@ -164,8 +254,10 @@ int RunTrack(const std::vector<std::string>& args) {
     ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     for (const auto& t : tracks) {
       double conf = t.detection >= 0 ? scores[static_cast<std::size_t>(t.detection)] : 0.5;
-      std::snprintf(line, sizeof line, "%ld,%ld,%.1f,%.1f,%.1f,%.1f,%.3f,-1,-1,-1\n", frames, t.id,
-                    t.box_px.x, t.box_px.y, t.box_px.width, t.box_px.height, conf);
+      if (!row_classes->Keeps(t.cls)) continue;
+      std::snprintf(line, sizeof line, "%ld,%ld,%.1f,%.1f,%.1f,%.1f,%.3f,-1,-1,-1%s\n", frames,
+                    t.id, t.box_px.x, t.box_px.y, t.box_px.width, t.box_px.height, conf,
+                    row_classes->Tail(t.cls).c_str());
       *out << line;
       ++rows;
     }
@@ -173,12 +265,23 @@ int RunTrack(const std::vector<std::string>& args) {
   }
   progress.Finish(frames);
   out->flush();
-  const auto& st = tracker.stats();
+  const auto& st = pipeline ? pipeline->tracker_stats() : tracker.stats();
   std::fprintf(stderr,
                "campos track: %ld frames, %ld rows, %ld tracks, %.2f ms per frame (mean, detection "
-               "and tracking); %ld optical-flow updates, %ld split fragments\n",
+               "and tracking); %ld optical-flow updates, %ld split fragments",
                frames, rows, st.tracks_started, frames ? ms / frames : 0.0, st.flow_updates,
                st.split_fragments);
+  if (pipeline) {
+    std::fprintf(stderr,
+                 "; detector %s, the CNN on %ld frames; %ld low-score and %ld motion-box updates, "
+                 "%ld boxes off a person's size, %ld blobs split%s\n",
+                 std::string(engine::pipeline::DetectorKindName(pipeline->detector_kind())).c_str(),
+                 pipeline->detector_stats().cnn_runs, st.low_score_updates, st.continuation_updates,
+                 st.size_rejected, st.blobs_split,
+                 pipeline->positioning() ? "" : " (no calibration: no size gate)");
+  } else {
+    std::fprintf(stderr, "\n");
+  }
   return *out ? 0 : 1;
 }
 

@@ -18,9 +18,11 @@ std::int64_t UnixNowMs() {
   return static_cast<std::int64_t>(std::llround(s * 1000));
 }
 
-// A track's label on the pictures. The hook for classes: once TrackOutput carries a class
-// ("person", "car"), it follows the id here ("12 person").
-std::string TrackLabel(const engine::track::TrackOutput& track) { return std::to_string(track.id); }
+// A track's label on the pictures: its id, and its class when known ("12 person").
+std::string TrackLabel(const engine::track::TrackOutput& track) {
+  if (track.cls == engine::ObjectClass::kUnknown) return std::to_string(track.id);
+  return std::to_string(track.id) + " " + std::string(engine::ClassName(track.cls));
+}
 
 // The snapshot's and the live MJPEG's picture: the frame, with the overlay its detections
 // (orange, thin) and its tracks with their labels (green), as JPEG quality 80. `image` is the
@@ -53,7 +55,8 @@ engine::Result<std::string> EncodePicture(cv::Mat image,
 CameraStage::CameraStage(const api::Camera& record,
                          std::optional<engine::calib::Calibration> calibration,
                          const engine::pipeline::PipelineOptions& base,
-                         std::atomic<std::uint64_t>* frame_serials, const Logger* logger)
+                         const std::string& model_error, std::atomic<std::uint64_t>* frame_serials,
+                         const Logger* logger)
     : id_(record.id),
       name_(record.name),
       enabled_(record.enabled),
@@ -71,11 +74,36 @@ CameraStage::CameraStage(const api::Camera& record,
   options.model = record.options.model;
   options.shadow = record.options.shadow;
   if (record.options.grey) options.vibe.colour = false;
+  // The detector the camera asks for, or the motion model when the CNN cannot serve it.
+  auto kind = engine::pipeline::ParseDetectorKind(record.options.detector);
+  options.detector = kind.ok() ? *kind : engine::pipeline::DetectorKind::kMotion;
+  if (!kind.ok()) {
+    detector_note_ = kind.status().message() + ": running motion";
+  } else if (options.detector != engine::pipeline::DetectorKind::kMotion && !options.cnn_model) {
+    detector_note_ =
+        (model_error.empty() ? std::string("no detector model is loaded") : model_error) +
+        ": running motion";
+    options.detector = engine::pipeline::DetectorKind::kMotion;
+  }
   auto pipeline = engine::pipeline::CameraPipeline::Create(record.id, options, calibration_);
+  if (!pipeline.ok() && options.detector != engine::pipeline::DetectorKind::kMotion) {
+    detector_note_ = "the " + record.options.detector + " detector cannot be built (" +
+                     pipeline.status().message() + "): running motion";
+    options.detector = engine::pipeline::DetectorKind::kMotion;
+    pipeline = engine::pipeline::CameraPipeline::Create(record.id, options, calibration_);
+  }
   if (!pipeline.ok()) {
     state_ = api::CameraState::kFailed;
     last_error_ = "cannot build its pipeline: " + pipeline.status().message();
     return;
+  }
+  detector_ = std::string(engine::pipeline::DetectorKindName(options.detector));
+  if (!detector_note_.empty()) {
+    logger_->Warn("camera_detector_fallback", {{"camera", id_},
+                                               {"name", name_},
+                                               {"asked", record.options.detector},
+                                               {"running", detector_},
+                                               {"reason", detector_note_}});
   }
   pipeline_ = std::move(*pipeline);
   positioning_ = pipeline_->positioning();
@@ -171,6 +199,8 @@ void CameraStage::FillStatus(const std::optional<ingest::CaptureSnapshot>& captu
   st->positioning = positioning_;
   st->positioning_error = positioning_error_;
   st->tracks = static_cast<int>(last_tracks_.size());
+  st->detector = detector_;
+  st->detector_note = detector_note_;
 }
 
 bool CameraStage::positioning() const {

@@ -40,8 +40,11 @@ class CameraStage {
   // built: it then has no pipeline (has_pipeline() false) and its state says why. `frame_serials`
   // numbers the processed frames of every camera (api::LiveFrame::serial); it and `logger`
   // outlive the stage.
+  // The record's detector (motion, cnn, hybrid) needs base.cnn_model for the CNN kinds; without
+  // it, or when the CNN pipeline cannot be built, the camera runs the motion model and its
+  // status's detector_note says why (`model_error`: why the service has no model).
   CameraStage(const api::Camera& record, std::optional<engine::calib::Calibration> calibration,
-              const engine::pipeline::PipelineOptions& base,
+              const engine::pipeline::PipelineOptions& base, const std::string& model_error,
               std::atomic<std::uint64_t>* frame_serials, const Logger* logger);
   CameraStage(const CameraStage&) = delete;
   CameraStage& operator=(const CameraStage&) = delete;
@@ -117,6 +120,9 @@ class CameraStage {
   std::vector<engine::detect::Detection> last_detections_ GUARDED_BY(state_mutex_);
   std::vector<engine::track::TrackOutput> last_tracks_ GUARDED_BY(state_mutex_);
   bool positioning_ GUARDED_BY(state_mutex_) = false;
+  // The detector kind running, and why it is not the one the camera asks for (empty if it is).
+  std::string detector_ GUARDED_BY(state_mutex_) = "motion";
+  std::string detector_note_ GUARDED_BY(state_mutex_);
   std::string positioning_error_ GUARDED_BY(state_mutex_);
 
   // The live MJPEG's JPEG of the latest frame, without and with the overlay ([0], [1]): encoded

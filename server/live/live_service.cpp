@@ -91,7 +91,7 @@ struct LiveService::Impl {
     }
     auto cam = std::make_shared<LiveCamera>();
     cam->stage = std::make_shared<CameraStage>(record, std::move(calibration), options.pipeline,
-                                               &frame_serials, logger);
+                                               options.model_error, &frame_serials, logger);
     if (!cam->stage->has_pipeline()) return cam;
     cam->capture = std::make_unique<CaptureStage>(
         record, options.capture, cam->stage, &scheduler,

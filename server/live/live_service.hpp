@@ -41,7 +41,8 @@ struct LiveServiceOptions {
   double reorder_window_s = 0.0;
   double max_hold_s = 0.5;
   std::size_t fusion_queue = 4096;  // scans waiting for fusion; more drop the oldest, counted
-  engine::pipeline::PipelineOptions pipeline;
+  engine::pipeline::PipelineOptions pipeline;  // pipeline.cnn_model: null when not loaded ...
+  std::string model_error;                     // ... and then why, for the cameras' status
   engine::fuse::FusionOptions fusion;
   engine::fuse::ReportOptions report;
   engine::fuse::CoverageOptions coverage;  // which cameras can see where, for `report`

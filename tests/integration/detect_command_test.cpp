@@ -32,7 +32,8 @@ TEST(DetectCommand, WritesMotRowsForAMovingTarget) {
     ASSERT_TRUE(cv::imwrite(dir.path().string() + name, f));
   }
   std::string out = dir.File("det.txt");
-  RunResult r = RunCampos({"detect", dir.path().string() + "/%04d.png", "--out", out});
+  RunResult r = RunCampos(
+      {"detect", dir.path().string() + "/%04d.png", "--detector", "motion", "--out", out});
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("40 frames (160x120)"));
   EXPECT_THAT(r.output, HasSubstr("ms per frame"));
@@ -60,9 +61,20 @@ TEST(DetectCommand, RefusesBadInput) {
   RunResult missing = RunCampos({"detect", "/no/such/video.mp4"});
   EXPECT_EQ(missing.exit_code, 1);
   EXPECT_THAT(missing.output, HasSubstr("cannot open"));
-  RunResult model = RunCampos({"detect", "x.mp4", "--model", "gmm"});
+  RunResult model = RunCampos({"detect", "x.mp4", "--background", "gmm"});
   EXPECT_EQ(model.exit_code, 2);
   EXPECT_THAT(model.output, HasSubstr("ours or mog2"));
+  RunResult kind = RunCampos({"detect", "x.mp4", "--detector", "yolo"});
+  EXPECT_EQ(kind.exit_code, 1);
+  EXPECT_THAT(kind.output, HasSubstr("not one of motion, cnn and hybrid"));
+  // An explicit CNN kind without its model is an error, not a silent fall back to motion.
+  RunResult no_model = RunCampos({"detect", "x.mp4", "--detector", "cnn", "--model", "/no/m.onnx"});
+  EXPECT_EQ(no_model.exit_code, 1);
+  EXPECT_THAT(no_model.output, HasSubstr("the cnn detector needs its model"));
+  EXPECT_THAT(no_model.output, HasSubstr("/no/m.onnx"));
+  RunResult classes = RunCampos({"detect", "x.mp4", "--classes", "person,dog"});
+  EXPECT_EQ(classes.exit_code, 2);
+  EXPECT_THAT(classes.output, HasSubstr("class 'dog'"));
   RunResult shadow = RunCampos({"detect", "x.mp4", "--shadow", "maybe"});
   EXPECT_EQ(shadow.exit_code, 2);
   RunResult none = RunCampos({"detect"});

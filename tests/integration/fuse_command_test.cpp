@@ -116,7 +116,7 @@ TEST(FuseCommand, SimulatedSceneFromTrueBoxesAndFromOurDetector) {
 
   std::filesystem::create_directories(dir.File("detections"));
   for (const char* camera : {"cam1", "cam2", "cam3"}) {
-    RunResult d = RunCampos({"detect", sim + "/" + camera + ".mp4", "--out",
+    RunResult d = RunCampos({"detect", sim + "/" + camera + ".mp4", "--detector", "motion", "--out",
                              dir.File("detections/" + std::string(camera) + ".txt")});
     ASSERT_EQ(d.exit_code, 0) << d.output;
   }

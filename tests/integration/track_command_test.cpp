@@ -42,7 +42,7 @@ TEST(TrackCommand, TracksTwoTargetsWithTheDetector) {
   TempDir dir;
   std::string pattern = WriteScene(dir);
   std::string out = dir.File("tracks.txt");
-  RunResult r = RunCampos({"track", pattern, "--out", out});
+  RunResult r = RunCampos({"track", pattern, "--detector", "motion", "--out", out});
   ASSERT_EQ(r.exit_code, 0) << r.output;
   EXPECT_THAT(r.output, HasSubstr("50 frames"));
   auto rows = ReadNumberRows(out);
