@@ -575,5 +575,73 @@ TEST(CnnModel, ModelsComeAndGo) {
   ExpectSameDetections(*found, expected, 1e-4f);
 }
 
+// --- ReadOnnxInput: the declared input, read from the protobuf by hand ---------------------
+
+// A ModelProto whose graph declares `inputs` (name, dims; -1 symbolic) and holds initializers
+// named `initializers`.
+std::string ModelWithInputs(
+    const std::vector<std::pair<std::string, std::vector<std::int64_t>>>& inputs,
+    const std::vector<std::string>& initializers) {
+  using namespace testing::onnx_wire;
+  std::string graph;
+  for (const auto& name : initializers) Len(&graph, 5, FloatTensor(name, {1}, {0.5f}));
+  for (const auto& [name, dims] : inputs) Len(&graph, 11, ValueInfo(name, &dims, {"h", "w"}));
+  std::string model;
+  Int(&model, 1, 7);
+  Len(&model, 7, graph);
+  return model;
+}
+
+TEST(ReadOnnxInput, TheInputThatIsNotAnInitializer) {
+  // Older IR versions list the initializers among the graph's inputs too.
+  auto input = ReadOnnxInput(
+      ModelWithInputs({{"w0", {1}}, {"image", {1, 3, -1, -1}}, {"b0", {1}}}, {"w0", "b0"}));
+  ASSERT_TRUE(input.ok()) << input.status().ToString();
+  EXPECT_EQ(input->name, "image");
+  EXPECT_EQ(input->dims, (std::vector<std::int64_t>{1, 3, -1, -1}));
+
+  auto fixed = ReadOnnxInput(ModelWithInputs({{"input", {1, 3, 320, 416}}}, {}));
+  ASSERT_TRUE(fixed.ok());
+  EXPECT_EQ(fixed->dims, (std::vector<std::int64_t>{1, 3, 320, 416}));
+
+  auto two = ReadOnnxInput(ModelWithInputs({{"a", {1, 3, 32, 32}}, {"b", {1, 3, 32, 32}}}, {}));
+  ASSERT_FALSE(two.ok());
+  EXPECT_THAT(two.status().message(), HasSubstr("the model has 2 inputs"));
+  auto none = ReadOnnxInput(ModelWithInputs({{"w0", {1}}}, {"w0"}));
+  ASSERT_FALSE(none.ok());
+  EXPECT_THAT(none.status().message(), HasSubstr("the model has 0 inputs"));
+}
+
+TEST(ReadOnnxInput, TruncatedOrDamagedBytesAreRefusedOrReadRight) {
+  // Every prefix of a fixture is refused with a message, or read right: the one input, "input",
+  // with its dimensions. Then the whole with each byte in turn damaged: the reader stays inside
+  // the bytes whatever they say (a crash here; AddressSanitizer in the asan build).
+  testing::OnnxFixture fixture;
+  fixture.outputs = {{8, 80, true, {}, {}}, {8, 44, false, {}, {}}};
+  const std::string bytes = testing::BuildOnnxFixture(&fixture);
+  ASSERT_TRUE(ReadOnnxInput(bytes).ok());
+  int accepted_prefixes = 0;
+  for (std::size_t n = 0; n < bytes.size(); ++n) {
+    auto input = ReadOnnxInput(std::string_view(bytes).substr(0, n));
+    if (!input.ok()) {
+      EXPECT_THAT(input.status().message(),
+                  ::testing::AnyOf(StartsWith("not an ONNX model: "), StartsWith("the model has ")))
+          << n;
+      continue;
+    }
+    ++accepted_prefixes;
+    EXPECT_EQ(input->name, "input") << n;
+    EXPECT_EQ(input->dims, (std::vector<std::int64_t>{1, 3, 64, 64})) << n;
+  }
+  // A prefix that cuts a field is malformed. The graph is followed by the opset import alone, so
+  // exactly one prefix, the one that ends with the graph, is a whole ModelProto.
+  EXPECT_EQ(accepted_prefixes, 1);
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    std::string damaged = bytes;
+    damaged[i] = static_cast<char>(damaged[i] ^ 0x5a);
+    (void)ReadOnnxInput(damaged);
+  }
+}
+
 }  // namespace cnn_test
 }  // namespace campos::engine::detect
