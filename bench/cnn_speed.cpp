@@ -37,6 +37,16 @@ std::vector<cv::Size> ParseSizes(const std::string& text) {
   return sizes;
 }
 
+// This process's resident set in MiB (Linux), 0 when unknown.
+double RssMiB() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return 0;
+}
+
 double Median(std::vector<double> v) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -75,6 +85,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s\n", model.status().ToString().c_str());
     return 1;
   }
+  const double rss_loaded = RssMiB();  // the bytes, and the loading thread's net at 416x320
   const std::vector<cv::Mat> frames = bench::ReadFrames(argv[1], count);
   if (frames.empty()) {
     std::fprintf(stderr, "cannot read %s\n", argv[1]);
@@ -84,6 +95,7 @@ int main(int argc, char** argv) {
   for (long f = 1; f <= static_cast<long>(frames.size()); ++f) truth[f];  // every frame annotated
   std::printf("model %s (sha256 %s), %zu frames %dx%d, one thread\n", model_path.c_str(),
               (*model)->sha256().c_str(), frames.size(), frames[0].cols, frames[0].rows);
+  std::printf("RSS %.0f MiB with the model loaded (its bytes and the trial's net)\n", rss_loaded);
 
   const std::vector<float> thresholds = {0.3f, 0.4f, 0.5f, 0.6f};
   double first_ms = 0;
@@ -93,7 +105,9 @@ int main(int argc, char** argv) {
     options.input_height = sizes[s].height;
     options.min_score = std::min(det_min, thresholds.front());
     // Warm-up: the first call builds the net for this size.
+    const double rss_before = RssMiB();
     for (int w = 0; w < 3; ++w) (void)(*model)->Detect(frames[0], options);
+    const double rss_net = RssMiB() - rss_before;
     std::vector<double> ms;
     std::vector<std::vector<engine::detect::Detection>> found;
     for (const cv::Mat& frame : frames) {
@@ -110,8 +124,9 @@ int main(int argc, char** argv) {
     const double median = Median(ms);
     if (s == 0) first_ms = median;
     std::printf(
-        "\n%dx%d: median %.1f ms a frame (%.2fx the first size), p10 %.1f, p90 %.1f\n",
-        sizes[s].width, sizes[s].height, median, median / first_ms,
+        "\n%dx%d: +%.0f MiB RSS for this size's net; median %.1f ms a frame (%.2fx the first "
+        "size), p10 %.1f, p90 %.1f\n",
+        sizes[s].width, sizes[s].height, rss_net, median, median / first_ms,
         [&] {
           auto v = ms;
           std::sort(v.begin(), v.end());
