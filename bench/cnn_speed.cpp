@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include <time.h>
+
 #include <opencv2/core/utility.hpp>
 
 #include "bench/detect_common.hpp"
@@ -45,6 +47,14 @@ double RssMiB() {
     if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
   }
   return 0;
+}
+
+// The calling thread's CPU time in ms: with cv::setNumThreads(1) the net runs on the calling
+// thread, so this is the detector's cost without the time other processes take the core.
+double ThreadCpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) / 1e6;
 }
 
 double Median(std::vector<double> v) {
@@ -108,11 +118,13 @@ int main(int argc, char** argv) {
     const double rss_before = RssMiB();
     for (int w = 0; w < 3; ++w) (void)(*model)->Detect(frames[0], options);
     const double rss_net = RssMiB() - rss_before;
-    std::vector<double> ms;
+    std::vector<double> ms, cpu_ms;
     std::vector<std::vector<engine::detect::Detection>> found;
     for (const cv::Mat& frame : frames) {
       const auto t0 = std::chrono::steady_clock::now();
+      const double c0 = ThreadCpuMs();
       auto d = (*model)->Detect(frame, options);
+      cpu_ms.push_back(ThreadCpuMs() - c0);
       const auto t1 = std::chrono::steady_clock::now();
       if (!d.ok()) {
         std::fprintf(stderr, "%s\n", d.status().ToString().c_str());
@@ -137,6 +149,7 @@ int main(int argc, char** argv) {
           std::sort(v.begin(), v.end());
           return v[v.size() * 9 / 10];
         }());
+    std::printf("  CPU time of the calling thread: median %.1f ms a frame\n", Median(cpu_ms));
     std::printf("  persons, IoU 0.5, frames 1-%zu: score   P      R      F1     boxes/frame\n",
                 frames.size());
     for (float t : thresholds) {
