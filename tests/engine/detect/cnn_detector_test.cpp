@@ -492,6 +492,29 @@ TEST(CnnModel, RefusesBytesThatAreNotOnnx) {
   }
 }
 
+TEST(CnnModel, RefusesOnnxThatOpenCvCannotRun) {
+  // Well-formed ONNX (an input, one node, an output with its shape), but an operator no ONNX
+  // runtime knows: OpenCV's importer refuses it, and FromBytes says so.
+  using namespace testing::onnx_wire;
+  const std::vector<std::int64_t> in_dims = {1, 3, 64, 64}, out_dims = {1, 3, 64, 64};
+  std::string graph;
+  Len(&graph, 1, Node("NoSuchOperator", {"input"}, "out", {}));
+  Len(&graph, 2, "unknown-op");
+  Len(&graph, 11, ValueInfo("input", &in_dims));
+  Len(&graph, 12, ValueInfo("out", &out_dims));
+  std::string model, opset;
+  Int(&model, 1, 7);
+  Len(&model, 7, graph);
+  Len(&opset, 1, "");
+  Int(&opset, 2, 11);
+  Len(&model, 8, opset);
+  ASSERT_TRUE(ReadOnnxInput(model).ok());
+  auto refused = CnnModel::FromBytes(model, "");
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_THAT(refused.status().message(), StartsWith("not an ONNX model OpenCV can read: "));
+}
+
 TEST(CnnModel, RefusesAModelWhoseOutputsAreNotNanoDets) {
   struct Case {
     std::string name;
