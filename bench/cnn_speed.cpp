@@ -90,6 +90,7 @@ int main(int argc, char** argv) {
   }
   // One thread: the figure a camera scheduler's worker sees.
   cv::setNumThreads(1);
+  const double rss_start = RssMiB();
   auto model = server::LoadModelFile(model_path);
   if (!model.ok()) {
     std::fprintf(stderr, "%s\n", model.status().ToString().c_str());
@@ -105,7 +106,10 @@ int main(int argc, char** argv) {
   for (long f = 1; f <= static_cast<long>(frames.size()); ++f) truth[f];  // every frame annotated
   std::printf("model %s (sha256 %s), %zu frames %dx%d, one thread\n", model_path.c_str(),
               (*model)->sha256().c_str(), frames.size(), frames[0].cols, frames[0].rows);
-  std::printf("RSS %.0f MiB with the model loaded (its bytes and the trial's net)\n", rss_loaded);
+  std::printf(
+      "RSS %.0f MiB before the model, %.0f MiB with it loaded (+%.0f: its bytes and the "
+      "trial's net at 416x320)\n",
+      rss_start, rss_loaded, rss_loaded - rss_start);
 
   const std::vector<float> thresholds = {0.3f, 0.4f, 0.5f, 0.6f};
   double first_ms = 0;
