@@ -327,6 +327,7 @@ std::vector<Detection> DecodeNanoDet(const std::vector<cv::Mat>& outputs, cv::Si
       const KeptLabel* best_label = nullptr;
       for (const KeptLabel& label : kept) {
         const float v = cell_scores[label.label];
+        if (!std::isfinite(v)) continue;  // not a score: a broken net's output
         if (v > best || (!best_label && v >= best)) {
           best = v;
           best_label = &label;

@@ -69,7 +69,8 @@ Result<NanoDetLayout> MatchNanoDetOutputs(const std::vector<std::vector<int>>& s
 // options.min_score are dropped. Each side's distance from the centre is s times the expectation
 // of the softmax over its 11 bins. Boxes are clipped to the input, scaled to the frame's pixels
 // (the frame was resized to the input, its aspect not kept), then suppressed per class at
-// options.nms_iou. Sorted by score, highest first; deterministic (ties keep cell order).
+// options.nms_iou. Sorted by score, highest first; deterministic (ties keep cell order). Scores
+// and boxes that are not finite (a broken net's) are skipped.
 std::vector<Detection> DecodeNanoDet(const std::vector<cv::Mat>& outputs, cv::Size input,
                                      cv::Size frame, const CnnOptions& options);
 

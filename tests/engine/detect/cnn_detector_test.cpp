@@ -6,6 +6,7 @@
 // model on real frames: tests/integration/cnn_pets_test.cpp.
 #include "engine/detect/cnn_detector.hpp"
 
+#include <limits>
 #include <thread>
 
 #include <gmock/gmock.h>
@@ -168,6 +169,20 @@ TEST(DecodeNanoDet, ScoreThreshold) {
   EXPECT_TRUE(DecodeNanoDet(t.All(), {64, 64}, {64, 64}, high).empty());
   high.min_score = 0.3f;
   EXPECT_EQ(DecodeNanoDet(t.All(), {64, 64}, {64, 64}, high).size(), 1u);
+}
+
+TEST(DecodeNanoDet, ScoresAndBoxesThatAreNotFiniteAreSkipped) {
+  Tensors t({64, 64});
+  t.Plant(0, 1, 1, kPerson, std::numeric_limits<float>::quiet_NaN(), {1, 1, 1, 1});
+  t.Plant(0, 3, 3, kPerson, std::numeric_limits<float>::infinity(), {1, 1, 1, 1});
+  t.Score(0, 3, 3, kCar, 0.4f);  // the cell's finite score stands
+  t.Plant(0, 6, 6, kPerson, 0.8f, {1, 1, 1, 1});
+  auto bins = t.All();
+  bins[3].ptr<float>(0, 6 * 8 + 6)[0] = std::numeric_limits<float>::infinity();  // its left side
+  auto found = DecodeNanoDet(bins, {64, 64}, {64, 64}, CnnOptions());
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].cls, ObjectClass::kCar);
+  EXPECT_FLOAT_EQ(found[0].score, 0.4f);
 }
 
 TEST(DecodeNanoDet, OutputsInAnyOrder) {
