@@ -15,6 +15,8 @@
 #include <string>
 #include <vector>
 
+#include <time.h>
+
 #include <opencv2/core/utility.hpp>
 
 #include "bench/detect_common.hpp"
@@ -35,6 +37,24 @@ std::vector<cv::Size> ParseSizes(const std::string& text) {
     if (std::sscanf(item.c_str(), "%dx%d", &w, &h) == 2) sizes.emplace_back(w, h);
   }
   return sizes;
+}
+
+// This process's resident set in MiB (Linux), 0 when unknown.
+double RssMiB() {
+  std::ifstream status("/proc/self/status");
+  std::string line;
+  while (std::getline(status, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+  }
+  return 0;
+}
+
+// The calling thread's CPU time in ms: with cv::setNumThreads(1) the net runs on the calling
+// thread, so this is the detector's cost without the time other processes take the core.
+double ThreadCpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) * 1e3 + static_cast<double>(t.tv_nsec) / 1e6;
 }
 
 double Median(std::vector<double> v) {
@@ -70,11 +90,13 @@ int main(int argc, char** argv) {
   }
   // One thread: the figure a camera scheduler's worker sees.
   cv::setNumThreads(1);
+  const double rss_start = RssMiB();
   auto model = server::LoadModelFile(model_path);
   if (!model.ok()) {
     std::fprintf(stderr, "%s\n", model.status().ToString().c_str());
     return 1;
   }
+  const double rss_loaded = RssMiB();  // the bytes, and the loading thread's net at 416x320
   const std::vector<cv::Mat> frames = bench::ReadFrames(argv[1], count);
   if (frames.empty()) {
     std::fprintf(stderr, "cannot read %s\n", argv[1]);
@@ -84,6 +106,10 @@ int main(int argc, char** argv) {
   for (long f = 1; f <= static_cast<long>(frames.size()); ++f) truth[f];  // every frame annotated
   std::printf("model %s (sha256 %s), %zu frames %dx%d, one thread\n", model_path.c_str(),
               (*model)->sha256().c_str(), frames.size(), frames[0].cols, frames[0].rows);
+  std::printf(
+      "RSS %.0f MiB before the model, %.0f MiB with it loaded (+%.0f: its bytes and the "
+      "trial's net at 416x320)\n",
+      rss_start, rss_loaded, rss_loaded - rss_start);
 
   const std::vector<float> thresholds = {0.3f, 0.4f, 0.5f, 0.6f};
   double first_ms = 0;
@@ -93,12 +119,16 @@ int main(int argc, char** argv) {
     options.input_height = sizes[s].height;
     options.min_score = std::min(det_min, thresholds.front());
     // Warm-up: the first call builds the net for this size.
+    const double rss_before = RssMiB();
     for (int w = 0; w < 3; ++w) (void)(*model)->Detect(frames[0], options);
-    std::vector<double> ms;
+    const double rss_net = RssMiB() - rss_before;
+    std::vector<double> ms, cpu_ms;
     std::vector<std::vector<engine::detect::Detection>> found;
     for (const cv::Mat& frame : frames) {
       const auto t0 = std::chrono::steady_clock::now();
+      const double c0 = ThreadCpuMs();
       auto d = (*model)->Detect(frame, options);
+      cpu_ms.push_back(ThreadCpuMs() - c0);
       const auto t1 = std::chrono::steady_clock::now();
       if (!d.ok()) {
         std::fprintf(stderr, "%s\n", d.status().ToString().c_str());
@@ -110,8 +140,9 @@ int main(int argc, char** argv) {
     const double median = Median(ms);
     if (s == 0) first_ms = median;
     std::printf(
-        "\n%dx%d: median %.1f ms a frame (%.2fx the first size), p10 %.1f, p90 %.1f\n",
-        sizes[s].width, sizes[s].height, median, median / first_ms,
+        "\n%dx%d: +%.0f MiB RSS for this size's net; median %.1f ms a frame (%.2fx the first "
+        "size), p10 %.1f, p90 %.1f\n",
+        sizes[s].width, sizes[s].height, rss_net, median, median / first_ms,
         [&] {
           auto v = ms;
           std::sort(v.begin(), v.end());
@@ -122,6 +153,7 @@ int main(int argc, char** argv) {
           std::sort(v.begin(), v.end());
           return v[v.size() * 9 / 10];
         }());
+    std::printf("  CPU time of the calling thread: median %.1f ms a frame\n", Median(cpu_ms));
     std::printf("  persons, IoU 0.5, frames 1-%zu: score   P      R      F1     boxes/frame\n",
                 frames.size());
     for (float t : thresholds) {
