@@ -340,7 +340,8 @@ nlohmann::ordered_json CameraToJson(const Camera& camera) {
 }
 
 nlohmann::ordered_json CameraOptionsToJson(const CameraOptions& options) {
-  return {{"model", options.model},
+  return {{"detector", options.detector},
+          {"model", options.model},
           {"shadow", options.shadow},
           {"grey", options.grey},
           {"max_range_m", options.max_range_m}};
@@ -359,7 +360,17 @@ std::optional<CameraOptions> ParseCameraOptions(const nlohmann::json& value,
   CameraOptions out;
   for (const auto& [key, v] : value.items()) {
     const std::string at = pointer + "/" + key;
-    if (key == "model") {
+    if (key == "detector") {
+      bool known = false;
+      if (v.is_string()) {
+        for (std::string_view kind : kDetectorKinds) known = known || v == kind;
+      }
+      if (!known) {
+        errors->push_back({at, "options.detector must be \"motion\", \"cnn\" or \"hybrid\""});
+      } else {
+        out.detector = v.get<std::string>();
+      }
+    } else if (key == "model") {
       if (!v.is_string() || (v != "ours" && v != "vibe" && v != "mog2")) {
         errors->push_back({at, "options.model must be \"ours\" or \"mog2\""});
       } else {
@@ -392,7 +403,7 @@ std::optional<CameraOptions> ParseCameraOptions(const nlohmann::json& value,
       errors->push_back(
           {at, "unknown option " +
                    quoted.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) +
-                   " (options are model, shadow, grey and max_range_m)"});
+                   " (options are detector, model, shadow, grey and max_range_m)"});
     }
   }
   if (errors->size() != before) return std::nullopt;

@@ -20,9 +20,11 @@ inline constexpr std::size_t kMaxCameraNameBytes = 128;
 inline constexpr std::size_t kMaxCameraUrlBytes = 2048;
 inline constexpr std::size_t kMaxCameraDescriptionBytes = 2048;
 inline constexpr double kMaxCameraRangeM = 100000;
+// The values of CameraOptions::detector.
+inline constexpr std::string_view kDetectorKinds[] = {"motion", "cnn", "hybrid"};
 
 // What a camera's pipeline runs, as JSON
-// {"model": "ours", "shadow": "both", "grey": false, "max_range_m": 0}.
+// {"detector": "hybrid", "model": "ours", "shadow": "both", "grey": false, "max_range_m": 0}.
 // Every field has its default; a PATCH that sends "options" replaces them all.
 struct CameraOptions {
   std::string model = "ours";   // background model: "ours" or "mog2"
@@ -32,6 +34,11 @@ struct CameraOptions {
   // wall, a fence, a view past the site): fusion counts it as seeing nothing beyond (0: only the
   // range its calibration gives, engine/fuse/coverage.hpp).
   double max_range_m = 0;
+  // What finds the targets (kDetectorKinds): "motion" (the background model: anything that
+  // moves, no classes), "cnn" (the packaged person and vehicle CNN on every analysed frame) or
+  // "hybrid" (the CNN a few times a second, the motion model between). Where the model cannot
+  // be loaded the camera runs "motion" and its status says why (CameraStatus::detector_note).
+  std::string detector = "hybrid";
 
   friend bool operator==(const CameraOptions&, const CameraOptions&) = default;
 };

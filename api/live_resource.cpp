@@ -150,6 +150,8 @@ nlohmann::ordered_json StatusToJson(const CameraStatus& s) {
   j["last_frame"] =
       s.last_frame_ms > 0 ? nlohmann::ordered_json(FormatTimestamp(s.last_frame_ms)) : nullptr;
   j["tracks"] = s.tracks;
+  j["detector"] = s.detector;
+  j["detector_note"] = s.detector_note;
   return j;
 }
 
@@ -182,6 +184,7 @@ void AddLiveRoutes(Router* router, const ApiServices& services) {
                 if (engine::Result<Camera> camera = cameras->Get(id); status.ok() && camera.ok()) {
                   status->last_error = ScrubSecrets(status->last_error, camera->url);
                   status->positioning_error = ScrubSecrets(status->positioning_error, camera->url);
+                  status->detector_note = ScrubSecrets(status->detector_note, camera->url);
                 }
                 if (!status.ok()) {
                   // Stored but not started yet (just added: the live service starts it within
@@ -191,6 +194,10 @@ void AddLiveRoutes(Router* router, const ApiServices& services) {
                   starting.id = id;
                   starting.state = CameraState::kConnecting;
                   starting.positioning_error = "the camera is starting";
+                  // What it will try to run; whether the model loads is known once it runs.
+                  if (engine::Result<Camera> camera = cameras->Get(id); camera.ok()) {
+                    starting.detector = camera->options.detector;
+                  }
                   return JsonResponse(200, StatusToJson(starting));
                 }
                 return JsonResponse(200, StatusToJson(*status));

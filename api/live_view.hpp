@@ -41,6 +41,11 @@ struct CameraStatus {
   bool positioning = false;        // has a valid calibration: its targets reach the world
   std::string positioning_error;   // why not, when not
   int tracks = 0;                  // image tracks it follows now
+  // The detector kind actually running ("motion", "cnn" or "hybrid"; see CameraOptions::detector),
+  // and, when it is not the one its options ask for, why in words ("the model ... is missing:
+  // running motion"); empty when it is.
+  std::string detector;
+  std::string detector_note;
 };
 
 // GET /api/v1/cameras/{id}/live.mjpeg: multipart/x-mixed-replace with this boundary, at the

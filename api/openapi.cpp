@@ -342,6 +342,7 @@ constexpr const char* kDocument = R"json(
           {"name": "to", "in": "query", "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "Tracks that started at or before this time"},
           {"name": "bbox", "in": "query", "schema": {"type": "string", "examples": ["-10,-10,25.5,40"]}, "description": "min_x,min_y,max_x,max_y in metres: some point of the track (within from..to) lies in the box"},
           {"name": "camera", "in": "query", "schema": {"type": "integer", "minimum": 1}, "description": "Tracks this camera saw"},
+          {"$ref": "#/components/parameters/TrackClass"},
           {"name": "limit", "in": "query", "schema": {"type": "integer", "minimum": 1, "maximum": 1000, "default": 100}},
           {"name": "cursor", "in": "query", "schema": {"type": "string"}, "description": "next_cursor of the previous page, unchanged"},
           {"name": "format", "in": "query", "schema": {"$ref": "#/components/schemas/TrackFormat"}},
@@ -366,12 +367,13 @@ constexpr const char* kDocument = R"json(
         "summary": "Every track's points in a time window, decimated, a page at a time",
         "operationId": "listTrackPoints",
         "tags": ["tracks"],
-        "description": "The bulk query: the points of every track of the window [from, to] (both required), by ascending track id and, within a track, ascending time. Tracks are selected as by GET /api/v1/tracks (bbox and camera select tracks; a selected track brings all its points in the window). Decimation: the window is cut into buckets of step_ms starting at from; of each track's points in the window the first of every bucket is kept, and its last point in the window too, so every track keeps its start and end in the window and has at most one point per step_ms besides its last. The default step_ms is (to - from) / 3600, rounded down (1 h: 1 s, 24 h: 24 s, 5 min: 83 ms); for format=mot, one frame (1000 / fps ms, rounded down); step_ms=0 gives every stored point. A page holds at most limit points; a track cut by a page boundary continues as the first track of the next page, with the same id. The next page is at next_cursor (JSON) and in the Link header (rel=next) for every format. Coordinates are metres in the site's world frame (not WGS84).",
+        "description": "The bulk query: the points of every track of the window [from, to] (both required), by ascending track id and, within a track, ascending time. Tracks are selected as by GET /api/v1/tracks (bbox, camera and class select tracks; a selected track brings all its points in the window). Decimation: the window is cut into buckets of step_ms starting at from; of each track's points in the window the first of every bucket is kept, and its last point in the window too, so every track keeps its start and end in the window and has at most one point per step_ms besides its last. The default step_ms is (to - from) / 3600, rounded down (1 h: 1 s, 24 h: 24 s, 5 min: 83 ms); for format=mot, one frame (1000 / fps ms, rounded down); step_ms=0 gives every stored point. A page holds at most limit points; a track cut by a page boundary continues as the first track of the next page, with the same id. The next page is at next_cursor (JSON) and in the Link header (rel=next) for every format. Coordinates are metres in the site's world frame (not WGS84).",
         "parameters": [
           {"name": "from", "in": "query", "required": true, "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "The window's start: only points at or after it"},
           {"name": "to", "in": "query", "required": true, "schema": {"$ref": "#/components/schemas/TimeParameter"}, "description": "The window's end: only points at or before it"},
           {"name": "bbox", "in": "query", "schema": {"type": "string", "examples": ["-10,-10,25.5,40"]}, "description": "min_x,min_y,max_x,max_y in metres: tracks with some point of the window in the box"},
           {"name": "camera", "in": "query", "schema": {"type": "integer", "minimum": 1}, "description": "Tracks this camera saw"},
+          {"$ref": "#/components/parameters/TrackClass"},
           {"name": "step_ms", "in": "query", "schema": {"type": "integer", "minimum": 0, "maximum": 31622400000}, "description": "Decimation: at most one point per track per step_ms (plus its last); 0 keeps every point. Default: (to - from) / 3600; for format=mot one frame"},
           {"name": "limit", "in": "query", "schema": {"type": "integer", "minimum": 1, "maximum": 100000, "default": 20000}, "description": "Points per page at most"},
           {"name": "cursor", "in": "query", "schema": {"type": "string"}, "description": "next_cursor of the previous page, unchanged (the other parameters must stay the same)"},
@@ -423,6 +425,7 @@ constexpr const char* kDocument = R"json(
     "securitySchemes": {"bearer": {"type": "http", "scheme": "bearer", "description": "The operator's token (--api-token) or the viewer's (--viewer-token); see the operations' x-role"},
       "token": {"type": "apiKey", "in": "query", "name": "token", "description": "A token as a query parameter (the stream and the live MJPEG only)"}},
     "parameters": {
+      "TrackClass": {"name": "class", "in": "query", "schema": {"type": "string", "pattern": "^(unknown|person|bicycle|car|motorcycle|bus|truck)(,(unknown|person|bicycle|car|motorcycle|bus|truck))*$"}, "examples": {"people": {"value": "person"}, "vehicles": {"value": "bicycle,car,motorcycle,bus,truck"}}, "description": "Tracks of these classes (ObjectClass), separated by commas; any other name is a 400"},
       "MotFps": {"name": "fps", "in": "query", "schema": {"type": "number", "exclusiveMinimum": 0, "maximum": 1000, "default": 10}, "description": "format=mot only: frames per second of its frame numbers (10: the default stream rate, so one stored point a frame)"}
     },
     "schemas": {
@@ -447,9 +450,12 @@ constexpr const char* kDocument = R"json(
           "processing_ms": {"type": "number", "description": "Pipeline time per frame, median of the last 200"},
           "latency_ms": {"type": "number", "description": "Capture to the end of processing, median of the last 200"},
           "last_frame": {"type": ["string", "null"], "format": "date-time"},
-          "tracks": {"type": "integer", "description": "Image tracks it follows now"}
+          "tracks": {"type": "integer", "description": "Image tracks it follows now"},
+          "detector": {"enum": ["motion", "cnn", "hybrid", ""], "description": "The detector kind running (options.detector asks for one); empty before the camera has started one"},
+          "detector_note": {"type": "string", "description": "Empty, or why the detector running is not the one options.detector asks for (a missing or corrupt model file: it runs motion)"}
         }
       },
+      "ObjectClass": {"enum": ["unknown", "person", "bicycle", "car", "motorcycle", "bus", "truck"], "description": "What a target is: a person or a road vehicle as the CNN detector names it, or unknown where the motion detector cannot tell"},
       "Health": {
         "type": "object", "required": ["status", "version"],
         "properties": {"status": {"const": "ok"}, "version": {"type": "string"}}
@@ -537,6 +543,7 @@ constexpr const char* kDocument = R"json(
         "type": "object", "additionalProperties": false,
         "description": "What the camera's pipeline runs. A PATCH that sends options replaces them all (a field left out takes its default); the camera restarts with them.",
         "properties": {
+          "detector": {"enum": ["motion", "cnn", "hybrid"], "default": "hybrid", "description": "What finds the targets: motion (the background model: anything that moves, no classes), cnn (the packaged person and vehicle CNN on every analysed frame), hybrid (the CNN a few times a second and the motion model between). Without a usable model file the camera runs motion; its status says so (detector, detector_note)"},
           "model": {"enum": ["ours", "mog2"], "default": "ours", "description": "Background model: the sample-based model, or OpenCV's MOG2"},
           "shadow": {"type": "string", "default": "both", "description": "Shadow tests: none, both (band + colour), or band, colour, texture joined by +"},
           "grey": {"type": "boolean", "default": false, "description": "Force the grey model (ours only): about twice as fast, weaker against shadows"},
@@ -572,7 +579,7 @@ constexpr const char* kDocument = R"json(
         }
       },
       "StreamTarget": {
-        "type": "object", "required": ["id", "x", "y", "vx", "vy", "cov", "height", "cameras"], "additionalProperties": false,
+        "type": "object", "required": ["id", "x", "y", "vx", "vy", "cov", "height", "cameras", "class"], "additionalProperties": false,
         "properties": {
           "id": {"type": "integer", "description": "World track id"},
           "x": {"type": "number", "description": "metres, world frame"},
@@ -581,7 +588,8 @@ constexpr const char* kDocument = R"json(
           "vy": {"type": "number", "description": "metres per second"},
           "cov": {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3, "description": "Position covariance [xx, xy, yy], m^2"},
           "height": {"type": ["number", "null"], "description": "metres; null when unknown"},
-          "cameras": {"type": "array", "items": {"type": "integer"}, "description": "The cameras that see it"}
+          "cameras": {"type": "array", "items": {"type": "integer"}, "description": "The cameras that see it"},
+          "class": {"$ref": "#/components/schemas/ObjectClass"}
         }
       },
       "StreamCamera": {
@@ -723,7 +731,7 @@ constexpr const char* kDocument = R"json(
       },
       "TrackFormat": {"type": "string", "enum": ["json", "geojson", "csv", "mot"], "default": "json", "description": "mot: MOTChallenge rows (TrackMot); it needs from, where its frames start"},
       "TrackPoints": {
-        "type": "object", "required": ["id", "start_ms", "end_ms", "last_ms", "point_count", "cameras", "t0_ms", "dt_ms", "x", "y"],
+        "type": "object", "required": ["id", "start_ms", "end_ms", "last_ms", "point_count", "class", "cameras", "t0_ms", "dt_ms", "x", "y"],
         "description": "One track's points in a page, as columns: point i is at time t0_ms + dt_ms[i], at (x[i], y[i])",
         "properties": {
           "id": {"type": "integer", "minimum": 1},
@@ -731,6 +739,7 @@ constexpr const char* kDocument = R"json(
           "end_ms": {"type": ["integer", "null"], "description": "When the track ended, Unix ms; null while it is live"},
           "last_ms": {"type": "integer", "description": "The track's last stored point, Unix ms"},
           "point_count": {"type": "integer", "description": "Points stored for the track (all of them, before the window and decimation)"},
+          "class": {"$ref": "#/components/schemas/ObjectClass", "description": "The track's class (as TrackSummary's)"},
           "cameras": {"type": "array", "items": {"type": "integer"}, "description": "Every camera that saw it"},
           "t0_ms": {"type": "integer", "description": "Unix ms of the first point here"},
           "dt_ms": {"type": "array", "items": {"type": "integer", "minimum": 0}, "description": "Each point's time after t0_ms, ms, ascending"},
@@ -750,10 +759,10 @@ constexpr const char* kDocument = R"json(
       },
       "TrackMot": {
         "type": "string",
-        "description": "MOTChallenge rows in world coordinates, LF lines, no header: frame,id,bb_left,bb_top,bb_width,bb_height,conf,x,y,z. frame = floor((t_ms - from) * fps / 1000) + 1 (1-based, counted from the query's from at fps frames a second); id = the world track id; bb_left, bb_top, bb_width, bb_height = -1 (no image box: fused world positions); conf = 1; x, y = the world position in metres (site frame); z = 0 (on the ground plane). At most one row per frame and track (its first point in the frame). Example: 1,17,-1,-1,-1,-1,1,3.25,-0.5,0"
+        "description": "MOTChallenge rows in world coordinates, LF lines, no header: frame,id,bb_left,bb_top,bb_width,bb_height,conf,x,y,z,class. frame = floor((t_ms - from) * fps / 1000) + 1 (1-based, counted from the query's from at fps frames a second); id = the world track id; bb_left, bb_top, bb_width, bb_height = -1 (no image box: fused world positions); conf = 1; x, y = the world position in metres (site frame); z = 0 (on the ground plane); class = the track's class (ObjectClass), after the ten columns of MOTChallenge's results in world coordinates so that their readers, which read by position, are not disturbed. At most one row per frame and track (its first point in the frame). Example: 1,17,-1,-1,-1,-1,1,3.25,-0.5,0,person"
       },
       "TrackSummary": {
-        "type": "object", "required": ["id", "start", "end", "last", "cameras", "point_count", "bbox"],
+        "type": "object", "required": ["id", "start", "end", "last", "cameras", "point_count", "bbox", "class"],
         "properties": {
           "id": {"type": "integer", "minimum": 1, "description": "The world track id, unique across restarts"},
           "start": {"type": "string", "format": "date-time", "description": "First stored point"},
@@ -761,7 +770,8 @@ constexpr const char* kDocument = R"json(
           "last": {"type": "string", "format": "date-time", "description": "Last stored point"},
           "cameras": {"type": "array", "items": {"type": "integer"}, "description": "Every camera that saw it"},
           "point_count": {"type": "integer", "minimum": 0},
-          "bbox": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4, "description": "min_x, min_y, max_x, max_y of its points, metres, world frame"}
+          "bbox": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4, "description": "min_x, min_y, max_x, max_y of its points, metres, world frame"},
+          "class": {"$ref": "#/components/schemas/ObjectClass", "description": "The class of its latest point that had one (unknown never replaces a known class); unknown for tracks stored before classes were"}
         }
       },
       "TrackPoint": {
@@ -801,7 +811,7 @@ constexpr const char* kDocument = R"json(
       },
       "TrackCsv": {
         "type": "string",
-        "description": "RFC 4180, CRLF lines, a header row then one row per point: track_id,t_ms,x,y,cov_xx,cov_xy,cov_yy,height,cameras (height empty when unknown; several cameras are quoted, \"1,3\")"
+        "description": "RFC 4180, CRLF lines, a header row then one row per point: track_id,t_ms,x,y,cov_xx,cov_xy,cov_yy,height,cameras,class (class: the track's, ObjectClass; height empty when unknown; several cameras are quoted, \"1,3\")"
       },
       "Session": {
         "type": "object",

@@ -120,6 +120,38 @@ TEST_F(ApiTest, InvalidFieldsNameTheField) {
   EXPECT_TRUE(repo_.List()->empty());
 }
 
+// The detector option over REST: hybrid by default, kept as sent, a bad one a 400 naming
+// /options/detector that changes nothing.
+TEST_F(ApiTest, TheDetectorOptionRoundTripsAndIsChecked) {
+  Response plain = Call("POST", "/api/v1/cameras", R"({"name":"a","url":"sim://d"})");
+  ASSERT_EQ(plain.status, 201) << plain.body;
+  EXPECT_EQ(Json(plain)["options"]["detector"], "hybrid");
+  Response created = Call("POST", "/api/v1/cameras",
+                          R"({"name":"b","url":"sim://d","options":{"detector":"motion"}})");
+  ASSERT_EQ(created.status, 201) << created.body;
+  const std::string id = std::to_string(Json(created)["id"].get<std::int64_t>());
+  EXPECT_EQ(Json(Call("GET", "/api/v1/cameras/" + id))["options"]["detector"], "motion");
+  Response patched =
+      Call("PATCH", "/api/v1/cameras/" + id, R"({"options":{"detector":"cnn","grey":true}})");
+  ASSERT_EQ(patched.status, 200) << patched.body;
+  nlohmann::json got = Json(Call("GET", "/api/v1/cameras/" + id));
+  EXPECT_EQ(got["options"]["detector"], "cnn");
+  EXPECT_EQ(got["options"]["grey"], true);
+
+  for (const char* bad : {R"({"options":{"detector":"yolo"}})", R"({"options":{"detector":2}})",
+                          R"({"options":{"detector":""}})"}) {
+    nlohmann::json p =
+        ExpectProblem(Call("PATCH", "/api/v1/cameras/" + id, bad), 400, "invalid-field");
+    EXPECT_EQ(p["field"], "/options/detector") << bad;
+    EXPECT_THAT(p["detail"].get<std::string>(), HasSubstr("\"motion\", \"cnn\" or \"hybrid\""));
+  }
+  ExpectProblem(Call("POST", "/api/v1/cameras",
+                     R"({"name":"c","url":"sim://d","options":{"detector":"gpu"}})"),
+                400, "invalid-field");
+  EXPECT_EQ(Json(Call("GET", "/api/v1/cameras/" + id))["options"], got["options"]);
+  EXPECT_EQ(repo_.List()->size(), 2u);
+}
+
 TEST_F(ApiTest, DuplicateNameIs409CaseInsensitive) {
   ASSERT_EQ(Call("POST", "/api/v1/cameras", R"({"name":"Lobby","url":"sim://a"})").status, 201);
   ExpectProblem(Call("POST", "/api/v1/cameras", R"({"name":"lobby","url":"sim://b"})"), 409,

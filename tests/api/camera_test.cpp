@@ -147,7 +147,8 @@ TEST(CameraToJson, HasEveryField) {
   EXPECT_EQ(
       j.dump(),
       R"({"id":5,"name":"gate","url":"rtsp://cam/1","enabled":false,"description":"north gate",)"
-      R"("options":{"model":"ours","shadow":"both","grey":false,"max_range_m":0.0},)"
+      R"("options":{"detector":"hybrid","model":"ours","shadow":"both","grey":false,)"
+      R"("max_range_m":0.0},)"
       R"("created_at":"2025-12-12T05:20:33.120Z","updated_at":"2025-12-12T05:20:34.000Z"})");
 }
 
@@ -200,17 +201,18 @@ TEST(CameraOptions, ParsedNormalisedAndChecked) {
   auto create = ParseCameraCreate(
       nlohmann::json::parse(R"({"name":"a","url":"sim://demo",)"
                             R"("options":{"model":"mog2","shadow":"colour+band","grey":true,)"
-                            R"("max_range_m":35.5}})"),
+                            R"("max_range_m":35.5,"detector":"cnn"}})"),
       &errors);
   ASSERT_TRUE(create.has_value()) << (errors.empty() ? "" : errors[0].detail);
   EXPECT_EQ(create->options.model, "mog2");
   EXPECT_EQ(create->options.shadow, "both");  // band + colour, by its name
   EXPECT_TRUE(create->options.grey);
   EXPECT_EQ(create->options.max_range_m, 35.5);
+  EXPECT_EQ(create->options.detector, "cnn");
   // Left out: the defaults. A patch with options replaces them all.
   auto patch = ParseCameraPatch(nlohmann::json::parse(R"({"options":{"grey":true}})"), &errors);
   ASSERT_TRUE(patch.has_value());
-  EXPECT_EQ(patch->options, (CameraOptions{"ours", "both", true, 0}));
+  EXPECT_EQ(patch->options, (CameraOptions{"ours", "both", true, 0, "hybrid"}));
   EXPECT_FALSE(patch->empty());
 
   struct Case {
@@ -225,6 +227,10 @@ TEST(CameraOptions, ParsedNormalisedAndChecked) {
         Case{R"({"options":{"max_range_m":-1}})", "/options/max_range_m", "metres"},
         Case{R"({"options":{"max_range_m":"far"}})", "/options/max_range_m", "metres"},
         Case{R"({"options":{"speed":2}})", "/options/speed", "unknown option"},
+        Case{R"({"options":{"detector":"yolo"}})", "/options/detector", R"("motion", "cnn" or)"},
+        Case{R"({"options":{"detector":"CNN"}})", "/options/detector", "hybrid"},
+        Case{R"({"options":{"detector":1}})", "/options/detector", "hybrid"},
+        Case{R"({"options":{"detector":null}})", "/options/detector", "hybrid"},
         Case{R"({"options":[1]})", "/options", "object"}}) {
     std::vector<FieldError> e;
     EXPECT_FALSE(ParseCameraPatch(nlohmann::json::parse(c.body), &e).has_value()) << c.body;
@@ -232,6 +238,30 @@ TEST(CameraOptions, ParsedNormalisedAndChecked) {
     EXPECT_EQ(e[0].field, c.field) << c.body;
     EXPECT_THAT(e[0].detail, HasSubstr(c.why)) << c.body;
   }
+}
+
+// Every detector kind is taken and given back as sent; the JSON form reads back to the same
+// options (the store keeps them as that text).
+TEST(CameraOptions, DetectorKindsRoundTrip) {
+  for (std::string_view kind : kDetectorKinds) {
+    std::vector<FieldError> errors;
+    auto options = ParseCameraOptions(
+        nlohmann::json{{"detector", std::string(kind)}, {"grey", true}}, "/options", &errors);
+    ASSERT_TRUE(options.has_value()) << kind;
+    EXPECT_EQ(options->detector, kind);
+    nlohmann::json text = nlohmann::json::parse(CameraOptionsToJson(*options).dump());
+    EXPECT_EQ(text["detector"], kind);
+    auto back = ParseCameraOptions(text, "/options", &errors);
+    ASSERT_TRUE(back.has_value()) << kind;
+    EXPECT_EQ(*back, *options);
+  }
+  // Options stored before the detector was one (migrations/0004's default text) read as hybrid.
+  std::vector<FieldError> errors;
+  auto old =
+      ParseCameraOptions(nlohmann::json::parse(R"({"model":"ours","shadow":"both","grey":false})"),
+                         "/options", &errors);
+  ASSERT_TRUE(old.has_value());
+  EXPECT_EQ(old->detector, "hybrid");
 }
 
 TEST(FormatTimestamp, Rfc3339Utc) {

@@ -5,6 +5,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include <nlohmann/json.hpp>
 
 #include "api/api.hpp"
@@ -103,6 +105,35 @@ TEST_F(LiveResourceTest, StatusAnswersFromTheLiveView) {
   EXPECT_EQ(j["failures"]["refused"], 3);
 }
 
+// The detector running and why it is not the one asked for; the answer has exactly the fields
+// of the CameraStatus schema.
+TEST_F(LiveResourceTest, StatusSaysTheDetectorRunningAndWhyNotTheOneAskedFor) {
+  CameraStatus s;
+  s.id = id_;
+  s.state = CameraState::kStreaming;
+  s.detector = "motion";
+  s.detector_note =
+      "the model /usr/local/share/campos/models/nanodet-g.onnx is missing: running motion";
+  live_.SetStatus(s);
+  Response r = Get("/api/v1/cameras/" + std::to_string(id_) + "/status");
+  ASSERT_EQ(r.status, 200) << r.body;
+  auto j = nlohmann::json::parse(r.body);
+  EXPECT_EQ(j["detector"], "motion");
+  EXPECT_EQ(j["detector_note"], s.detector_note);
+  const auto& schema = OpenApiDocument()["components"]["schemas"]["CameraStatus"];
+  std::set<std::string> want, got;
+  for (const auto& [k, v] : schema["properties"].items()) want.insert(k);
+  for (const auto& [k, v] : j.items()) got.insert(k);
+  EXPECT_EQ(got, want);
+
+  s.detector = "hybrid";  // the kind asked for is running: no note
+  s.detector_note.clear();
+  live_.SetStatus(s);
+  j = nlohmann::json::parse(Get("/api/v1/cameras/" + std::to_string(id_) + "/status").body);
+  EXPECT_EQ(j["detector"], "hybrid");
+  EXPECT_EQ(j["detector_note"], "");
+}
+
 // A camera stored but not started yet (just added) is connecting; its picture is not there yet.
 TEST_F(LiveResourceTest, UnknownCameraIs404AndNotYetRunningIsConnecting) {
   EXPECT_EQ(Get("/api/v1/cameras/999/status").status, 404);
@@ -113,6 +144,8 @@ TEST_F(LiveResourceTest, UnknownCameraIs404AndNotYetRunningIsConnecting) {
   EXPECT_EQ(j["state"], "connecting");
   EXPECT_EQ(j["frames_in"], 0);
   EXPECT_EQ(j["positioning"], false);
+  EXPECT_EQ(j["detector"], "hybrid");  // what its options ask for, until it runs
+  EXPECT_EQ(j["detector_note"], "");
   EXPECT_EQ(Get("/api/v1/cameras/" + std::to_string(id_) + "/snapshot.jpg").status, 503);
 }
 

@@ -5,6 +5,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <thread>
 
 #include "tests/server/store/migrated_database.hpp"
@@ -110,6 +111,30 @@ TEST_P(CameraRepositoryContract, OptionsAreKeptAndReplacedByAPatch) {
   ASSERT_TRUE(repo().Update(a->id, patch).ok());
   EXPECT_EQ(repo().Get(a->id)->options, *patch.options);
   EXPECT_EQ(repo().Get(a->id)->name, "a");
+}
+
+TEST_P(CameraRepositoryContract, TheDetectorIsStoredWithTheOtherOptions) {
+  EXPECT_EQ(CreateOrDie("c").options.detector, "hybrid");  // the default
+  api::CameraCreate create{"a", "sim://demo", true, "", {}};
+  create.options.detector = "motion";
+  auto a = repo().Create(create);
+  ASSERT_TRUE(a.ok());
+  EXPECT_EQ(repo().Get(a->id)->options.detector, "motion");
+  for (const char* kind : {"cnn", "hybrid", "motion"}) {
+    api::CameraPatch patch;
+    patch.options = api::CameraOptions{};
+    patch.options->detector = kind;
+    patch.options->grey = true;
+    ASSERT_TRUE(repo().Update(a->id, patch).ok());
+    EXPECT_EQ(repo().Get(a->id)->options.detector, kind);
+    EXPECT_TRUE(repo().Get(a->id)->options.grey);
+    auto listed = repo().List();
+    ASSERT_TRUE(listed.ok());
+    auto it = std::find_if(listed->begin(), listed->end(),
+                           [&](const api::Camera& c) { return c.id == a->id; });
+    ASSERT_NE(it, listed->end());
+    EXPECT_EQ(it->options.detector, kind);
+  }
 }
 
 TEST_P(CameraRepositoryContract, NamesAreUniqueWithoutRegardToCase) {
