@@ -233,6 +233,7 @@ std::string ToJson(const PositionsMessage& message, const StreamFilter& filter) 
     j["cov"] = {Rounded(t.cov_xx, 1e6), Rounded(t.cov_xy, 1e6), Rounded(t.cov_yy, 1e6)};
     j["height"] = Rounded(t.height_m, 1e3);
     j["cameras"] = t.cameras;
+    j["class"] = engine::ClassName(t.cls);
     targets.push_back(std::move(j));
   }
   return MessageJson(

@@ -3,7 +3,7 @@
 // upgrade (token, query). Every message is a JSON object with "type" and "time" (Unix ms, UTC):
 //   {"type":"positions","time":1760000000123,"latest_capture":1760000000080,
 //    "targets":[{"id":7,"x":1.234,"y":5.678,"vx":0.5,"vy":0,"cov":[0.01,0,0.01],"height":1.71,
-//                "cameras":[1,3]}]}
+//                "cameras":[1,3],"class":"person"}]}
 //   {"type":"camera","time":...,"camera":1,"name":"lobby","state":"streaming","error":""}
 //   {"type":"track_end","time":...,"id":7,"start":1759999990000}
 //   {"type":"subscribed","time":...,"cameras":[1,3] | null,"bbox":[0,0,10,5] | null}
@@ -24,6 +24,7 @@
 #include "api/auth.hpp"
 #include "api/http.hpp"
 #include "api/router.hpp"
+#include "engine/object_class.hpp"
 #include "engine/status.hpp"
 
 namespace campos::api {
@@ -52,6 +53,9 @@ struct StreamTarget {
   double cov_xx = 0, cov_xy = 0, cov_yy = 0;  // position covariance, m^2
   double height_m = 0;                        // NaN: unknown (JSON null)
   std::vector<std::int64_t> cameras;          // the cameras that see it now
+  // What it is (engine::ClassName: "person", "car", ...; "unknown" where the detector cannot
+  // tell): the world track's class, engine::fuse::WorldTrack::cls.
+  engine::ObjectClass cls = engine::ObjectClass::kUnknown;
 };
 
 struct PositionsMessage {

@@ -102,9 +102,44 @@ std::string_view FormatName(TrackFormat f) {
   return "";
 }
 
-// bbox and camera, shared by the list and the bulk points.
+// class=person,car: names of engine::ClassName, separated by commas; ascending and unique.
+bool ParseClasses(const TrackParams& query, std::optional<ClassFilter>* out, Response* error) {
+  auto it = query.values.find("class");
+  if (it == query.values.end()) return true;
+  std::string names;
+  for (int c = 0; c < engine::kObjectClassCount; ++c) {
+    names += (c == 0                               ? ""
+              : c + 1 == engine::kObjectClassCount ? " or "
+                                                   : ", ") +
+             std::string(engine::ClassName(static_cast<engine::ObjectClass>(c)));
+  }
+  ClassFilter classes;
+  std::string_view rest = it->second;
+  while (true) {
+    const std::size_t comma = rest.find(',');
+    const std::string_view name = rest.substr(0, comma);
+    std::optional<engine::ObjectClass> cls = engine::ParseClass(name);
+    if (!cls) {
+      *error = BadParameter("class", "'" + std::string(name.substr(0, 32)) +
+                                         "' is not a class: classes are " + names +
+                                         ", several separated by commas");
+      return false;
+    }
+    classes.push_back(*cls);
+    if (comma == std::string_view::npos) break;
+    rest = rest.substr(comma + 1);
+  }
+  std::sort(classes.begin(), classes.end());
+  classes.erase(std::unique(classes.begin(), classes.end()), classes.end());
+  *out = std::move(classes);
+  return true;
+}
+
+// bbox, camera and class, shared by the list and the bulk points.
 bool ParseTrackFilters(const TrackParams& query, std::optional<std::array<double, 4>>* bbox_out,
-                       std::optional<std::int64_t>* camera_out, Response* error) {
+                       std::optional<std::int64_t>* camera_out,
+                       std::optional<ClassFilter>* classes_out, Response* error) {
+  if (!ParseClasses(query, classes_out, error)) return false;
   if (auto it = query.values.find("bbox"); it != query.values.end()) {
     std::array<double, 4> box{};
     std::string_view rest = it->second;
@@ -249,7 +284,7 @@ bool ParseWindow(const TrackParams& query, std::optional<std::int64_t>* from,
 std::optional<TrackQuery> ParseTrackQuery(const TrackParams& query, Response* error) {
   TrackQuery q;
   if (!ParseWindow(query, &q.from_ms, &q.to_ms, error)) return std::nullopt;
-  if (!ParseTrackFilters(query, &q.bbox, &q.camera, error)) return std::nullopt;
+  if (!ParseTrackFilters(query, &q.bbox, &q.camera, &q.classes, error)) return std::nullopt;
   if (auto it = query.values.find("limit"); it != query.values.end()) {
     std::optional<std::int64_t> limit = ParseInt(it->second);
     if (!limit || *limit < 1 || *limit > kMaxTrackPageSize) {
@@ -288,7 +323,9 @@ std::optional<PointsRequest> ParsePointsRequest(const TrackParams& query, Respon
   }
   r.query.from_ms = *from;
   r.query.to_ms = *to;
-  if (!ParseTrackFilters(query, &r.query.bbox, &r.query.camera, error)) return std::nullopt;
+  if (!ParseTrackFilters(query, &r.query.bbox, &r.query.camera, &r.query.classes, error)) {
+    return std::nullopt;
+  }
   if (!ParseMot(query, r.format, from, &r.fps, error)) return std::nullopt;
   // The default step: about kDefaultBucketsPerWindow buckets over the window (1 h: 1 s; 24 h:
   // 24 s); for MOT, one frame (a row per frame and track).

@@ -15,6 +15,7 @@
 #include <string_view>
 #include <vector>
 
+#include "engine/object_class.hpp"
 #include "engine/status.hpp"
 
 namespace campos::api {
@@ -25,6 +26,9 @@ inline constexpr int kDefaultTrackPageSize = 100;
 inline constexpr int kMaxPointsPageSize = 100000;
 inline constexpr int kDefaultPointsPageSize = 20000;
 
+// The classes a query keeps: not empty, ascending, each once.
+using ClassFilter = std::vector<engine::ObjectClass>;
+
 // A stored track, without its points.
 struct TrackSummary {
   std::int64_t id = 0;                 // the world track id
@@ -34,6 +38,10 @@ struct TrackSummary {
   std::int64_t points = 0;             // number of stored points
   std::vector<std::int64_t> cameras;   // every camera that saw it, ascending
   std::array<double, 4> bbox{};        // min_x, min_y, max_x, max_y of its points, metres
+  // What it is: the class of its latest point that had one (a known class is never replaced by
+  // kUnknown, which says only that the detector could not tell); kUnknown when none had one,
+  // and for tracks stored before classes were (migrations/0008_track_class.sql).
+  engine::ObjectClass cls = engine::ObjectClass::kUnknown;
 };
 
 // One stored position of a track.
@@ -53,6 +61,7 @@ struct TrackQuery {
   // one is given) lies in the box, edges included.
   std::optional<std::array<double, 4>> bbox;
   std::optional<std::int64_t> camera;  // the camera saw the track
+  std::optional<ClassFilter> classes;  // the track's class is one of these
   int limit = kDefaultTrackPageSize;   // 1..kMaxTrackPageSize
   std::optional<std::string> cursor;   // from a previous TrackPage: continue after it
 
@@ -89,6 +98,7 @@ struct PointsQuery {
   std::int64_t from_ms = 0, to_ms = 0;  // required; from_ms <= to_ms
   std::optional<std::array<double, 4>> bbox;
   std::optional<std::int64_t> camera;
+  std::optional<ClassFilter> classes;  // the track's class is one of these
   std::int64_t step_ms = 0;            // >= 0; 0: no decimation
   int limit = kDefaultPointsPageSize;  // points per page, 1..kMaxPointsPageSize
   std::optional<std::string> cursor;   // from a previous PointsPage
@@ -185,6 +195,21 @@ inline std::optional<PointsCursor> DecodePointsCursor(std::string_view cursor) {
 }
 
 namespace detail {
+inline bool ClassesAreValid(const ClassFilter& classes, std::string* error) {
+  for (std::size_t i = 0; i < classes.size(); ++i) {
+    if (static_cast<int>(classes[i]) >= engine::kObjectClassCount ||
+        (i > 0 && classes[i - 1] >= classes[i])) {
+      *error = "classes must be known classes, ascending, each once";
+      return false;
+    }
+  }
+  if (classes.empty()) {
+    *error = "classes must not be empty (leave the filter out to keep every class)";
+    return false;
+  }
+  return true;
+}
+
 inline bool BoxIsValid(const std::array<double, 4>& b, std::string* error) {
   for (double v : b) {
     if (!(v > -1e300 && v < 1e300)) {
@@ -214,6 +239,7 @@ inline bool PointsQuery::IsValid(std::string* error) const {
     return false;
   }
   if (bbox && !detail::BoxIsValid(*bbox, error)) return false;
+  if (classes && !detail::ClassesAreValid(*classes, error)) return false;
   if (cursor && !DecodePointsCursor(*cursor)) {
     *error = "cursor is not one this server gave; pass the next_cursor of a previous page";
     return false;
@@ -231,6 +257,7 @@ inline bool TrackQuery::IsValid(std::string* error) const {
     return false;
   }
   if (bbox && !detail::BoxIsValid(*bbox, error)) return false;
+  if (classes && !detail::ClassesAreValid(*classes, error)) return false;
   if (cursor && !DecodeTrackCursor(*cursor)) {
     *error = "cursor is not one this server gave; pass the next_cursor of a previous page";
     return false;

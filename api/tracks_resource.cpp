@@ -3,11 +3,14 @@
 // parameters are parsed and checked at the door (track_query.hpp); a bad one is a 400 problem
 // naming it.
 //
-// MOTChallenge rows (format=mot) are "frame,id,bb_left,bb_top,bb_width,bb_height,conf,x,y,z" in
-// world coordinates: frame = floor((t_ms - from) * fps / 1000) + 1 (1-based, frames of `fps`
+// MOTChallenge rows (format=mot) are "frame,id,bb_left,bb_top,bb_width,bb_height,conf,x,y,z,class"
+// in world coordinates: frame = floor((t_ms - from) * fps / 1000) + 1 (1-based, frames of `fps`
 // per second counted from the query's `from`), id = the world track id, the four box columns -1
 // (no image box: these are fused world positions), conf 1, x and y the world position in metres,
-// z 0 (the position is on the ground plane). A track has at most one row per frame (the first).
+// z 0 (the position is on the ground plane), class the track's class name ("person", "unknown").
+// A track has at most one row per frame (the first). The class comes last, after the ten
+// columns of MOTChallenge's results with world coordinates, so that readers of those (which read
+// columns by position and ignore the rest) read these files unchanged.
 //
 // Coordinates are metres in the site's world frame (x, y on the ground plane), never WGS84
 // longitude/latitude. GeoJSON (RFC 7946) assumes WGS84 and allows another CRS only by prior
@@ -53,6 +56,7 @@ ordered_json SummaryJson(const TrackSummary& t) {
       {"cameras", t.cameras},
       {"point_count", t.points},
       {"bbox", {t.bbox[0], t.bbox[1], t.bbox[2], t.bbox[3]}},
+      {"class", engine::ClassName(t.cls)},
   };
 }
 
@@ -100,9 +104,12 @@ ordered_json FeatureCollection(const std::vector<TrackDetail>& tracks) {
           {"features", std::move(features)}};
 }
 
-constexpr std::string_view kCsvHeader = "track_id,t_ms,x,y,cov_xx,cov_xy,cov_yy,height,cameras\r\n";
+// class: the track's (TrackSummary::cls), on each of its rows.
+constexpr std::string_view kCsvHeader =
+    "track_id,t_ms,x,y,cov_xx,cov_xy,cov_yy,height,cameras,class\r\n";
 
 void AppendCsv(const TrackDetail& d, std::string* out) {
+  const std::string cls(engine::ClassName(d.track.cls));
   for (const TrackSample& p : d.points) {
     std::string cameras;
     for (std::int64_t c : p.cameras) cameras += (cameras.empty() ? "" : ",") + std::to_string(c);
@@ -111,7 +118,7 @@ void AppendCsv(const TrackDetail& d, std::string* out) {
     *out += std::to_string(d.track.id) + "," + std::to_string(p.time_ms) + "," + Number(p.x_m) +
             "," + Number(p.y_m) + "," + Number(p.cov_xx) + "," + Number(p.cov_xy) + "," +
             Number(p.cov_yy) + "," + (p.height_m ? Number(*p.height_m) : std::string()) + "," +
-            cameras + "\r\n";
+            cameras + "," + cls + "\r\n";
   }
 }
 
@@ -122,16 +129,19 @@ constexpr std::string_view kMotContentType = "text/csv; charset=utf-8; header=ab
 
 // MOTChallenge rows of one track's points (see the file comment); a point in the frame of the
 // row before (`*last_frame`) is left out.
-void AppendMot(std::int64_t id, const std::vector<TrackSample>& points, std::int64_t from_ms,
-               double fps, std::optional<std::int64_t>* last_frame, std::string* out) {
+void AppendMot(const TrackSummary& track, const std::vector<TrackSample>& points,
+               std::int64_t from_ms, double fps, std::optional<std::int64_t>* last_frame,
+               std::string* out) {
+  const std::string id = std::to_string(track.id);
+  const std::string cls(engine::ClassName(track.cls));
   for (const TrackSample& p : points) {
     auto frame = static_cast<std::int64_t>(
                      std::floor(static_cast<double>(p.time_ms - from_ms) * fps / 1000.0)) +
                  1;
     if (*last_frame && **last_frame == frame) continue;
     *last_frame = frame;
-    *out += std::to_string(frame) + "," + std::to_string(id) + ",-1,-1,-1,-1,1," + Number(p.x_m) +
-            "," + Number(p.y_m) + ",0\n";
+    *out += std::to_string(frame) + "," + id + ",-1,-1,-1,-1,1," + Number(p.x_m) + "," +
+            Number(p.y_m) + ",0," + cls + "\n";
   }
 }
 
@@ -160,7 +170,7 @@ Response Answer(TrackFormat format, const ordered_json& json,
       r.content_type = std::string(kMotContentType);
       for (const TrackDetail& d : details) {
         std::optional<std::int64_t> last_frame;
-        AppendMot(d.track.id, d.points, mot.from_ms, mot.fps, &last_frame, &r.body);
+        AppendMot(d.track, d.points, mot.from_ms, mot.fps, &last_frame, &r.body);
       }
       return r;
     case TrackFormat::kNdjson:
@@ -177,7 +187,8 @@ void AppendTrackPointsJson(const TrackPoints& tp, std::string* out) {
   *out += "{\"id\":" + std::to_string(t.id) + ",\"start_ms\":" + std::to_string(t.start_ms) +
           ",\"end_ms\":" + (t.end_ms ? std::to_string(*t.end_ms) : std::string("null")) +
           ",\"last_ms\":" + std::to_string(t.last_ms) +
-          ",\"point_count\":" + std::to_string(t.points) + ",\"cameras\":[";
+          ",\"point_count\":" + std::to_string(t.points) + ",\"class\":\"" +
+          std::string(engine::ClassName(t.cls)) + "\",\"cameras\":[";
   for (std::size_t i = 0; i < t.cameras.size(); ++i) {
     *out += (i ? "," : "") + std::to_string(t.cameras[i]);
   }
@@ -227,6 +238,7 @@ Response PointsAnswer(const PointsRequest& request, const PointsPage& page) {
       for (const TrackPoints& tp : page.tracks) {
         TrackDetail d;
         d.track.id = tp.track.id;
+        d.track.cls = tp.track.cls;
         d.points = tp.points;
         AppendCsv(d, &r.body);
       }
@@ -244,7 +256,7 @@ Response PointsAnswer(const PointsRequest& request, const PointsPage& page) {
                                       request.fps / 1000.0)) +
                        1;
         }
-        AppendMot(tp.track.id, tp.points, request.query.from_ms, request.fps, &last_frame, &r.body);
+        AppendMot(tp.track, tp.points, request.query.from_ms, request.fps, &last_frame, &r.body);
       }
       return r;
     }
@@ -278,7 +290,8 @@ void AddTrackRoutes(Router* router, const ApiServices& services) {
     Response error;
     std::optional<TrackParams> query = ParseTrackParams(
         request.target,
-        {"from", "to", "bbox", "camera", "step_ms", "limit", "cursor", "format", "fps"}, &error);
+        {"from", "to", "bbox", "camera", "class", "step_ms", "limit", "cursor", "format", "fps"},
+        &error);
     if (!query) return error;
     std::optional<PointsRequest> points_request = ParsePointsRequest(*query, &error);
     if (!points_request) return error;
@@ -292,8 +305,8 @@ void AddTrackRoutes(Router* router, const ApiServices& services) {
   router->Add("GET", collection, [tracks, collection](const Request& request, const PathParams&) {
     Response error;
     std::optional<TrackParams> query = ParseTrackParams(
-        request.target, {"from", "to", "bbox", "camera", "limit", "cursor", "format", "fps"},
-        &error);
+        request.target,
+        {"from", "to", "bbox", "camera", "class", "limit", "cursor", "format", "fps"}, &error);
     if (!query) return error;
     std::optional<TrackFormat> format = ParseFormat(*query, kTrackFormats, &error);
     if (!format) return error;

@@ -12,6 +12,7 @@ campos_embed_migrations(
     0005_site.sql
     0006_tracks_by_end.sql
     0007_audit.sql
+    0008_track_class.sql
 )
 
 # The dashboard (web/), built with Vite into the build tree, then embedded: the binary serves it at

@@ -18,7 +18,7 @@ namespace {
 
 constexpr const char* kSummaryColumns =
     "t.id, t.start_ms, t.end_ms, t.last_ms, t.points, t.min_x, t.min_y, t.max_x, t.max_y,"
-    " (SELECT group_concat(c.camera_id) FROM track_cameras c WHERE c.track_id = t.id)";
+    " (SELECT group_concat(c.camera_id) FROM track_cameras c WHERE c.track_id = t.id), t.class";
 
 // "1,3" -> {1, 3}, ascending. Text that is not ours yields what parses.
 std::vector<std::int64_t> ParseIds(const std::string& text) {
@@ -44,16 +44,20 @@ TrackSummary ReadSummary(const Statement& row) {
       .last_ms = row.ColumnInt(3),
       .points = row.ColumnInt(4),
       .cameras = ParseIds(row.ColumnText(9)),
-      .bbox = {row.ColumnDouble(5), row.ColumnDouble(6), row.ColumnDouble(7), row.ColumnDouble(8)}};
+      .bbox = {row.ColumnDouble(5), row.ColumnDouble(6), row.ColumnDouble(7), row.ColumnDouble(8)},
+      // (the column's CHECK admits only ClassName's names)
+      .cls = engine::ParseClass(row.ColumnText(10)).value_or(engine::ObjectClass::kUnknown)};
 }
 
 // The statement that selects the tracks of a list or of a points query: only the filters
 // present go into it, so that SQLite can plan each shape well. Parameters: ?1 the first id (with
-// `inclusive`, else the id to start after), ?2 from, ?3 to, ?4 camera, ?5-?8 the box, ?9 the limit.
+// `inclusive`, else the id to start after), ?2 from, ?3 to, ?4 camera, ?5-?8 the box, ?9 the limit,
+// ?10 on the class names, one each.
 std::string SelectTracksSql(const std::optional<std::int64_t>& from_ms,
                             const std::optional<std::int64_t>& to_ms,
                             const std::optional<std::array<double, 4>>& bbox,
-                            const std::optional<std::int64_t>& camera, bool inclusive) {
+                            const std::optional<std::int64_t>& camera,
+                            const std::optional<api::ClassFilter>& classes, bool inclusive) {
   std::string sql = std::string("SELECT ") + kSummaryColumns + " FROM tracks t WHERE t.id " +
                     (inclusive ? ">=" : ">") + " ?1";
   if (from_ms) sql += " AND max(coalesce(t.end_ms, t.last_ms), t.last_ms) >= ?2";
@@ -62,6 +66,13 @@ std::string SelectTracksSql(const std::optional<std::int64_t>& from_ms,
     sql +=
         " AND EXISTS (SELECT 1 FROM track_cameras c WHERE c.track_id = t.id"
         " AND c.camera_id = ?4)";
+  }
+  if (classes) {
+    sql += " AND t.class IN (";
+    for (std::size_t i = 0; i < classes->size(); ++i) {
+      sql += (i ? ", ?" : "?") + std::to_string(10 + i);
+    }
+    sql += ")";
   }
   if (bbox) {
     // The stored box prunes; a point inside the query box (and the window) decides.
@@ -81,8 +92,14 @@ void BindTrackFilters(Statement* stmt, std::int64_t first_id,
                       const std::optional<std::int64_t>& from_ms,
                       const std::optional<std::int64_t>& to_ms,
                       const std::optional<std::array<double, 4>>& bbox,
-                      const std::optional<std::int64_t>& camera, std::int64_t limit) {
+                      const std::optional<std::int64_t>& camera,
+                      const std::optional<api::ClassFilter>& classes, std::int64_t limit) {
   stmt->Bind(1, first_id);
+  if (classes) {
+    for (std::size_t i = 0; i < classes->size(); ++i) {
+      stmt->Bind(static_cast<int>(10 + i), engine::ClassName((*classes)[i]));
+    }
+  }
   if (from_ms) stmt->Bind(2, *from_ms);
   if (to_ms) stmt->Bind(3, *to_ms);
   if (camera) stmt->Bind(4, *camera);
@@ -222,12 +239,12 @@ Result<TrackPage> SqliteTrackStore::List(const TrackQuery& query) {
   const std::int64_t after = query.cursor ? *api::DecodeTrackCursor(*query.cursor) : 0;
 
   MutexLock lock(mutex_);
-  auto stmt =
-      db_->Prepare(SelectTracksSql(query.from_ms, query.to_ms, query.bbox, query.camera, false));
+  auto stmt = db_->Prepare(
+      SelectTracksSql(query.from_ms, query.to_ms, query.bbox, query.camera, query.classes, false));
   if (!stmt.ok()) return stmt.status();
   // One more than asked says whether another page follows.
   BindTrackFilters(&*stmt, after, query.from_ms, query.to_ms, query.bbox, query.camera,
-                   static_cast<std::int64_t>(query.limit) + 1);
+                   query.classes, static_cast<std::int64_t>(query.limit) + 1);
 
   TrackPage page;
   while (true) {
@@ -265,9 +282,10 @@ Result<api::PointsPage> SqliteTrackStore::Points(const api::PointsQuery& query) 
   if (!has_first.ok()) return has_first.status();
   if (first->ColumnIsNull(0)) return api::PointsPage{};  // no track reaches the window
   const std::int64_t first_id = std::max(first->ColumnInt(0), cursor ? cursor->track_id : 0);
-  auto tracks = db_->Prepare(SelectTracksSql(from, to, query.bbox, query.camera, true));
+  auto tracks =
+      db_->Prepare(SelectTracksSql(from, to, query.bbox, query.camera, query.classes, true));
   if (!tracks.ok()) return tracks.status();
-  BindTrackFilters(&*tracks, first_id, from, to, query.bbox, query.camera,
+  BindTrackFilters(&*tracks, first_id, from, to, query.bbox, query.camera, query.classes,
                    -1);  // (a negative LIMIT: no limit; the page stops reading when full)
   // Rows of one track from ?2 to ?3 by time, at most ?4 of them; and its last row in a window.
   auto forward = db_->Prepare(std::string("SELECT ") + kPointColumns +

@@ -76,6 +76,10 @@ struct TrackWriter::TrackDelta {
   double min_x = 0, min_y = 0, max_x = 0, max_y = 0;
   std::int64_t inserted = 0;
   std::set<std::int64_t> cameras;
+  // The class of the latest inserted point that has one, and that point's time; kUnknown when
+  // none has (the stored class then stays).
+  engine::ObjectClass cls = engine::ObjectClass::kUnknown;
+  std::int64_t cls_ms = 0;
 
   // Widens the delta by a point that was inserted.
   void Add(const TrackPoint& p) {
@@ -92,6 +96,11 @@ struct TrackWriter::TrackDelta {
       max_y = std::max(max_y, p.y_m);
     }
     cameras.insert(p.cameras.begin(), p.cameras.end());
+    if (p.cls != engine::ObjectClass::kUnknown &&
+        (cls == engine::ObjectClass::kUnknown || p.time_ms >= cls_ms)) {
+      cls = p.cls;
+      cls_ms = p.time_ms;
+    }
   }
 };
 
@@ -119,7 +128,8 @@ class TrackWriter::Statements {
         "UPDATE tracks SET"
         " start_ms = min(start_ms, ?2), last_ms = max(last_ms, ?3),"
         " min_x = min(min_x, ?4), min_y = min(min_y, ?5),"
-        " max_x = max(max_x, ?6), max_y = max(max_y, ?7), points = points + ?8"
+        " max_x = max(max_x, ?6), max_y = max(max_y, ?7), points = points + ?8,"
+        " class = coalesce(?9, class)"
         " WHERE id = ?1",
         // kInsertPoint
         "INSERT INTO track_points (track_id, t_ms, x, y, cov_xx, cov_xy, cov_yy, height, cameras)"
@@ -329,6 +339,8 @@ Status TrackWriter::GrowTrack(std::int64_t id, const TrackDelta& d) {
   if (d.inserted > 0) {
     Statement& grow = s[Statements::kGrowTrack];
     grow.Reset().BindAll(id, d.start_ms, d.last_ms, d.min_x, d.min_y, d.max_x, d.max_y, d.inserted);
+    // NULL (the stored class stays) unless the batch has a point with a class.
+    if (d.cls != engine::ObjectClass::kUnknown) grow.Bind(9, engine::ClassName(d.cls));
     if (Status st = grow.Run(); !st.ok()) return st;
   }
   Statement& camera = s[Statements::kInsertCamera];

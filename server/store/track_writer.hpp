@@ -1,6 +1,6 @@
 // TrackWriter: the one thread that writes world tracks and their points to SQLite (the tables of
-// migrations/0003_tracks.sql), in batched transactions at most max_batch_delay apart, and that
-// deletes points older than the retention period.
+// migrations/0003_tracks.sql, the class of 0008_track_class.sql), in batched transactions at most
+// max_batch_delay apart, and that deletes points older than the retention period.
 //
 // Ownership and threads: the writer owns its thread and its own connection to the database file
 // (WAL mode, so the readers' connection is never blocked by it, and other writers wait for it
@@ -25,6 +25,7 @@
 #include <vector>
 #include "engine/thread_annotations.hpp"
 
+#include "engine/object_class.hpp"
 #include "engine/status.hpp"
 #include "engine/thread_annotations.hpp"
 #include "server/log.hpp"
@@ -40,6 +41,9 @@ struct TrackPoint {
   double cov_xx = 0, cov_xy = 0, cov_yy = 0;                   // m^2
   double height_m = std::numeric_limits<double>::quiet_NaN();  // NaN: unknown
   std::vector<std::int64_t> cameras;                           // cameras behind this position
+  // The world track's class now (engine::fuse::WorldTrack::cls). The stored track keeps the
+  // class of its latest point that has one: kUnknown never replaces a known class.
+  engine::ObjectClass cls = engine::ObjectClass::kUnknown;
 };
 
 // A world track ended at time_ms. An end for a track with no stored point is ignored.

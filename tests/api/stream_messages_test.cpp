@@ -8,6 +8,7 @@
 #include <cmath>
 #include <limits>
 #include <nlohmann/json.hpp>
+#include <set>
 
 #include "api/api.hpp"
 #include "tests/support/memory_camera_repository.hpp"
@@ -73,6 +74,27 @@ TEST(StreamMessagesTest, PositionsJsonHasEveryFieldRounded) {
   EXPECT_DOUBLE_EQ(target["cov"][2].get<double>(), 0.03);
   EXPECT_TRUE(target["height"].is_null());
   EXPECT_EQ(target["cameras"], json::array({1, 3}));
+  EXPECT_EQ(target["class"], "unknown");  // what the motion detector leaves
+}
+
+// Each target says its class by name, and a target carries exactly the fields its OpenAPI
+// schema lists.
+TEST(StreamMessagesTest, TargetsCarryTheirClass) {
+  PositionsMessage m = ThreeTargets();
+  m.targets[0].cls = engine::ObjectClass::kPerson;
+  m.targets[2].cls = engine::ObjectClass::kTruck;
+  json j = json::parse(ToJson(m, StreamFilter{}));
+  ASSERT_EQ(j["targets"].size(), 3u);
+  EXPECT_EQ(j["targets"][0]["class"], "person");
+  EXPECT_EQ(j["targets"][1]["class"], "unknown");
+  EXPECT_EQ(j["targets"][2]["class"], "truck");
+  const auto& schema = OpenApiDocument()["components"]["schemas"]["StreamTarget"];
+  std::set<std::string> want, got, required;
+  for (const auto& name : schema["required"]) required.insert(name.get<std::string>());
+  for (const auto& [k, v] : schema["properties"].items()) want.insert(k);
+  for (const auto& [k, v] : j["targets"][0].items()) got.insert(k);
+  EXPECT_EQ(got, want);
+  EXPECT_EQ(required, want);
 }
 
 TEST(StreamMessagesTest, PositionsWithoutTargetsHasAnEmptyArray) {

@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "api/api.hpp"
@@ -37,14 +38,15 @@ TrackSample Sample(std::int64_t t, double x, double y, std::vector<std::int64_t>
 class TracksResourceTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    // Track 1: three points along x, cameras 1 and 3, ended. Track 2: one point, live.
-    // Track 3: two points far away, camera 2.
+    // Track 1: three points along x, cameras 1 and 3, ended, a person. Track 2: one point,
+    // live, of no known class. Track 3: two points far away, camera 2, a car.
     repo_.Add(1,
               {Sample(kT0, 0.5, 1.25, {1}, 1.75), Sample(kT0 + 100, 1.5, 1.25, {1, 3}, 1.8),
                Sample(kT0 + 200, 2.5, 1.0, {3}, std::nullopt)},
-              kT0 + 300);
+              kT0 + 300, engine::ObjectClass::kPerson);
     repo_.Add(2, {Sample(kT0 + 1000, -4, -4, {2}, std::nullopt)});
-    repo_.Add(3, {Sample(kT0 + 5000, 100, 200, {2}, 1.6), Sample(kT0 + 6000, 101, 201, {2}, 1.6)});
+    repo_.Add(3, {Sample(kT0 + 5000, 100, 200, {2}, 1.6), Sample(kT0 + 6000, 101, 201, {2}, 1.6)},
+              std::nullopt, engine::ObjectClass::kCar);
   }
 
   Response Get(std::string target) {
@@ -99,7 +101,10 @@ TEST_F(TracksResourceTest, ListsSummariesAsJson) {
   EXPECT_EQ(one["cameras"], nlohmann::json({1, 3}));
   EXPECT_EQ(one["point_count"], 3);
   EXPECT_EQ(one["bbox"], nlohmann::json({0.5, 1.0, 2.5, 1.25}));
+  EXPECT_EQ(one["class"], "person");
   EXPECT_TRUE(body["tracks"][1]["end"].is_null());  // live
+  EXPECT_EQ(body["tracks"][1]["class"], "unknown");
+  EXPECT_EQ(body["tracks"][2]["class"], "car");
 }
 
 TEST_F(TracksResourceTest, FiltersComeFromTheQuery) {
@@ -113,6 +118,44 @@ TEST_F(TracksResourceTest, FiltersComeFromTheQuery) {
   EXPECT_THAT(Ids("?bbox=99.5,199.5,100.5,200.5&camera=2"), ElementsAre(3));
   EXPECT_THAT(Ids("?camera=3"), ElementsAre(1));
   EXPECT_THAT(Ids("?camera=7"), ElementsAre());
+}
+
+std::string Window(std::int64_t from, std::int64_t to);  // (below)
+
+TEST_F(TracksResourceTest, ClassFilterKeepsTracksOfTheClassesNamed) {
+  EXPECT_THAT(Ids("?class=person"), ElementsAre(1));
+  EXPECT_THAT(Ids("?class=car"), ElementsAre(3));
+  EXPECT_THAT(Ids("?class=unknown"), ElementsAre(2));
+  EXPECT_THAT(Ids("?class=car,person"), ElementsAre(1, 3));
+  EXPECT_THAT(Ids("?class=person,person"), ElementsAre(1));
+  EXPECT_THAT(Ids("?class=truck,bus"), ElementsAre());
+  EXPECT_THAT(Ids("?class=car&camera=2"), ElementsAre(3));  // with the other filters
+  EXPECT_THAT(Ids("?class=car&camera=3"), ElementsAre());
+
+  // The bulk points select the same tracks.
+  Response r = Get("/api/v1/tracks/points?class=car,unknown&" + Window(kT0, kT0 + 10000));
+  ASSERT_EQ(r.status, 200) << r.body;
+  nlohmann::json page = Json(r);
+  std::vector<std::int64_t> ids;
+  std::vector<std::string> classes;
+  for (const auto& t : page["tracks"]) {
+    ids.push_back(t["id"]);
+    classes.push_back(t["class"]);
+  }
+  EXPECT_THAT(ids, ElementsAre(2, 3));
+  EXPECT_THAT(classes, ElementsAre("unknown", "car"));
+
+  // An unknown name, an empty one, another spelling: 400 naming the parameter and the classes.
+  for (std::string bad : {"dog", "", "person,", "Person", "people", "person,%20car"}) {
+    nlohmann::json p = ExpectBadParameter(Get("/api/v1/tracks?class=" + bad), "class");
+    EXPECT_THAT(p["detail"].get<std::string>(),
+                HasSubstr("unknown, person, bicycle, car, motorcycle, bus or truck"))
+        << bad;
+    ExpectBadParameter(Get("/api/v1/tracks/points?class=" + bad + "&" + Window(kT0, kT0 + 1)),
+                       "class");
+  }
+  // One track has no class filter.
+  ExpectBadParameter(Get("/api/v1/tracks/1?class=person"), "class");
 }
 
 TEST_F(TracksResourceTest, PagesLinkToTheNext) {
@@ -247,8 +290,8 @@ TEST_F(TracksResourceTest, CsvReadsBack) {
   auto rows = ReadCsv(r.body);
   ASSERT_EQ(rows.size(), 1u + 3 + 1 + 2);
   EXPECT_THAT(rows[0], ElementsAre("track_id", "t_ms", "x", "y", "cov_xx", "cov_xy", "cov_yy",
-                                   "height", "cameras"));
-  for (std::size_t i = 1; i < rows.size(); ++i) ASSERT_EQ(rows[i].size(), 9u) << i;
+                                   "height", "cameras", "class"));
+  for (std::size_t i = 1; i < rows.size(); ++i) ASSERT_EQ(rows[i].size(), 10u) << i;
   // Track 1's second point: every value reads back exactly.
   const auto& p = rows[2];
   EXPECT_EQ(p[0], "1");
@@ -260,9 +303,12 @@ TEST_F(TracksResourceTest, CsvReadsBack) {
   EXPECT_EQ(std::stod(p[6]), 1.0 / 3.0);
   EXPECT_EQ(std::stod(p[7]), 1.8);
   EXPECT_EQ(p[8], "1,3");
+  EXPECT_EQ(p[9], "person");
   EXPECT_EQ(rows[3][7], "");  // unknown height
   EXPECT_EQ(rows[4][0], "2");
+  EXPECT_EQ(rows[4][9], "unknown");
   EXPECT_EQ(rows[6][0], "3");
+  EXPECT_EQ(rows[6][9], "car");
 
   Response one = Get("/api/v1/tracks/2?format=csv");
   ASSERT_EQ(one.status, 200);
@@ -395,15 +441,16 @@ TEST_F(TracksResourceTest, PointsAsNdjsonAndCsv) {
   ASSERT_EQ(csv.status, 200) << csv.body;
   EXPECT_THAT(csv.content_type, HasSubstr("text/csv"));
   EXPECT_EQ(csv.body,
-            "track_id,t_ms,x,y,cov_xx,cov_xy,cov_yy,height,cameras\r\n"
+            "track_id,t_ms,x,y,cov_xx,cov_xy,cov_yy,height,cameras,class\r\n"
             "2," +
                 std::to_string(kT0 + 1000) +
-                ",-4,-4,0.25,0.0625,0.3333333333333333,,2\r\n"
+                ",-4,-4,0.25,0.0625,0.3333333333333333,,2,unknown\r\n"
                 "3," +
                 std::to_string(kT0 + 5000) +
-                ",100,200,0.25,0.0625,0.3333333333333333,1.6,2\r\n"
+                ",100,200,0.25,0.0625,0.3333333333333333,1.6,2,car\r\n"
                 "3," +
-                std::to_string(kT0 + 6000) + ",101,201,0.25,0.0625,0.3333333333333333,1.6,2\r\n");
+                std::to_string(kT0 + 6000) +
+                ",101,201,0.25,0.0625,0.3333333333333333,1.6,2,car\r\n");
 }
 
 TEST_F(TracksResourceTest, MotRowsInWorldCoordinates) {
@@ -412,27 +459,27 @@ TEST_F(TracksResourceTest, MotRowsInWorldCoordinates) {
   ASSERT_EQ(r.status, 200) << r.body;
   EXPECT_EQ(r.content_type, "text/csv; charset=utf-8; header=absent");
   EXPECT_EQ(r.body,
-            "1,1,-1,-1,-1,-1,1,0.5,1.25,0\n"
-            "2,1,-1,-1,-1,-1,1,1.5,1.25,0\n"
-            "3,1,-1,-1,-1,-1,1,2.5,1,0\n");
+            "1,1,-1,-1,-1,-1,1,0.5,1.25,0,person\n"
+            "2,1,-1,-1,-1,-1,1,1.5,1.25,0,person\n"
+            "3,1,-1,-1,-1,-1,1,2.5,1,0,person\n");
   // 5 frames a second from kT0 - 1000: track 1's points fall in frames 6, 6 and 7 (one row per
   // frame and track: the first).
   Response slow = Get("/api/v1/tracks/points?format=mot&fps=5&step_ms=0&camera=3&" +
                       Window(kT0 - 1000, kT0 + 10000));
   ASSERT_EQ(slow.status, 200) << slow.body;
   EXPECT_EQ(slow.body,
-            "6,1,-1,-1,-1,-1,1,0.5,1.25,0\n"
-            "7,1,-1,-1,-1,-1,1,2.5,1,0\n");
+            "6,1,-1,-1,-1,-1,1,0.5,1.25,0,person\n"
+            "7,1,-1,-1,-1,-1,1,2.5,1,0,person\n");
   // The list and one track export MOT too.
   Response list = Get("/api/v1/tracks?format=mot&camera=2&from=" + std::to_string(kT0));
   ASSERT_EQ(list.status, 200) << list.body;
   EXPECT_EQ(list.body,
-            "11,2,-1,-1,-1,-1,1,-4,-4,0\n"
-            "51,3,-1,-1,-1,-1,1,100,200,0\n"
-            "61,3,-1,-1,-1,-1,1,101,201,0\n");
+            "11,2,-1,-1,-1,-1,1,-4,-4,0,unknown\n"
+            "51,3,-1,-1,-1,-1,1,100,200,0,car\n"
+            "61,3,-1,-1,-1,-1,1,101,201,0,car\n");
   Response one = Get("/api/v1/tracks/3?format=mot&fps=1&from=" + std::to_string(kT0));
   ASSERT_EQ(one.status, 200) << one.body;
-  EXPECT_EQ(one.body, "6,3,-1,-1,-1,-1,1,100,200,0\n7,3,-1,-1,-1,-1,1,101,201,0\n");
+  EXPECT_EQ(one.body, "6,3,-1,-1,-1,-1,1,100,200,0,car\n7,3,-1,-1,-1,-1,1,101,201,0,car\n");
 }
 
 TEST_F(TracksResourceTest, PointsRefuseBadParametersByName) {
@@ -468,6 +515,40 @@ TEST_F(TracksResourceTest, UnknownTrackIsNotFound) {
     EXPECT_EQ(r.content_type, "application/problem+json");
     EXPECT_THAT(Json(r)["detail"].get<std::string>(), HasSubstr("no track with id"));
   }
+}
+
+// The JSON answers carry exactly the properties their schemas list, every one required; the
+// class is one of the schema's ObjectClass names.
+TEST_F(TracksResourceTest, AnswersMatchTheirSchemas) {
+  const auto& schemas = OpenApiDocument()["components"]["schemas"];
+  auto keys = [](const nlohmann::json& object) {
+    std::set<std::string> names;
+    for (const auto& [k, v] : object.items()) names.insert(k);
+    return names;
+  };
+  auto check = [&](const nlohmann::json& answer, const std::string& schema) {
+    SCOPED_TRACE(schema);
+    const auto& s = schemas[schema];
+    EXPECT_EQ(keys(answer), keys(s["properties"]));
+    EXPECT_EQ(std::set<std::string>(s["required"].begin(), s["required"].end()),
+              keys(s["properties"]));
+    const auto& names = schemas["ObjectClass"]["enum"];
+    const std::string cls = answer["class"];
+    EXPECT_NE(std::find(names.begin(), names.end(), cls), names.end()) << cls;
+  };
+  Response list = Get("/api/v1/tracks");
+  ASSERT_EQ(list.status, 200);
+  for (const auto& t : Json(list)["tracks"]) check(t, "TrackSummary");
+  Response points = Get("/api/v1/tracks/points?" + Window(kT0, kT0 + 10000));
+  ASSERT_EQ(points.status, 200);
+  for (const auto& t : Json(points)["tracks"]) check(t, "TrackPoints");
+  std::set<std::string> names;
+  for (const auto& n : schemas["ObjectClass"]["enum"]) names.insert(n.get<std::string>());
+  std::set<std::string> want;
+  for (int c = 0; c < engine::kObjectClassCount; ++c) {
+    want.insert(std::string(engine::ClassName(static_cast<engine::ObjectClass>(c))));
+  }
+  EXPECT_EQ(names, want);
 }
 
 TEST_F(TracksResourceTest, RoutesAreInTheOpenApiDocument) {

@@ -15,9 +15,11 @@ namespace campos::testing {
 class MemoryTrackRepository final : public api::TrackRepository {
  public:
   // Stores a track with these points (any order; at most one per millisecond); its summary is
-  // derived from them as the SQLite writer derives it. Replaces a track of the same id.
+  // derived from them as the SQLite writer derives it; `cls` is its class. Replaces a track of
+  // the same id.
   void Add(std::int64_t id, std::vector<api::TrackSample> points,
-           std::optional<std::int64_t> end_ms = std::nullopt) {
+           std::optional<std::int64_t> end_ms = std::nullopt,
+           engine::ObjectClass cls = engine::ObjectClass::kUnknown) {
     MutexLock lock(&mutex_);
     std::sort(points.begin(), points.end(),
               [](const auto& a, const auto& b) { return a.time_ms < b.time_ms; });
@@ -25,6 +27,7 @@ class MemoryTrackRepository final : public api::TrackRepository {
     s.summary = api::TrackSummary{};
     s.summary.id = id;
     s.summary.end_ms = end_ms;
+    s.summary.cls = cls;
     s.summary.points = static_cast<std::int64_t>(points.size());
     std::set<std::int64_t> cameras;
     for (std::size_t i = 0; i < points.size(); ++i) {
@@ -50,7 +53,10 @@ class MemoryTrackRepository final : public api::TrackRepository {
     MutexLock lock(&mutex_);
     api::TrackPage page;
     for (auto it = tracks_.upper_bound(after); it != tracks_.end(); ++it) {
-      if (!Selected(it->second, query.from_ms, query.to_ms, query.bbox, query.camera)) continue;
+      if (!Selected(it->second, query.from_ms, query.to_ms, query.bbox, query.camera,
+                    query.classes)) {
+        continue;
+      }
       if (page.tracks.size() == static_cast<std::size_t>(query.limit)) {
         page.next_cursor = api::EncodeTrackCursor(page.tracks.back().id);
         break;
@@ -70,7 +76,10 @@ class MemoryTrackRepository final : public api::TrackRepository {
     MutexLock lock(&mutex_);
     api::PointsPage page;
     for (auto it = tracks_.lower_bound(cursor ? cursor->track_id : 0); it != tracks_.end(); ++it) {
-      if (!Selected(it->second, query.from_ms, query.to_ms, query.bbox, query.camera)) continue;
+      if (!Selected(it->second, query.from_ms, query.to_ms, query.bbox, query.camera,
+                    query.classes)) {
+        continue;
+      }
       std::vector<const api::TrackSample*> window;
       for (const api::TrackSample& p : it->second.points) {
         if (p.time_ms >= query.from_ms && p.time_ms <= query.to_ms) window.push_back(&p);
@@ -127,13 +136,17 @@ class MemoryTrackRepository final : public api::TrackRepository {
   static bool Selected(const Stored& s, std::optional<std::int64_t> from_ms,
                        std::optional<std::int64_t> to_ms,
                        const std::optional<std::array<double, 4>>& bbox,
-                       std::optional<std::int64_t> camera) {
+                       std::optional<std::int64_t> camera,
+                       const std::optional<api::ClassFilter>& classes) {
     std::int64_t from = from_ms.value_or(std::numeric_limits<std::int64_t>::min());
     std::int64_t to = to_ms.value_or(std::numeric_limits<std::int64_t>::max());
     const api::TrackSummary& t = s.summary;
     std::int64_t span_end = std::max(t.end_ms.value_or(t.last_ms), t.last_ms);
     if (span_end < from || t.start_ms > to) return false;
     if (camera && !std::binary_search(t.cameras.begin(), t.cameras.end(), *camera)) return false;
+    if (classes && std::find(classes->begin(), classes->end(), t.cls) == classes->end()) {
+      return false;
+    }
     if (bbox) {
       const auto& b = *bbox;
       return std::any_of(s.points.begin(), s.points.end(), [&](const api::TrackSample& p) {

@@ -168,5 +168,27 @@ TEST(Migrations, CamerasFromBeforeTheOptionsGetTheDefaults) {
             1);
 }
 
+// Tracks stored before classes were read as unknown, and the column takes no other name.
+TEST(Migrations, TracksFromBeforeTheClassAreUnknown) {
+  const auto& builtin = BuiltinMigrations();
+  auto db = OpenOrDie(":memory:");
+  std::vector<Migration> before;
+  for (const Migration& m : builtin) {
+    if (m.name < "0008") before.push_back(m);
+  }
+  ASSERT_EQ(before.size(), 7u);
+  ASSERT_TRUE(ApplyMigrations(db.get(), before).ok());
+  ASSERT_TRUE(db->Exec("INSERT INTO tracks (id, start_ms, last_ms, min_x, min_y, max_x, max_y)"
+                       " VALUES (9, 1, 2, 0, 0, 1, 1)")
+                  .ok());
+  auto summary = ApplyMigrations(db.get(), builtin);
+  ASSERT_TRUE(summary.ok()) << summary.status().message();
+  EXPECT_EQ(CountRows(db.get(), "SELECT count(*) FROM tracks WHERE id = 9 AND class = 'unknown'"),
+            1);
+  EXPECT_TRUE(db->Exec("UPDATE tracks SET class = 'person' WHERE id = 9").ok());
+  EXPECT_FALSE(db->Exec("UPDATE tracks SET class = 'dog' WHERE id = 9").ok());
+  EXPECT_EQ(CountRows(db.get(), "SELECT count(*) FROM tracks WHERE class = 'person'"), 1);
+}
+
 }  // namespace
 }  // namespace campos::server::store

@@ -52,6 +52,10 @@ struct Q {
     q.camera = v;
     return *this;
   }
+  Q& Classes(api::ClassFilter v) {
+    q.classes = std::move(v);
+    return *this;
+  }
   Q& Limit(int v) {
     q.limit = v;
     return *this;
@@ -67,16 +71,19 @@ struct Q {
 class TrackStoreFixture {
  public:
   virtual ~TrackStoreFixture() = default;
+  // Every point of the track has the class `cls`.
   virtual void Add(std::int64_t id, std::vector<api::TrackSample> points,
-                   std::optional<std::int64_t> end_ms) = 0;
+                   std::optional<std::int64_t> end_ms,
+                   engine::ObjectClass cls = engine::ObjectClass::kUnknown) = 0;
   virtual api::TrackRepository* repo() = 0;
 };
 
 class MemoryTrackStoreFixture : public TrackStoreFixture {
  public:
   void Add(std::int64_t id, std::vector<api::TrackSample> points,
-           std::optional<std::int64_t> end_ms) override {
-    repo_.Add(id, std::move(points), end_ms);
+           std::optional<std::int64_t> end_ms,
+           engine::ObjectClass cls = engine::ObjectClass::kUnknown) override {
+    repo_.Add(id, std::move(points), end_ms, cls);
   }
   api::TrackRepository* repo() override { return &repo_; }
 
@@ -95,11 +102,12 @@ class SqliteTrackStoreFixture : public TrackStoreFixture {
     store_ = std::make_unique<SqliteTrackStore>(db_->db.get(), &db_->mutex);
   }
   void Add(std::int64_t id, std::vector<api::TrackSample> points,
-           std::optional<std::int64_t> end_ms) override {
+           std::optional<std::int64_t> end_ms,
+           engine::ObjectClass cls = engine::ObjectClass::kUnknown) override {
     std::vector<TrackPoint> out;
     for (const api::TrackSample& s : points) {
       out.push_back({id, s.time_ms, s.x_m, s.y_m, s.cov_xx, s.cov_xy, s.cov_yy,
-                     s.height_m.value_or(std::nan("")), s.cameras});
+                     s.height_m.value_or(std::nan("")), s.cameras, cls});
     }
     std::vector<TrackEnd> ends;
     if (end_ms) ends.push_back({id, *end_ms});
@@ -125,9 +133,9 @@ void PrintTo(const TrackStoreFactory& f, std::ostream* os) { *os << f.name; }
 class TrackRepositoryContract : public ::testing::TestWithParam<TrackStoreFactory> {
  protected:
   // Three tracks:
-  //   1: t 1000..5000 along y = 0, x = 0..4, camera 1, ended at 5500
-  //   2: t 3000..9000 along x = 10, y = 10..16, cameras 2 and 3, live, height unknown
-  //   3: t 20000..21000 at (-5, -5), cameras 1 and 3, live
+  //   1: t 1000..5000 along y = 0, x = 0..4, camera 1, ended at 5500, a person
+  //   2: t 3000..9000 along x = 10, y = 10..16, cameras 2 and 3, live, height unknown, a car
+  //   3: t 20000..21000 at (-5, -5), cameras 1 and 3, live, class unknown
   void SetUp() override {
     fixture_ = GetParam().make();
     std::vector<api::TrackSample> one, two;
@@ -135,8 +143,8 @@ class TrackRepositoryContract : public ::testing::TestWithParam<TrackStoreFactor
     for (int i = 0; i < 7; ++i) {
       two.push_back(Sample(3000 + 1000 * i, 10, 10 + i, {i % 2 == 0 ? 2 : 3}, std::nullopt));
     }
-    fixture_->Add(1, one, 5500);
-    fixture_->Add(2, two, std::nullopt);
+    fixture_->Add(1, one, 5500, engine::ObjectClass::kPerson);
+    fixture_->Add(2, two, std::nullopt, engine::ObjectClass::kCar);
     fixture_->Add(3, {Sample(20000, -5, -5, {1, 3}), Sample(21000, -5, -5, {3})}, std::nullopt);
   }
   api::TrackRepository& repo() { return *fixture_->repo(); }
@@ -173,6 +181,53 @@ TEST_P(TrackRepositoryContract, ListsEveryTrackWithItsSummary) {
   EXPECT_THAT(two.cameras, ElementsAre(2, 3));
   EXPECT_THAT(two.bbox, ElementsAre(10, 10, 10, 16));
   EXPECT_THAT(page->tracks[2].cameras, ElementsAre(1, 3));
+  EXPECT_EQ(one.cls, engine::ObjectClass::kPerson);
+  EXPECT_EQ(two.cls, engine::ObjectClass::kCar);
+  EXPECT_EQ(page->tracks[2].cls, engine::ObjectClass::kUnknown);
+  // One track's summary carries it too.
+  auto detail = repo().Get(2, std::nullopt, std::nullopt, 10);
+  ASSERT_TRUE(detail.ok());
+  EXPECT_EQ(detail->track.cls, engine::ObjectClass::kCar);
+}
+
+TEST_P(TrackRepositoryContract, ClassesSelectTracksOfThoseClasses) {
+  using engine::ObjectClass;
+  EXPECT_THAT(Ids(Q().Classes({ObjectClass::kPerson})), ElementsAre(1));
+  EXPECT_THAT(Ids(Q().Classes({ObjectClass::kUnknown})), ElementsAre(3));
+  EXPECT_THAT(Ids(Q().Classes({ObjectClass::kUnknown, ObjectClass::kPerson})), ElementsAre(1, 3));
+  EXPECT_THAT(Ids(Q().Classes({ObjectClass::kPerson, ObjectClass::kCar, ObjectClass::kTruck})),
+              ElementsAre(1, 2));
+  EXPECT_THAT(Ids(Q().Classes({ObjectClass::kBus})), IsEmpty());
+  // With the other filters, and across pages.
+  EXPECT_THAT(Ids(Q().Classes({ObjectClass::kCar}).Camera(3)), ElementsAre(2));
+  EXPECT_THAT(Ids(Q().Classes({ObjectClass::kCar}).Camera(1)), IsEmpty());
+  EXPECT_THAT(Ids(Q().Classes({ObjectClass::kPerson}).From(6000)), IsEmpty());
+  auto first = repo().List(Q().Classes({ObjectClass::kUnknown, ObjectClass::kPerson}).Limit(1));
+  ASSERT_TRUE(first.ok());
+  ASSERT_TRUE(first->next_cursor.has_value());
+  EXPECT_THAT(
+      Ids(Q().Classes({ObjectClass::kUnknown, ObjectClass::kPerson}).Cursor(*first->next_cursor)),
+      ElementsAre(3));
+  // The bulk points select the same tracks and say their class.
+  api::PointsQuery points;
+  points.from_ms = 0;
+  points.to_ms = 30000;
+  points.classes = api::ClassFilter{ObjectClass::kUnknown, ObjectClass::kCar};
+  auto page = repo().Points(points);
+  ASSERT_TRUE(page.ok()) << page.status().message();
+  ASSERT_EQ(page->tracks.size(), 2u);
+  EXPECT_EQ(page->tracks[0].track.id, 2);
+  EXPECT_EQ(page->tracks[0].track.cls, ObjectClass::kCar);
+  EXPECT_EQ(page->tracks[1].track.id, 3);
+  EXPECT_EQ(page->tracks[1].track.cls, ObjectClass::kUnknown);
+  // A filter that is not one: empty, out of order or repeated.
+  for (api::ClassFilter bad :
+       {api::ClassFilter{}, api::ClassFilter{ObjectClass::kCar, ObjectClass::kPerson},
+        api::ClassFilter{ObjectClass::kCar, ObjectClass::kCar}}) {
+    EXPECT_EQ(repo().List(Q().Classes(bad)).status().code(), engine::StatusCode::kInvalidArgument);
+    points.classes = bad;
+    EXPECT_EQ(repo().Points(points).status().code(), engine::StatusCode::kInvalidArgument);
+  }
 }
 
 TEST_P(TrackRepositoryContract, TimeWindowSelectsOverlappingTracks) {

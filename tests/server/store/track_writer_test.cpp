@@ -120,6 +120,41 @@ TEST_F(TrackWriterTest, EndsAndRepeatsAreStored) {
             1);
 }
 
+// A track keeps the class of its latest point that has one; unknown replaces nothing.
+TEST_F(TrackWriterTest, TheClassIsTheLatestKnownOne) {
+  using engine::ObjectClass;
+  auto writer = OpenWriter(Manual());
+  auto with = [](TrackPoint p, ObjectClass cls) {
+    p.cls = cls;
+    return p;
+  };
+  auto class_of = [this](std::int64_t id) {
+    auto stmt = reader_->Prepare("SELECT class FROM tracks WHERE id = ?1");
+    EXPECT_TRUE(stmt.ok());
+    stmt->Bind(1, id);
+    auto row = stmt->Step();
+    EXPECT_TRUE(row.ok() && *row) << id;
+    return row.ok() && *row ? stmt->ColumnText(0) : std::string("(none)");
+  };
+  writer->Submit({Point(5, 100), Point(6, 100)});
+  writer->Flush();
+  EXPECT_EQ(class_of(5), "unknown");  // nothing told
+  writer->Submit({with(Point(5, 200), ObjectClass::kPerson), Point(5, 300)});
+  writer->Flush();
+  EXPECT_EQ(class_of(5), "person");  // the unknown after it changes nothing
+  writer->Submit({with(Point(5, 400), ObjectClass::kBicycle)});
+  writer->Submit({Point(5, 500)});
+  writer->Flush();
+  EXPECT_EQ(class_of(5), "bicycle");  // a later known class does
+  // In one batch the latest point's class wins; a repeated point's class is ignored.
+  writer->Submit({with(Point(6, 200), ObjectClass::kCar), with(Point(6, 300), ObjectClass::kTruck),
+                  with(Point(6, 100), ObjectClass::kBus)});
+  writer->Flush();
+  EXPECT_EQ(class_of(6), "truck");
+  EXPECT_EQ(class_of(5), "bicycle");
+  EXPECT_EQ(writer->Stats().last_error, "");
+}
+
 TEST_F(TrackWriterTest, UnknownHeightIsNullAndInvalidPointsAreRefused) {
   auto writer = OpenWriter(Manual());
   TrackPoint unknown = Point(2, 1);
