@@ -46,7 +46,9 @@ constexpr const char* kUsage =
     "  --detections FILE        use these detections instead of the detector\n"
     "  --min-score S            ignore given detections scoring under S (default 0)\n"
     "  --flow                   carry tracks through missed detections with optical flow\n"
-    "  --min-hits N             consecutive hits that confirm a track (default 3)\n"
+    "  --min-hits N             hits that confirm a track (default 3 for motion and given\n"
+    "                           detections; 2 for cnn and hybrid, as ByteTrack confirms a\n"
+    "                           track on its second match, within a window of detector runs)\n"
     "  --max-coast N            frames a track lives without detection or flow (default 8)\n"
     "  --max-flow N             frames in a row a track may live on flow alone (default 40)\n"
     "  --max-standing N         frames a stopped, undetected target keeps its track (default\n"
@@ -120,7 +122,8 @@ int RunTrack(const std::vector<std::string>& args) {
   flags.Text("--out", "needs a file", &out_path);
   flags.Number("--min-score", "needs a number", &min_score);
   flags.Switch("--flow", &tracker_options.optical_flow);
-  flags.Number("--min-hits", "needs a number", &tracker_options.min_hits);
+  int min_hits = 0;  // 0: the kind's default
+  flags.Number("--min-hits", "needs a number from 1", &min_hits, [](int n) { return n >= 1; });
   flags.Number("--max-coast", "needs a number", &tracker_options.max_coast_frames);
   flags.Number("--max-flow", "needs a number", &tracker_options.max_flow_frames);
   flags.Number("--max-standing", "needs a number", &tracker_options.max_standing_frames);
@@ -133,6 +136,7 @@ int RunTrack(const std::vector<std::string>& args) {
   if (videos.empty()) return flags.UsageError("no video given");
   const std::string& video = videos.front();
 
+  if (min_hits != 0) tracker_options.min_hits = min_hits;
   auto row_classes = ParseRowClasses(classes, class_column);
   if (!row_classes.ok()) return flags.UsageError(row_classes.status().message());
   GivenDetections given;
@@ -184,6 +188,7 @@ int RunTrack(const std::vector<std::string>& args) {
       options.cnn_model = choice->model;
       options.hybrid = hybrid;
       options.tracker = tracker_options;
+      if (min_hits == 0) options.tracker.min_hits = 2;
       auto made = engine::pipeline::CameraPipeline::Create(0, options, calibration);
       if (!made.ok()) return flags.UsageError(made.status().message());
       pipeline = std::move(*made);

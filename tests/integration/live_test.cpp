@@ -176,6 +176,48 @@ TEST_F(LiveTest, DemoStreamsWorldPositionsStatusSnapshotAndMetrics) {
   EXPECT_EQ(Http(port(), "GET", "/assets/none.js").status, 404);
 }
 
+// The demo's cameras ask for the default detector, hybrid: with the installed model they run it
+// (their status says so, with no note), and the people the CNN finds reach the stream as
+// persons. A server whose model file is missing runs its cameras on the motion model, and each
+// camera's status says why; nothing else fails.
+TEST_F(LiveTest, CamerasRunTheHybridDetectorAndFallBackToMotionWithTheReason) {
+  StartDemo();
+  ASSERT_TRUE(WaitForService([&] { return Status(1).value("frames_processed", 0) > 0; }))
+      << server_->Log();
+  json status = Status(1);
+  EXPECT_EQ(status["detector"], "hybrid") << status.dump();
+  EXPECT_EQ(status["detector_note"], "") << status.dump();
+  EXPECT_THAT(server_->Log(), HasSubstr("\"model_loaded\""));
+  WsClient ws(port(), "/api/v1/stream");
+  ASSERT_TRUE(ws.connected()) << ws.error();
+  auto persons = NextMessage(&ws, "positions", [](const json& m) {
+    for (const json& t : m["targets"])
+      if (t.value("class", "") == "person") return true;
+    return false;
+  });
+  EXPECT_TRUE(persons) << "no target was classified a person: " << server_->Log();
+  server_.reset();
+
+  TempDir other;
+  std::string failure;
+  server_ = CamposServer::Start(other.File("campos.db"),
+                                {"--demo", "--demo-video", other.File("none.avi"), "--workers", "2",
+                                 "--model", other.File("missing.onnx")},
+                                {}, &failure);
+  ASSERT_NE(server_, nullptr) << failure;
+  ASSERT_TRUE(WaitForService([&] { return Status(1).value("frames_processed", 0) > 0; }))
+      << server_->Log();
+  EXPECT_THAT(server_->Log(), HasSubstr("\"model_unavailable\""));
+  status = Status(1);
+  EXPECT_EQ(status["detector"], "motion") << status.dump();
+  EXPECT_THAT(status["detector_note"].get<std::string>(), HasSubstr("missing.onnx"));
+  EXPECT_THAT(status["detector_note"].get<std::string>(), HasSubstr("running motion"));
+  // The camera's own option is kept: it is the service that cannot serve it.
+  HttpReply camera = Http(port(), "GET", "/api/v1/cameras/1");
+  EXPECT_EQ(camera.Json()["options"]["detector"], "hybrid") << camera.body;
+  EXPECT_EQ(Http(port(), "GET", "/readyz").status, 200);
+}
+
 TEST_F(LiveTest, FiltersByCameraAndRegionFromQueryAndSubscribe) {
   StartDemo();
   WsClient by_camera(port(), "/api/v1/stream?camera=2");
