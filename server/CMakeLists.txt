@@ -32,7 +32,7 @@ elseif(CAMPOS_BUILD_WEB)
   set(web_dir ${PROJECT_SOURCE_DIR}/web)
   set(web_inputs
     index.html package.json package-lock.json tsconfig.json vite.config.ts
-    src/api.ts src/cameras_cache.ts src/coverage.ts src/geometry.ts src/main.ts src/session.ts src/site.ts
+    src/api.ts src/cameras_cache.ts src/classes.ts src/coverage.ts src/geometry.ts src/main.ts src/session.ts src/site.ts
     src/stream.ts src/style.css src/types.ts src/ui.ts src/worldmap.ts
     src/views/calibrate.ts src/views/cameras.ts src/views/history.ts src/views/live.ts
     src/views/site.ts src/views/view.ts src/views/view3d.ts

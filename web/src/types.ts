@@ -4,7 +4,9 @@
 export type CameraState =
   | "connecting" | "streaming" | "stalled" | "reconnecting" | "failed" | "disabled" | "deleted";
 
-export interface CameraOptions { model?: "ours" | "mog2"; shadow?: string; grey?: boolean; max_range_m?: number }
+export type DetectorKind = "motion" | "cnn" | "hybrid";
+
+export interface CameraOptions { detector?: DetectorKind; model?: "ours" | "mog2"; shadow?: string; grey?: boolean; max_range_m?: number }
 
 export interface Camera {
   id: number;
@@ -44,6 +46,8 @@ export interface CameraStatus {
   latency_ms: number;
   last_frame: string | null;
   tracks: number;
+  detector?: DetectorKind | "";  // the kind running (an older server sends none)
+  detector_note?: string;        // why it is not the one options.detector asks for; "" when it is
 }
 
 export interface ImageSize { width: number; height: number }
@@ -144,6 +148,7 @@ export interface StreamTarget {
   cov: [number, number, number];  // xx, xy, yy in m^2
   height: number | null;
   cameras: number[];
+  class?: string;  // classes.ts's ObjectClass; read it with classOf (an older server sends none)
 }
 
 export type StreamMessage =
@@ -161,6 +166,7 @@ export interface TrackSummary {
   cameras: number[];
   point_count: number;
   bbox: [number, number, number, number];
+  class?: string;  // classes.ts's ObjectClass; read it with classOf
 }
 
 export interface TrackPoint {

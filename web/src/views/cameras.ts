@@ -5,13 +5,21 @@
 import { api, ApiError } from "../api";
 import { canWrite } from "../session";
 import { stream } from "../stream";
-import type { Camera, CameraCreate, CameraOptions, CameraStatus } from "../types";
+import type { Camera, CameraCreate, CameraOptions, CameraStatus, DetectorKind } from "../types";
 import { append, clear, errorText, h, notify, stateColour } from "../ui";
 import type { View } from "./view";
 
 const STATUS_PERIOD_MS = 2000;
 // A url as the server shows one with a password: "scheme://user:***@host...".
 const HAS_MASKED_PASSWORD = /^[a-z][a-z0-9+.-]*:\/\/[^/?#]*:\*\*\*@/i;
+
+// The detector kinds of a camera's options.detector, each with what it does in a line (the form's
+// hint under its select).
+const DETECTORS: { kind: DetectorKind; label: string; hint: string }[] = [
+  { kind: "hybrid", label: "hybrid (CNN + motion)", hint: "The CNN a few times a second and the motion model between: people and vehicles by class, at a fraction of the CNN's cost." },
+  { kind: "cnn", label: "CNN", hint: "The packaged person and vehicle CNN on every analysed frame: the best boxes and classes, the most CPU." },
+  { kind: "motion", label: "motion", hint: "The background model: any moving thing, no classes (every target is unknown); the cheapest." },
+];
 const THUMBNAIL_FPS = 2;  // the grid: enough to see people move, light on a site of many cameras
 const ENLARGED_FPS = 10;  // the most the server streams
 // A live picture that failed (the server refused it or went away) is asked for again after this,
@@ -206,7 +214,8 @@ class CamerasPage {
       const row = h("tr", { "data-camera-id": c.id, "data-state": state },
         h("td", {}, h("b", {}, c.name), h("div", { class: "muted small", title: c.url }, c.url), c.description ? h("div", { class: "small" }, c.description) : null),
         h("td", {}, h("span", { class: `state ${state}`, style: `border-left:4px solid ${stateColour(state)}` }, state),
-          error ? h("div", { class: "err small" }, error) : null),
+          error ? h("div", { class: "err small" }, error) : null,
+          this.detectorState(c, st)),
         h("td", { class: "num" }, st ? `${st.fps_in.toFixed(1)} / ${st.fps_out.toFixed(1)}` : "–"),
         h("td", { class: "num" }, st ? String(st.frames_dropped) : "–"),
         h("td", { class: "num" }, st && st.latency_ms > 0 ? `${st.latency_ms.toFixed(0)} ms` : "–"),
@@ -221,6 +230,17 @@ class CamerasPage {
       append(this.table, row);
     }
     this.renderGrid();
+  };
+
+  // The detector the camera runs (or, before its status says, the one its options ask for), and
+  // as a warning why it is not the one asked for.
+  private readonly detectorState = (c: Camera, st: CameraStatus | null) => {
+    const asked = c.options.detector ?? "hybrid";
+    const running = st?.detector || "";
+    const note = st?.detector_note ?? "";
+    return h("div", { class: "small detector-state", "data-detector": running || asked, "data-asked": asked },
+      h("span", { class: "muted" }, running ? `detector: ${running}` : `detector: ${asked} (asked)`),
+      note ? h("div", { class: "detector-note", role: "status", "data-detector-note": "" }, `⚠ ${note}`) : null);
   };
 
   // What a camera's status says about its pictures: whether it has frames, else why not.
@@ -301,6 +321,12 @@ class CamerasPage {
     const o: CameraOptions = camera?.options ?? {};
     const field = (name: string, label: string, value: string, attrs: Record<string, string> = {}) =>
       h("label", {}, label, h("input", { name, value, "data-field": name, ...attrs }));
+    const detectorHint = h("div", { class: "muted small", id: "camera-detector-hint" });
+    const detector = h("select", { name: "detector", "data-field": "detector", "aria-describedby": "camera-detector-hint" },
+      ...DETECTORS.map((d) => h("option", { value: d.kind, title: d.hint, selected: (o.detector ?? "hybrid") === d.kind }, d.label)));
+    const showHint = () => { detectorHint.textContent = DETECTORS.find((d) => d.kind === detector.value)?.hint ?? ""; };
+    detector.addEventListener("change", showHint);
+    showHint();
     const model = h("select", { name: "model", "data-field": "model" },
       h("option", { value: "ours", selected: (o.model ?? "ours") === "ours" }, "ours (sample-based)"),
       h("option", { value: "mog2", selected: o.model === "mog2" }, "MOG2 (OpenCV)"));
@@ -313,6 +339,7 @@ class CamerasPage {
       // and "***" sent back stands for the stored one, so an unchanged form keeps it.
       camera && HAS_MASKED_PASSWORD.test(camera.url) ? h("div", { class: "muted small", id: "camera-url-hint" }, "*** keeps the stored password") : null,
       field("description", "Description", camera?.description ?? ""),
+      h("label", {}, "Detector", detector, detectorHint),
       h("div", { class: "toolbar" },
         h("label", { class: "inline" }, h("input", { type: "checkbox", name: "enabled", "data-field": "enabled", checked: camera ? camera.enabled : true }), "Enabled"),
         h("label", { class: "inline" }, "Background model ", model),
@@ -373,6 +400,7 @@ class CamerasPage {
         description: get("description").value,
         enabled: get("enabled").checked,
         options: {
+          detector: detector.value as DetectorKind,
           model: model.value as "ours" | "mog2", shadow: get("shadow").value.trim() || "both", grey: get("grey").checked,
           max_range_m: get("max_range_m").value === "" ? 0 : Number(get("max_range_m").value),
         },

@@ -4,7 +4,9 @@
 // each page drawn once as it comes, so a day of tracks stays fast); a heatmap layer shows where targets spent
 // their time; a replay slider (with play at 1x, 4x or 16x) shows the targets alive at its time as
 // dots with their id and the last 10 s of trail; the side lists the tracks (click one, or a line
-// on the map, to highlight it) and exports the window as GeoJSON, CSV or MOTChallenge rows.
+// on the map, to highlight it) and exports the window as GeoJSON, CSV or MOTChallenge rows. Lines
+// and dots say each track's class by colour (classes.ts); the classes shown are a filter of the
+// query (class=, so the exports follow it), kept across visits.
 // Route: #/history or #/history/<from ms>/<to ms> (the latter loads at once).
 //
 // The view composes its parts (history/): the loaded window they share (tracks.ts), the faint
@@ -13,6 +15,7 @@
 // progress are here.
 import { api } from "../api";
 import { cameraCache } from "../cameras_cache";
+import { ClassFilter } from "../classes";
 import { loadSite } from "../site";
 import { append, clear, errorText, h, notify } from "../ui";
 import { WorldMap } from "../worldmap";
@@ -31,6 +34,7 @@ const PAGE_POINTS = 20000;     // points per page of the bulk query (its default
 const FIRST_PAGE_POINTS = 5000; // a smaller first page: the first paint comes sooner
 const DEFAULT_WINDOW_MS = 15 * 60_000;
 const HEAT_REFRESH_MS = 1000;  // while loading, the heatmap is redrawn at most this often
+const CLASSES_KEY = "campos.history.classes";
 
 // Thrown inside a load that a newer load (or leaving the view) made pointless.
 class Superseded extends Error {}
@@ -47,6 +51,10 @@ class HistoryPage {
   private readonly toInput = h("input", { type: "datetime-local", id: "history-to", step: 1, value: toLocalInput(this.now) });
   private readonly cameraSelect = h("select", { id: "history-camera" }, h("option", { value: "" }, "all cameras"));
   private readonly loadButton = h("button", { id: "history-load", class: "primary", type: "button" }, "Load");
+  // A change of the classes shown loads the window again (the server filters), once one is loaded.
+  private readonly classFilter = new ClassFilter(CLASSES_KEY, "history", () => {
+    if (this.data.result) void this.load();
+  });
   private readonly quick = h("div", { class: "toolbar history-quick" }, ...([
     ["last 5 min", 5 * 60_000], ["15 min", 15 * 60_000], ["1 h", 3_600_000], ["24 h", 86_400_000],
   ] as [string, number][]).map(([label, span]) =>
@@ -92,7 +100,12 @@ class HistoryPage {
       this.showError("The start time must be before the end time.");
       return null;
     }
-    return { from, to, camera: this.cameraSelect.value ? Number(this.cameraSelect.value) : null };
+    if (this.classFilter.shown.length === 0) {
+      this.showError("Choose at least one class to show.");
+      return null;
+    }
+    return { from, to, camera: this.cameraSelect.value ? Number(this.cameraSelect.value) : null,
+      classes: this.classFilter.all ? null : this.classFilter.shown };
   };
 
   // Fills the camera filter from the camera cache, keeping the choice.
@@ -133,7 +146,7 @@ class HistoryPage {
     this.progressBar.hidden = false;
     this.progressBar.value = 0;
     this.replay.pause();
-    const r: LoadResult = { from: w.from, to: w.to, camera: w.camera, step: 0, tracks: [], points: 0, first: NaN, last: NaN, complete: false };
+    const r: LoadResult = { from: w.from, to: w.to, camera: w.camera, classes: w.classes, step: 0, tracks: [], points: 0, first: NaN, last: NaN, complete: false };
     this.clearResult(r);
     let next: string | null = null, pages = 0, fitted = false;
     // One page's request; the next one is asked for as soon as this one's headers are in (its
@@ -237,6 +250,7 @@ class HistoryPage {
       h("b", {}, `${r.tracks.length} tracks, ${r.points} points`),
       ` in ${localTime(r.from, true)} – ${localTime(r.to, multiDay)} (${duration(r.to - r.from)})`,
       r.camera !== null ? ` seen by ${cameraCache.name(r.camera)}` : "",
+      r.classes !== null ? ` (classes: ${r.classes.join(", ")})` : "",
       ". ",
       Number.isFinite(r.first)
         ? `Points from ${localTime(r.first, multiDay)} to ${localTime(r.last, multiDay)} (${duration(r.last - r.first)}).`
@@ -274,6 +288,7 @@ class HistoryPage {
       h("label", {}, "To (local time)", this.toInput),
       this.quick,
       h("label", {}, "Camera", this.cameraSelect),
+      this.classFilter.el,
       h("div", { class: "toolbar" }, this.loadButton),
       this.progressBar,
       this.progress,
@@ -286,7 +301,7 @@ class HistoryPage {
       h("h2", {}, "Tracks"),
       this.list.list,
       this.list.note,
-      h("p", { class: "muted small" }, "Faint lines: each track in the window; dots: the targets at the replay time with the last 10 s of their path. Click a track, here or on the map, to highlight it."));
+      h("p", { class: "muted small" }, "Faint lines: each track in the window, in its class's colour (an unknown class: its own hue); dots: the targets at the replay time with the last 10 s of their path. Click a track, here or on the map, to highlight it."));
 
     // ---- wiring ----
     this.loadButton.addEventListener("click", () => void this.load());

@@ -1,10 +1,12 @@
 // The live map: the site's areas outlined over its plan; targets as dots with their id (labels
-// placed so that they do not overlap), a fading trail of the last seconds and their 2-sigma
-// uncertainty ellipse; each calibrated camera's useful ground (fusion's coverage rule, coverage.ts)
+// placed so that they do not overlap), ringed in their class's colour (classes.ts: the filter of
+// the classes shown, kept across visits, is the legend), a fading trail of the last seconds and
+// their 2-sigma uncertainty ellipse; each calibrated camera's useful ground (fusion's coverage rule, coverage.ts)
 // coloured by its state, which can be hidden. When the stream is down the targets are greyed, then
 // dropped (stream.ts), and the cameras' states are unknown.
 import L from "leaflet";
 import { cameraCache, cameraChangeWatcher } from "../cameras_cache";
+import { classChip, ClassFilter, classOf, classRing } from "../classes";
 import { usefulFootprint } from "../coverage";
 import { cameraCentre, ellipsePolygon } from "../geometry";
 import { loadSite, siteAreas, siteCoverage } from "../site";
@@ -16,6 +18,7 @@ import type { View } from "./view";
 
 const TRAIL_SEGMENTS = 6;  // a trail is drawn as this many pieces, older ones fainter
 const FOOTPRINTS_KEY = "campos.live.footprints";
+const CLASSES_KEY = "campos.live.classes";
 const STALE_COLOUR = "#9aa0a6";
 
 // Where a label may go beside its dot, in order of preference: the box it then covers relative
@@ -38,6 +41,8 @@ export const liveView: View = (root) => new LiveMap(root).unmount;
 class LiveMap {
   private readonly mapEl = h("div", { class: "map", id: "live-map", "aria-label": "Live map of the targets, metres" });
   private readonly count = h("span", { id: "target-count" }, "0");
+  private readonly hiddenCount = h("span", { class: "muted small", id: "target-hidden" }, "");
+  private readonly classFilter = new ClassFilter(CLASSES_KEY, "live", () => this.drawTargets());
   private readonly clock = h("span", { class: "muted", id: "live-clock" }, "");
   private readonly staleNote = h("p", { class: "err small", id: "live-stale", hidden: true }, "");
   private readonly targetList = h("ul", { class: "target-list", id: "target-list" });
@@ -128,8 +133,11 @@ class LiveMap {
     this.uncertainty.clearLayers();
     const stale = stream.stale;
     this.mapEl.classList.toggle("stale", stale && stream.targets.length > 0);
+    // The targets of the classes shown; a trail goes with its target.
+    const targets = stream.targets.filter((t) => this.classFilter.shows(classOf(t)));
+    const hiddenIds = new Set(stream.targets.filter((t) => !this.classFilter.shows(classOf(t))).map((t) => t.id));
     for (const [id, trail] of stream.trails) {
-      if (trail.length < 2) continue;
+      if (trail.length < 2 || hiddenIds.has(id)) continue;
       const colour = stale ? STALE_COLOUR : idColour(id);
       const n = trail.length;
       for (let s = 0; s < TRAIL_SEGMENTS; s++) {
@@ -140,18 +148,19 @@ class LiveMap {
       }
     }
     clear(this.targetList);
-    const at = stream.targets.map((t) => this.world.map.latLngToContainerPoint(this.world.ll(t.x, t.y)));
+    const at = targets.map((t) => this.world.map.latLngToContainerPoint(this.world.ll(t.x, t.y)));
     const placed: Box[] = at.map((p) => [p.x - 7, p.y - 7, p.x + 7, p.y + 7] as Box);  // the dots
     for (const a of this.areaLabels) {  // and the areas' names
       const p = this.world.map.latLngToContainerPoint(a.at);
       placed.push([p.x - a.width / 2, p.y - 10, p.x + a.width / 2, p.y + 10]);
     }
     let labelled = 0;
-    stream.targets.forEach((t, i) => {
+    targets.forEach((t, i) => {
       const colour = stale ? STALE_COLOUR : idColour(t.id);
+      const cls = classOf(t);
       L.polygon(ellipsePolygon(t.x, t.y, t.cov).map(([x, y]) => this.world.ll(x, y)),
         { color: colour, weight: 0.5, fillOpacity: 0.15, interactive: false }).addTo(this.uncertainty);
-      const dot = L.circleMarker(this.world.ll(t.x, t.y), { radius: 6, color: "#fff", weight: 1.5, fillColor: colour, fillOpacity: 1, className: stale ? "target-dot stale" : "target-dot" });
+      const dot = L.circleMarker(this.world.ll(t.x, t.y), { radius: 6, ...classRing(cls), fillColor: colour, fillOpacity: 1, className: `${stale ? "target-dot stale" : "target-dot"} class-${cls}` });
       const text = String(t.id);
       const w = this.labelWidth(text), hh = 15;
       const others = placed.filter((_, k) => k !== i);
@@ -171,15 +180,17 @@ class LiveMap {
       }
       dot.addTo(this.dots);
       const speed = Math.hypot(t.vx, t.vy);
-      append(this.targetList, h("li", { "data-target-id": t.id, class: stale ? "stale" : "" },
+      append(this.targetList, h("li", { "data-target-id": t.id, "data-class": cls, class: stale ? "stale" : "" },
         h("span", { class: "dot", style: `background:${colour}` }), " ",
-        h("b", {}, `#${t.id}`), ` (${t.x.toFixed(1)}, ${t.y.toFixed(1)}) m`,
+        h("b", {}, `#${t.id}`), " ", classChip(cls), ` (${t.x.toFixed(1)}, ${t.y.toFixed(1)}) m`,
         h("span", { class: "muted small" }, ` ${speed.toFixed(1)} m/s`,
           t.height !== null ? `, ${t.height.toFixed(2)} m tall` : "",
           ` · ${t.cameras.map((c) => cameraCache.name(c)).join(", ")}`)));
     });
     this.mapEl.dataset.labelled = String(labelled);
-    this.count.textContent = String(stream.targets.length);
+    this.count.textContent = String(targets.length);
+    const hidden = stream.targets.length - targets.length;
+    this.hiddenCount.textContent = hidden > 0 ? `(${hidden} of classes not shown)` : "";
     this.clock.textContent = stream.lastTime ? formatTime(stream.lastTime) : "";
     this.staleNote.hidden = !stale || stream.lastTime === 0;
     this.staleNote.textContent = stream.status === "open"
@@ -215,12 +226,14 @@ class LiveMap {
   constructor(root: HTMLElement) {
     const side = h("aside", { class: "side" },
       h("h2", {}, "Targets ", this.count, " ", this.clock),
+      this.hiddenCount,
       this.staleNote,
       this.targetList,
+      this.classFilter.el,
       h("h2", {}, "Cameras"),
       h("label", { class: "inline small" }, this.showFootprints, " show what each camera usefully sees"),
       this.cameraList,
-      h("p", { class: "muted small" }, "Dots: targets with their id; lines: the last 10 s; shaded: 2σ uncertainty. Coloured areas: the ground where each camera sees a person at least ",
+      h("p", { class: "muted small" }, "Dots: targets with their id, ringed in their class's colour; lines: the last 10 s; shaded: 2σ uncertainty. Coloured areas: the ground where each camera sees a person at least ",
         String(siteCoverage().min_person_px), " px tall (fusion's rule). Dashed: the site's areas."));
     append(root, h("div", { class: "split" }, this.mapEl, side));
 

@@ -1,5 +1,7 @@
-// The history view's faint lines: every loaded track drawn once, thin, in its hue group's colour.
+// The history view's faint lines: every loaded track drawn once, thin, in its class's colour, or
+// (a track of no known class) in its id's hue group's colour.
 import L from "leaflet";
+import { classColour, OBJECT_CLASSES, type ObjectClass } from "../../classes";
 
 const HUES = 36;               // faint lines are grouped by their colour's hue, 10 degrees a group
 const FAINT = { weight: 1.5, opacity: 0.35 };
@@ -10,7 +12,14 @@ export function hueGroup(id: number): number {
   return Math.floor(((id * 137.508) % 360) / (360 / HUES));
 }
 function groupColour(g: number): string {
+  if (g >= HUES) return classColour(OBJECT_CLASSES[g - HUES]);
   return `hsl(${((g + 0.5) * (360 / HUES)).toFixed(0)}, 70%, 45%)`;
+}
+
+// The group a track's line is drawn in: its class's (HUES + the class's index), or its hue group
+// when its class is unknown.
+export function lineGroup(id: number, cls: ObjectClass): number {
+  return cls === "unknown" ? hueGroup(id) : HUES + OBJECT_CLASSES.indexOf(cls);
 }
 
 // The faint lines of every loaded track on a canvas of their own: a page's new pieces are drawn

@@ -1,6 +1,7 @@
 // The history view's replay: a slider over the window (with play at 1x, 4x or 16x) and, at its
 // time, each target alive then as a dot with its id and the last 10 s of its path.
 import L from "leaflet";
+import { classRing } from "../../classes";
 import { h, idColour } from "../../ui";
 import type { WorldMap } from "../../worldmap";
 import { aliveAt, localDate, localTime, pathBetween, positionAt, type LoadedWindow, type LoadResult } from "./tracks";
@@ -84,7 +85,7 @@ export class Replay {
         const colour = idColour(id);
         drawn = {
           trail: L.polyline(trail, { color: colour, weight: 3, opacity: 0.9, interactive: false }).addTo(this.trails),
-          dot: L.circleMarker(world.ll(x, y), { radius: 6, color: "#fff", weight: 1.5, fillColor: colour, fillOpacity: 1, className: "target-dot history-dot" })
+          dot: L.circleMarker(world.ll(x, y), { radius: 6, ...classRing(tr.cls), fillColor: colour, fillOpacity: 1, className: `target-dot history-dot class-${tr.cls}` })
             .bindTooltip(String(id), { permanent: true, direction: "right", className: "target-label", offset: [6, 0] })
             .on("click", () => this.onPick(id))
             .addTo(this.dots),

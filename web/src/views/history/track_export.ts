@@ -57,7 +57,7 @@ export class TrackExport {
       h("div", { class: "toolbar" }, this.geojsonButton, this.csvButton, this.motButton, this.status),
       h("p", { class: "muted small" },
         `GeoJSON: the window's tracks as the server exports them (at most ${EXPORT_POINTS} points per track, up to ${EXPORT_MAX_TRACKS} tracks). `,
-        "CSV: every stored point of the window. MOT: MOTChallenge rows frame,id,-1,-1,-1,-1,1,x,y,0 in world coordinates, ",
+        "CSV: every stored point of the window. MOT: MOTChallenge rows frame,id,-1,-1,-1,-1,1,x,y,0,class in world coordinates, ",
         "frames of 100 ms from the window's start. Coordinates are metres in the site's world frame."));
   }
 

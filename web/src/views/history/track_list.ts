@@ -1,6 +1,7 @@
 // The history view's track list: the first tracks of the window on the side, and the one
 // highlighted (chosen in the list, or by a click on its line or dot on the map).
 import L from "leaflet";
+import { classChip } from "../../classes";
 import { append, clear, h, idColour } from "../../ui";
 import { cameraCache } from "../../cameras_cache";
 import type { WorldMap } from "../../worldmap";
@@ -54,9 +55,9 @@ export class TrackList {
       const end = tr.end ?? tr.last;
       const times = `${localTime(tr.start, multiDay)}–${localTime(end, multiDay && localDate(tr.start) !== localDate(end))}${tr.end === null ? " (open)" : ""}`;
       const pointText = tr.t.length < tr.stored ? `${tr.t.length} of ${tr.stored} points` : `${tr.t.length} points`;
-      const li = h("li", { "data-track-id": tr.id, tabindex: 0, role: "button", title: "Highlight this track and show it" },
+      const li = h("li", { "data-track-id": tr.id, "data-class": tr.cls, tabindex: 0, role: "button", title: "Highlight this track and show it" },
         h("span", { class: "dot", style: `background:${idColour(tr.id)}` }), " ",
-        h("b", {}, `#${tr.id}`), " ", times,
+        h("b", {}, `#${tr.id}`), " ", classChip(tr.cls), " ", times,
         h("div", { class: "muted small" }, pointText,
           tr.cameras.length > 0 ? ` · ${tr.cameras.map((c) => cameraCache.name(c)).join(", ")}` : ""));
       li.addEventListener("click", () => this.select(tr.id, false));

@@ -1,7 +1,8 @@
 // What the history view reads and holds: the pages of GET /api/v1/tracks/points, the tracks they
 // make once loaded (as columns, indexed by id and by minute), and the pure helpers over times and
 // tracks that the view's parts share.
-import { hueGroup } from "./faint_lines";
+import { classOf, type ObjectClass } from "../../classes";
+import { lineGroup } from "./faint_lines";
 
 const ALIVE_BUCKET_MS = 60_000; // the replay's index: the tracks alive in each minute
 
@@ -12,6 +13,7 @@ export interface TrackPoints {
   end_ms: number | null;
   last_ms: number;
   point_count: number;
+  class?: string;          // ObjectClass (classes.ts); none from an older server
   cameras: number[];
   t0_ms: number;
   dt_ms: number[];
@@ -34,6 +36,7 @@ export interface LoadedTrack {
   last: number;
   end: number | null;      // when it ended; null while live
   stored: number;          // points stored for it (before the window and decimation)
+  cls: ObjectClass;        // what it is
   cameras: number[];
   t: number[];             // Unix ms, ascending
   x: number[];             // metres
@@ -46,6 +49,7 @@ export interface LoadResult {
   from: number;
   to: number;
   camera: number | null;
+  classes: ObjectClass[] | null;  // the classes asked for; null: every class
   step: number;            // the server's decimation step, ms (0: every point)
   tracks: LoadedTrack[];   // ascending id
   points: number;
@@ -54,8 +58,8 @@ export interface LoadResult {
   complete: boolean;       // false while pages are still coming (or when the load failed)
 }
 
-// The window of the inputs, checked.
-export interface TimeWindow { from: number; to: number; camera: number | null }
+// The window of the inputs, checked; classes null: every class.
+export interface TimeWindow { from: number; to: number; camera: number | null; classes: ObjectClass[] | null }
 
 // Two digits, zero-padded.
 export function pad2(n: number): string {
@@ -105,10 +109,11 @@ export function duration(ms: number): string {
   return rest ? `${hours} h ${rest} min` : `${hours} h`;
 }
 
-// The query of a window: from, to and the camera filter.
+// The query of a window: from, to and the camera and class filters.
 export function windowQuery(w: TimeWindow): string {
   let q = `from=${w.from}&to=${w.to}`;
   if (w.camera !== null) q += `&camera=${w.camera}`;
+  if (w.classes !== null) q += `&class=${w.classes.join(",")}`;
   return q;
 }
 
@@ -205,7 +210,7 @@ export class LoadedWindow {
       let tr = this.byId.get(tp.id);
       const continues = tr !== undefined;
       if (!tr) {
-        tr = { id: tp.id, start: tp.start_ms, last: tp.last_ms, end: tp.end_ms, stored: tp.point_count, cameras: tp.cameras,
+        tr = { id: tp.id, start: tp.start_ms, last: tp.last_ms, end: tp.end_ms, stored: tp.point_count, cls: classOf(tp), cameras: tp.cameras,
           t: [], x: [], y: [], bbox: [Infinity, Infinity, -Infinity, -Infinity] };
         this.byId.set(tp.id, tr);
         r.tracks.push(tr);
@@ -235,7 +240,7 @@ export class LoadedWindow {
         else if (list[list.length - 1] !== tr) list.push(tr);
       }
       if (piece.length > 2) {
-        const g = hueGroup(tp.id);
+        const g = lineGroup(tp.id, tr.cls);
         const group = pieces.get(g);
         if (group) group.push(piece);
         else pieces.set(g, [piece]);
