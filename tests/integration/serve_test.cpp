@@ -137,6 +137,59 @@ TEST_F(ServeTest, CameraLifecycle) {
   EXPECT_TRUE(CamerasNow().empty());
 }
 
+// The detector option and the stored class through the real binary and its SQLite file: the
+// option stored as sent and refused (400 naming /options/detector, nothing stored) when it is
+// not a kind; tracks stored with a class (and one from before classes: unknown) read back in
+// JSON, CSV and MOT, selected by class=.
+TEST_F(ServeTest, DetectorOptionAndStoredClasses) {
+  StartServer();
+  HttpReply created = Http(port(), "POST", kCameras,
+                           R"({"name":"gate","url":"sim://demo","enabled":false,)"
+                           R"("options":{"detector":"motion"}})");
+  ASSERT_EQ(created.status, 201) << created.body;
+  const std::string item =
+      std::string(kCameras) + "/" + std::to_string(created.Json()["id"].get<int>());
+  EXPECT_EQ(QueryText(db_, "SELECT json_extract(options, '$.detector') FROM cameras"), "motion");
+  HttpReply bad = Http(port(), "PATCH", item, R"({"options":{"detector":"yolo"}})");
+  ExpectProblem(bad, 400, "invalid-field");
+  EXPECT_EQ(bad.Json()["field"], "/options/detector");
+  EXPECT_EQ(QueryText(db_, "SELECT json_extract(options, '$.detector') FROM cameras"), "motion");
+  ASSERT_EQ(Http(port(), "PATCH", item, R"({"options":{"detector":"cnn"}})").status, 200);
+  EXPECT_EQ(Http(port(), "GET", item).Json()["options"]["detector"], "cnn");
+
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open_v2(db_.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr), SQLITE_OK);
+  sqlite3_busy_timeout(db, 5000);
+  const char* seed =
+      "INSERT INTO tracks (id, start_ms, last_ms, points, min_x, min_y, max_x, max_y, class)"
+      " VALUES (1, 1000, 1000, 1, 1, 2, 1, 2, 'person'), (2, 1000, 1000, 1, 3, 4, 3, 4, 'bus');"
+      "INSERT INTO tracks (id, start_ms, last_ms, points, min_x, min_y, max_x, max_y)"
+      " VALUES (3, 1000, 1000, 1, 5, 6, 5, 6);"
+      "INSERT INTO track_points (track_id, t_ms, x, y, cov_xx, cov_xy, cov_yy, cameras) VALUES"
+      " (1, 1000, 1, 2, 0.1, 0, 0.1, '1'), (2, 1000, 3, 4, 0.1, 0, 0.1, '1'),"
+      " (3, 1000, 5, 6, 0.1, 0, 0.1, '1');";
+  ASSERT_EQ(sqlite3_exec(db, seed, nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+  sqlite3_close(db);
+
+  nlohmann::json all = Http(port(), "GET", "/api/v1/tracks").Json();
+  ASSERT_EQ(all["tracks"].size(), 3u);
+  EXPECT_EQ(all["tracks"][0]["class"], "person");
+  EXPECT_EQ(all["tracks"][1]["class"], "bus");
+  EXPECT_EQ(all["tracks"][2]["class"], "unknown");
+  nlohmann::json people = Http(port(), "GET", "/api/v1/tracks?class=person,unknown").Json();
+  ASSERT_EQ(people["tracks"].size(), 2u);
+  EXPECT_EQ(people["tracks"][0]["id"], 1);
+  EXPECT_EQ(people["tracks"][1]["id"], 3);
+  EXPECT_EQ(Http(port(), "GET", "/api/v1/tracks/points?from=0&to=2000&class=bus&format=csv").body,
+            "track_id,t_ms,x,y,cov_xx,cov_xy,cov_yy,height,cameras,class\r\n"
+            "2,1000,3,4,0.1,0,0.1,,1,bus\r\n");
+  EXPECT_EQ(Http(port(), "GET", "/api/v1/tracks?from=1000&format=mot&class=person").body,
+            "1,1,-1,-1,-1,-1,1,1,2,0,person\n");
+  HttpReply dog = Http(port(), "GET", "/api/v1/tracks?class=dog");
+  ExpectProblem(dog, 400, "bad-request");
+  EXPECT_EQ(dog.Json()["field"], "class");
+}
+
 TEST_F(ServeTest, EveryErrorOfTheModelAndNothingChanges) {
   StartServer();
   ASSERT_EQ(Http(port(), "POST", kCameras, R"({"name":"gate","url":"sim://demo"})").status, 201);
