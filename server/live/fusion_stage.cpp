@@ -172,6 +172,7 @@ void FusionStage::Publish(double now_s) {
     t.cov_yy = w.covariance_m2(1, 1);
     t.height_m = w.height_m;
     t.cameras = w.cameras;
+    t.cls = w.cls;
     for (std::int64_t c : t.cameras) InsertSorted(&reported_track.cameras, c);
     points.push_back({.track_id = global,
                       .time_ms = now_ms,
@@ -181,7 +182,8 @@ void FusionStage::Publish(double now_s) {
                       .cov_xy = t.cov_xy,
                       .cov_yy = t.cov_yy,
                       .height_m = t.height_m,
-                      .cameras = t.cameras});
+                      .cameras = t.cameras,
+                      .cls = w.cls});
     message.targets.push_back(std::move(t));
   }
   live_targets_ = static_cast<long>(message.targets.size());
