@@ -30,7 +30,8 @@ const char* Usage() {
          "  latency_cameras=8 latency=20\n"
          "  fanout_cameras=2 fanout_clients=500 slow_clients=50 fanout=20\n"
          "  only=decode,service,latency,fanout\n"
-         "  detector=default|grey  the cameras' detector (grey: the grey model + band test)\n";
+         "  detector=default|grey|hybrid|cnn  the cameras' detector (default: the motion model;\n"
+         "                         grey: its grey model + band test)\n";
 }
 
 std::vector<std::string> Split(const std::string& text, char sep) {
@@ -104,8 +105,8 @@ bool ParseArgs(int argc, char** argv, BenchOptions* o, std::string* error) {
     else if (key == "only")
       o->only = Split(value, ',');
     else if (key == "detector") {
-      if (value != "default" && value != "grey") {
-        *error = "detector: 'default' or 'grey', not '" + value + "'";
+      if (value != "default" && value != "grey" && value != "hybrid" && value != "cnn") {
+        *error = "detector: 'default', 'grey', 'hybrid' or 'cnn', not '" + value + "'";
         return false;
       }
       o->detector = value;

@@ -72,16 +72,21 @@ struct BenchOptions {
   int slow_clients = 50;     // never reading, 4 KiB receive buffer
   double fanout_s = 20;
   std::vector<std::string> only;  // sections to run (decode, service, latency, fanout); all
-  // The cameras' detector: "default" (colour + band and colour tests) or "grey" (the grey model
-  // with the band test, the fastest of the detection table in docs/benchmarks.md).
+  // The cameras' detector: "default" (the motion model: colour, band and colour tests), "grey"
+  // (the grey model with the band test, the fastest of the detection table in
+  // docs/benchmarks.md), "hybrid" or "cnn" (the camera option detector, with the installed model).
   std::string detector = "default";
 
   json CameraOptions() const {
-    if (detector == "grey") return {{"grey", true}, {"shadow", "band"}};
-    return json::object();
+    if (detector == "grey") return {{"detector", "motion"}, {"grey", true}, {"shadow", "band"}};
+    if (detector == "hybrid" || detector == "cnn") return {{"detector", detector}};
+    return {{"detector", "motion"}};
   }
   // What the configuration column adds for the detector.
-  std::string DetectorNote() const { return detector == "grey" ? ", grey + band detector" : ""; }
+  std::string DetectorNote() const {
+    if (detector == "default") return "";
+    return detector == "grey" ? ", grey + band detector" : ", " + detector + " detector";
+  }
 
   bool IsValid(std::string* error) const {
     auto fail = [error](const std::string& why) {

@@ -167,6 +167,10 @@ engine::Result<DemoSummary> SetUpDemo(api::CameraRepository* cameras,
     // The yard's farthest corner is 22.3 m from a camera; past it the simulated cameras look at
     // ground where the PETS camera's people walk, and which their own world leaves empty.
     create.options.max_range_m = kDemoSimulatedRangeM;
+    // The motion model serves the simulator's rendered people better than the CNN, to which
+    // they look less like people than real ones do (docs/benchmarks.md, the detector kinds on
+    // the simulator); the PETS camera below keeps the default, hybrid.
+    create.options.detector = "motion";
     auto made = cameras->Create(create);
     if (!made.ok()) return made.status();
     auto cal = calibrations->Add(made->id, (*scene)->calibration(c), "simulator", "", true);

@@ -182,8 +182,17 @@ TEST_F(LiveTest, DemoStreamsWorldPositionsStatusSnapshotAndMetrics) {
 // camera's status says why; nothing else fails.
 TEST_F(LiveTest, CamerasRunTheHybridDetectorAndFallBackToMotionWithTheReason) {
   StartDemo();
+  // The demo's simulated cameras run the motion model; one of them is switched to the hybrid.
   ASSERT_TRUE(WaitForService([&] { return Status(1).value("frames_processed", 0) > 0; }))
       << server_->Log();
+  EXPECT_EQ(Status(1)["detector"], "motion");
+  HttpReply patched = Http(port(), "PATCH", "/api/v1/cameras/1",
+                           json{{"options", {{"detector", "hybrid"}}}}.dump());
+  ASSERT_EQ(patched.status, 200) << patched.body;
+  ASSERT_TRUE(WaitForService([&] {
+    json st = Status(1);
+    return st.value("detector", "") == "hybrid" && st.value("frames_processed", 0) > 0;
+  })) << server_->Log();
   json status = Status(1);
   EXPECT_EQ(status["detector"], "hybrid") << status.dump();
   EXPECT_EQ(status["detector_note"], "") << status.dump();
@@ -208,6 +217,12 @@ TEST_F(LiveTest, CamerasRunTheHybridDetectorAndFallBackToMotionWithTheReason) {
   ASSERT_TRUE(WaitForService([&] { return Status(1).value("frames_processed", 0) > 0; }))
       << server_->Log();
   EXPECT_THAT(server_->Log(), HasSubstr("\"model_unavailable\""));
+  ASSERT_EQ(
+      Http(port(), "PATCH", "/api/v1/cameras/1", json{{"options", {{"detector", "hybrid"}}}}.dump())
+          .status,
+      200);
+  ASSERT_TRUE(WaitForService([&] { return !Status(1).value("detector_note", "").empty(); }))
+      << server_->Log();
   status = Status(1);
   EXPECT_EQ(status["detector"], "motion") << status.dump();
   EXPECT_THAT(status["detector_note"].get<std::string>(), HasSubstr("missing.onnx"));
