@@ -1,6 +1,10 @@
 #include "engine/pipeline/frame_detector.hpp"
 
+#include <algorithm>
 #include <cmath>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 namespace campos::engine::pipeline {
 
@@ -29,7 +33,86 @@ bool HybridOptions::IsValid(std::string* error) const {
     *error = "the hybrid's cnn_hz must be in (0, 100] runs a second";
     return false;
   }
+  if (!(flow_min_score >= 0 && flow_min_score <= 1)) {
+    *error = "the hybrid's flow_min_score must be in [0, 1]";
+    return false;
+  }
+  if (flow_points < 1 || flow_points > 500 || flow_min_points < 1 ||
+      flow_min_points > flow_points) {
+    *error = "the hybrid's flow_points must be in [1, 500] and flow_min_points in [1, flow_points]";
+    return false;
+  }
+  if (!(flow_max_error_px > 0)) {
+    *error = "the hybrid's flow_max_error_px must be positive";
+    return false;
+  }
   return true;
+}
+
+std::vector<detect::Detection> CarryByFlow(const cv::Mat& previous, const cv::Mat& current,
+                                           const std::vector<detect::Detection>& boxes,
+                                           const HybridOptions& options, FlowCarryStats* stats) {
+  FlowCarryStats local;
+  if (stats == nullptr) stats = &local;
+  std::vector<detect::Detection> moved;
+  if (previous.empty() || current.empty() || previous.size() != current.size() ||
+      previous.type() != CV_8UC1 || current.type() != CV_8UC1) {
+    stats->dropped += static_cast<long>(boxes.size());
+    return moved;
+  }
+  const cv::Rect image(0, 0, previous.cols, previous.rows);
+  std::vector<cv::Point2f> from;
+  std::vector<std::size_t> owner;  // from[i] lies in boxes[owner[i]]
+  std::vector<cv::Point2f> corners;
+  for (std::size_t b = 0; b < boxes.size(); ++b) {
+    const cv::Rect2f& box = boxes[b].box_px;
+    const cv::Rect body = cv::Rect(cv::Rect2f(box.x + 0.25f * box.width, box.y, 0.5f * box.width,
+                                              0.6f * box.height)) &
+                          image;
+    if (body.width < 3 || body.height < 3) continue;
+    corners.clear();
+    cv::goodFeaturesToTrack(previous(body), corners, options.flow_points, 0.01, 2.0);
+    for (const cv::Point2f& p : corners) {
+      from.push_back(p + cv::Point2f(static_cast<float>(body.x), static_cast<float>(body.y)));
+      owner.push_back(b);
+    }
+  }
+  std::vector<std::vector<float>> dx(boxes.size()), dy(boxes.size());
+  if (!from.empty()) {
+    std::vector<cv::Point2f> to, back;
+    std::vector<unsigned char> ok, ok_back;
+    std::vector<float> error;
+    const cv::Size window(15, 15);
+    cv::calcOpticalFlowPyrLK(previous, current, from, to, ok, error, window, 2);
+    cv::calcOpticalFlowPyrLK(current, previous, to, back, ok_back, error, window, 2);
+    const float max2 = options.flow_max_error_px * options.flow_max_error_px;
+    for (std::size_t i = 0; i < from.size(); ++i) {
+      const cv::Point2f round_trip = back[i] - from[i];
+      if (!ok[i] || !ok_back[i] || round_trip.dot(round_trip) > max2) continue;
+      dx[owner[i]].push_back(to[i].x - from[i].x);
+      dy[owner[i]].push_back(to[i].y - from[i].y);
+    }
+  }
+  auto median = [](std::vector<float>& v) {
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  for (std::size_t b = 0; b < boxes.size(); ++b) {
+    if (static_cast<int>(dx[b].size()) < options.flow_min_points) {
+      ++stats->dropped;
+      continue;
+    }
+    const cv::Point2f shift(median(dx[b]), median(dy[b]));
+    detect::Detection d = boxes[b];
+    d.box_px.x += shift.x;
+    d.box_px.y += shift.y;
+    d.centroid_px += shift;
+    d.foot_px += shift;
+    d.head_px += shift;
+    moved.push_back(d);
+    ++stats->carried;
+  }
+  return moved;
 }
 
 bool CnnSchedule::Due(double time_s) {
@@ -100,12 +183,29 @@ Result<FrameDetections> FrameDetector::Process(const cv::Mat& frame, double time
       out.cnn_ran = schedule_.Due(time_s);
       break;
   }
+  const bool flow = options_.kind == DetectorKind::kHybrid && options_.hybrid.flow_between;
+  if (flow) {
+    if (frame.channels() == 1) {
+      frame.copyTo(grey_);
+    } else {
+      cv::cvtColor(frame, grey_, frame.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+    }
+    carried_ = CarryByFlow(previous_grey_, grey_, carried_, options_.hybrid, &stats_.flow);
+    moving.insert(moving.end(), carried_.begin(), carried_.end());
+    std::swap(previous_grey_, grey_);
+  }
   if (out.cnn_ran) {
     auto found = options_.cnn_model->Detect(frame, options_.cnn);
     if (!found.ok()) return found.status();
     ++stats_.cnn_runs;
     out.input.detections = std::move(*found);
     out.shown = out.input.detections;
+    if (flow) {
+      carried_.clear();
+      for (const detect::Detection& d : out.input.detections) {
+        if (d.score >= options_.hybrid.flow_min_score) carried_.push_back(d);
+      }
+    }
   } else {
     out.input.detected = false;
     out.shown = moving;

@@ -9,6 +9,9 @@
 //           confirm and continue tracks; the motion model's only continue them, between the
 //           CNN's runs and where it missed (track::TrackerInput::continuation), so the motion
 //           model's merged groups, split bodies and shadows never become targets of their own.
+//           The CNN's last boxes, carried to each frame by sparse optical flow (CarryByFlow),
+//           are continuation too: between runs they keep the CNN's shapes, which the motion
+//           model's blobs do not.
 // Owns its background model; the CNN model is shared (one net per worker thread, inside
 // CnnModel). Not thread-safe: one per camera, fed in frame order.
 #pragma once
@@ -41,9 +44,36 @@ struct HybridOptions {
   // The motion model's boxes between the CNN's runs (continuation only). Off: the tracks coast
   // on their filters between runs, and the motion model is not run at all (cheaper).
   bool motion_between = true;
+  // The CNN's boxes of its last run carried by optical flow (CarryByFlow) to every frame until
+  // the next, as continuation, on the CNN's own frames too (where they keep a person it missed
+  // this once); only the boxes scoring at least flow_min_score. On PETS S2L1 1-450 (min-hits 2)
+  // they lifted the hybrid from MOTA 0.744 / IDF1 0.802 to 0.789 / 0.862 with the motion
+  // model, and to 0.768 / 0.850 without it (the cheapest: no background model at all).
+  bool flow_between = true;
+  float flow_min_score = 0.5f;
+  int flow_points = 20;  // corners sought in each box's body
+  int flow_min_points = 4;
+  float flow_max_error_px = 1.0f;
 
   bool IsValid(std::string* error) const;
 };
+
+struct FlowCarryStats {
+  long carried = 0;  // boxes moved to the frame
+  long dropped = 0;  // boxes whose points did not agree (or had none)
+};
+
+// The boxes of `previous` (grey, CV_8UC1) moved to `current` (grey, the same size): each by the
+// median sparse Lucas-Kanade flow of up to options.flow_points corners inside its body (the
+// middle half of its width, the upper 60 % of its height: the trunk and head, where neither the
+// legs' swing nor the background the box takes in pulls the median), a point kept only when the
+// flow back from `current` lands within flow_max_error_px of where it started. A box with fewer
+// than flow_min_points kept is dropped (its track coasts on its filter). Boxes keep their size,
+// score and class; order is kept among those carried. Deterministic.
+std::vector<detect::Detection> CarryByFlow(const cv::Mat& previous, const cv::Mat& current,
+                                           const std::vector<detect::Detection>& boxes,
+                                           const HybridOptions& options,
+                                           FlowCarryStats* stats = nullptr);
 
 // When the hybrid's CNN runs: on the first frame, then on the first frame at or after one
 // period (1 / cnn_hz) since its last run, within half a frame interval (so that 10 fps at 2.5 Hz
@@ -91,6 +121,7 @@ struct FrameDetectorStats {
   long frames = 0;
   long cnn_runs = 0;
   long motion_runs = 0;
+  FlowCarryStats flow;  // the hybrid's flow_between
 };
 
 class FrameDetector {
@@ -112,6 +143,9 @@ class FrameDetector {
 
   FrameDetectorOptions options_;
   std::unique_ptr<detect::Detector> motion_;
+  // flow_between: the last frame's grey and the CNN's boxes carried up to it.
+  cv::Mat grey_, previous_grey_;
+  std::vector<detect::Detection> carried_;
   CnnSchedule schedule_;
   FrameDetectorStats stats_;
 };

@@ -1,13 +1,17 @@
 // The detection stage's kinds and the hybrid's scheduling: when the CNN runs follows the frames'
 // timestamps (so the camera's frame rate), exactly every k-th frame at a steady rate, without
 // drift when the timestamps jitter, and at once again when a source restarts; the motion kind
-// gives the tracker the background model's boxes and never needs a model.
+// gives the tracker the background model's boxes and never needs a model; the hybrid's CNN boxes
+// carried by optical flow follow what moves inside their bodies and are dropped where the flow
+// finds nothing to follow.
 #include "engine/pipeline/frame_detector.hpp"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <random>
+
+#include <opencv2/imgproc.hpp>
 
 #include "engine/sim/live_scene.hpp"
 
@@ -115,6 +119,111 @@ TEST(FrameDetector, TheMotionKindGivesTheBackgroundModelsBoxesOnEveryFrame) {
   EXPECT_GT(boxes, live->frame_count());  // the people are found
   EXPECT_EQ((*made)->stats().cnn_runs, 0);
   EXPECT_EQ((*made)->stats().motion_runs, live->frame_count());
+}
+
+// A grey picture of random 4x4-pixel blocks: texture that corners and flow can hold on to.
+cv::Mat Texture(cv::Size size, unsigned seed) {
+  cv::Mat small(size.height / 4, size.width / 4, CV_8UC1);
+  cv::RNG random(seed);
+  random.fill(small, cv::RNG::UNIFORM, 0, 256);
+  cv::Mat out;
+  cv::resize(small, out, size, 0, 0, cv::INTER_LINEAR);
+  return out;
+}
+
+detect::Detection Box(float x, float y, float w, float h) {
+  detect::Detection d;
+  d.box_px = {x, y, w, h};
+  d.centroid_px = {x + w / 2, y + h / 2};
+  d.foot_px = {x + w / 2, y + h};
+  d.head_px = {x + w / 2, y};
+  d.area_px = w * h;
+  d.score = 0.8f;
+  d.cls = ObjectClass::kPerson;
+  return d;
+}
+
+// `picture` moved by (dx, dy) whole pixels; what comes in at the border is flat grey.
+cv::Mat Shifted(const cv::Mat& picture, int dx, int dy) {
+  cv::Mat out(picture.size(), picture.type(), cv::Scalar(128));
+  const cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, dx, 0, 1, dy);
+  cv::warpAffine(picture, out, m, picture.size(), cv::INTER_NEAREST, cv::BORDER_CONSTANT,
+                 cv::Scalar(128));
+  return out;
+}
+
+TEST(CarryByFlow, BoxesFollowTheirContentAndKeepTheirShape) {
+  const cv::Mat before = Texture({320, 240}, 3);
+  const cv::Mat after = Shifted(before, 3, -2);
+  const std::vector<detect::Detection> boxes = {Box(60, 60, 40, 100), Box(200, 80, 30, 80)};
+  FlowCarryStats stats;
+  const auto moved = CarryByFlow(before, after, boxes, HybridOptions(), &stats);
+  ASSERT_EQ(moved.size(), 2u);
+  EXPECT_EQ(stats.carried, 2);
+  EXPECT_EQ(stats.dropped, 0);
+  for (std::size_t b = 0; b < 2; ++b) {
+    EXPECT_NEAR(moved[b].box_px.x - boxes[b].box_px.x, 3.0f, 0.25f) << b;
+    EXPECT_NEAR(moved[b].box_px.y - boxes[b].box_px.y, -2.0f, 0.25f) << b;
+    EXPECT_FLOAT_EQ(moved[b].box_px.width, boxes[b].box_px.width);
+    EXPECT_FLOAT_EQ(moved[b].box_px.height, boxes[b].box_px.height);
+    EXPECT_NEAR(moved[b].foot_px.y - boxes[b].foot_px.y, -2.0f, 0.25f) << b;
+    EXPECT_EQ(moved[b].cls, ObjectClass::kPerson);
+    EXPECT_FLOAT_EQ(moved[b].score, boxes[b].score);
+  }
+}
+
+TEST(CarryByFlow, AWalkerIsFollowedNotTheBackgroundItsBoxTakesIn) {
+  // A textured background that stands still and a textured body (the box's middle half, all
+  // its height) that walks 4 px to the right: the box takes in as much background as body, and
+  // follows the body.
+  const cv::Mat background = Texture({320, 240}, 5);
+  const cv::Mat body = Texture({20, 100}, 9);
+  cv::Mat before = background.clone(), after = background.clone();
+  body.copyTo(before(cv::Rect(110, 70, 20, 100)));
+  body.copyTo(after(cv::Rect(114, 70, 20, 100)));
+  const auto moved = CarryByFlow(before, after, {Box(100, 70, 40, 100)}, HybridOptions());
+  ASSERT_EQ(moved.size(), 1u);
+  EXPECT_NEAR(moved[0].box_px.x, 104.0f, 0.5f);
+  EXPECT_NEAR(moved[0].box_px.y, 70.0f, 0.5f);
+}
+
+TEST(CarryByFlow, BoxesWithNothingToFollowAreDropped) {
+  cv::Mat before = Texture({320, 240}, 4);
+  before(cv::Rect(0, 0, 160, 240)).setTo(90);  // a flat left half: no corners there
+  const cv::Mat after = Shifted(before, 2, 0);
+  FlowCarryStats stats;
+  const auto moved = CarryByFlow(before, after, {Box(40, 60, 40, 100), Box(220, 60, 40, 100)},
+                                 HybridOptions(), &stats);
+  ASSERT_EQ(moved.size(), 1u);
+  EXPECT_NEAR(moved[0].box_px.x, 222.0f, 0.25f);
+  EXPECT_EQ(stats.carried, 1);
+  EXPECT_EQ(stats.dropped, 1);
+  // No previous frame (the first one), or frames that are not alike: every box is dropped.
+  FlowCarryStats none;
+  EXPECT_TRUE(
+      CarryByFlow(cv::Mat(), after, {Box(220, 60, 40, 100)}, HybridOptions(), &none).empty());
+  EXPECT_TRUE(
+      CarryByFlow(before, Texture({160, 120}, 4), {Box(20, 20, 20, 40)}, HybridOptions(), &none)
+          .empty());
+  EXPECT_EQ(none.dropped, 2);
+}
+
+TEST(HybridOptions, FlowSettingsAreChecked) {
+  std::string error;
+  EXPECT_TRUE(HybridOptions().IsValid(&error)) << error;
+  EXPECT_TRUE(HybridOptions().flow_between);
+  HybridOptions o;
+  o.flow_min_score = 1.5f;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("flow_min_score"));
+  o = HybridOptions();
+  o.flow_min_points = o.flow_points + 1;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("flow_min_points"));
+  o = HybridOptions();
+  o.flow_max_error_px = 0;
+  EXPECT_FALSE(o.IsValid(&error));
+  EXPECT_THAT(error, HasSubstr("flow_max_error_px"));
 }
 
 }  // namespace
