@@ -55,12 +55,8 @@ constexpr const char* kUsage =
 int RunDetect(const std::vector<std::string>& args) {
   std::vector<std::string> videos;
   std::string model_name = "ours";
-  std::string detector_name;
-  std::string model_path;
-  engine::pipeline::HybridOptions hybrid;
+  DetectorFlags chosen;
   engine::detect::CnnOptions cnn;
-  std::string classes;
-  bool class_column = false;
   std::string shadow_name = "both";
   std::string out_path;
   engine::detect::VibeOptions vibe;
@@ -70,11 +66,7 @@ int RunDetect(const std::vector<std::string>& args) {
   bool grey = false;
   Flags flags("detect", kUsage);
   flags.Text("--background", "needs a value", &model_name);
-  flags.Text("--detector", "needs motion, cnn or hybrid", &detector_name);
-  flags.Text("--model", "needs a file", &model_path);
-  flags.Text("--classes", "needs class names joined by ','", &classes);
-  flags.Switch("--class-column", &class_column);
-  flags.Number("--cnn-hz", "needs a number of runs a second", &hybrid.cnn_hz);
+  chosen.AddTo(&flags);
   double min_score = cnn.min_score;
   flags.Number("--min-score", "needs a score in (0, 1]", &min_score,
                [](double v) { return v > 0 && v <= 1; });
@@ -96,9 +88,9 @@ int RunDetect(const std::vector<std::string>& args) {
   cnn.min_score = static_cast<float>(min_score);
   vibe.seed = static_cast<std::uint32_t>(seed);
 
-  auto row_classes = ParseRowClasses(classes, class_column);
+  auto row_classes = ParseRowClasses(chosen.classes, chosen.class_column);
   if (!row_classes.ok()) return flags.UsageError(row_classes.status().message());
-  auto choice = ChooseDetector(detector_name, model_path);
+  auto choice = ChooseDetector(chosen.kind, chosen.model_path);
   if (!choice.ok()) {
     std::fprintf(stderr, "campos detect: %s\n", choice.status().message().c_str());
     return 1;
@@ -112,7 +104,7 @@ int RunDetect(const std::vector<std::string>& args) {
   options.mog2 = mog2;
   options.cnn_model = choice->model;
   options.cnn = cnn;
-  options.hybrid = hybrid;
+  options.hybrid = chosen.hybrid;
   auto detector = engine::pipeline::FrameDetector::Create(options);
   if (!detector.ok()) return flags.UsageError(detector.status().message());
 
@@ -134,10 +126,7 @@ int RunDetect(const std::vector<std::string>& args) {
     ++frames;
     size = frame.size();
     auto t0 = std::chrono::steady_clock::now();
-    // The stream's time, as the live service schedules the hybrid's CNN by.
-    const double fps = capture.get(cv::CAP_PROP_FPS);
-    const double time_s = static_cast<double>(frames - 1) / (fps > 0 ? fps : 10.0);
-    auto detections = (*detector)->Process(frame, time_s);
+    auto detections = (*detector)->Process(frame, io.TimeOf(frames - 1));
     ms.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     if (!detections.ok()) {

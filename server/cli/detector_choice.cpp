@@ -30,6 +30,14 @@ engine::Result<DetectorChoice> ChooseDetector(const std::string& kind_name,
   return choice;
 }
 
+void DetectorFlags::AddTo(Flags* flags) {
+  flags->Text("--detector", "needs motion, cnn or hybrid", &kind);
+  flags->Text("--model", "needs a file", &model_path);
+  flags->Text("--classes", "needs class names joined by ','", &classes);
+  flags->Switch("--class-column", &class_column);
+  flags->Number("--cnn-hz", "needs a number of runs a second", &hybrid.cnn_hz);
+}
+
 std::string RowClasses::Tail(engine::ObjectClass cls) const {
   return column ? "," + std::string(engine::ClassName(cls)) : std::string();
 }

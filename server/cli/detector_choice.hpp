@@ -11,6 +11,7 @@
 #include "engine/object_class.hpp"
 #include "engine/pipeline/frame_detector.hpp"
 #include "engine/status.hpp"
+#include "server/cli/flags.hpp"
 
 namespace campos::server::cli {
 
@@ -27,6 +28,18 @@ struct DetectorChoice {
 // default then falls back to motion and says why in `note`.
 engine::Result<DetectorChoice> ChooseDetector(const std::string& kind_name,
                                               const std::string& model_path);
+
+// The flags both offline commands take for their detector and their rows: --detector, --model,
+// --cnn-hz, --classes, --class-column.
+struct DetectorFlags {
+  std::string kind;        // "" : the default (ChooseDetector)
+  std::string model_path;  // "" : the installed model
+  engine::pipeline::HybridOptions hybrid;
+  std::string classes;
+  bool class_column = false;
+
+  void AddTo(Flags* flags);
+};
 
 // Which rows an offline command writes, by class (--classes person,car; "unknown" is the motion
 // model's), and whether a row ends with its class's name (--class-column; off by default, so

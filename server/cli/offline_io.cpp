@@ -34,6 +34,8 @@ engine::Status OpenOfflineRun(const std::string& video, const std::string& out_p
   if (engine::Status s = OpenVideo(video, &run->capture); !s.ok()) return s;
   if (engine::Status s = run->output.Open(out_path); !s.ok()) return s;
   run->expected_frames = ExpectedFrames(run->capture, max_frames);
+  const double fps = run->capture.get(cv::CAP_PROP_FPS);
+  if (fps > 0) run->fps = fps;
   return engine::Status::Ok();
 }
 

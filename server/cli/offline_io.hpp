@@ -35,6 +35,10 @@ struct OfflineRun {
   cv::VideoCapture capture;
   RowOutput output;
   long expected_frames = 0;
+  // The stream's time of frame k (from 0), as the live service times frames (the hybrid's CNN
+  // schedule follows it): k / fps, the container's rate, or 10 fps when it gives none.
+  double fps = 10;
+  double TimeOf(long k) const { return static_cast<double>(k) / fps; }
 };
 engine::Status OpenOfflineRun(const std::string& video, const std::string& out_path,
                               long max_frames, OfflineRun* run);

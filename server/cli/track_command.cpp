@@ -97,12 +97,8 @@ engine::Result<GivenDetections> ReadGivenDetections(const std::string& path, dou
 int RunTrack(const std::vector<std::string>& args) {
   std::vector<std::string> videos;
   std::string model_name = "ours";
-  std::string detector_name;
-  std::string model_path;
   std::string calibration_path;
-  engine::pipeline::HybridOptions hybrid;
-  std::string classes;
-  bool class_column = false;
+  DetectorFlags chosen;
   std::string shadow_name = "both";
   std::string detections_path;
   std::string out_path;
@@ -111,12 +107,8 @@ int RunTrack(const std::vector<std::string>& args) {
   engine::track::TrackerOptions tracker_options;
   Flags flags("track", kUsage);
   flags.Text("--background", "needs a value", &model_name);
-  flags.Text("--detector", "needs motion, cnn or hybrid", &detector_name);
-  flags.Text("--model", "needs a file", &model_path);
+  chosen.AddTo(&flags);
   flags.Text("--calibration", "needs a file", &calibration_path);
-  flags.Text("--classes", "needs class names joined by ','", &classes);
-  flags.Switch("--class-column", &class_column);
-  flags.Number("--cnn-hz", "needs a number of runs a second", &hybrid.cnn_hz);
   flags.Text("--shadow", "needs a value", &shadow_name);
   flags.Text("--detections", "needs a file", &detections_path);
   flags.Text("--out", "needs a file", &out_path);
@@ -137,7 +129,7 @@ int RunTrack(const std::vector<std::string>& args) {
   const std::string& video = videos.front();
 
   if (min_hits != 0) tracker_options.min_hits = min_hits;
-  auto row_classes = ParseRowClasses(classes, class_column);
+  auto row_classes = ParseRowClasses(chosen.classes, chosen.class_column);
   if (!row_classes.ok()) return flags.UsageError(row_classes.status().message());
   GivenDetections given;
   if (!detections_path.empty()) {
@@ -152,7 +144,7 @@ int RunTrack(const std::vector<std::string>& args) {
   std::unique_ptr<engine::detect::Detector> detector;
   std::unique_ptr<engine::pipeline::CameraPipeline> pipeline;
   if (detections_path.empty()) {
-    auto choice = ChooseDetector(detector_name, model_path);
+    auto choice = ChooseDetector(chosen.kind, chosen.model_path);
     if (!choice.ok()) {
       std::fprintf(stderr, "campos track: %s\n", choice.status().message().c_str());
       return 1;
@@ -186,7 +178,7 @@ int RunTrack(const std::vector<std::string>& args) {
       options.model = model_name;
       options.shadow = shadow_name;
       options.cnn_model = choice->model;
-      options.hybrid = hybrid;
+      options.hybrid = chosen.hybrid;
       options.tracker = tracker_options;
       if (min_hits == 0) options.tracker.min_hits = 2;
       auto made = engine::pipeline::CameraPipeline::Create(0, options, calibration);
@@ -217,9 +209,7 @@ int RunTrack(const std::vector<std::string>& args) {
     std::vector<cv::Rect2f> boxes;
     std::vector<double> scores;
     if (pipeline) {
-      const double rate = capture.get(cv::CAP_PROP_FPS);
-      auto result =
-          pipeline->Process(frame, static_cast<double>(frames - 1) / (rate > 0 ? rate : 10.0));
+      auto result = pipeline->Process(frame, io.TimeOf(frames - 1));
       if (!result.ok()) {
         std::fprintf(stderr, "\ncampos track: frame %ld: %s\n", frames,
                      result.status().message().c_str());
