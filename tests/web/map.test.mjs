@@ -141,13 +141,19 @@ describe("the live map of the demo", () => {
         await page.click(".leaflet-control-zoom-out");
         await page.waitForTimeout(600);
       }
-      // Several rounds of positions: each redraws the labels.
-      for (let round = 0; round < 5; round++) {
+      // Several rounds of positions: each redraws the labels. The demo's people come and go, so a
+      // round may have few targets; the step counts only if some round showed at least two target
+      // labels beside the areas' names, and every target is either labelled or has its hover tip.
+      let most = 0;
+      for (let round = 0; round < 5 || (most < 2 && round < 40); round++) {
         await page.waitForTimeout(400);
         const boxes = await labelBoxes(page);
-        assert.ok(boxes.length >= 4, `${boxes.length} labels shown (two of them the areas' names)`);
+        const areaNames = await page.locator("#live-map .area-label").count();
+        assert.equal(areaNames, 2, "both areas' names shown");
+        most = Math.max(most, boxes.length - areaNames);
         assert.deepEqual(overlapping(boxes), [], `overlapping labels at zoom step ${zoom}`);
       }
+      assert.ok(most >= 2, `at most ${most} target labels shown at zoom step ${zoom}`);
     }
     await page.screenshot({ path: path.join(artifacts, "map-labels-zoomed-out.png") });
     assertClean(seen);

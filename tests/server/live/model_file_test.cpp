@@ -113,16 +113,34 @@ TEST(LoadModelFile, MissingNotOnnxAndNotAFile) {
   EXPECT_THAT(directory.status().message(), HasSubstr("is not a regular file"));
 }
 
+// A file whose mode forbids reading. Root reads whatever the mode, so as root (CI) the load runs
+// in a child process that has dropped to the unprivileged uid 65534 ("nobody").
 TEST(LoadModelFile, UnreadableFile) {
-  if (::geteuid() == 0) GTEST_SKIP() << "root reads files whatever their mode";
   testing::TempDir dir;
+  std::filesystem::permissions(dir.path(), std::filesystem::perms::all);
   const std::string path = dir.File("locked.onnx");
   Write(path, FixtureBytes());
   std::filesystem::permissions(path, std::filesystem::perms::none);
-  auto model = LoadModelFile(path);
-  ASSERT_FALSE(model.ok());
-  EXPECT_EQ(model.status().code(), engine::StatusCode::kUnavailable);
-  EXPECT_THAT(model.status().message(), HasSubstr(path));
+  auto refused = [&path] {
+    auto model = LoadModelFile(path);
+    return !model.ok() && model.status().code() == engine::StatusCode::kUnavailable &&
+           model.status().message().find(path) != std::string::npos &&
+           model.status().message().find("cannot be opened") != std::string::npos;
+  };
+  if (::geteuid() != 0) {
+    auto model = LoadModelFile(path);
+    ASSERT_FALSE(model.ok());
+    EXPECT_EQ(model.status().code(), engine::StatusCode::kUnavailable);
+    EXPECT_THAT(model.status().message(), HasSubstr(path));
+    return;
+  }
+  GTEST_FLAG_SET(death_test_style, "threadsafe");  // the binary's other tests leave threads
+  EXPECT_EXIT(
+      {
+        if (::setgid(65534) != 0 || ::setuid(65534) != 0) std::_Exit(2);
+        std::_Exit(refused() ? 0 : 1);
+      },
+      ::testing::ExitedWithCode(0), "");
 }
 
 TEST(DefaultModelPath, InstalledOrFromTheEnvironment) {
