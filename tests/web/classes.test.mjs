@@ -6,9 +6,11 @@
 //  - live: the stream's targets (a WebSocket routed by the test, since the simulator's motion
 //    detector makes only unknown targets) are ringed in their class's colour, listed with it, and
 //    the class filter hides them, kept across a reload;
+//  - 3-D: the same targets' cylinders ringed at their foot in their class's colour (none for
+//    unknown), listed with it, and the view's own class filter, kept across a reload;
 //  - cameras: the form's detector select (with its hint), stored as chosen, and the camera's
 //    status showing the detector running and, as a warning, why it is not the one asked for.
-// Screenshots go to CAMPOS_WEB_ARTIFACTS (classes-history.png, classes-live.png,
+// Screenshots go to CAMPOS_WEB_ARTIFACTS (classes-history.png, classes-live.png, classes-3d.png,
 // classes-camera-form.png, classes-camera-status.png).
 import { execFileSync } from "node:child_process";
 import path from "node:path";
@@ -39,6 +41,23 @@ function seedTracks(db) {
   track(2, "car", 3);
   track(3, null, 6);
   execFileSync("sqlite3", ["-cmd", ".timeout 10000", db, `BEGIN; ${rows.join(" ")} COMMIT;`]);
+}
+
+// Plays the stream on a page: three targets, one of each kind, every 200 ms (in this process, its
+// timers must not keep it alive once the page is gone; the caller clears them).
+async function playThreeTargets(page, timers) {
+  await page.routeWebSocket(/\/api\/v1\/stream/, (ws) => {
+    const send = () => ws.send(JSON.stringify({ type: "positions", time: Date.now(), latest_capture: Date.now(), targets: [
+      { id: 11, x: 1, y: 1, vx: 0.5, vy: 0, cov: [0.02, 0, 0.02], height: 1.7, cameras: [], class: "person" },
+      { id: 12, x: 4, y: 2, vx: 2, vy: 0, cov: [0.05, 0, 0.05], height: null, cameras: [], class: "car" },
+      { id: 13, x: 2, y: 4, vx: 0, vy: 0.3, cov: [0.03, 0, 0.03], height: null, cameras: [] },  // an older server: no class
+    ] }));
+    const timer = setInterval(send, 200);
+    timer.unref();
+    timers.add(timer);
+    ws.onClose(() => clearInterval(timer));
+    send();
+  });
 }
 
 describe("classes", () => {
@@ -105,20 +124,7 @@ describe("classes", () => {
     const { page } = seen;
     const timers = new Set();
     try {
-      // The stream, played by the test: three targets, one of each kind, every 200 ms.
-      await page.routeWebSocket(/\/api\/v1\/stream/, (ws) => {
-        const send = () => ws.send(JSON.stringify({ type: "positions", time: Date.now(), latest_capture: Date.now(), targets: [
-          { id: 11, x: 1, y: 1, vx: 0.5, vy: 0, cov: [0.02, 0, 0.02], height: 1.7, cameras: [], class: "person" },
-          { id: 12, x: 4, y: 2, vx: 2, vy: 0, cov: [0.05, 0, 0.05], height: null, cameras: [], class: "car" },
-          { id: 13, x: 2, y: 4, vx: 0, vy: 0.3, cov: [0.03, 0, 0.03], height: null, cameras: [] },  // an older server: no class
-        ] }));
-        // (in this process: it must not keep it alive once the page is gone)
-        const timer = setInterval(send, 200);
-        timer.unref();
-        timers.add(timer);
-        ws.onClose(() => clearInterval(timer));
-        send();
-      });
+      await playThreeTargets(page, timers);
       await page.reload();
       await until("three dots", async () => (await page.locator("#live-map .target-dot").count()) === 3, 20000);
       const rings = await page.locator("#live-map path.target-dot").evaluateAll((paths) =>
@@ -148,6 +154,43 @@ describe("classes", () => {
       assert.equal(await page.locator("#live-map .target-dot.class-car").count(), 0);
       await page.check("#live-class-car");
       await until("three dots again", async () => (await page.locator("#live-map .target-dot").count()) === 3, 5000);
+      assertClean(seen);
+    } finally {
+      for (const t of timers) clearInterval(t);
+    }
+  });
+
+  test("3-D: targets ringed by class at their foot, listed with it, and filtered", async () => {
+    const seen = await openPage("#/3d");
+    const { page } = seen;
+    const timers = new Set();
+    try {
+      await playThreeTargets(page, timers);
+      await page.reload();
+      const rings = () => page.locator("#view3d").evaluate((e) => JSON.parse(e.dataset.rings ?? "[]").sort((a, b) => a.id - b.id));
+      await until("three targets in 3-D", async () => (await rings()).length === 3, 30000);
+      assert.equal(await page.locator("#view3d-error").count(), 0, "WebGL is there (SwiftShader)");
+      assert.deepEqual(await rings(), [
+        { id: 11, cls: "person", colour: RING.person, ringShown: true },
+        { id: 12, cls: "car", colour: RING.car, ringShown: true },
+        { id: 13, cls: "unknown", colour: RING.unknown, ringShown: false }]);
+      const items = () => page.locator("#view3d-targets li[data-target-id]").evaluateAll((lis) =>
+        lis.map((li) => [Number(li.dataset.targetId), li.dataset.class, li.querySelector(".class-chip")?.textContent]));
+      assert.deepEqual(await items(), [[11, "person", "person"], [12, "car", "car"], [13, "unknown", "unknown"]]);
+      await page.screenshot({ path: path.join(artifacts, "classes-3d.png") });
+
+      // Hide people: their cylinder and item go, the count says so; kept apart from the map's choice.
+      await page.uncheck("#view3d-class-person");
+      await until("no person", async () => (await rings()).every((r) => r.cls !== "person"), 5000);
+      assert.deepEqual((await rings()).map((r) => r.id), [12, 13]);
+      assert.deepEqual((await items()).map((i) => i[0]), [12, 13]);
+      assert.equal(await page.locator("#view3d-count").textContent(), "2");
+      assert.match(await page.locator("#view3d-hidden").textContent(), /1 of classes not shown/);
+      await page.reload();
+      await until("two targets after the reload", async () => (await rings()).length === 2, 30000);
+      assert.equal(await page.locator("#view3d-class-person").isChecked(), false);
+      await page.goto(`${fx.server.url}/#/live`);
+      await until("three dots on the map", async () => (await page.locator("#live-map .target-dot").count()) === 3, 20000);
       assertClean(seen);
     } finally {
       for (const t of timers) clearInterval(t);

@@ -1,9 +1,11 @@
 // The 3-D view: the world frame (metres, Z up) with a metric ground grid and the world axes, every
 // calibrated camera as a frustum coloured by its state (and optionally its ground footprint), and
-// the live targets as upright cylinders with their trajectory of the last seconds on the ground.
+// the live targets as upright cylinders ringed at their foot in their class's colour, with their
+// trajectory of the last seconds on the ground, and a class filter as on the live map.
 import * as THREE from "three";
 import { OrbitControls } from "three/examples/jsm/controls/OrbitControls.js";
 import { cameraCache, cameraChangeWatcher } from "../cameras_cache";
+import { classChip, classColour, ClassFilter, classOf, type ObjectClass } from "../classes";
 import { cameraCentre, frustumCorners, groundFootprint } from "../geometry";
 import { stream, type TrailPoint } from "../stream";
 import type { Calibration, CameraState, StreamTarget } from "../types";
@@ -12,6 +14,9 @@ import type { View } from "./view";
 
 const FRUSTUM_DEPTH_M = 2;        // how far along its axis a camera's pyramid is drawn
 const TARGET_RADIUS_M = 0.25;
+const RING_INNER_M = 0.32, RING_OUTER_M = 0.5;  // the class ring on the ground around a target's foot
+const RING_LIFT_M = 0.015;
+const CLASSES_KEY = "campos.view3d.classes";
 const DEFAULT_HEIGHT_M = 1.7;     // a target's height when the stream gives none
 const TRAIL_LIFT_M = 0.02;        // trails sit this far above the ground, clear of the grid
 const FOOTPRINT_LIFT_M = 0.01;
@@ -34,6 +39,8 @@ interface Bounds { minX: number; minY: number; maxX: number; maxY: number }
 interface TargetObjects {
   group: THREE.Group;
   body: THREE.Mesh<THREE.CylinderGeometry, THREE.MeshLambertMaterial>;
+  ring: THREE.Mesh<THREE.RingGeometry, THREE.MeshBasicMaterial>;  // in the class's colour
+  cls: ObjectClass;
   trail: THREE.Line<THREE.BufferGeometry, THREE.LineBasicMaterial>;
   label: THREE.Sprite | null;
   colour: THREE.Color;
@@ -134,6 +141,7 @@ class Scene3d {
   private readonly targetGroup = new THREE.Group();
   private readonly targets = new Map<number, TargetObjects>();
   private readonly cylinder: THREE.CylinderGeometry;  // shared by every target, 1 m tall, base at 0
+  private readonly ring: THREE.RingGeometry;          // shared by every target, flat on z = 0
   private readonly shared: Set<THREE.BufferGeometry>;
   private readonly resize: ResizeObserver;
   private readonly background = new THREE.Color(BACKGROUND);
@@ -165,7 +173,8 @@ class Scene3d {
     this.cylinder = new THREE.CylinderGeometry(TARGET_RADIUS_M, TARGET_RADIUS_M, 1, 24);
     this.cylinder.rotateX(Math.PI / 2);     // its axis along Z
     this.cylinder.translate(0, 0, 0.5);     // standing on z = 0
-    this.shared = new Set([this.cylinder]);
+    this.ring = new THREE.RingGeometry(RING_INNER_M, RING_OUTER_M, 32);  // in the XY plane already
+    this.shared = new Set([this.cylinder, this.ring]);
 
     this.controls = new OrbitControls(this.camera, this.canvas);
     this.controls.enableDamping = true;
@@ -377,8 +386,15 @@ class Scene3d {
       seen.add(t.id);
       let o = this.targets.get(t.id);
       if (!o) o = this.addTarget(t.id);
+      const cls = classOf(t);
+      if (cls !== o.cls) {  // a track's class is a vote, and can change
+        o.cls = cls;
+        o.ring.material.color.set(cssColour(classColour(cls)));
+        o.ring.visible = cls !== "unknown";  // no class, no ring (as the map's plain white edge)
+      }
       const height = t.height ?? DEFAULT_HEIGHT_M;
       o.body.position.set(t.x, t.y, this.groundZ);
+      o.ring.position.set(t.x, t.y, this.groundZ + RING_LIFT_M);
       o.body.scale.set(1, 1, height);
       o.label?.position.set(t.x, t.y, this.groundZ + height + 0.1);
       this.updateTrail(o, trails.get(t.id) ?? []);
@@ -392,20 +408,23 @@ class Scene3d {
     this.dirty = true;
   }
 
-  // The objects of a new target: its cylinder, its trail and its id.
+  // The objects of a new target: its cylinder, its class ring, its trail and its id.
   private addTarget(id: number): TargetObjects {
     const css = idColour(id);
     const colour = cssColour(css);
     const group = new THREE.Group();
     group.name = `target-${id}`;
     const body = new THREE.Mesh(this.cylinder, new THREE.MeshLambertMaterial({ color: colour }));
+    const ring = new THREE.Mesh(this.ring, new THREE.MeshBasicMaterial({ color: cssColour(classColour("unknown")), side: THREE.DoubleSide }));
+    ring.name = "class-ring";
+    ring.visible = false;
     const trail = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ vertexColors: true }));
     trail.frustumCulled = false;  // its bounds change with every message
     const label = makeLabel(String(id), css, 0.024);
-    group.add(body, trail);
+    group.add(body, ring, trail);
     if (label) group.add(label);
     this.targetGroup.add(group);
-    const o: TargetObjects = { group, body, trail, label, colour, capacity: 0 };
+    const o: TargetObjects = { group, body, ring, cls: "unknown", trail, label, colour, capacity: 0 };
     this.targets.set(id, o);
     return o;
   }
@@ -441,6 +460,11 @@ class Scene3d {
     geometry.setDrawRange(0, n);
   }
 
+  // Each drawn target's class and its ring's colour (#rrggbb), by id: what the tests read.
+  get rings(): { id: number; cls: ObjectClass; colour: string; ringShown: boolean }[] {
+    return [...this.targets].map(([id, o]) => ({ id, cls: o.cls, colour: `#${o.ring.material.color.getHexString(THREE.SRGBColorSpace)}`, ringShown: o.ring.visible }));
+  }
+
   // Number of camera frusta drawn.
   get frustumCount(): number {
     return this.frusta.children.length;
@@ -467,22 +491,26 @@ class Scene3d {
 // The route #/3d: the scene on the left, the counts, options and camera states on the right.
 export const view3d: View = (root) => {
   const sceneEl = h("div", { class: "scene", id: "view3d-scene" });
+  // Unticking a class hides its targets here; kept per browser, apart from the live map's choice.
+  const classFilter = new ClassFilter(CLASSES_KEY, "view3d", () => drawTargets());
   const count = h("span", { id: "view3d-count" }, "0");
   const clock = h("span", { class: "muted", id: "view3d-clock" }, "");
   const footprintBox = h("input", { type: "checkbox", id: "view3d-footprints", checked: true });
   const resetButton = h("button", { type: "button", id: "view3d-reset" }, "Reset view");
   const targetList = h("ul", { class: "target-list", id: "view3d-targets" });
+  const hiddenCount = h("span", { class: "muted small", id: "view3d-hidden" }, "");
   const cameraList = h("ul", { class: "camera-states", id: "view3d-cameras" });
   const side = h("aside", { class: "side" },
-    h("h2", {}, "Targets ", count, " ", clock),
+    h("h2", {}, "Targets ", count, " ", hiddenCount, " ", clock),
     targetList,
+    classFilter.el,
     h("div", { class: "toolbar" },
       h("label", { class: "inline" }, footprintBox, "Footprints"),
       resetButton),
     h("h2", {}, "Cameras"),
     cameraList,
     h("p", { class: "muted small" }, "Metres, world Z up; grid lines every 1 m, darker every 5 m. Pyramids: the cameras (2 m deep, coloured by state). ",
-      "Cylinders: the targets at their height; lines: their last 10 s. Drag to orbit, right-drag to pan, wheel to zoom."));
+      "Cylinders: the targets at their height, ringed in their class's colour; lines: their last 10 s. Drag to orbit, right-drag to pan, wheel to zoom."));
   const container = h("div", { class: "split view3d", id: "view3d", "data-targets": "0", "data-cameras": "0" }, sceneEl, side);
   append(root, container);
 
@@ -532,19 +560,24 @@ export const view3d: View = (root) => {
     }
   };
 
-  // Moves the targets and their trails, and updates the counts.
+  // Moves the targets of the classes shown and their trails, and updates the counts.
   const drawTargets = () => {
-    scene?.setTargets(stream.targets, stream.trails);
+    const targets = stream.targets.filter((t) => classFilter.shows(classOf(t)));
+    scene?.setTargets(targets, stream.trails);
     clear(targetList);
-    for (const t of stream.targets) {
-      append(targetList, h("li", { "data-target-id": t.id },
+    for (const t of targets) {
+      const cls = classOf(t);
+      append(targetList, h("li", { "data-target-id": t.id, "data-class": cls },
         h("span", { class: "dot", style: `background:${idColour(t.id)}` }), " ",
-        h("b", {}, `#${t.id}`), ` (${t.x.toFixed(1)}, ${t.y.toFixed(1)}) m`,
+        h("b", {}, `#${t.id}`), " ", classChip(cls), ` (${t.x.toFixed(1)}, ${t.y.toFixed(1)}) m`,
         h("span", { class: "muted small" }, t.height !== null ? ` ${t.height.toFixed(2)} m tall` : "")));
     }
-    count.textContent = String(stream.targets.length);
+    count.textContent = String(targets.length);
+    const hidden = stream.targets.length - targets.length;
+    hiddenCount.textContent = hidden > 0 ? `(${hidden} of classes not shown)` : "";
     clock.textContent = stream.lastTime ? formatTime(stream.lastTime) : "";
-    container.dataset.targets = String(stream.targets.length);
+    container.dataset.targets = String(targets.length);
+    container.dataset.rings = JSON.stringify(scene?.rings ?? []);
   };
 
   const camerasChanged = cameraChangeWatcher(drawCameras, (e) => alive && notify(errorText(e), "error"));
