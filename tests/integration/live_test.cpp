@@ -176,16 +176,23 @@ TEST_F(LiveTest, DemoStreamsWorldPositionsStatusSnapshotAndMetrics) {
   EXPECT_EQ(Http(port(), "GET", "/assets/none.js").status, 404);
 }
 
-// The demo's cameras ask for the default detector, hybrid: with the installed model they run it
-// (their status says so, with no note), and the people the CNN finds reach the stream as
-// persons. A server whose model file is missing runs its cameras on the motion model, and each
-// camera's status says why; nothing else fails.
+// A demo camera switched to the hybrid detector runs it with the installed model (its status
+// says so, with no note), and the people the CNN finds reach the stream as persons. A server whose
+// model file is missing runs its cameras on the motion model, and each camera's status says why;
+// nothing else fails.
 TEST_F(LiveTest, CamerasRunTheHybridDetectorAndFallBackToMotionWithTheReason) {
   StartDemo();
   // The demo's simulated cameras run the motion model; one of them is switched to the hybrid.
   ASSERT_TRUE(WaitForService([&] { return Status(1).value("frames_processed", 0) > 0; }))
       << server_->Log();
   EXPECT_EQ(Status(1)["detector"], "motion");
+  // The other three stop, so that the hybrid camera has the workers to itself: under the thread
+  // sanitizer four cameras leave it about one frame a second, too few for its tracks to confirm.
+  for (int id = 2; id <= 4; ++id) {
+    HttpReply off = Http(port(), "PATCH", "/api/v1/cameras/" + std::to_string(id),
+                         json{{"enabled", false}}.dump());
+    ASSERT_EQ(off.status, 200) << off.body;
+  }
   HttpReply patched = Http(port(), "PATCH", "/api/v1/cameras/1",
                            json{{"options", {{"detector", "hybrid"}}}}.dump());
   ASSERT_EQ(patched.status, 200) << patched.body;
