@@ -344,7 +344,9 @@ nlohmann::ordered_json CameraOptionsToJson(const CameraOptions& options) {
           {"model", options.model},
           {"shadow", options.shadow},
           {"grey", options.grey},
-          {"max_range_m", options.max_range_m}};
+          {"max_range_m", options.max_range_m},
+          {"detect_fps", options.detect_fps},
+          {"analysis_long_side", options.analysis_long_side}};
 }
 
 std::optional<CameraOptions> ParseCameraOptions(const nlohmann::json& value,
@@ -398,12 +400,34 @@ std::optional<CameraOptions> ParseCameraOptions(const nlohmann::json& value,
       } else {
         out.max_range_m = v.get<double>();
       }
+    } else if (key == "detect_fps") {
+      if (!v.is_number() || !(v.get<double>() >= 0 && v.get<double>() <= kMaxDetectFps)) {
+        errors->push_back({at,
+                           "options.detect_fps must be a number of frames a second from 0 "
+                           "(the detector's default) to " +
+                               std::to_string(static_cast<int>(kMaxDetectFps))});
+      } else {
+        out.detect_fps = v.get<double>();
+      }
+    } else if (key == "analysis_long_side") {
+      const bool whole = v.is_number_integer() || v.is_number_unsigned();
+      const std::int64_t n = whole ? v.get<std::int64_t>() : -1;
+      if (!whole || !(n == 0 || (n >= kMinAnalysisLongSide && n <= kMaxAnalysisLongSide))) {
+        errors->push_back({at,
+                           "options.analysis_long_side must be 0 (the stream's size) or a "
+                           "whole number of pixels from " +
+                               std::to_string(kMinAnalysisLongSide) + " to " +
+                               std::to_string(kMaxAnalysisLongSide)});
+      } else {
+        out.analysis_long_side = static_cast<int>(n);
+      }
     } else {
       nlohmann::json quoted = key;
       errors->push_back(
           {at, "unknown option " +
                    quoted.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) +
-                   " (options are detector, model, shadow, grey and max_range_m)"});
+                   " (options are detector, model, shadow, grey, max_range_m, detect_fps and "
+                   "analysis_long_side)"});
     }
   }
   if (errors->size() != before) return std::nullopt;

@@ -20,6 +20,10 @@ inline constexpr std::size_t kMaxCameraNameBytes = 128;
 inline constexpr std::size_t kMaxCameraUrlBytes = 2048;
 inline constexpr std::size_t kMaxCameraDescriptionBytes = 2048;
 inline constexpr double kMaxCameraRangeM = 100000;
+// The bounds of CameraOptions::detect_fps and analysis_long_side.
+inline constexpr double kMaxDetectFps = 1000;
+inline constexpr int kMinAnalysisLongSide = 64;
+inline constexpr int kMaxAnalysisLongSide = 8192;
 // The values of CameraOptions::detector.
 inline constexpr std::string_view kDetectorKinds[] = {"motion", "cnn", "hybrid"};
 
@@ -39,7 +43,17 @@ struct CameraOptions {
   // "hybrid" (the CNN a few times a second, the motion model between). Where the model cannot
   // be loaded the camera runs "motion" and its status says why (CameraStatus::detector_note).
   std::string detector = "hybrid";
+  // Frames analysed a second of the stream's time (0: the kind's default: every frame for
+  // motion and cnn, the hybrid's CNN at 2.5 Hz). For the hybrid it is its CNN's rate (the motion
+  // model runs on every frame); for motion and cnn the frames between are decoded and passed
+  // over, the targets carried by fusion's filter.
+  double detect_fps = 0;
+  // The longer side of the working size the frames are analysed at, in pixels: the stream's
+  // size divided by the smallest whole factor that brings it there (1080p at 800: 640x360);
+  // 0: as the stream gives them. Positions are computed in the stream's own pixels.
+  int analysis_long_side = kDefaultAnalysisLongSide;
 
+  static constexpr int kDefaultAnalysisLongSide = 800;
   friend bool operator==(const CameraOptions&, const CameraOptions&) = default;
 };
 

@@ -143,6 +143,7 @@ nlohmann::ordered_json StatusToJson(const CameraStatus& s) {
   j["fps_out"] = std::round(s.fps_out * 100) / 100;
   j["frames_in"] = s.frames_in;
   j["frames_processed"] = s.frames_processed;
+  j["frames_analysed"] = s.frames_analysed;
   j["frames_dropped"] = s.frames_dropped;
   j["reconnects"] = s.reconnects;
   j["processing_ms"] = std::round(s.processing_ms * 1000) / 1000;

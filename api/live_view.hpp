@@ -33,6 +33,8 @@ struct CameraStatus {
   double fps_out = 0;  // frames processed per second
   std::int64_t frames_in = 0;
   std::int64_t frames_processed = 0;
+  // Of them, those the detector analysed (options.detect_fps passes the others over).
+  std::int64_t frames_analysed = 0;
   std::int64_t frames_dropped = 0;  // read but never processed: processing fell behind
   std::int64_t reconnects = 0;
   double processing_ms = 0;        // median over the last frames

@@ -445,6 +445,7 @@ constexpr const char* kDocument = R"json(
           "fps_out": {"type": "number", "description": "Frames processed per second, last 5 s"},
           "frames_in": {"type": "integer"},
           "frames_processed": {"type": "integer"},
+          "frames_analysed": {"type": "integer", "description": "Of the frames processed, those the detector analysed: all of them unless options.detect_fps passes some over (the hybrid analyses every frame, its CNN at that rate)"},
           "frames_dropped": {"type": "integer", "description": "Read but not processed: processing fell behind and the oldest frames went"},
           "reconnects": {"type": "integer"},
           "processing_ms": {"type": "number", "description": "Pipeline time per frame, median of the last 200"},
@@ -547,7 +548,9 @@ constexpr const char* kDocument = R"json(
           "model": {"enum": ["ours", "mog2"], "default": "ours", "description": "Background model: the sample-based model, or OpenCV's MOG2"},
           "shadow": {"type": "string", "default": "both", "description": "Shadow tests: none, both (band + colour), or band, colour, texture joined by +"},
           "grey": {"type": "boolean", "default": false, "description": "Force the grey model (ours only): about twice as fast, weaker against shadows"},
-          "max_range_m": {"type": "number", "minimum": 0, "maximum": 100000, "default": 0, "description": "The farthest the camera sees anyone, in metres on the ground from the point under it (a wall, a fence, a view past the site): fusion counts it as seeing nothing beyond. 0: the range its calibration gives, where a person 1.7 m tall is at least 30 pixels tall in its image"}
+          "max_range_m": {"type": "number", "minimum": 0, "maximum": 100000, "default": 0, "description": "The farthest the camera sees anyone, in metres on the ground from the point under it (a wall, a fence, a view past the site): fusion counts it as seeing nothing beyond. 0: the range its calibration gives, where a person 1.7 m tall is at least 30 pixels tall in its image"},
+          "detect_fps": {"type": "number", "minimum": 0, "maximum": 1000, "default": 0, "description": "Frames analysed a second of the stream's time. 0: the detector's default (motion and cnn: every frame; hybrid: its CNN at 2.5 Hz). For the hybrid it is the CNN's rate, its motion model running on every frame; for motion and cnn the frames between are decoded and passed over, fusion's filter carrying the targets"},
+          "analysis_long_side": {"type": "integer", "minimum": 0, "maximum": 8192, "default": 800, "description": "The frames are analysed at a working size: the stream's divided by the smallest whole factor that brings its longer side to at most this many pixels (768x576 stays, 1280x720 and 1920x1080 become 640x360). 0: as the stream gives them; otherwise at least 64. Boxes and positions are in the stream's own pixels"}
         }
       },
       "CameraPatch": {

@@ -94,6 +94,8 @@ FrameDetectorOptions PipelineOptions::DetectorOptions() const {
   o.cnn_model = cnn_model;
   o.cnn = cnn;
   o.hybrid = hybrid;
+  o.analysis_long_side = analysis_long_side;
+  o.detect_hz = detect_hz;
   return o;
 }
 
@@ -158,6 +160,10 @@ Result<PipelineOutput> CameraPipeline::Process(const cv::Mat& frame, double time
   auto found = detector_->Process(frame, time_s);
   if (!found.ok()) return found.status();
   out.cnn_ran = found->cnn_ran;
+  // A frame the detection rate passes over: the tracks wait for the next analysed one (their
+  // filters count analysed frames), and fusion carries the targets on the ground meanwhile.
+  out.analysed = found->analysed;
+  if (!found->analysed) return out;
   std::vector<cv::Rect2f> boxes;
   if (options_.detector == DetectorKind::kMotion) {
     out.detections = std::move(found->shown);
@@ -171,6 +177,10 @@ Result<PipelineOutput> CameraPipeline::Process(const cv::Mat& frame, double time
     out.detections = std::move(found->shown);
   }
   if (!positioner_) return out;
+  // A box found at the working size is as coarse as its pixels: the foot's floor of noise is
+  // that many of the stream's.
+  ObservationOptions observation = options_.observation;
+  observation.foot_sigma_px *= detector_->scale().factor;
   for (const auto& t : out.tracks) {
     // The measured box, not the image filter's estimate: the filtering is fusion's, where all
     // cameras' evidence meets. Tracks not updated by a box (the CNN's, or the motion model's
@@ -186,8 +196,8 @@ Result<PipelineOutput> CameraPipeline::Process(const cv::Mat& frame, double time
     if (box == nullptr) continue;
     bool clipped = false;
     bool refused = false;
-    auto o = ObserveBox(*positioner_, options_.observation, *box, t.id, camera_id_, time_s,
-                        &clipped, &refused);
+    auto o =
+        ObserveBox(*positioner_, observation, *box, t.id, camera_id_, time_s, &clipped, &refused);
     out.clipped += clipped;
     out.refused += refused;
     if (!o) continue;

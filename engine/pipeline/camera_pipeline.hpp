@@ -55,6 +55,9 @@ struct PipelineOptions {
   std::shared_ptr<const detect::CnnModel> cnn_model;  // for the cnn and hybrid detectors
   detect::CnnOptions cnn;
   HybridOptions hybrid;
+  // The working size and the motion and cnn kinds' rate (FrameDetectorOptions says how).
+  int analysis_long_side = FrameDetectorOptions::kDefaultAnalysisLongSide;
+  double detect_hz = 0;
   // The CNN kinds' tracker also compares the boxes' colours (track::TrackerOptions'
   // appearance), which needs the frame; the motion kind tracks boxes only, as `campos fuse`
   // measured it.
@@ -72,6 +75,7 @@ struct PipelineOptions {
 struct PipelineOutput {
   std::vector<detect::Detection> detections;  // the frame's boxes (FrameDetections::shown)
   bool cnn_ran = false;
+  bool analysed = true;  // false: the detection rate passed this frame over (nothing else set)
   std::vector<track::TrackOutput> tracks;            // confirmed image tracks this frame updated
   std::vector<fuse::WorldObservation> observations;  // empty without a calibration
   int refused = 0;  // tracked boxes whose foot is above the horizon or too far

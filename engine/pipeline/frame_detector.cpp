@@ -115,6 +115,35 @@ std::vector<detect::Detection> CarryByFlow(const cv::Mat& previous, const cv::Ma
   return moved;
 }
 
+AnalysisScale ChooseAnalysisScale(cv::Size stream, int long_side) {
+  AnalysisScale scale;
+  scale.working = stream;
+  const int longer = std::max(stream.width, stream.height);
+  if (long_side <= 0 || longer <= long_side || stream.width <= 0 || stream.height <= 0) {
+    return scale;
+  }
+  scale.factor = (longer + long_side - 1) / long_side;
+  scale.working =
+      cv::Size(std::max(1, stream.width / scale.factor), std::max(1, stream.height / scale.factor));
+  scale.sx = static_cast<double>(stream.width) / scale.working.width;
+  scale.sy = static_cast<double>(stream.height) / scale.working.height;
+  return scale;
+}
+
+detect::Detection ToStreamPixels(const detect::Detection& d, const AnalysisScale& scale) {
+  if (scale.factor == 1) return d;
+  const auto sx = static_cast<float>(scale.sx);
+  const auto sy = static_cast<float>(scale.sy);
+  detect::Detection out = d;
+  out.box_px =
+      cv::Rect2f(d.box_px.x * sx, d.box_px.y * sy, d.box_px.width * sx, d.box_px.height * sy);
+  out.centroid_px = cv::Point2f(d.centroid_px.x * sx, d.centroid_px.y * sy);
+  out.foot_px = cv::Point2f(d.foot_px.x * sx, d.foot_px.y * sy);
+  out.head_px = cv::Point2f(d.head_px.x * sx, d.head_px.y * sy);
+  out.area_px = d.area_px * sx * sy;
+  return out;
+}
+
 bool CnnSchedule::Due(double time_s) {
   if (!started_ || time_s < last_frame_s_) {
     started_ = true;
@@ -143,6 +172,14 @@ bool FrameDetectorOptions::IsValid(std::string* error) const {
     if (!cnn.IsValid(error)) return false;
   }
   if (kind == DetectorKind::kHybrid && !hybrid.IsValid(error)) return false;
+  if (analysis_long_side != 0 && (analysis_long_side < 64 || analysis_long_side > 8192)) {
+    *error = "analysis_long_side must be 0 (the stream's size) or in [64, 8192] pixels";
+    return false;
+  }
+  if (!(detect_hz >= 0 && detect_hz <= 1000)) {
+    *error = "detect_hz must be 0 (every frame) or in (0, 1000] frames a second";
+    return false;
+  }
   return true;
 }
 
@@ -160,10 +197,38 @@ Result<std::unique_ptr<FrameDetector>> FrameDetector::Create(const FrameDetector
   return d;
 }
 
-Result<FrameDetections> FrameDetector::Process(const cv::Mat& frame, double time_s) {
-  if (frame.empty()) return InvalidArgument("empty frame");
+const cv::Mat& FrameDetector::Working(const cv::Mat& frame) {
+  if (frame.size() != stream_size_) {  // the first frame (the models refuse a later change)
+    stream_size_ = frame.size();
+    scale_ = ChooseAnalysisScale(stream_size_, options_.analysis_long_side);
+  }
+  if (scale_.factor == 1) return frame;
+  cv::resize(frame, working_, scale_.working, 0, 0, cv::INTER_AREA);
+  return working_;
+}
+
+Result<FrameDetections> FrameDetector::Process(const cv::Mat& stream_frame, double time_s) {
+  if (stream_frame.empty()) return InvalidArgument("empty frame");
   ++stats_.frames;
   FrameDetections out;
+  if (!rate_.Due(time_s)) {
+    out.analysed = false;
+    return out;
+  }
+  ++stats_.analysed;
+  const cv::Mat& frame = Working(stream_frame);
+  auto result = Detect(frame, time_s, &out);
+  if (!result.ok()) return result;
+  if (scale_.factor != 1) {
+    for (auto* list : {&out.input.detections, &out.input.continuation, &out.shown}) {
+      for (detect::Detection& d : *list) d = ToStreamPixels(d, scale_);
+    }
+  }
+  return out;
+}
+
+Status FrameDetector::Detect(const cv::Mat& frame, double time_s, FrameDetections* result) {
+  FrameDetections& out = *result;
   std::vector<detect::Detection> moving;
   if (motion_) {
     auto found = motion_->Process(frame);
@@ -175,7 +240,7 @@ Result<FrameDetections> FrameDetector::Process(const cv::Mat& frame, double time
     case DetectorKind::kMotion:
       out.input.detections = moving;
       out.shown = std::move(moving);
-      return out;
+      return Status::Ok();
     case DetectorKind::kCnn:
       out.cnn_ran = true;
       break;
@@ -211,7 +276,7 @@ Result<FrameDetections> FrameDetector::Process(const cv::Mat& frame, double time
     out.shown = moving;
   }
   out.input.continuation = std::move(moving);
-  return out;
+  return Status::Ok();
 }
 
 }  // namespace campos::engine::pipeline

@@ -12,6 +12,11 @@
 //           The CNN's last boxes, carried to each frame by sparse optical flow (CarryByFlow),
 //           are continuation too: between runs they keep the CNN's shapes, which the motion
 //           model's blobs do not.
+// Every kind analyses the frames scaled down to a working size (FrameDetectorOptions::
+// analysis_long_side, AnalysisScale) and hands back its boxes in the stream's own pixels, so
+// that tracking, positioning (the calibration is the stream's) and the overlays never see the
+// working size. The motion and cnn kinds can analyse fewer frames than the stream has
+// (detect_hz); the frames between are decoded and passed over (FrameDetections::analysed).
 // Owns its background model; the CNN model is shared (one net per worker thread, inside
 // CnnModel). Not thread-safe: one per camera, fed in frame order.
 #pragma once
@@ -75,10 +80,27 @@ std::vector<detect::Detection> CarryByFlow(const cv::Mat& previous, const cv::Ma
                                            const HybridOptions& options,
                                            FlowCarryStats* stats = nullptr);
 
-// When the hybrid's CNN runs: on the first frame, then on the first frame at or after one
-// period (1 / cnn_hz) since its last run, within half a frame interval (so that 10 fps at 2.5 Hz
-// is exactly every 4th frame, whatever the timestamps' rounding). A timestamp that goes back
-// (a source that restarted) runs it at once and starts over.
+// The working size of a stream's frames: the stream's size divided by the smallest whole factor
+// that brings its longer side to at most `long_side` pixels (0: the stream's size). A whole
+// factor keeps the working pixels whole blocks of the stream's (so that OpenCV's area
+// resampling takes its fast path and the mapping back is exact): 768x576 stays as it is at 800,
+// 1280x720 and 1920x1080 become 640x360, 3840x2160 768x432.
+struct AnalysisScale {
+  cv::Size working;
+  int factor = 1;         // stream pixels a working pixel spans, on each axis
+  double sx = 1, sy = 1;  // stream / working, per axis (the factor, but for a ragged edge)
+};
+AnalysisScale ChooseAnalysisScale(cv::Size stream, int long_side);
+
+// A detection found at the working size, in the stream's pixels: every coordinate (pixel
+// edges, as boxes are) times the scale, the mask's area times both.
+detect::Detection ToStreamPixels(const detect::Detection& d, const AnalysisScale& scale);
+
+// When a detector at a given rate runs (the hybrid's CNN at cnn_hz, the motion or cnn kind at
+// detect_hz): on the first frame, then on the first frame at or after one period (1 / hz) since
+// its last run, within half a frame interval (so that 10 fps at 2.5 Hz is exactly every 4th
+// frame, whatever the timestamps' rounding). A timestamp that goes back (a source that
+// restarted) runs it at once and starts over. A rate of 0 runs on every frame.
 class CnnSchedule {
  public:
   explicit CnnSchedule(double hz) : period_s_(hz > 0 ? 1.0 / hz : 0) {}
@@ -104,7 +126,15 @@ struct FrameDetectorOptions {
   std::shared_ptr<const detect::CnnModel> cnn_model;
   detect::CnnOptions cnn;
   HybridOptions hybrid;
+  // The working size's longest side, in pixels (ChooseAnalysisScale); 0 analyses the frames as
+  // they come. Settings in pixels (the motion model's smallest blob, the CNN's input) are the
+  // working size's.
+  int analysis_long_side = kDefaultAnalysisLongSide;
+  // The motion and cnn kinds: frames analysed a second of the stream's time (0: every frame).
+  // The hybrid runs its motion model on every frame and its CNN at hybrid.cnn_hz.
+  double detect_hz = 0;
 
+  static constexpr int kDefaultAnalysisLongSide = 800;
   bool IsValid(std::string* error) const;
 };
 
@@ -115,10 +145,14 @@ struct FrameDetections {
   // motion model's.
   std::vector<detect::Detection> shown;
   bool cnn_ran = false;
+  // False for a frame the detection rate passes over: nothing was looked for, and the tracker
+  // should not count it as a frame where its targets went unseen.
+  bool analysed = true;
 };
 
 struct FrameDetectorStats {
   long frames = 0;
+  long analysed = 0;  // frames the detection rate did not pass over
   long cnn_runs = 0;
   long motion_runs = 0;
   FlowCarryStats flow;  // the hybrid's flow_between
@@ -136,10 +170,18 @@ class FrameDetector {
   // The motion model's detector; null for kCnn, and for kHybrid without motion_between.
   const detect::Detector* motion() const { return motion_.get(); }
   const FrameDetectorStats& stats() const { return stats_; }
+  // The working size, known from the first frame on.
+  const AnalysisScale& scale() const { return scale_; }
 
  private:
   explicit FrameDetector(const FrameDetectorOptions& options)
-      : options_(options), schedule_(options.hybrid.cnn_hz) {}
+      : options_(options),
+        schedule_(options.hybrid.cnn_hz),
+        rate_(options.kind == DetectorKind::kHybrid ? 0 : options.detect_hz) {}
+  // The frame at the working size (the frame itself when the factor is 1).
+  const cv::Mat& Working(const cv::Mat& frame);
+  // The kind's detection on the working frame, its boxes in working pixels.
+  Status Detect(const cv::Mat& frame, double time_s, FrameDetections* out);
 
   FrameDetectorOptions options_;
   std::unique_ptr<detect::Detector> motion_;
@@ -147,6 +189,10 @@ class FrameDetector {
   cv::Mat grey_, previous_grey_;
   std::vector<detect::Detection> carried_;
   CnnSchedule schedule_;
+  CnnSchedule rate_;  // detect_hz
+  cv::Size stream_size_;
+  AnalysisScale scale_;
+  cv::Mat working_;
   FrameDetectorStats stats_;
 };
 

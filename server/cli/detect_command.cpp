@@ -35,6 +35,12 @@ constexpr const char* kUsage =
     "  --model FILE             the CNN's ONNX file (default: the one scripts/setup installs,\n"
     "                           or $CAMPOS_MODEL)\n"
     "  --cnn-hz HZ              the hybrid's CNN runs a second (default 2.5)\n"
+    "  --detect-fps F           frames analysed a second of video: the hybrid's CNN runs\n"
+    "                           (default 2.5), the motion and cnn kinds' frames (default 0:\n"
+    "                           every frame); the frames between have no rows\n"
+    "  --analysis-long-side N   analyse the frames scaled down by a whole factor until their\n"
+    "                           longer side is at most N pixels (default 800; 0: as they come);\n"
+    "                           the rows are in the video's own pixels\n"
     "  --min-score S            the CNN's boxes scoring under S are dropped (default 0.1)\n"
     "  --classes LIST           only the boxes of these classes, joined by ',' (person,car)\n"
     "  --class-column           end each row with the box's class\n"
@@ -104,7 +110,7 @@ int RunDetect(const std::vector<std::string>& args) {
   options.mog2 = mog2;
   options.cnn_model = choice->model;
   options.cnn = cnn;
-  options.hybrid = chosen.hybrid;
+  chosen.ApplyTo(options.kind, &options.detect_hz, &options.hybrid, &options.analysis_long_side);
   auto detector = engine::pipeline::FrameDetector::Create(options);
   if (!detector.ok()) return flags.UsageError(detector.status().message());
 

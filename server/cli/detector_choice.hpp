@@ -30,15 +30,24 @@ engine::Result<DetectorChoice> ChooseDetector(const std::string& kind_name,
                                               const std::string& model_path);
 
 // The flags both offline commands take for their detector and their rows: --detector, --model,
-// --cnn-hz, --classes, --class-column.
+// --cnn-hz, --detect-fps, --analysis-long-side, --classes, --class-column.
 struct DetectorFlags {
   std::string kind;        // "" : the default (ChooseDetector)
   std::string model_path;  // "" : the installed model
   engine::pipeline::HybridOptions hybrid;
+  // As the camera options detect_fps and analysis_long_side take them: frames analysed a second
+  // (the hybrid's CNN runs; < 0: the kind's default), the working size's longer side (0: the
+  // video's own).
+  double detect_fps = -1;
+  int analysis_long_side = engine::pipeline::FrameDetectorOptions::kDefaultAnalysisLongSide;
   std::string classes;
   bool class_column = false;
 
   void AddTo(Flags* flags);
+  // The detection stage's rate and working size for `kind`: detect_fps is the motion and cnn
+  // kinds' detect_hz and the hybrid's cnn_hz.
+  void ApplyTo(engine::pipeline::DetectorKind chosen_kind, double* detect_hz,
+               engine::pipeline::HybridOptions* hybrid_options, int* long_side) const;
 };
 
 // Which rows an offline command writes, by class (--classes person,car; "unknown" is the motion

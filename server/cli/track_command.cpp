@@ -36,6 +36,8 @@ constexpr const char* kUsage =
     "                           live service does (engine/pipeline), with the settings below\n"
     "  --model FILE             the CNN's ONNX file (default: the installed one)\n"
     "  --cnn-hz HZ              the hybrid's CNN runs a second of video (default 2.5)\n"
+    "  --detect-fps F           frames analysed a second, as campos detect takes it\n"
+    "  --analysis-long-side N   the working size's longer side, as campos detect takes it\n"
     "  --calibration FILE       the camera's calibration (cnn, hybrid): the tracker then knows\n"
     "                           a person's height in pixels at each foot position\n"
     "  --classes LIST           only the tracks of these classes, joined by ',' (person,car;\n"
@@ -142,6 +144,9 @@ int RunTrack(const std::vector<std::string>& args) {
   }
 
   std::unique_ptr<engine::detect::Detector> detector;
+  // The motion kind's rate and working size (the pipeline kinds' are the pipeline's).
+  double motion_hz = 0;
+  int motion_long_side = 0;
   std::unique_ptr<engine::pipeline::CameraPipeline> pipeline;
   if (detections_path.empty()) {
     auto choice = ChooseDetector(chosen.kind, chosen.model_path);
@@ -154,6 +159,8 @@ int RunTrack(const std::vector<std::string>& args) {
       auto made = engine::detect::CreateDetector(model_name, shadow_name, {}, {});
       if (!made.ok()) return flags.UsageError(made.status().message());
       detector = std::move(*made);
+      engine::pipeline::HybridOptions unused;
+      chosen.ApplyTo(choice->kind, &motion_hz, &unused, &motion_long_side);
     } else {
       std::optional<engine::calib::Calibration> calibration;
       if (!calibration_path.empty()) {
@@ -178,7 +185,8 @@ int RunTrack(const std::vector<std::string>& args) {
       options.model = model_name;
       options.shadow = shadow_name;
       options.cnn_model = choice->model;
-      options.hybrid = chosen.hybrid;
+      chosen.ApplyTo(options.detector, &options.detect_hz, &options.hybrid,
+                     &options.analysis_long_side);
       options.tracker = tracker_options;
       if (min_hits == 0) options.tracker.min_hits = 2;
       auto made = engine::pipeline::CameraPipeline::Create(0, options, calibration);
@@ -199,6 +207,9 @@ int RunTrack(const std::vector<std::string>& args) {
   std::ostream* out = &io.output.stream();
   Progress progress("track", io.expected_frames);
   cv::Mat frame;
+  cv::Mat working;
+  engine::pipeline::AnalysisScale scale;
+  engine::pipeline::CnnSchedule motion_rate(motion_hz);
   long frames = 0;
   long rows = 0;
   double ms = 0;
@@ -229,14 +240,21 @@ int RunTrack(const std::vector<std::string>& args) {
       continue;
     }
     if (detector) {
-      auto found = detector->Process(frame);
+      if (!motion_rate.Due(io.TimeOf(frames - 1))) {  // passed over: no rows, the tracks wait
+        progress.Update(frames);
+        continue;
+      }
+      if (frames == 1)
+        scale = engine::pipeline::ChooseAnalysisScale(frame.size(), motion_long_side);
+      if (scale.factor > 1) cv::resize(frame, working, scale.working, 0, 0, cv::INTER_AREA);
+      auto found = detector->Process(scale.factor > 1 ? working : frame);
       if (!found.ok()) {
         std::fprintf(stderr, "\ncampos track: frame %ld: %s\n", frames,
                      found.status().message().c_str());
         return 1;
       }
       for (const auto& d : *found) {
-        boxes.push_back(d.box_px);
+        boxes.push_back(engine::pipeline::ToStreamPixels(d, scale).box_px);
         scores.push_back(d.score);
       }
     } else if (auto it = given.find(frames); it != given.end()) {

@@ -74,6 +74,17 @@ CameraStage::CameraStage(const api::Camera& record,
   options.model = record.options.model;
   options.shadow = record.options.shadow;
   if (record.options.grey) options.vibe.colour = false;
+  options.analysis_long_side = record.options.analysis_long_side;
+  // detect_fps: the hybrid's CNN rate, else the frames analysed (0: each kind's default).
+  const double detect_fps = record.options.detect_fps;
+  const double cnn_hz = options.hybrid.cnn_hz;
+  // A hybrid's rate is its CNN's: a hybrid camera fallen back to motion analyses every frame.
+  const bool asked_hybrid = record.options.detector == "hybrid";
+  auto apply_rate = [detect_fps, cnn_hz, asked_hybrid](engine::pipeline::PipelineOptions* o) {
+    const bool hybrid = o->detector == engine::pipeline::DetectorKind::kHybrid;
+    o->hybrid.cnn_hz = hybrid && detect_fps > 0 ? detect_fps : cnn_hz;
+    o->detect_hz = hybrid || asked_hybrid ? 0 : detect_fps;
+  };
   // The detector the camera asks for, or the motion model when the CNN cannot serve it.
   auto kind = engine::pipeline::ParseDetectorKind(record.options.detector);
   options.detector = kind.ok() ? *kind : engine::pipeline::DetectorKind::kMotion;
@@ -85,11 +96,13 @@ CameraStage::CameraStage(const api::Camera& record,
         ": running motion";
     options.detector = engine::pipeline::DetectorKind::kMotion;
   }
+  apply_rate(&options);
   auto pipeline = engine::pipeline::CameraPipeline::Create(record.id, options, calibration_);
   if (!pipeline.ok() && options.detector != engine::pipeline::DetectorKind::kMotion) {
     detector_note_ = "the " + record.options.detector + " detector cannot be built (" +
                      pipeline.status().message() + "): running motion";
     options.detector = engine::pipeline::DetectorKind::kMotion;
+    apply_rate(&options);
     pipeline = engine::pipeline::CameraPipeline::Create(record.id, options, calibration_);
   }
   if (!pipeline.ok()) {
@@ -122,13 +135,16 @@ std::optional<CameraScan> CameraStage::Process(ingest::Frame& frame) {
   {
     MutexLock lock(&state_mutex_);
     ++processed_;
+    analysed_ += out->analysed;
     processing_ms_.Add(std::chrono::duration<double, std::milli>(t1 - t0).count());
     latency_ms_.Add(std::chrono::duration<double, std::milli>(t1 - frame.captured).count());
     out_rate_.Tick(t1);
     last_frame_ = frame.image;  // the frame is ours: no copy
     frame_serial_ = ++*frame_serials_;
-    last_detections_ = out->detections;
-    last_tracks_ = out->tracks;
+    if (out->analysed) {  // a frame passed over keeps the last boxes on the overlay
+      last_detections_ = out->detections;
+      last_tracks_ = out->tracks;
+    }
     if (positioning_ && !pipeline_->positioning()) {
       positioning_ = false;
       positioning_error_ = pipeline_->positioning_error();
@@ -137,7 +153,8 @@ std::optional<CameraScan> CameraStage::Process(ingest::Frame& frame) {
     }
     positioning = positioning_;
   }
-  if (!positioning || stopped_) return std::nullopt;
+  // A frame passed over sends no scan: it saw nothing, which is not that nothing was there.
+  if (!positioning || stopped_ || !out->analysed) return std::nullopt;
   CameraScan scan;
   scan.camera_id = id_;
   scan.time_s = frame.capture_unix_s;
@@ -193,6 +210,7 @@ void CameraStage::FillStatus(const std::optional<ingest::CaptureSnapshot>& captu
   }
   st->since_ms = since_ms_;
   st->frames_processed = processed_;
+  st->frames_analysed = analysed_;
   st->fps_out = out_rate_.PerSecond(now);
   st->processing_ms = processing_ms_.Quantile(0.5);
   st->latency_ms = latency_ms_.Quantile(0.5);

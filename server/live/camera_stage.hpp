@@ -111,6 +111,7 @@ class CameraStage {
   std::string last_error_ GUARDED_BY(state_mutex_);
   std::int64_t since_ms_ GUARDED_BY(state_mutex_) = 0;
   std::int64_t processed_ GUARDED_BY(state_mutex_) = 0;
+  std::int64_t analysed_ GUARDED_BY(state_mutex_) = 0;
   std::int64_t pipeline_errors_ GUARDED_BY(state_mutex_) = 0;
   Window processing_ms_ GUARDED_BY(state_mutex_){200};
   Window latency_ms_ GUARDED_BY(state_mutex_){200};

@@ -148,7 +148,7 @@ TEST(CameraToJson, HasEveryField) {
       j.dump(),
       R"({"id":5,"name":"gate","url":"rtsp://cam/1","enabled":false,"description":"north gate",)"
       R"("options":{"detector":"hybrid","model":"ours","shadow":"both","grey":false,)"
-      R"("max_range_m":0.0},)"
+      R"("max_range_m":0.0,"detect_fps":0.0,"analysis_long_side":800},)"
       R"("created_at":"2025-12-12T05:20:33.120Z","updated_at":"2025-12-12T05:20:34.000Z"})");
 }
 
@@ -201,7 +201,8 @@ TEST(CameraOptions, ParsedNormalisedAndChecked) {
   auto create = ParseCameraCreate(
       nlohmann::json::parse(R"({"name":"a","url":"sim://demo",)"
                             R"("options":{"model":"mog2","shadow":"colour+band","grey":true,)"
-                            R"("max_range_m":35.5,"detector":"cnn"}})"),
+                            R"("max_range_m":35.5,"detector":"cnn","detect_fps":5,)"
+                            R"("analysis_long_side":640}})"),
       &errors);
   ASSERT_TRUE(create.has_value()) << (errors.empty() ? "" : errors[0].detail);
   EXPECT_EQ(create->options.model, "mog2");
@@ -209,10 +210,17 @@ TEST(CameraOptions, ParsedNormalisedAndChecked) {
   EXPECT_TRUE(create->options.grey);
   EXPECT_EQ(create->options.max_range_m, 35.5);
   EXPECT_EQ(create->options.detector, "cnn");
+  EXPECT_EQ(create->options.detect_fps, 5);
+  EXPECT_EQ(create->options.analysis_long_side, 640);
   // Left out: the defaults. A patch with options replaces them all.
   auto patch = ParseCameraPatch(nlohmann::json::parse(R"({"options":{"grey":true}})"), &errors);
   ASSERT_TRUE(patch.has_value());
-  EXPECT_EQ(patch->options, (CameraOptions{"ours", "both", true, 0, "hybrid"}));
+  EXPECT_EQ(patch->options, (CameraOptions{"ours", "both", true, 0, "hybrid", 0, 800}));
+  // 0: the stream's own size.
+  auto full =
+      ParseCameraPatch(nlohmann::json::parse(R"({"options":{"analysis_long_side":0}})"), &errors);
+  ASSERT_TRUE(full.has_value());
+  EXPECT_EQ(full->options->analysis_long_side, 0);
   EXPECT_FALSE(patch->empty());
 
   struct Case {
@@ -231,6 +239,13 @@ TEST(CameraOptions, ParsedNormalisedAndChecked) {
         Case{R"({"options":{"detector":"CNN"}})", "/options/detector", "hybrid"},
         Case{R"({"options":{"detector":1}})", "/options/detector", "hybrid"},
         Case{R"({"options":{"detector":null}})", "/options/detector", "hybrid"},
+        Case{R"({"options":{"detect_fps":-1}})", "/options/detect_fps", "frames a second"},
+        Case{R"({"options":{"detect_fps":"5"}})", "/options/detect_fps", "frames a second"},
+        Case{R"({"options":{"detect_fps":1001}})", "/options/detect_fps", "1000"},
+        Case{R"({"options":{"analysis_long_side":32}})", "/options/analysis_long_side", "64"},
+        Case{R"({"options":{"analysis_long_side":640.5}})", "/options/analysis_long_side",
+             "whole number"},
+        Case{R"({"options":{"analysis_long_side":9000}})", "/options/analysis_long_side", "8192"},
         Case{R"({"options":[1]})", "/options", "object"}}) {
     std::vector<FieldError> e;
     EXPECT_FALSE(ParseCameraPatch(nlohmann::json::parse(c.body), &e).has_value()) << c.body;

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <tuple>
 
 #include <opencv2/imgproc.hpp>
 
@@ -119,6 +120,146 @@ TEST(FrameDetector, TheMotionKindGivesTheBackgroundModelsBoxesOnEveryFrame) {
   EXPECT_GT(boxes, live->frame_count());  // the people are found
   EXPECT_EQ((*made)->stats().cnn_runs, 0);
   EXPECT_EQ((*made)->stats().motion_runs, live->frame_count());
+}
+
+TEST(AnalysisScale, TheSmallestWholeFactorThatFits) {
+  auto at = [](int w, int h, int side) {
+    const AnalysisScale s = ChooseAnalysisScale({w, h}, side);
+    return std::make_tuple(s.working.width, s.working.height, s.factor);
+  };
+  EXPECT_EQ(at(768, 576, 800), std::make_tuple(768, 576, 1));
+  EXPECT_EQ(at(1280, 720, 800), std::make_tuple(640, 360, 2));
+  EXPECT_EQ(at(1920, 1080, 800), std::make_tuple(640, 360, 3));
+  EXPECT_EQ(at(3840, 2160, 800), std::make_tuple(768, 432, 5));
+  EXPECT_EQ(at(1080, 1920, 800), std::make_tuple(360, 640, 3));  // portrait: the longer side
+  EXPECT_EQ(at(768, 576, 640), std::make_tuple(384, 288, 2));
+  EXPECT_EQ(at(1920, 1080, 0), std::make_tuple(1920, 1080, 1));  // 0: as they come
+  // A ragged edge: 1000 / 3 = 333 working columns; the scale maps them onto all 1000.
+  const AnalysisScale ragged = ChooseAnalysisScale({1000, 600}, 400);
+  EXPECT_EQ(ragged.factor, 3);
+  EXPECT_EQ(ragged.working, cv::Size(333, 200));
+  EXPECT_NEAR(ragged.sx * 333, 1000, 1e-9);
+  EXPECT_NEAR(ragged.sy * 200, 600, 1e-9);
+}
+
+TEST(AnalysisScale, DetectionsGoBackToTheStreamsPixels) {
+  const AnalysisScale s = ChooseAnalysisScale({1920, 1080}, 800);
+  detect::Detection d;
+  d.box_px = {10, 20, 30, 60};
+  d.centroid_px = {25, 50};
+  d.foot_px = {24, 80};
+  d.head_px = {26, 20};
+  d.area_px = 1000;
+  d.score = 0.7f;
+  d.cls = ObjectClass::kCar;
+  const detect::Detection out = ToStreamPixels(d, s);
+  EXPECT_EQ(out.box_px, cv::Rect2f(30, 60, 90, 180));
+  EXPECT_EQ(out.centroid_px, cv::Point2f(75, 150));
+  EXPECT_EQ(out.foot_px, cv::Point2f(72, 240));
+  EXPECT_EQ(out.head_px, cv::Point2f(78, 60));
+  EXPECT_FLOAT_EQ(out.area_px, 9000);
+  EXPECT_EQ(out.score, 0.7f);
+  EXPECT_EQ(out.cls, ObjectClass::kCar);
+}
+
+// Simulated people rendered at 960x720 and analysed at 480x360 (factor 2): the boxes are exactly
+// those of the working-size frame, doubled, and their feet land near the people's true feet in
+// the stream's pixels (the camera's projection of where each one stands).
+TEST(FrameDetector, AtAWorkingSizeItsBoxesAreInTheStreamsPixels) {
+  auto live = sim::LiveScene::Create(sim::DefaultScene(1, 3, 8, 10, {960, 720}, 7));
+  ASSERT_TRUE(live.ok());
+  FrameDetectorOptions half_options;
+  half_options.analysis_long_side = 480;
+  FrameDetectorOptions as_given;
+  as_given.analysis_long_side = 0;
+  auto half = FrameDetector::Create(half_options);
+  auto small = FrameDetector::Create(as_given);  // fed the frames scaled down beforehand
+  auto full = FrameDetector::Create(as_given);   // at the stream's size
+  ASSERT_TRUE(half.ok() && small.ok() && full.ok());
+  const calib::Calibration calibration = live->calibration(0);
+  // The distance from each detection's foot to the nearest person's true foot, stream pixels.
+  auto miss = [&](const detect::Detection& d, long k) {
+    double best = 1e9;
+    for (const auto& person : live->People(k)) {
+      auto foot = calibration.camera.Project({person.position_m.x(), person.position_m.y(), 0});
+      if (foot.ok()) {
+        best = std::min(best, std::hypot(foot->x() - d.foot_px.x, foot->y() - d.foot_px.y));
+      }
+    }
+    return best;
+  };
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v.empty() ? 1e9 : v[v.size() / 2];
+  };
+  std::vector<double> misses_px, full_misses_px;
+  for (long k = 0; k < live->frame_count(); ++k) {
+    auto frame = live->Render(0, k);
+    ASSERT_TRUE(frame.ok());
+    cv::Mat scaled;
+    cv::resize(frame->image, scaled, {480, 360}, 0, 0, cv::INTER_AREA);
+    auto a = (*half)->Process(frame->image, frame->time_s);
+    auto b = (*small)->Process(scaled, frame->time_s);
+    auto c = (*full)->Process(frame->image, frame->time_s);
+    ASSERT_TRUE(a.ok() && b.ok() && c.ok());
+    for (const auto& d : c->shown) full_misses_px.push_back(miss(d, k));
+    EXPECT_EQ((*half)->scale().working, cv::Size(480, 360));
+    ASSERT_EQ(a->shown.size(), b->shown.size()) << k;
+    for (std::size_t i = 0; i < a->shown.size(); ++i) {
+      const detect::Detection& d = a->shown[i];
+      const detect::Detection& e = b->shown[i];
+      EXPECT_EQ(d.box_px, cv::Rect2f(2 * e.box_px.x, 2 * e.box_px.y, 2 * e.box_px.width,
+                                     2 * e.box_px.height));
+      EXPECT_EQ(d.foot_px, 2 * e.foot_px);
+      misses_px.push_back(miss(d, k));
+    }
+  }
+  ASSERT_GT(misses_px.size(), 20u);
+  // Near the true feet (boxes left at the working scale would miss by hundreds of pixels). Less
+  // near than the full size's: at half the pixels the motion model loses the feet's last rows
+  // (measured here: a median of 11.4 px against 4.1; the cost in metres is bench-service's).
+  EXPECT_LT(median(full_misses_px), 10);
+  EXPECT_LT(median(misses_px), 20) << "full size " << median(full_misses_px) << " px";
+}
+
+// detect_hz: the motion kind analyses 5 frames a second of a 10 fps stream, every other frame;
+// the frames between are passed over, with nothing in them.
+TEST(FrameDetector, TheDetectionRatePassesFramesOver) {
+  auto live = sim::LiveScene::Create(sim::DefaultScene(1, 3, 6, 10, {320, 240}, 7));
+  ASSERT_TRUE(live.ok());
+  FrameDetectorOptions options;
+  options.detect_hz = 5;
+  auto made = FrameDetector::Create(options);
+  ASSERT_TRUE(made.ok());
+  std::vector<long> analysed;
+  for (long k = 0; k < live->frame_count(); ++k) {
+    auto frame = live->Render(0, k);
+    ASSERT_TRUE(frame.ok());
+    auto out = (*made)->Process(frame->image, frame->time_s);
+    ASSERT_TRUE(out.ok());
+    if (out->analysed) {
+      analysed.push_back(k);
+    } else {
+      EXPECT_TRUE(out->shown.empty());
+      EXPECT_TRUE(out->input.detections.empty());
+    }
+  }
+  ASSERT_EQ(static_cast<long>(analysed.size()), (live->frame_count() + 1) / 2);
+  for (std::size_t i = 0; i < analysed.size(); ++i)
+    EXPECT_EQ(analysed[i], 2 * static_cast<long>(i));
+  EXPECT_EQ((*made)->stats().analysed, static_cast<long>(analysed.size()));
+  EXPECT_EQ((*made)->stats().motion_runs, static_cast<long>(analysed.size()));
+
+  for (double bad : {-1.0, 2000.0}) {
+    FrameDetectorOptions o;
+    o.detect_hz = bad;
+    EXPECT_FALSE(FrameDetector::Create(o).ok()) << bad;
+  }
+  for (int bad : {-1, 32, 9000}) {
+    FrameDetectorOptions o;
+    o.analysis_long_side = bad;
+    EXPECT_FALSE(FrameDetector::Create(o).ok()) << bad;
+  }
 }
 
 // A grey picture of random 4x4-pixel blocks: texture that corners and flow can hold on to.
