@@ -8,7 +8,8 @@
 //    the class filter hides them, kept across a reload;
 //  - 3-D: the same targets' cylinders ringed at their foot in their class's colour (none for
 //    unknown), listed with it, and the view's own class filter, kept across a reload;
-//  - cameras: the form's detector select (with its hint), stored as chosen, and the camera's
+//  - cameras: the form's detector select (with its hint), stored as chosen; its detection rate
+//    and analysis size, stored, kept by other edits, a bad one marked and refused; the camera's
 //    status showing the detector running and, as a warning, why it is not the one asked for.
 // Screenshots go to CAMPOS_WEB_ARTIFACTS (classes-history.png, classes-live.png, classes-3d.png,
 // classes-camera-form.png, classes-camera-status.png).
@@ -224,6 +225,29 @@ describe("classes", () => {
     await page.click("#camera-save");
     await until("cnn stored", async () => (await rest(fx.server, "GET", `/api/v1/cameras/${stored.id}`)).json?.options?.detector === "cnn", 10000);
 
+    // The detection rate and the analysis size (issue 23): shown with their defaults, stored as
+    // set, kept by an edit that does not touch them, and a value out of range marked at its field.
+    await page.locator(`tr[data-camera-id="${stored.id}"] button[data-action="edit"]`).click();
+    assert.equal(await page.inputValue('#camera-form [name="detect_fps"]'), "0");
+    assert.equal(await page.inputValue('#camera-form [name="analysis_long_side"]'), "800");
+    await page.fill('#camera-form [name="detect_fps"]', "5");
+    await page.fill('#camera-form [name="analysis_long_side"]', "640");
+    await page.click("#camera-save");
+    const rated = (o) => o?.detect_fps === 5 && o?.analysis_long_side === 640;
+    await until("the rate and size stored", async () => rated((await rest(fx.server, "GET", `/api/v1/cameras/${stored.id}`)).json?.options), 10000);
+    await page.locator(`tr[data-camera-id="${stored.id}"] button[data-action="edit"]`).click();
+    await page.fill('#camera-form [name="description"]', "the gate");
+    await page.click("#camera-save");
+    await until("the description stored", async () => (await rest(fx.server, "GET", `/api/v1/cameras/${stored.id}`)).json?.description === "the gate", 10000);
+    assert.ok(rated((await rest(fx.server, "GET", `/api/v1/cameras/${stored.id}`)).json.options), "an unrelated edit keeps them");
+    await page.locator(`tr[data-camera-id="${stored.id}"] button[data-action="edit"]`).click();
+    await page.fill('#camera-form [name="analysis_long_side"]', "32");
+    await page.click("#camera-save");
+    await page.waitForSelector('#camera-form [data-error-for="analysis_long_side"]');
+    assert.match(await page.locator('#camera-form [data-error-for="analysis_long_side"]').textContent(), /64/);
+    assert.equal((await rest(fx.server, "GET", `/api/v1/cameras/${stored.id}`)).json.options.analysis_long_side, 640, "a refused save changes nothing");
+    await page.click('#camera-form button:has-text("Cancel")');
+
     // The status of a camera whose model is missing: the kind running, and why, as a warning.
     const note = "the model /usr/local/share/campos/models/nanodet-g.onnx is missing: running motion";
     await page.route(`**/api/v1/cameras/${stored.id}/status`, async (route) => {
@@ -238,6 +262,6 @@ describe("classes", () => {
     assert.match(await row.locator("[data-detector-note]").textContent(), /nanodet-g\.onnx is missing: running motion/);
     assert.match(await row.locator(".detector-state").textContent(), /detector: motion/);
     await row.screenshot({ path: path.join(artifacts, "classes-camera-status.png") });
-    assertClean(seen);
+    assertClean(seen, [{ method: "PATCH", path: `/api/v1/cameras/${stored.id}`, status: 400 }]);  // the refused size
   });
 });

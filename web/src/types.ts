@@ -6,7 +6,7 @@ export type CameraState =
 
 export type DetectorKind = "motion" | "cnn" | "hybrid";
 
-export interface CameraOptions { detector?: DetectorKind; model?: "ours" | "mog2"; shadow?: string; grey?: boolean; max_range_m?: number }
+export interface CameraOptions { detector?: DetectorKind; model?: "ours" | "mog2"; shadow?: string; grey?: boolean; max_range_m?: number; detect_fps?: number; analysis_long_side?: number }
 
 export interface Camera {
   id: number;
@@ -40,6 +40,7 @@ export interface CameraStatus {
   fps_out: number;
   frames_in: number;
   frames_processed: number;
+  frames_analysed?: number;
   frames_dropped: number;
   reconnects: number;
   processing_ms: number;

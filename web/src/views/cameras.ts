@@ -346,7 +346,11 @@ class CamerasPage {
         h("label", { class: "inline" }, "Shadows ", h("input", { name: "shadow", "data-field": "shadow", value: o.shadow ?? "both", size: "12" })),
         h("label", { class: "inline" }, h("input", { type: "checkbox", name: "grey", "data-field": "grey", checked: o.grey ?? false }), "Grey model (faster)"),
         h("label", { class: "inline", title: "The farthest this camera sees anyone, in metres from the point under it (a wall, a fence); 0: what its calibration gives" },
-          "Max range (m) ", h("input", { type: "number", name: "max_range_m", "data-field": "max_range_m", min: "0", max: "100000", step: "any", value: String(o.max_range_m ?? 0), style: "width:6em" }))),
+          "Max range (m) ", h("input", { type: "number", name: "max_range_m", "data-field": "max_range_m", min: "0", max: "100000", step: "any", value: String(o.max_range_m ?? 0), style: "width:6em" })),
+        h("label", { class: "inline", title: "Frames analysed a second: the hybrid's CNN runs (its motion model sees every frame); for motion and cnn the frames between are passed over. 0: the detector's default (every frame; the hybrid's CNN 2.5 times a second)" },
+          "Detect fps ", h("input", { type: "number", name: "detect_fps", "data-field": "detect_fps", min: "0", max: "1000", step: "any", value: String(o.detect_fps ?? 0), style: "width:5em" })),
+        h("label", { class: "inline", title: "The frames are analysed scaled down by a whole factor until their longer side is at most this many pixels (1080p at 800: 640x360); 0: at the stream's size. Positions stay in the stream's pixels" },
+          "Analysis size (px) ", h("input", { type: "number", name: "analysis_long_side", "data-field": "analysis_long_side", min: "0", max: "8192", step: "1", value: String(o.analysis_long_side ?? 800), style: "width:5em" }))),
       error,
       h("div", { class: "buttons" },
         h("button", { type: "submit", class: "primary", id: "camera-save" }, camera ? "Save" : "Add"),
@@ -403,6 +407,8 @@ class CamerasPage {
           detector: detector.value as DetectorKind,
           model: model.value as "ours" | "mog2", shadow: get("shadow").value.trim() || "both", grey: get("grey").checked,
           max_range_m: get("max_range_m").value === "" ? 0 : Number(get("max_range_m").value),
+          detect_fps: get("detect_fps").value === "" ? 0 : Number(get("detect_fps").value),
+          analysis_long_side: get("analysis_long_side").value === "" ? 800 : Number(get("analysis_long_side").value),
         },
       };
       try {
