@@ -12,7 +12,9 @@
 // shadow_strength (0.45; 0: no cast shadows), sun_elevation (50 degrees), dump (a directory:
 // every 25th frame of each camera with the true boxes green, the detections red, and the mask),
 // ncc, texture, window (the texture shadow test's, engine/detect/shadow.hpp), colour (1, the
-// default: our model in colour; 0: grey), radius (our model's grey R).
+// default: our model in colour; 0: grey), radius (our model's grey R), analysis (the working
+// size's longer side, as the camera option analysis_long_side: the detector runs on the frames
+// scaled down by that whole factor and its boxes are scaled back; 0, the default: full size).
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -28,6 +30,7 @@
 #include "engine/detect/detector.hpp"
 #include "engine/eval/detection_metrics.hpp"
 #include "engine/eval/mot_metrics.hpp"
+#include "engine/pipeline/frame_detector.hpp"
 #include "engine/position/ground_positioner.hpp"
 #include "engine/sim/live_scene.hpp"
 #include "engine/track/tracker.hpp"
@@ -188,6 +191,7 @@ std::map<std::string, std::string> ParseKeys(int argc, char** argv, std::string*
                                              {"window", ""},
                                              {"colour", "1"},
                                              {"radius", ""},
+                                             {"analysis", ""},
                                              {"close", ""}};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -242,14 +246,22 @@ std::optional<CameraResult> EvaluateCamera(const sim::LiveScene& scene, int c,
   std::map<long, std::vector<cv::Rect2f>> truth_all, truth_visible, detected_all, detected_visible;
   std::vector<eval::MotBox> truth_mot, track_mot;
   double detect_ms = 0;
+  const int analysis = keys["analysis"].empty() ? 0 : std::stoi(keys["analysis"]);
+  const pipeline::AnalysisScale scale = pipeline::ChooseAnalysisScale(size, analysis);
+  cv::Mat working;
   for (long k = 0; k < live->frame_count(); ++k) {
     auto f = live->Render(c, k);
     if (!f.ok()) return std::nullopt;
     const auto t0 = std::chrono::steady_clock::now();
-    auto detections = (*detector)->Process(f->image);
+    if (scale.factor > 1) cv::resize(f->image, working, scale.working, 0, 0, cv::INTER_AREA);
+    auto found = (*detector)->Process(scale.factor > 1 ? working : f->image);
+    if (!found.ok()) return std::nullopt;
+    std::optional<std::vector<detect::Detection>> detections(std::in_place);
+    for (const detect::Detection& d : *found) {
+      detections->push_back(pipeline::ToStreamPixels(d, scale));
+    }
     detect_ms +=
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    if (!detections.ok()) return std::nullopt;
     std::vector<cv::Rect2f> boxes;
     for (const detect::Detection& d : *detections) boxes.push_back(d.box_px);
     const auto tracks = tracker.Update(boxes, f->image);
@@ -259,6 +271,7 @@ std::optional<CameraResult> EvaluateCamera(const sim::LiveScene& scene, int c,
       for (const cv::Rect2f& b : boxes) cv::rectangle(view, b, {0, 0, 255}, 1);
       cv::Mat mask;
       cv::cvtColor((*detector)->foreground(), mask, cv::COLOR_GRAY2BGR);
+      if (mask.size() != view.size()) cv::resize(mask, mask, view.size(), 0, 0, cv::INTER_NEAREST);
       cv::Mat both;
       cv::hconcat(view, mask, both);
       cv::imwrite(keys["dump"] + "/" + r.name + "-" + std::to_string(k) + ".png", both);
