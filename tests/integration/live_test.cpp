@@ -240,6 +240,47 @@ TEST_F(LiveTest, CamerasRunTheHybridDetectorAndFallBackToMotionWithTheReason) {
   EXPECT_EQ(Http(port(), "GET", "/readyz").status, 200);
 }
 
+// A camera told to analyse 5 frames a second of its 10 fps stream, at half its size: it
+// processes every frame and analyses every other one, and its people still reach the ground
+// (the boxes found at 384x288 come back in the stream's 768x576 pixels, where its calibration
+// is: positions off by that factor would fall far outside the site).
+TEST_F(LiveTest, DetectFpsAndAnalysisSizeApplyAndPositionsStayOnSite) {
+  StartDemo();
+  for (int id = 2; id <= 4; ++id) {  // camera 1 alone feeds fusion
+    ASSERT_EQ(Http(port(), "PATCH", "/api/v1/cameras/" + std::to_string(id),
+                   json{{"enabled", false}}.dump())
+                  .status,
+              200);
+  }
+  HttpReply patched = Http(
+      port(), "PATCH", "/api/v1/cameras/1",
+      json{{"options", {{"detector", "motion"}, {"detect_fps", 5}, {"analysis_long_side", 400}}}}
+          .dump());
+  ASSERT_EQ(patched.status, 200) << patched.body;
+  EXPECT_EQ(patched.Json()["options"]["detect_fps"], 5);
+  EXPECT_EQ(patched.Json()["options"]["analysis_long_side"], 400);
+  ASSERT_TRUE(WaitForService([&] { return Status(1).value("frames_processed", 0) >= 60; }))
+      << server_->Log();
+  const json st = Status(1);
+  const double processed = st["frames_processed"].get<double>();
+  const double analysed = st["frames_analysed"].get<double>();
+  EXPECT_GT(analysed, 0.35 * processed) << st.dump();
+  EXPECT_LT(analysed, 0.65 * processed) << st.dump();
+  WsClient ws(port(), "/api/v1/stream");
+  ASSERT_TRUE(ws.connected()) << ws.error();
+  int on_site = 0, all = 0;
+  for (int i = 0; i < 10; ++i) {
+    auto m = NextMessage(&ws, "positions", HasTargets);
+    ASSERT_TRUE(m) << server_->Log();
+    for (const json& t : (*m)["targets"]) {
+      const double x = t["x"].get<double>(), y = t["y"].get<double>();
+      on_site += x > -1.7 && x < 21.7 && y > -1.7 && y < 16.7;
+      ++all;
+    }
+  }
+  EXPECT_GE(on_site, all * 8 / 10) << on_site << " of " << all;
+}
+
 TEST_F(LiveTest, FiltersByCameraAndRegionFromQueryAndSubscribe) {
   StartDemo();
   WsClient by_camera(port(), "/api/v1/stream?camera=2");
