@@ -538,10 +538,12 @@ TEST_F(TracksResourceTest, AnswersMatchTheirSchemas) {
   };
   Response list = Get("/api/v1/tracks");
   ASSERT_EQ(list.status, 200);
-  for (const auto& t : Json(list)["tracks"]) check(t, "TrackSummary");
+  const nlohmann::json listed = Json(list);  // kept: a range-for over a temporary's member dangles
+  for (const auto& t : listed["tracks"]) check(t, "TrackSummary");
   Response points = Get("/api/v1/tracks/points?" + Window(kT0, kT0 + 10000));
   ASSERT_EQ(points.status, 200);
-  for (const auto& t : Json(points)["tracks"]) check(t, "TrackPoints");
+  const nlohmann::json answered = Json(points);
+  for (const auto& t : answered["tracks"]) check(t, "TrackPoints");
   std::set<std::string> names;
   for (const auto& n : schemas["ObjectClass"]["enum"]) names.insert(n.get<std::string>());
   std::set<std::string> want;
