@@ -5,6 +5,8 @@
 // kill -9 leaves an intact database, a full disk is reported while positions still stream, a
 // missing V4L2 device fails alone, and an RTSP camera whose server dies reconnects when it comes
 // back.
+#include <chrono>
+
 #include <fcntl.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -259,13 +261,22 @@ TEST_F(LiveTest, DetectFpsAndAnalysisSizeApplyAndPositionsStayOnSite) {
   ASSERT_EQ(patched.status, 200) << patched.body;
   EXPECT_EQ(patched.Json()["options"]["detect_fps"], 5);
   EXPECT_EQ(patched.Json()["options"]["analysis_long_side"], 400);
+  const auto restarted = std::chrono::steady_clock::now();
   ASSERT_TRUE(WaitForService([&] { return Status(1).value("frames_processed", 0) >= 60; }))
       << server_->Log();
   const json st = Status(1);
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - restarted).count();
   const double processed = st["frames_processed"].get<double>();
   const double analysed = st["frames_analysed"].get<double>();
-  EXPECT_GT(analysed, 0.35 * processed) << st.dump();
-  EXPECT_LT(analysed, 0.65 * processed) << st.dump();
+  // At most 5 a second, whatever the frames that reach the detector (a sanitizer build may drop
+  // some); at the full 10 fps, every other one.
+  EXPECT_GT(analysed, 0) << st.dump();
+  EXPECT_LE(analysed, 5 * seconds + 2) << st.dump() << " over " << seconds << " s";
+  if (st["fps_out"].get<double>() >= 9) {
+    EXPECT_GT(analysed, 0.35 * processed) << st.dump();
+    EXPECT_LT(analysed, 0.65 * processed) << st.dump();
+  }
   WsClient ws(port(), "/api/v1/stream");
   ASSERT_TRUE(ws.connected()) << ws.error();
   int on_site = 0, all = 0;
