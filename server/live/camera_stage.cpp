@@ -153,8 +153,10 @@ std::optional<CameraScan> CameraStage::Process(ingest::Frame& frame) {
     }
     positioning = positioning_;
   }
-  // A frame passed over sends no scan: it saw nothing, which is not that nothing was there.
-  if (!positioning || stopped_ || !out->analysed) return std::nullopt;
+  // A frame passed over (detect_fps) sends a scan with no observations: fusion takes it as the
+  // camera's clock moving on (its watermark), never as seeing nothing there, so a camera
+  // analysed a few times a second does not hold the other cameras' positions back.
+  if (!positioning || stopped_) return std::nullopt;
   CameraScan scan;
   scan.camera_id = id_;
   scan.time_s = frame.capture_unix_s;
