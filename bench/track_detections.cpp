@@ -23,6 +23,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/videoio.hpp>
 
+#include "bench/detect_common.hpp"
 #include "engine/calib/import.hpp"
 #include "engine/track/tracker.hpp"
 
@@ -36,27 +37,19 @@ namespace track = campos::engine::track;
 std::map<long, std::vector<Detection>> ReadDetections(const std::string& path, ObjectClass cls,
                                                       double min_score) {
   std::map<long, std::vector<Detection>> by_frame;
-  std::ifstream in(path);
-  if (!in) {
+  if (!std::ifstream(path)) {
     std::fprintf(stderr, "track_detections: cannot read %s\n", path.c_str());
     std::exit(2);
   }
-  std::string line;
-  while (std::getline(in, line)) {
-    std::stringstream row(line);
-    std::string cell;
-    std::vector<double> v;
-    while (std::getline(row, cell, ',')) v.push_back(std::stod(cell));
-    if (v.size() < 6) continue;
+  for (const campos::bench::MotRow& r : campos::bench::ReadMotRows(path)) {
+    if (r.score < min_score) continue;
     Detection d;
-    d.box_px = cv::Rect2f(static_cast<float>(v[2]), static_cast<float>(v[3]),
-                          static_cast<float>(v[4]), static_cast<float>(v[5]));
-    d.score = v.size() > 6 ? static_cast<float>(v[6]) : 1.0f;
-    if (d.score < min_score) continue;
+    d.box_px = r.box;
+    d.score = static_cast<float>(r.score);
     d.foot_px = {d.box_px.x + d.box_px.width / 2, d.box_px.y + d.box_px.height};
     d.centroid_px = {d.box_px.x + d.box_px.width / 2, d.box_px.y + d.box_px.height / 2};
     d.cls = cls;
-    by_frame[static_cast<long>(v[0])].push_back(d);
+    by_frame[r.frame].push_back(d);
   }
   return by_frame;
 }

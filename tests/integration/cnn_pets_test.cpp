@@ -23,6 +23,7 @@
 #include "engine/detect/cnn_detector.hpp"
 #include "engine/eval/detection_metrics.hpp"
 #include "server/live/model_file.hpp"
+#include "tests/support/same_detections.hpp"
 #include "tests/support/test_paths.hpp"
 
 namespace campos {
@@ -98,16 +99,6 @@ std::vector<cv::Rect2f> Persons(const std::vector<Detection>& found, float min_s
   return boxes;
 }
 
-bool Identical(const std::vector<Detection>& a, const std::vector<Detection>& b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    if (a[i].box_px != b[i].box_px || a[i].score != b[i].score || a[i].cls != b[i].cls) {
-      return false;
-    }
-  }
-  return true;
-}
-
 TEST(CnnPets, FindsThePeopleWhereTheGroundTruthHasThem) {
   auto model = InstalledModel();
   const auto frames = PetsFrames();
@@ -153,7 +144,7 @@ TEST(CnnPets, SameFrameSameBoxesOnAnyThread) {
   ASSERT_TRUE(model->Detect(b, CnnOptions()).ok());  // another frame in between
   auto again = model->Detect(a, CnnOptions());
   ASSERT_TRUE(again.ok());
-  EXPECT_TRUE(Identical(*first, *again));
+  EXPECT_TRUE(testing::SameDetections(*first, *again));
   // Another thread builds its own net from the same bytes: the same boxes.
   std::vector<Detection> elsewhere;
   std::thread other([&] {
@@ -161,7 +152,7 @@ TEST(CnnPets, SameFrameSameBoxesOnAnyThread) {
     if (found.ok()) elsewhere = std::move(found).value();
   });
   other.join();
-  EXPECT_TRUE(Identical(*first, elsewhere));
+  EXPECT_TRUE(testing::SameDetections(*first, elsewhere));
 }
 
 TEST(CnnPets, TheInstalledFileWithOneByteChangedIsRefused) {

@@ -15,6 +15,7 @@
 
 #include "engine/sha256.hpp"
 #include "tests/support/onnx_fixture.hpp"
+#include "tests/support/same_detections.hpp"
 
 namespace campos::engine::detect {
 namespace cnn_test {
@@ -333,16 +334,6 @@ void ExpectSameDetections(const std::vector<Detection>& a, const std::vector<Det
   }
 }
 
-bool Identical(const std::vector<Detection>& a, const std::vector<Detection>& b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i) {
-    if (a[i].box_px != b[i].box_px || a[i].score != b[i].score || a[i].cls != b[i].cls) {
-      return false;
-    }
-  }
-  return true;
-}
-
 TEST(CnnModel, LoadsANanoDetShapedModel) {
   testing::OnnxFixture fixture;
   fixture.outputs = testing::NanoDetShapedOutputs();
@@ -390,7 +381,7 @@ TEST(CnnModel, GreyFramesAreTakenAsBgr) {
   auto from_bgr = model->Detect(bgr, CnnOptions());
   ASSERT_TRUE(from_grey.ok() && from_bgr.ok());
   EXPECT_FALSE(from_grey->empty());
-  EXPECT_TRUE(Identical(*from_grey, *from_bgr));
+  EXPECT_TRUE(testing::SameDetections(*from_grey, *from_bgr));
 }
 
 TEST(CnnModel, DynamicInputTakesTheSizeFromTheOptions) {
@@ -427,16 +418,16 @@ TEST(CnnModel, SameFrameSameDetections) {
   ASSERT_FALSE(first->empty());
   auto other = model->Detect(b, CnnOptions());  // another frame between the two runs of `a`
   ASSERT_TRUE(other.ok());
-  EXPECT_FALSE(Identical(*first, *other));
+  EXPECT_FALSE(testing::SameDetections(*first, *other));
   auto again = model->Detect(a, CnnOptions());
   ASSERT_TRUE(again.ok());
-  EXPECT_TRUE(Identical(*first, *again));
+  EXPECT_TRUE(testing::SameDetections(*first, *again));
   // A second model from the same bytes agrees.
   auto twin = LoadOrDie(testing::BuildOnnxFixture(&fixture));
   ASSERT_TRUE(twin);
   auto from_twin = twin->Detect(a, CnnOptions());
   ASSERT_TRUE(from_twin.ok());
-  EXPECT_TRUE(Identical(*first, *from_twin));
+  EXPECT_TRUE(testing::SameDetections(*first, *from_twin));
 }
 
 TEST(CnnModel, OneModelOnSeveralThreads) {
@@ -458,7 +449,7 @@ TEST(CnnModel, OneModelOnSeveralThreads) {
       for (int round = 0; round < 20; ++round) {
         const auto i = static_cast<std::size_t>((t + round) % 4);
         auto found = model->Detect(frames[i], CnnOptions());
-        if (!found.ok() || !Identical(*found, expected[i]))
+        if (!found.ok() || !testing::SameDetections(*found, expected[i]))
           ++mismatches[static_cast<std::size_t>(t)];
       }
     });
