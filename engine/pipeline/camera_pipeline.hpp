@@ -55,7 +55,7 @@ struct PipelineOptions {
   std::shared_ptr<const detect::CnnModel> cnn_model;  // for the cnn and hybrid detectors
   detect::CnnOptions cnn;
   HybridOptions hybrid;
-  // The working size and the motion and cnn kinds' rate (FrameDetectorOptions says how).
+  // The working size and the detector's rate (FrameDetectorOptions says how).
   int analysis_long_side = FrameDetectorOptions::kDefaultAnalysisLongSide;
   double detect_hz = 0;
   // The CNN kinds' tracker also compares the boxes' colours (track::TrackerOptions'

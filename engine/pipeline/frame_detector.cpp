@@ -177,7 +177,7 @@ bool FrameDetectorOptions::IsValid(std::string* error) const {
     return false;
   }
   if (!(detect_hz >= 0 && detect_hz <= 1000)) {
-    *error = "detect_hz must be 0 (every frame) or in (0, 1000] frames a second";
+    *error = "detect_hz must be 0 (the kind's default) or in (0, 1000] runs a second";
     return false;
   }
   return true;

@@ -130,8 +130,10 @@ struct FrameDetectorOptions {
   // they come. Settings in pixels (the motion model's smallest blob, the CNN's input) are the
   // working size's.
   int analysis_long_side = kDefaultAnalysisLongSide;
-  // The motion and cnn kinds: frames analysed a second of the stream's time (0: every frame).
-  // The hybrid runs its motion model on every frame and its CNN at hybrid.cnn_hz.
+  // How often the detector runs, a second of the stream's time (0: the kind's default). The
+  // motion and cnn kinds analyse the frames of that schedule and pass over the rest (default:
+  // every frame); the hybrid runs its motion model on every frame and its CNN at this rate
+  // (default: hybrid.cnn_hz).
   double detect_hz = 0;
 
   static constexpr int kDefaultAnalysisLongSide = 800;
@@ -176,7 +178,7 @@ class FrameDetector {
  private:
   explicit FrameDetector(const FrameDetectorOptions& options)
       : options_(options),
-        schedule_(options.hybrid.cnn_hz),
+        schedule_(options.detect_hz > 0 ? options.detect_hz : options.hybrid.cnn_hz),
         rate_(options.kind == DetectorKind::kHybrid ? 0 : options.detect_hz) {}
   // The frame at the working size (the frame itself when the factor is 1).
   const cv::Mat& Working(const cv::Mat& frame);

@@ -110,7 +110,9 @@ int RunDetect(const std::vector<std::string>& args) {
   options.mog2 = mog2;
   options.cnn_model = choice->model;
   options.cnn = cnn;
-  chosen.ApplyTo(options.kind, &options.detect_hz, &options.hybrid, &options.analysis_long_side);
+  options.hybrid = chosen.hybrid;
+  options.detect_hz = chosen.detect_fps;
+  options.analysis_long_side = chosen.analysis_long_side;
   auto detector = engine::pipeline::FrameDetector::Create(options);
   if (!detector.ok()) return flags.UsageError(detector.status().message());
 

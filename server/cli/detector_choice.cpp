@@ -36,24 +36,10 @@ void DetectorFlags::AddTo(Flags* flags) {
   flags->Text("--classes", "needs class names joined by ','", &classes);
   flags->Switch("--class-column", &class_column);
   flags->Number("--cnn-hz", "needs a number of runs a second", &hybrid.cnn_hz);
-  flags->Number("--detect-fps", "needs a number of frames a second (0: every frame)", &detect_fps,
-                [](double v) { return v >= 0 && v <= 1000; });
+  flags->Number("--detect-fps", "needs a number of runs a second (0: the kind's default)",
+                &detect_fps, [](double v) { return v >= 0 && v <= 1000; });
   flags->Number("--analysis-long-side", "needs 0 (the video's size) or 64 to 8192 pixels",
                 &analysis_long_side, [](int v) { return v == 0 || (v >= 64 && v <= 8192); });
-}
-
-void DetectorFlags::ApplyTo(engine::pipeline::DetectorKind chosen_kind, double* detect_hz,
-                            engine::pipeline::HybridOptions* hybrid_options, int* long_side) const {
-  *hybrid_options = hybrid;
-  *detect_hz = 0;
-  if (detect_fps >= 0) {
-    if (chosen_kind == engine::pipeline::DetectorKind::kHybrid) {
-      if (detect_fps > 0) hybrid_options->cnn_hz = detect_fps;
-    } else {
-      *detect_hz = detect_fps;
-    }
-  }
-  *long_side = analysis_long_side;
 }
 
 std::string RowClasses::Tail(engine::ObjectClass cls) const {

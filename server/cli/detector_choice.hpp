@@ -35,19 +35,15 @@ struct DetectorFlags {
   std::string kind;        // "" : the default (ChooseDetector)
   std::string model_path;  // "" : the installed model
   engine::pipeline::HybridOptions hybrid;
-  // As the camera options detect_fps and analysis_long_side take them: frames analysed a second
-  // (the hybrid's CNN runs; < 0: the kind's default), the working size's longer side (0: the
-  // video's own).
-  double detect_fps = -1;
+  // As the camera options detect_fps and analysis_long_side take them (FrameDetectorOptions'
+  // detect_hz and analysis_long_side): how often the detector runs (0: the kind's default), the
+  // working size's longer side (0: the video's own).
+  double detect_fps = 0;
   int analysis_long_side = engine::pipeline::FrameDetectorOptions::kDefaultAnalysisLongSide;
   std::string classes;
   bool class_column = false;
 
   void AddTo(Flags* flags);
-  // The detection stage's rate and working size for `kind`: detect_fps is the motion and cnn
-  // kinds' detect_hz and the hybrid's cnn_hz.
-  void ApplyTo(engine::pipeline::DetectorKind chosen_kind, double* detect_hz,
-               engine::pipeline::HybridOptions* hybrid_options, int* long_side) const;
 };
 
 // Which rows an offline command writes, by class (--classes person,car; "unknown" is the motion

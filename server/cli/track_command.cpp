@@ -159,8 +159,8 @@ int RunTrack(const std::vector<std::string>& args) {
       auto made = engine::detect::CreateDetector(model_name, shadow_name, {}, {});
       if (!made.ok()) return flags.UsageError(made.status().message());
       detector = std::move(*made);
-      engine::pipeline::HybridOptions unused;
-      chosen.ApplyTo(choice->kind, &motion_hz, &unused, &motion_long_side);
+      motion_hz = chosen.detect_fps;
+      motion_long_side = chosen.analysis_long_side;
     } else {
       std::optional<engine::calib::Calibration> calibration;
       if (!calibration_path.empty()) {
@@ -185,8 +185,9 @@ int RunTrack(const std::vector<std::string>& args) {
       options.model = model_name;
       options.shadow = shadow_name;
       options.cnn_model = choice->model;
-      chosen.ApplyTo(options.detector, &options.detect_hz, &options.hybrid,
-                     &options.analysis_long_side);
+      options.hybrid = chosen.hybrid;
+      options.detect_hz = chosen.detect_fps;
+      options.analysis_long_side = chosen.analysis_long_side;
       options.tracker = tracker_options;
       if (min_hits == 0) options.tracker.min_hits = 2;
       auto made = engine::pipeline::CameraPipeline::Create(0, options, calibration);

@@ -75,16 +75,7 @@ CameraStage::CameraStage(const api::Camera& record,
   options.shadow = record.options.shadow;
   if (record.options.grey) options.vibe.colour = false;
   options.analysis_long_side = record.options.analysis_long_side;
-  // detect_fps: the hybrid's CNN rate, else the frames analysed (0: each kind's default).
-  const double detect_fps = record.options.detect_fps;
-  const double cnn_hz = options.hybrid.cnn_hz;
-  // A hybrid's rate is its CNN's: a hybrid camera fallen back to motion analyses every frame.
-  const bool asked_hybrid = record.options.detector == "hybrid";
-  auto apply_rate = [detect_fps, cnn_hz, asked_hybrid](engine::pipeline::PipelineOptions* o) {
-    const bool hybrid = o->detector == engine::pipeline::DetectorKind::kHybrid;
-    o->hybrid.cnn_hz = hybrid && detect_fps > 0 ? detect_fps : cnn_hz;
-    o->detect_hz = hybrid || asked_hybrid ? 0 : detect_fps;
-  };
+  options.detect_hz = record.options.detect_fps;
   // The detector the camera asks for, or the motion model when the CNN cannot serve it.
   auto kind = engine::pipeline::ParseDetectorKind(record.options.detector);
   options.detector = kind.ok() ? *kind : engine::pipeline::DetectorKind::kMotion;
@@ -96,13 +87,17 @@ CameraStage::CameraStage(const api::Camera& record,
         ": running motion";
     options.detector = engine::pipeline::DetectorKind::kMotion;
   }
-  apply_rate(&options);
+  // A hybrid's rate is its CNN's: a hybrid camera fallen back to motion analyses every frame.
+  if (record.options.detector == "hybrid" &&
+      options.detector != engine::pipeline::DetectorKind::kHybrid) {
+    options.detect_hz = 0;
+  }
   auto pipeline = engine::pipeline::CameraPipeline::Create(record.id, options, calibration_);
   if (!pipeline.ok() && options.detector != engine::pipeline::DetectorKind::kMotion) {
     detector_note_ = "the " + record.options.detector + " detector cannot be built (" +
                      pipeline.status().message() + "): running motion";
     options.detector = engine::pipeline::DetectorKind::kMotion;
-    apply_rate(&options);
+    if (record.options.detector == "hybrid") options.detect_hz = 0;
     pipeline = engine::pipeline::CameraPipeline::Create(record.id, options, calibration_);
   }
   if (!pipeline.ok()) {
